@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.20)
+project(dewing VERSION 0.1.0 LANGUAGES CXX)
+
+# Options --------------------------------------------------------------------------------------
+option(DEWING_BUILD_PYTHON "Build the pybind11 module dewing._core" OFF)
+option(DEWING_BUILD_TESTS "Build the GoogleTest suite (tests/cpp)" OFF)
+option(DEWING_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DEWING_STRICT "Treat warnings as errors and enable _GLIBCXX_ASSERTIONS" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Dependencies (all from the system: libeigen3-dev, libsundials-dev, libgtest-dev) -----------
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS REQUIRED CONFIG)
+find_package(OpenMP)
+
+add_library(dewing_warnings INTERFACE)
+target_compile_options(dewing_warnings INTERFACE -Wall -Wextra)
+if(DEWING_STRICT)
+  target_compile_options(dewing_warnings INTERFACE -Werror)
+  target_compile_definitions(dewing_warnings INTERFACE _GLIBCXX_ASSERTIONS)
+endif()
+if(DEWING_SANITIZE)
+  target_compile_options(dewing_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(dewing_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(cpp)
+if(DEWING_BUILD_PYTHON)
+  add_subdirectory(bindings)
+endif()
+if(DEWING_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()

@@ -1,0 +1,42 @@
+# dewing: the two set-up commands on a fresh machine are `make demo` and `make test`.
+PYTHON ?= python3
+JOBS ?= 2
+BUILD_CPP := build/cpp
+BUILD_ASAN := build/asan
+OUT ?= output/demo
+
+.PHONY: setup install cpp cpp-test asan-test py-test test demo bench lint clean
+
+setup:
+	PYTHON=$(PYTHON) bash scripts/setup.sh
+
+# The package as a user gets it (pip install . from the source tree).
+install: setup
+	$(PYTHON) -m pip install -q --no-build-isolation --disable-pip-version-check .
+
+cpp: setup
+	cmake -S . -B $(BUILD_CPP) -DCMAKE_BUILD_TYPE=Release -DDEWING_BUILD_TESTS=ON -DDEWING_STRICT=ON >/dev/null
+	cmake --build $(BUILD_CPP) -j $(JOBS)
+
+cpp-test: cpp
+	cd $(BUILD_CPP) && ctest --output-on-failure -j $(JOBS)
+
+# The C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+asan-test: setup
+	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON >/dev/null
+	cmake --build $(BUILD_ASAN) -j $(JOBS)
+	cd $(BUILD_ASAN) && ctest --output-on-failure -j $(JOBS)
+
+py-test: install
+	$(PYTHON) -m pytest -q tests/python
+
+test: cpp-test py-test
+
+demo: install
+	$(PYTHON) -m dewing.demo --output $(OUT)
+
+bench: install
+	$(PYTHON) benchmarks/bench_fe.py
+
+clean:
+	rm -rf build output

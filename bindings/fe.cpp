@@ -1,0 +1,168 @@
+// Bindings of dewing::fe (the structural model) and dewing::time (its integrator).
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "dewing/common/error.h"
+#include "dewing/fe/static_solver.h"
+#include "dewing/fe/structural_model.h"
+#include "dewing/fe/time_stepper.h"
+#include "dewing/materials/gent.h"
+
+namespace py = pybind11;
+using namespace dewing;
+using namespace dewing::fe;
+
+void init_fe(py::module_& m) {
+  py::class_<GentMaterial>(m, "GentMaterial")
+      .def(py::init<>())
+      .def_readwrite("mu", &GentMaterial::mu)
+      .def_readwrite("jm", &GentMaterial::jm)
+      .def_readwrite("bulk", &GentMaterial::bulk)
+      .def_readwrite("eps_r", &GentMaterial::eps_r)
+      .def_readwrite("density", &GentMaterial::density)
+      .def("permittivity", &GentMaterial::permittivity)
+      .def("cauchy_stress", &GentMaterial::cauchy_stress, py::arg("F"), py::arg("E0"));
+
+  py::enum_<PrestretchMode>(m, "PrestretchMode")
+      .value("equibiaxial", PrestretchMode::Equibiaxial)
+      .value("chordwise", PrestretchMode::Chordwise);
+
+  py::class_<MembraneParams>(m, "MembraneParams")
+      .def(py::init<>())
+      .def_readwrite("chord", &MembraneParams::chord)
+      .def_readwrite("thickness", &MembraneParams::thickness)
+      .def_readwrite("prestretch", &MembraneParams::prestretch)
+      .def_readwrite("n_chord", &MembraneParams::n_chord)
+      .def_readwrite("material", &MembraneParams::material)
+      .def_readwrite("prestretch_mode", &MembraneParams::prestretch_mode)
+      .def_readwrite("electrode", &MembraneParams::electrode)
+      .def("spanwise_stretch", &MembraneParams::spanwise_stretch);
+
+  py::class_<Actuation>(m, "Actuation")
+      .def(py::init<>())
+      .def_property(
+          "upper_pressure", [](const Actuation& a) { return a.loads.upper_pressure; },
+          [](Actuation& a, const VecX& v) { a.loads.upper_pressure = v; })
+      .def_property(
+          "lower_pressure", [](const Actuation& a) { return a.loads.lower_pressure; },
+          [](Actuation& a, const VecX& v) { a.loads.lower_pressure = v; })
+      .def_property(
+          "upper_shear", [](const Actuation& a) { return a.loads.upper_shear; },
+          [](Actuation& a, const VecX& v) { a.loads.upper_shear = v; })
+      .def_property(
+          "lower_shear", [](const Actuation& a) { return a.loads.lower_shear; },
+          [](Actuation& a, const VecX& v) { a.loads.lower_shear = v; })
+      .def_readwrite("voltage", &Actuation::voltage)
+      .def_readwrite("prestretch_fraction", &Actuation::prestretch_fraction);
+
+  py::class_<StructuralModel>(m, "StructuralModel")
+      .def(py::init<MembraneParams>(), py::arg("params"))
+      .def_property_readonly("n_dofs", &StructuralModel::n_dofs)
+      .def_property_readonly("n_free", &StructuralModel::n_free)
+      .def_property_readonly("n_elements", &StructuralModel::n_elements)
+      .def_property_readonly("free_dofs", &StructuralModel::free_dofs)
+      .def_property_readonly("reference_coordinates", &StructuralModel::reference_coordinates)
+      .def_property_readonly("force_scale", &StructuralModel::force_scale)
+      .def("prestretched_guess", &StructuralModel::prestretched_guess)
+      .def("expand", &StructuralModel::expand)
+      .def("restrict_free", &StructuralModel::restrict_free)
+      .def("mass", &StructuralModel::mass)
+      .def(
+          "residual",
+          [](const StructuralModel& model, const VecX& u, const Actuation& act, bool tangent) {
+            VecX r;
+            SpMat K;
+            bool ok;
+            double energy = 0.0;
+            {
+              py::gil_scoped_release release;
+              act.loads.validate(model.n_elements());
+              ok = model.residual(u, act, r, tangent ? &K : nullptr, &energy);
+            }
+            if (!ok) throw dewing::Error("residual: the displacement is inadmissible");
+            py::object Kobj = tangent ? py::cast(K) : py::none();
+            return py::make_tuple(r, Kobj, energy);
+          },
+          py::arg("u"), py::arg("actuation"), py::arg("tangent") = false)
+      .def("output", [](const StructuralModel& model, const VecX& u, double voltage) {
+        StructuralOutput o = model.output(u, voltage);
+        py::dict d;
+        d["x"] = o.x;
+        d["position"] = o.position;
+        d["deflection"] = o.deflection;
+        d["tension"] = o.tension;
+        d["tension_element"] = o.tension_element;
+        d["thickness_element"] = o.thickness_element;
+        d["pressure_element"] = o.pressure_element;
+        return d;
+      });
+
+  py::class_<NewtonOptions>(m, "NewtonOptions")
+      .def(py::init<>())
+      .def_readwrite("rtol", &NewtonOptions::rtol)
+      .def_readwrite("max_iterations", &NewtonOptions::max_iterations)
+      .def_readwrite("line_search", &NewtonOptions::line_search)
+      .def_readwrite("max_load_steps", &NewtonOptions::max_load_steps)
+      .def_readwrite("initial_increment", &NewtonOptions::initial_increment)
+      .def_readwrite("check_stability", &NewtonOptions::check_stability)
+      .def_readwrite("voltage_tolerance", &NewtonOptions::voltage_tolerance);
+
+  py::class_<StaticReport>(m, "StaticReport")
+      .def_readonly("load_steps", &StaticReport::load_steps)
+      .def_readonly("newton_iterations", &StaticReport::newton_iterations)
+      .def_readonly("residual_norm", &StaticReport::residual_norm)
+      .def_readonly("path", &StaticReport::path);
+
+  m.def("negative_eigenvalue_count", &negative_eigenvalue_count, py::arg("tangent"),
+        py::call_guard<py::gil_scoped_release>());
+
+  py::class_<StaticSolver>(m, "StaticSolver")
+      .def(py::init<const StructuralModel&, NewtonOptions>(), py::arg("model"),
+           py::arg("options"), py::keep_alive<1, 2>())
+      .def(
+          "solve",
+          [](const StaticSolver& s, const VecX& u, const Actuation& start, const Actuation& target) {
+            StaticReport rep;
+            VecX out;
+            {
+              py::gil_scoped_release release;
+              out = s.solve(u, start, target, &rep);
+            }
+            return py::make_tuple(out, rep);
+          },
+          py::arg("u"), py::arg("start"), py::arg("target"));
+
+  py::class_<time::GeneralizedAlphaOptions>(m, "GeneralizedAlphaOptions")
+      .def(py::init<>())
+      .def_readwrite("rho_inf", &time::GeneralizedAlphaOptions::rho_inf)
+      .def_readwrite("rtol", &time::GeneralizedAlphaOptions::rtol)
+      .def_readwrite("max_iterations", &time::GeneralizedAlphaOptions::max_iterations)
+      .def_readwrite("reuse_tangent", &time::GeneralizedAlphaOptions::reuse_tangent)
+      .def_readwrite("reuse_contraction", &time::GeneralizedAlphaOptions::reuse_contraction);
+
+  py::class_<time::StepReport>(m, "StepReport")
+      .def_readonly("iterations", &time::StepReport::iterations)
+      .def_readonly("factorizations", &time::StepReport::factorizations)
+      .def_readonly("residual_norm", &time::StepReport::residual_norm);
+
+  py::class_<TimeStepperSnapshot>(m, "TimeStepperSnapshot")
+      .def_property_readonly("time", [](const TimeStepperSnapshot& s) { return s.state.time; });
+
+  py::class_<TimeStepper>(m, "TimeStepper")
+      .def(py::init<const StructuralModel&, const VecX&, const VecX&, const Actuation&,
+                    time::GeneralizedAlphaOptions>(),
+           py::arg("model"), py::arg("u"), py::arg("v"), py::arg("actuation"), py::arg("options"),
+           py::keep_alive<1, 2>())
+      .def("step", &TimeStepper::step, py::arg("dt"), py::arg("actuation"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("save", &TimeStepper::save)
+      .def("restore", &TimeStepper::restore, py::arg("snapshot"))
+      .def_property_readonly("time", [](const TimeStepper& t) { return t.state().time; })
+      .def_property_readonly("u", [](const TimeStepper& t) { return t.displacement(); })
+      .def_property_readonly("v", [](const TimeStepper& t) { return t.state().v; })
+      .def_property_readonly("a", [](const TimeStepper& t) { return t.state().a; })
+      .def_property_readonly("voltage", [](const TimeStepper& t) { return t.actuation().voltage; })
+      .def_property_readonly("alpha_m", [](const TimeStepper& t) { return t.integrator().alpha_m(); })
+      .def_property_readonly("alpha_f", [](const TimeStepper& t) { return t.integrator().alpha_f(); });
+}

@@ -1,0 +1,31 @@
+// dewing._core: thin bindings. Defaults, validation messages and docstrings for users live in
+// python/dewing; this layer converts and forwards (see ../shared/STYLE.md, point 3).
+#include <pybind11/pybind11.h>
+
+#include "dewing/common/error.h"
+
+namespace py = pybind11;
+
+void init_fe(py::module_& m);
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "dewing C++ core (use the dewing package, not this module directly)";
+  // Exceptions: InvalidArgument -> ValueError; the others -> the classes of dewing.errors.
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const dewing::InvalidArgument& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const dewing::InstabilityError& e) {
+      py::object cls = py::module_::import("dewing.errors").attr("InstabilityError");
+      PyErr_SetObject(cls.ptr(), py::make_tuple(e.what(), e.voltage()).ptr());
+    } catch (const dewing::ConvergenceError& e) {
+      py::object cls = py::module_::import("dewing.errors").attr("ConvergenceError");
+      PyErr_SetObject(cls.ptr(), py::make_tuple(e.what()).ptr());
+    } catch (const dewing::Error& e) {
+      py::object cls = py::module_::import("dewing.errors").attr("DewingError");
+      PyErr_SetObject(cls.ptr(), py::make_tuple(e.what()).ptr());
+    }
+  });
+  init_fe(m);
+}

@@ -1,0 +1,16 @@
+# The C++ library: one static library, namespace dewing, one folder per concept.
+add_library(dewing STATIC
+  dewing/materials/gent.cpp
+  dewing/fe/hex8.cpp
+  dewing/fe/structural_model.cpp
+  dewing/fe/static_solver.cpp
+  dewing/fe/time_stepper.cpp
+  dewing/time/generalized_alpha.cpp
+)
+target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dewing
+  PUBLIC Eigen3::Eigen SUNDIALS::kinsol_shared SUNDIALS::nvecserial_shared
+  PRIVATE dewing_warnings)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(dewing PUBLIC OpenMP::OpenMP_CXX)
+endif()

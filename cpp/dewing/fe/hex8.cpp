@@ -1,0 +1,166 @@
+#include "dewing/fe/hex8.h"
+
+#include <cmath>
+
+#include "dewing/common/error.h"
+
+namespace dewing::fe {
+
+namespace {
+constexpr double kXi[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
+                              {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
+const double kGauss = 1.0 / std::sqrt(3.0);
+
+inline Mat3 skew(const Vec3& v) {
+  Mat3 S;
+  S << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;
+  return S;
+}
+}  // namespace
+
+Hex8Reference Hex8Reference::build(const Coords8& X) {
+  Hex8Reference ref;
+  int g = 0;
+  for (int gz = 0; gz < 2; ++gz)
+    for (int gy = 0; gy < 2; ++gy)
+      for (int gx = 0; gx < 2; ++gx, ++g) {
+        const double q[3] = {(gx ? 1 : -1) * kGauss, (gy ? 1 : -1) * kGauss,
+                             (gz ? 1 : -1) * kGauss};
+        Eigen::Matrix<double, 8, 3> dNdxi;
+        for (int a = 0; a < 8; ++a) {
+          const double s0 = 1 + kXi[a][0] * q[0], s1 = 1 + kXi[a][1] * q[1],
+                       s2 = 1 + kXi[a][2] * q[2];
+          ref.N[g](a) = 0.125 * s0 * s1 * s2;
+          dNdxi(a, 0) = 0.125 * kXi[a][0] * s1 * s2;
+          dNdxi(a, 1) = 0.125 * s0 * kXi[a][1] * s2;
+          dNdxi(a, 2) = 0.125 * s0 * s1 * kXi[a][2];
+        }
+        const Mat3 J0 = X * dNdxi;  // dX/dxi
+        const double det = J0.determinant();
+        if (!(det > 0.0))
+          throw InvalidArgument("mesh: inverted or degenerate hexahedron (det dX/dxi = " +
+                                std::to_string(det) + ")");
+        ref.dNdX[g] = dNdxi * J0.inverse();
+        ref.weight[g] = det;  // Gauss weights are 1 for the 2-point rule
+        ref.volume += det;
+      }
+  return ref;
+}
+
+bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
+                const Vec3& E0, bool with_tangent, Hex8Result& out) {
+  const bool electric = E0.squaredNorm() > 0.0;
+  out.force.setZero();
+  if (with_tangent) out.stiffness.setZero();
+  out.energy = 0.0;
+
+  // First pass: the current volume v_e and its gradient dv/dx.
+  Vec24 dv = Vec24::Zero();
+  double v = 0.0;
+  std::array<Mat3, 8> F_gp;
+  std::array<double, 8> J_gp{};
+  std::array<Eigen::Matrix<double, 8, 3>, 8> g_gp;  // spatial gradients dN_a/dx
+  for (int g = 0; g < 8; ++g) {
+    const Mat3 F = Mat3::Identity() + u * ref.dNdX[g];
+    const double J = F.determinant();
+    if (!(J > 0.0) || !material.admissible(F)) return false;
+    F_gp[g] = F;
+    J_gp[g] = J;
+    g_gp[g] = ref.dNdX[g] * F.inverse();  // row a: (F^{-T} dN_a/dX)^T
+    v += ref.weight[g] * J;
+    for (int a = 0; a < 8; ++a) dv.segment<3>(3 * a) += ref.weight[g] * J * g_gp[g].row(a).transpose();
+  }
+  const double theta = v / ref.volume;
+  const double p = material.volumetric_pressure(theta);
+  out.volume_ratio = theta;
+  out.pressure = p;
+  out.energy = ref.volume * material.volumetric_energy(theta);
+  out.force += p * dv;
+
+  for (int g = 0; g < 8; ++g) {
+    const Mat3& F = F_gp[g];
+    const double w = ref.weight[g];
+    Mat3 P = material.deviatoric_stress(F);
+    out.energy += w * material.deviatoric_energy(F);
+    if (electric) {
+      P += material.electric_stress(F, E0);
+      out.energy += w * material.electric_energy(F, E0);
+    }
+    const auto& dN = ref.dNdX[g];
+    for (int a = 0; a < 8; ++a) out.force.segment<3>(3 * a) += w * P * dN.row(a).transpose();
+
+    if (!with_tangent) continue;
+    Mat9 A = material.deviatoric_tangent(F);
+    if (electric) A += material.electric_tangent(F, E0);
+    // K_ab(i,j) = w sum_KL A(iK, jL) dN_a,K dN_b,L, contracted in two steps.
+    for (int a = 0; a < 8; ++a) {
+      Eigen::Matrix<double, 3, 9> Ta = Eigen::Matrix<double, 3, 9>::Zero();
+      for (int i = 0; i < 3; ++i)
+        for (int K = 0; K < 3; ++K) Ta.row(i) += dN(a, K) * A.row(3 * i + K);
+      for (int b = 0; b < 8; ++b) {
+        Mat3 Kab;
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < 3; ++j)
+            Kab(i, j) = Ta(i, 3 * j) * dN(b, 0) + Ta(i, 3 * j + 1) * dN(b, 1) + Ta(i, 3 * j + 2) * dN(b, 2);
+        out.stiffness.block<3, 3>(3 * a, 3 * b) += w * Kab;
+      }
+    }
+    // Geometric part of the volume constraint: p d^2 v / dx dx.
+    const double c = p * w * J_gp[g];
+    const auto& gs = g_gp[g];
+    for (int a = 0; a < 8; ++a)
+      for (int b = 0; b < 8; ++b) {
+        const Vec3 ga = gs.row(a).transpose(), gb = gs.row(b).transpose();
+        out.stiffness.block<3, 3>(3 * a, 3 * b) += c * (ga * gb.transpose() - gb * ga.transpose());
+      }
+  }
+  if (with_tangent)
+    out.stiffness += (material.volumetric_stiffness(theta) / ref.volume) * dv * dv.transpose();
+  return true;
+}
+
+Mat24 hex8_mass(const Hex8Reference& ref, double density) {
+  Mat24 M = Mat24::Zero();
+  for (int g = 0; g < 8; ++g)
+    for (int a = 0; a < 8; ++a)
+      for (int b = 0; b < 8; ++b) {
+        const double m = density * ref.weight[g] * ref.N[g](a) * ref.N[g](b);
+        for (int i = 0; i < 3; ++i) M(3 * a + i, 3 * b + i) += m;
+      }
+  return M;
+}
+
+void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
+                         const Eigen::Vector4d& shear, Vec12& force, Mat12* stiffness) {
+  static constexpr double kS[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+  force.setZero();
+  if (stiffness) stiffness->setZero();
+  for (int gx = 0; gx < 2; ++gx)
+    for (int gz = 0; gz < 2; ++gz) {
+      const double q[2] = {(gx ? 1 : -1) * kGauss, (gz ? 1 : -1) * kGauss};
+      Eigen::Vector4d N, dNx, dNz;
+      for (int a = 0; a < 4; ++a) {
+        N(a) = 0.25 * (1 + kS[a][0] * q[0]) * (1 + kS[a][1] * q[1]);
+        dNx(a) = 0.25 * kS[a][0] * (1 + kS[a][1] * q[1]);
+        dNz(a) = 0.25 * (1 + kS[a][0] * q[0]) * kS[a][1];
+      }
+      const Vec3 t1 = x * dNx, t2 = x * dNz;
+      const Vec3 m = t1.cross(t2);  // area vector per unit (xi, zeta) area
+      const double mn = m.norm(), t1n = t1.norm();
+      const double s = mn / t1n;    // |m| / |t1|: shear traction = tau * s * t1
+      const double p = N.dot(pressure), tau = N.dot(shear);
+      const Vec3 traction = -p * m + tau * s * t1;
+      for (int a = 0; a < 4; ++a) force.segment<3>(3 * a) += N(a) * traction;
+      if (!stiffness) continue;
+      const Mat3 S1 = skew(t1), S2 = skew(t2);
+      for (int b = 0; b < 4; ++b) {
+        const Mat3 dm = -S2 * dNx(b) + S1 * dNz(b);  // d m / d x_b
+        const Eigen::RowVector3d ds =
+            (m.transpose() / mn) * dm / t1n - mn * t1.transpose() * dNx(b) / (t1n * t1n * t1n);
+        const Mat3 dtr = -p * dm + tau * (s * dNx(b) * Mat3::Identity() + t1 * ds);
+        for (int a = 0; a < 4; ++a) stiffness->block<3, 3>(3 * a, 3 * b) += N(a) * dtr;
+      }
+    }
+}
+
+}  // namespace dewing::fe

@@ -1,0 +1,70 @@
+#pragma once
+/// \file hex8.h
+/// The 8-node hexahedral hybrid (mixed displacement-pressure) element of the paper, section II.A.
+///
+/// Displacements are trilinear; the pressure is one independent value per element (Q1/P0) and is
+/// condensed at element level, which is the mean-dilatation method: with the element volume ratio
+/// theta = v_e / V_e, the element energy is
+///     Pi_e = sum_gp w [W_dev(F) + Omega(F)] + V_e U(theta),   p = U'(theta),
+/// so the volumetric constraint is enforced once per element and the element does not lock at
+/// K/mu ~ 2e4. Total-Lagrangian: gradients are taken on the reference (stress-free) element.
+/// Node order: xi, eta, zeta in {-1, +1}, nodes 0..3 on zeta = -1 counter-clockwise from
+/// (-1,-1), nodes 4..7 above them on zeta = +1. Degrees of freedom are ordered 3*a + i.
+#include <array>
+
+#include <Eigen/Core>
+
+#include "dewing/common/types.h"
+#include "dewing/materials/gent.h"
+
+namespace dewing::fe {
+
+using Vec24 = Eigen::Matrix<double, 24, 1>;
+using Mat24 = Eigen::Matrix<double, 24, 24>;
+using Coords8 = Eigen::Matrix<double, 3, 8>;
+using Vec12 = Eigen::Matrix<double, 12, 1>;
+using Mat12 = Eigen::Matrix<double, 12, 12>;
+using Coords4 = Eigen::Matrix<double, 3, 4>;
+
+/// Reference-configuration data of one element (2x2x2 Gauss quadrature), built once.
+struct Hex8Reference {
+  std::array<Eigen::Matrix<double, 8, 3>, 8> dNdX;  ///< per Gauss point: dN_a/dX (1/m)
+  std::array<Eigen::Matrix<double, 8, 1>, 8> N;     ///< per Gauss point: N_a
+  std::array<double, 8> weight{};                   ///< per Gauss point: w det(dX/dxi) (m^3)
+  double volume = 0.0;                              ///< reference volume V_e (m^3)
+
+  /// Builds the data; throws InvalidArgument if the element is inverted or degenerate.
+  static Hex8Reference build(const Coords8& X);
+};
+
+/// What one evaluation of the element returns.
+struct Hex8Result {
+  Vec24 force;          ///< internal force dPi_e/dx (N)
+  Mat24 stiffness;      ///< tangent d^2 Pi_e/dx dx (N/m), filled only when asked for
+  double energy = 0.0;  ///< Pi_e (J)
+  double volume_ratio = 1.0;  ///< theta = v_e / V_e
+  double pressure = 0.0;      ///< element pressure p = U'(theta) (Pa)
+};
+
+/// Evaluates the mixed element at nodal displacements u (3x8, m) with nominal electric field
+/// E0 (V/m, reference frame; zero for an element without electrode). Returns false, leaving
+/// `out` unspecified, when the state is inadmissible (an inverted Gauss point or I1bar-3 >= Jm),
+/// so that a Newton line search can step back.
+/// F = I + u dN/dX is formed from displacements, not positions, so that round-off in the
+/// (much larger) coordinates is not amplified by the stiff volumetric term.
+bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
+                const Vec3& E0, bool with_tangent, Hex8Result& out);
+
+/// Consistent mass matrix (kg) of the element for reference density rho0.
+Mat24 hex8_mass(const Hex8Reference& ref, double density);
+
+/// Follower surface load on a bilinear quadrilateral face with current nodal positions x (3x4).
+/// Node order: (xi, zeta) = (-1,-1), (+1,-1), (+1,+1), (-1,+1), with the outward normal along
+/// dx/dxi x dx/dzeta. `pressure` (Pa) acts against the outward normal; `shear` (Pa) acts along
+/// the unit tangent dx/dxi / |dx/dxi|. Both are given at the four nodes and interpolated
+/// bilinearly. Returns the external nodal force (N) and, when `stiffness` is not null, its
+/// derivative d f_ext / dx (N/m), which is not symmetric.
+void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
+                         const Eigen::Vector4d& shear, Vec12& force, Mat12* stiffness);
+
+}  // namespace dewing::fe

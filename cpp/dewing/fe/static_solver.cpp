@@ -1,0 +1,179 @@
+#include "dewing/fe/static_solver.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseLU>
+
+#include "dewing/common/error.h"
+
+namespace dewing::fe {
+
+
+int negative_eigenvalue_count(const SpMat& K) {
+  const SpMat Ks = 0.5 * (SpMat(K.transpose()) + K);
+  Eigen::SimplicialLDLT<SpMat> ldlt(Ks);
+  if (ldlt.info() != Eigen::Success) return 1;  // a zero pivot: singular, not positive definite
+  const VecX D = ldlt.vectorD();
+  int neg = 0;
+  for (int i = 0; i < D.size(); ++i)
+    if (!(D(i) > 0.0)) ++neg;
+  return neg;
+}
+
+StaticSolver::StaticSolver(const StructuralModel& model, NewtonOptions options)
+    : model_(model), opt_(options) {}
+
+bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
+                          double* residual) const {
+  const double tol = opt_.rtol * model_.force_scale();
+  const auto& free = model_.free_dofs();
+  VecX u = u_full;
+  model_.apply_supports(u, act.prestretch_fraction);
+  VecX r, r_t, fe, fe_t;
+  SpMat K, K_t;
+  double E = 0.0, E_t = 0.0;
+  if (!model_.residual(u, act, r, &K, &E, &fe)) return false;
+  double rn = r.norm();
+  const SpMat& M = model_.mass();
+  // lambda is relative to the ratio of the diagonals of K and M.
+  const double km = K.diagonal().sum() / M.diagonal().sum();
+  double theta = 0.0;  // try plain Newton first
+  Eigen::SparseLU<SpMat> lu;
+  bool analysed = false;
+  int it = 0;
+  for (; it < opt_.max_iterations; ++it) {
+    if (rn <= tol) break;
+    SpMat A = theta > 0.0 ? SpMat(K + (theta * km) * M) : K;
+    if (!analysed) {
+      lu.analyzePattern(A);
+      analysed = true;
+    }
+    lu.factorize(A);
+    bool ok = lu.info() == Eigen::Success;
+    VecX du;
+    if (ok) {
+      du = lu.solve(-r);
+      ok = du.allFinite();
+    }
+    VecX u_t = u;
+    if (ok) {
+      for (std::size_t f = 0; f < free.size(); ++f) u_t(free[f]) += du(f);
+      ok = model_.residual(u_t, act, r_t, &K_t, &E_t, &fe_t);
+    }
+    bool accept = false;
+    if (ok) {
+      const double rn_t = r_t.norm();
+      if (!opt_.line_search) {
+        accept = true;
+      } else {
+        const double dPi = (E_t - E) - 0.5 * (fe + fe_t).dot(du);
+        const double scale = std::abs(E) + 1e-300;
+        accept = dPi < 0.0 || (rn_t < rn && dPi <= 1e-12 * scale) || rn_t <= tol;
+      }
+    }
+    if (accept) {
+      u.swap(u_t);
+      r.swap(r_t);
+      K.swap(K_t);
+      fe.swap(fe_t);
+      E = E_t;
+      rn = r.norm();
+      theta = theta / 3.0;
+      if (theta < 1e-12) theta = 0.0;
+    } else {
+      if (!opt_.line_search) return false;
+      theta = theta == 0.0 ? 1e-6 : 4.0 * theta;
+      if (theta > 1e12) return false;
+    }
+  }
+  if (rn > tol) return false;
+  u_full = u;
+  if (iterations) *iterations += it;
+  if (residual) *residual = rn;
+  return true;
+}
+
+bool StaticSolver::is_stable(const VecX& u, const Actuation& act) const {
+  VecX r;
+  SpMat K;
+  if (!model_.residual(u, act, r, &K)) return false;
+  return negative_eigenvalue_count(K) == 0;
+}
+
+VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actuation& target,
+                         StaticReport* report) const {
+  start.loads.validate(model_.n_elements());
+  target.loads.validate(model_.n_elements());
+  if (!std::isfinite(target.voltage) || !std::isfinite(start.voltage))
+    throw InvalidArgument("voltage must be finite");
+  StaticReport rep;
+  VecX u = u_start;
+  const VecX homogeneous = model_.prestretched_guess();
+  double s = 0.0, ds = std::min(1.0, opt_.initial_increment);
+  int steps = 0;
+  bool done = false;
+  while (!done) {
+    if (++steps > opt_.max_load_steps) {
+      std::ostringstream msg;
+      msg << "static solve: no convergence within " << opt_.max_load_steps
+          << " load steps (reached " << 100.0 * s << " % of the path, voltage "
+          << blend_actuation(start, target, s).voltage << " V)";
+      throw ConvergenceError(msg.str());
+    }
+    const double s_new = std::min(1.0, s + ds);
+    const Actuation act = blend_actuation(start, target, s_new);
+    // Predictor: the homogeneous part of any change of prestretch.
+    VecX u_trial = u + (act.prestretch_fraction - blend_actuation(start, target, s).prestretch_fraction) * homogeneous;
+    int its = 0;
+    double rn = 0.0;
+    if (!newton(u_trial, act, &its, &rn)) {
+      ds *= 0.5;
+      if (ds < opt_.min_increment) {
+        std::ostringstream msg;
+        msg << "static solve: Newton failed at voltage " << act.voltage << " V ("
+            << 100.0 * s_new << " % of the path); the membrane may be slack or unstable there";
+        throw ConvergenceError(msg.str());
+      }
+      continue;
+    }
+    rep.newton_iterations += its;
+    if (opt_.check_stability && !is_stable(u_trial, act)) {
+      // Bisect between the last stable state (s) and s_new for the critical voltage.
+      double lo = s, hi = s_new;
+      VecX u_lo = u;
+      while (blend_actuation(start, target, hi).voltage - blend_actuation(start, target, lo).voltage >
+                 opt_.voltage_tolerance &&
+             hi - lo > 1e-9) {
+        const double mid = 0.5 * (lo + hi);
+        VecX um = u_lo;  // (the bisection only varies the voltage in practice)
+        const Actuation am = blend_actuation(start, target, mid);
+        if (newton(um, am, nullptr, nullptr) && is_stable(um, am)) {
+          lo = mid;
+          u_lo = um;
+        } else {
+          hi = mid;
+        }
+      }
+      const double v_crit = 0.5 * (blend_actuation(start, target, lo).voltage + blend_actuation(start, target, hi).voltage);
+      std::ostringstream msg;
+      msg << "static solve: the membrane loses stability (the tangent becomes indefinite: it goes "
+             "slack or wrinkles) at about "
+          << v_crit << " V, between " << blend_actuation(start, target, lo).voltage << " V and "
+          << blend_actuation(start, target, hi).voltage << " V";
+      throw InstabilityError(msg.str(), v_crit);
+    }
+    u = u_trial;
+    s = s_new;
+    rep.load_steps += 1;
+    rep.path.push_back(s);
+    rep.residual_norm = rn;
+    if (s >= 1.0) done = true;
+    ds = std::min(2.0 * ds, 1.0);
+  }
+  if (report) *report = rep;
+  return u;
+}
+
+}  // namespace dewing::fe

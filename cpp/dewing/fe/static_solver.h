@@ -1,0 +1,68 @@
+#pragma once
+/// \file static_solver.h
+/// Static equilibrium of the membrane: Newton-Raphson globalised by a Levenberg-Marquardt trust
+/// region, driven along a path from one actuation (loads, voltage) to another with adaptive load
+/// steps. The Maxwell stress is linear in V^2, so the path is linear in the loads and in V^2.
+///
+/// Why a trust region: with K/mu ~ 2e4 and one element through the thickness, a full Newton
+/// step that rotates an element stretches it to first order, and the residual norm is a poor
+/// merit function (the pinned lower corners make the ends rotate strongly as the prestress
+/// builds up). Steps solve (K + lambda M) du = -r, M the mass matrix (a pseudo-transient
+/// regularisation), and are accepted when they lower the potential energy, the follower-load work
+/// being integrated by the trapezoidal rule along the step. lambda shrinks after a success and
+/// grows after a failure, and is zero near convergence, where the iteration is plain Newton.
+/// After each converged step the inertia of the (symmetrised) tangent is checked with an LDL^T
+/// factorisation; a negative pivot means the state is unstable (a slack membrane), and the
+/// critical voltage is located by bisection and reported in an InstabilityError.
+#include <string>
+#include <vector>
+
+#include "dewing/common/types.h"
+#include "dewing/fe/structural_model.h"
+
+namespace dewing::fe {
+
+struct NewtonOptions {
+  double rtol = 1e-8;         ///< converged when |r| <= rtol * force scale (mu h0 per m span)
+  int max_iterations = 200;   ///< Newton iterations per load step
+  bool line_search = true;    ///< globalise with the mass-scaled trust region (else plain Newton)
+  int max_load_steps = 400;   ///< total load steps, including cut ones
+  double initial_increment = 1.0;  ///< first path increment, as a fraction of the path
+  double min_increment = 1e-6;     ///< below this the solve fails
+  bool check_stability = true;     ///< tangent inertia test after each converged step
+  double voltage_tolerance = 0.5;  ///< bisection width for the critical voltage (V)
+};
+
+struct StaticReport {
+  int load_steps = 0;          ///< converged steps along the path
+  int newton_iterations = 0;   ///< total Newton iterations (all steps)
+  double residual_norm = 0.0;  ///< |r| at the final state (N)
+  std::vector<double> path;    ///< path parameter of each converged step, in (0, 1]
+};
+
+/// Number of negative eigenvalues of the symmetric part of `tangent` (Sylvester's law of inertia
+/// on a sparse LDL^T factorisation).
+int negative_eigenvalue_count(const SpMat& tangent);
+
+class StaticSolver {
+public:
+  explicit StaticSolver(const StructuralModel& model, NewtonOptions options = {});
+
+  /// Equilibrium under `target`, starting from the converged state `u_full` under `start`.
+  /// Returns the full displacement; throws ConvergenceError or InstabilityError (with the
+  /// voltage) and never returns an unconverged or unstable state.
+  VecX solve(const VecX& u_full, const Actuation& start, const Actuation& target,
+             StaticReport* report = nullptr) const;
+
+  /// Newton at a fixed actuation. Returns true on convergence; u_full is updated in place
+  /// only on success.
+  bool newton(VecX& u_full, const Actuation& act, int* iterations, double* residual) const;
+
+private:
+  bool is_stable(const VecX& u_full, const Actuation& act) const;
+
+  const StructuralModel& model_;
+  NewtonOptions opt_;
+};
+
+}  // namespace dewing::fe

@@ -1,0 +1,123 @@
+#include "dewing/materials/gent.h"
+
+#include <cmath>
+#include <string>
+
+#include "dewing/common/error.h"
+
+namespace dewing {
+
+namespace {
+inline int idx(int i, int K) { return 3 * i + K; }
+
+void require_positive(double value, const char* name) {
+  if (!(value > 0.0) || !std::isfinite(value))
+    throw InvalidArgument(std::string("material: ") + name + " must be positive and finite, got " +
+                          std::to_string(value));
+}
+}  // namespace
+
+void GentMaterial::validate() const {
+  require_positive(mu, "mu");
+  require_positive(jm, "jm");
+  require_positive(bulk, "bulk");
+  require_positive(eps_r, "eps_r");
+  require_positive(density, "density");
+}
+
+double GentMaterial::i1bar(const Mat3& F) {
+  const double J = F.determinant();
+  return std::pow(J, -2.0 / 3.0) * F.squaredNorm();
+}
+
+bool GentMaterial::admissible(const Mat3& F) const {
+  const double J = F.determinant();
+  if (!(J > 0.0)) return false;
+  return i1bar(F) - 3.0 < jm;
+}
+
+double GentMaterial::deviatoric_energy(const Mat3& F) const {
+  const double arg = 1.0 - (i1bar(F) - 3.0) / jm;
+  return -0.5 * mu * jm * std::log(arg);
+}
+
+Mat3 GentMaterial::deviatoric_stress(const Mat3& F) const {
+  const double J = F.determinant();
+  const double Jm23 = std::pow(J, -2.0 / 3.0);
+  const double I1 = F.squaredNorm();
+  const double I1b = Jm23 * I1;
+  const double psi1 = 0.5 * mu / (1.0 - (I1b - 3.0) / jm);  // dW/dI1bar
+  const Mat3 FinvT = F.inverse().transpose();
+  const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);  // dI1bar/dF
+  return psi1 * D1;
+}
+
+Mat9 GentMaterial::deviatoric_tangent(const Mat3& F) const {
+  const double J = F.determinant();
+  const double Jm23 = std::pow(J, -2.0 / 3.0);
+  const double I1 = F.squaredNorm();
+  const double I1b = Jm23 * I1;
+  const double g = 1.0 - (I1b - 3.0) / jm;
+  const double psi1 = 0.5 * mu / g;
+  const double psi11 = 0.5 * mu / (jm * g * g);
+  const Mat3 FinvT = F.inverse().transpose();
+  const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);
+  Mat9 A;
+  for (int i = 0; i < 3; ++i)
+    for (int K = 0; K < 3; ++K)
+      for (int j = 0; j < 3; ++j)
+        for (int L = 0; L < 3; ++L) {
+          // Second derivative of I1bar (see docs/theory.md, "Gent tangent").
+          double H = -(4.0 / 3.0) * Jm23 * (F(i, K) * FinvT(j, L) + FinvT(i, K) * F(j, L)) +
+                     (4.0 / 9.0) * Jm23 * I1 * FinvT(i, K) * FinvT(j, L) +
+                     (2.0 / 3.0) * Jm23 * I1 * FinvT(i, L) * FinvT(j, K);
+          if (i == j && K == L) H += 2.0 * Jm23;
+          A(idx(i, K), idx(j, L)) = psi1 * H + psi11 * D1(i, K) * D1(j, L);
+        }
+  return A;
+}
+
+double GentMaterial::electric_energy(const Mat3& F, const Vec3& E0) const {
+  const double J = F.determinant();
+  const Vec3 e = F.inverse().transpose() * E0;
+  return -0.5 * permittivity() * J * e.squaredNorm();
+}
+
+Mat3 GentMaterial::electric_stress(const Mat3& F, const Vec3& E0) const {
+  const double J = F.determinant();
+  const Mat3 Finv = F.inverse();
+  const Mat3 FinvT = Finv.transpose();
+  const Vec3 e = FinvT * E0;
+  const Vec3 f = Finv * e;  // C^{-1} E0
+  return permittivity() * J * (e * f.transpose() - 0.5 * e.squaredNorm() * FinvT);
+}
+
+Mat9 GentMaterial::electric_tangent(const Mat3& F, const Vec3& E0) const {
+  const double J = F.determinant();
+  const Mat3 Finv = F.inverse();
+  const Mat3 FinvT = Finv.transpose();
+  const Mat3 Cinv = Finv * FinvT;
+  const Vec3 e = FinvT * E0;
+  const Vec3 f = Finv * e;
+  const double ee = e.squaredNorm();
+  const double c = permittivity() * J;
+  Mat9 A;
+  for (int i = 0; i < 3; ++i)
+    for (int K = 0; K < 3; ++K)
+      for (int j = 0; j < 3; ++j)
+        for (int L = 0; L < 3; ++L) {
+          A(idx(i, K), idx(j, L)) =
+              c * (FinvT(j, L) * e(i) * f(K) + FinvT(i, K) * e(j) * f(L) -
+                   FinvT(i, L) * e(j) * f(K) - FinvT(j, K) * e(i) * f(L) - e(i) * e(j) * Cinv(K, L) -
+                   0.5 * ee * FinvT(j, L) * FinvT(i, K) + 0.5 * ee * FinvT(i, L) * FinvT(j, K));
+        }
+  return A;
+}
+
+Mat3 GentMaterial::cauchy_stress(const Mat3& F, const Vec3& E0) const {
+  const double J = F.determinant();
+  const Mat3 P = deviatoric_stress(F) + electric_stress(F, E0);
+  return P * F.transpose() / J + volumetric_pressure(J) * Mat3::Identity();
+}
+
+}  // namespace dewing

@@ -1,0 +1,113 @@
+#include "dewing/time/generalized_alpha.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "dewing/common/error.h"
+
+namespace dewing::time {
+
+GeneralizedAlpha::GeneralizedAlpha(GeneralizedAlphaOptions options) : opt_(options) {
+  const double r = opt_.rho_inf;
+  if (!(r >= 0.0 && r <= 1.0))
+    throw InvalidArgument("rho_inf must lie in [0, 1], got " + std::to_string(r));
+  am_ = (2.0 * r - 1.0) / (r + 1.0);
+  af_ = r / (r + 1.0);
+  gamma_ = 0.5 - am_ + af_;
+  beta_ = 0.25 * (1.0 - am_ + af_) * (1.0 - am_ + af_);
+}
+
+void GeneralizedAlpha::initialize(SecondOrderSystem& system, DynamicState& state) const {
+  system.set_load_weight(1.0);
+  VecX r;
+  if (!system.residual(state.u, r, nullptr))
+    throw ConvergenceError("generalized-alpha: initial state is inadmissible");
+  Eigen::SparseLU<SpMat> lu(system.mass());
+  state.a = lu.solve(-r);
+  if (state.v.size() != state.u.size()) state.v = VecX::Zero(state.u.size());
+}
+
+StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state, double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    throw InvalidArgument("dt must be positive and finite, got " + std::to_string(dt));
+  const VecX &un = state.u, &vn = state.v, &an = state.a;
+  const SpMat& M = system.mass();
+  const double tol = opt_.rtol * system.force_scale();
+  const double cm = (1.0 - am_) / (beta_ * dt * dt);  // d a_m / d u_{n+1}
+  const double cf = 1.0 - af_;                         // d u_f / d u_{n+1}
+
+  // Predictor: constant acceleration.
+  VecX u = un + dt * vn + 0.5 * dt * dt * an;
+  auto accel = [&](const VecX& u1) {
+    return ((u1 - un - dt * vn) / (beta_ * dt * dt) - (0.5 - beta_) / beta_ * an).eval();
+  };
+  system.set_load_weight(1.0 - af_);
+
+  StepReport rep;
+  VecX r, R;
+  SpMat K;
+  double prev = 0.0;
+  bool need_factor = !have_factor_ || !opt_.reuse_tangent || std::abs(dt - factor_dt_) > 1e-12 * dt;
+  for (int it = 0; it <= opt_.max_iterations; ++it) {
+    const VecX a1 = accel(u);
+    const VecX uf = cf * u + af_ * un;
+    const VecX am = (1.0 - am_) * a1 + am_ * an;
+    const bool want_tangent = need_factor;
+    if (!system.residual(uf, r, want_tangent ? &K : nullptr)) {
+      if (have_factor_ && !need_factor && it > 0) {
+        need_factor = true;
+        continue;
+      }
+      throw ConvergenceError("generalized-alpha: inadmissible state at t = " +
+                             std::to_string(state.time + dt));
+    }
+    R = M * am + r;
+    const double rn = R.norm();
+    rep.residual_norm = rn;
+    if (!std::isfinite(rn)) break;
+    if (rn <= tol) {
+      rep.iterations = it;
+      state.a = a1;
+      state.v = vn + dt * ((1.0 - gamma_) * an + gamma_ * a1);
+      state.u = u;
+      state.time += dt;
+      return rep;
+    }
+    if (it == opt_.max_iterations) break;
+    // Slow contraction with an old matrix: rebuild it at this iterate.
+    if (!need_factor && it > 0 && rn > opt_.reuse_contraction * prev) {
+      need_factor = true;
+      prev = rn;
+      --it;  // re-evaluate this iterate with a fresh tangent; does not count as an iteration
+      continue;
+    }
+    if (need_factor) {
+      if (!want_tangent) {  // the residual was evaluated without the tangent
+        system.residual(uf, r, &K);
+      }
+      SpMat J = cm * M + cf * K;
+      if (!analysed_) {
+        lu_.analyzePattern(J);
+        analysed_ = true;
+      }
+      lu_.factorize(J);
+      if (lu_.info() != Eigen::Success)
+        throw ConvergenceError("generalized-alpha: singular effective matrix at t = " +
+                               std::to_string(state.time + dt));
+      have_factor_ = true;
+      factor_dt_ = dt;
+      rep.factorizations += 1;
+      need_factor = false;
+    }
+    u -= lu_.solve(R);
+    prev = rn;
+  }
+  have_factor_ = false;
+  std::ostringstream msg;
+  msg << "generalized-alpha: Newton did not converge at t = " << state.time + dt << " s (dt = "
+      << dt << " s): residual " << rep.residual_norm << " N after " << opt_.max_iterations
+      << " iterations (tolerance " << tol << " N)";
+  throw ConvergenceError(msg.str());
+}
+
+}  // namespace dewing::time

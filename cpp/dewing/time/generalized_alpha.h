@@ -1,0 +1,79 @@
+#pragma once
+/// \file generalized_alpha.h
+/// Implicit second-order time integration of M a + r(u, t) = 0 by the generalized-alpha method
+/// (Chung & Hulbert 1993): second-order accurate, unconditionally stable for linear problems,
+/// with the high-frequency dissipation set by the spectral radius at infinity rho_inf in [0, 1]
+/// (rho_inf = 1: no numerical damping, the trapezoidal rule; rho_inf = 0: asymptotic
+/// annihilation). Each step is a Newton solve whose tangent is reused across iterations and
+/// steps while it keeps converging fast (modified Newton), and refactorised otherwise.
+///
+/// The physics lives behind SecondOrderSystem: the integrator only steps it (docs/structure.md).
+#include <memory>
+
+#include <Eigen/SparseLU>
+
+#include "dewing/common/types.h"
+
+namespace dewing::time {
+
+/// A semi-discrete system M a + r(u) = 0. The system decides which loads act: the integrator
+/// calls `set_load_weight(w)` so that loads are blended as (1 - w) * old + w * new.
+class SecondOrderSystem {
+public:
+  virtual ~SecondOrderSystem() = default;
+  virtual int size() const = 0;
+  virtual const SpMat& mass() const = 0;
+  /// r(u) and optionally dr/du; false if u is inadmissible.
+  virtual bool residual(const VecX& u, VecX& r, SpMat* tangent) = 0;
+  virtual void set_load_weight(double w) = 0;
+  /// Force scale for the convergence test (N).
+  virtual double force_scale() const = 0;
+};
+
+struct GeneralizedAlphaOptions {
+  double rho_inf = 0.8;       ///< spectral radius at infinite frequency, in [0, 1]
+  double rtol = 1e-8;         ///< converged when |R| <= rtol * force scale
+  int max_iterations = 25;    ///< Newton iterations per step
+  bool reuse_tangent = true;  ///< modified Newton: keep the factorised matrix while it works
+  double reuse_contraction = 0.25;  ///< refactorise when |R_k+1| / |R_k| exceeds this
+};
+
+/// Kinematic state of the integrator.
+struct DynamicState {
+  VecX u, v, a;
+  double time = 0.0;
+};
+
+struct StepReport {
+  int iterations = 0;       ///< Newton iterations in this step
+  int factorizations = 0;   ///< tangent factorisations in this step
+  double residual_norm = 0.0;
+};
+
+class GeneralizedAlpha {
+public:
+  explicit GeneralizedAlpha(GeneralizedAlphaOptions options = {});
+
+  double alpha_m() const { return am_; }
+  double alpha_f() const { return af_; }
+  double beta() const { return beta_; }
+  double gamma() const { return gamma_; }
+
+  /// Consistent initial acceleration: solves M a = -r(u) (load weight 1).
+  void initialize(SecondOrderSystem& system, DynamicState& state) const;
+
+  /// Advances `state` by dt. On failure throws ConvergenceError and leaves `state` unchanged.
+  StepReport step(SecondOrderSystem& system, DynamicState& state, double dt);
+
+  /// Drops the cached factorisation (call after the system changes structurally).
+  void invalidate() { have_factor_ = false; }
+
+private:
+  GeneralizedAlphaOptions opt_;
+  double am_, af_, beta_, gamma_;
+  Eigen::SparseLU<SpMat> lu_;
+  bool analysed_ = false, have_factor_ = false;
+  double factor_dt_ = 0.0;
+};
+
+}  // namespace dewing::time

@@ -1,0 +1,30 @@
+"""dewing: electro-aeromechanics, model reduction and feedback control of dielectric-elastomer
+membrane wings (after Buoso & Palacios, *On-demand aerodynamics in integrally actuated membranes
+with feedback control*).
+
+SI units throughout. The structural model of the paper's section II.A::
+
+    import dewing
+    membrane = dewing.Membrane()                    # the paper's reference membrane
+    model = dewing.StructuralModel(membrane)
+    state = model.solve_static(pressure_jump=0.5, voltage=250.0)
+    modes = model.modes(3, voltage=250.0)
+"""
+
+from .errors import ConvergenceError, DewingError, InstabilityError
+from .materials import GentMaterial
+from .fe import Membrane, Modes, StaticState, StructuralModel, TimeStepper
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConvergenceError",
+    "DewingError",
+    "GentMaterial",
+    "InstabilityError",
+    "Membrane",
+    "Modes",
+    "StaticState",
+    "StructuralModel",
+    "TimeStepper",
+]

@@ -1,0 +1,31 @@
+"""Exceptions raised by dewing.
+
+Bad input raises the built-in :class:`ValueError` with a message that names the argument. Solver
+failures raise the classes below, which carry what a user needs to act on them.
+"""
+
+__all__ = ["DewingError", "ConvergenceError", "InstabilityError"]
+
+
+class DewingError(RuntimeError):
+    """Base class of dewing's run-time errors."""
+
+
+class ConvergenceError(DewingError):
+    """A nonlinear solve (Newton, a time step) did not converge."""
+
+
+class InstabilityError(ConvergenceError):
+    """The structure lost stability: its tangent stiffness became indefinite.
+
+    For a dielectric-elastomer membrane this happens when the Maxwell stress cancels the
+    prestress (the membrane goes slack). ``voltage`` is the voltage (V) at which it was detected.
+    """
+
+    def __init__(self, message, voltage=float("nan")):
+        super().__init__(message, voltage)
+        self.message = message
+        self.voltage = float(voltage)
+
+    def __str__(self):
+        return self.message

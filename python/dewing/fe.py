@@ -1,0 +1,491 @@
+"""The structural model of the paper (section II.A): a dielectric-elastomer membrane discretised
+with 8-node hybrid (Q1/P0) hexahedra, with Gent hyperelasticity and the Maxwell stress.
+
+Conventions (see ``docs/structure.md``):
+
+* x runs along the chord from the leading-edge support (x = 0) to the trailing-edge support
+  (x = c); y is up, out of the membrane plane. Forces are per metre of span.
+* ``pressure_jump`` is p_lower - p_upper (Pa): a positive value pushes the membrane up. It is
+  applied as +pressure_jump/2 on the lower face and -pressure_jump/2 on the upper face, both as
+  follower pressures on the deformed faces.
+* Shear tractions (Pa) act along the deformed chordwise tangent, positive towards the trailing
+  edge.
+* ``thickness`` is the stress-free thickness; the prestretch is applied to the stress-free strip
+  of chord ``chord/prestretch`` (equibiaxially by default).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import _core
+from ._validate import finite, positive, station_array
+from .errors import ConvergenceError, InstabilityError
+from .materials import GentMaterial
+
+__all__ = ["Membrane", "StructuralModel", "StaticState", "Modes", "TimeStepper", "PRESTRETCH_MODES"]
+
+PRESTRETCH_MODES = ("equibiaxial", "chordwise")
+_ELECTRODE_PRESETS = ("full", "first_half", "second_half")
+
+
+@dataclass(frozen=True)
+class Membrane:
+    """A dielectric-elastomer membrane wing section on pinned supports.
+
+    Parameters
+    ----------
+    chord : float
+        Distance c between the pinned supports (m). Default 0.03.
+    thickness : float
+        Stress-free thickness h0 (m). Default 0.05e-3.
+    prestretch : float
+        lambda_p, prestretched over stress-free length (-), at least 1. Default 1.02.
+    n_chord : int
+        Elements along the chord (one through the thickness, one along the span). Default 800.
+    material : GentMaterial
+        Default: the paper's VHB 4905 fit.
+    prestretch_mode : {"equibiaxial", "chordwise"}
+        "equibiaxial" (default) stretches the strip by lambda_p along the chord and the span;
+        "chordwise" leaves the span at its stress-free length (plane strain at stretch 1).
+    electrode : None, str, array_like or callable
+        Electrode coverage per element, theta in [0, 1]. None or "full": the whole chord;
+        "first_half" / "second_half": elements whose centre lies in the front / rear half;
+        an array of ``n_chord`` values; or a callable of the element-centre stations x (m).
+    """
+
+    chord: float = 0.03
+    thickness: float = 0.05e-3
+    prestretch: float = 1.02
+    n_chord: int = 800
+    material: GentMaterial = field(default_factory=GentMaterial)
+    prestretch_mode: str = "equibiaxial"
+    electrode: object = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "chord", positive(self.chord, "chord"))
+        object.__setattr__(self, "thickness", positive(self.thickness, "thickness"))
+        lp = finite(self.prestretch, "prestretch")
+        if lp < 1.0:
+            raise ValueError(f"prestretch must be >= 1 (a slack strip cannot be modelled), got {lp}")
+        object.__setattr__(self, "prestretch", lp)
+        if isinstance(self.n_chord, bool) or int(self.n_chord) != self.n_chord or self.n_chord < 1:
+            raise ValueError(f"n_chord must be an integer >= 1, got {self.n_chord!r}")
+        object.__setattr__(self, "n_chord", int(self.n_chord))
+        if not isinstance(self.material, GentMaterial):
+            raise ValueError(f"material must be a dewing.GentMaterial, got {type(self.material).__name__}")
+        if self.prestretch_mode not in PRESTRETCH_MODES:
+            raise ValueError(f"prestretch_mode must be one of {PRESTRETCH_MODES}, got {self.prestretch_mode!r}")
+        coverage = self._coverage(self.electrode)
+        coverage.setflags(write=False)
+        object.__setattr__(self, "_electrode_coverage", coverage)
+
+    def _coverage(self, electrode):
+        n = self.n_chord
+        xc = (np.arange(n) + 0.5) * self.chord / n
+        if electrode is None or (isinstance(electrode, str) and electrode == "full"):
+            return np.ones(n)
+        if isinstance(electrode, str):
+            if electrode == "first_half":
+                return (xc < 0.5 * self.chord).astype(float)
+            if electrode == "second_half":
+                return (xc > 0.5 * self.chord).astype(float)
+            raise ValueError(f"electrode must be None, one of {_ELECTRODE_PRESETS}, an array or a callable; got {electrode!r}")
+        arr = np.asarray(electrode(xc) if callable(electrode) else electrode, dtype=float)
+        if arr.shape != (n,):
+            raise ValueError(f"electrode must have shape ({n},) (one value per element), got {arr.shape}")
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0) or np.any(arr > 1):
+            raise ValueError("electrode coverage must lie in [0, 1]")
+        return arr
+
+    @property
+    def electrode_coverage(self):
+        """Electrode coverage theta of each element, shape (n_chord,)."""
+        return self._electrode_coverage
+
+    @property
+    def spanwise_stretch(self):
+        """Held spanwise stretch: lambda_p (equibiaxial) or 1 (chordwise)."""
+        return self.prestretch if self.prestretch_mode == "equibiaxial" else 1.0
+
+    @property
+    def stress_free_chord(self):
+        """Chord of the stress-free strip, c / lambda_p (m)."""
+        return self.chord / self.prestretch
+
+    def _to_core(self):
+        p = _core.MembraneParams()
+        p.chord, p.thickness, p.prestretch, p.n_chord = self.chord, self.thickness, self.prestretch, self.n_chord
+        p.material = self.material._to_core()
+        p.prestretch_mode = getattr(_core.PrestretchMode, self.prestretch_mode)
+        cov = self._electrode_coverage
+        p.electrode = [] if np.all(cov == 1.0) else list(cov)
+        return p
+
+
+class StaticState:
+    """An equilibrium (or, from a time stepper, instantaneous) state of the membrane.
+
+    Attributes are computed on first access. Arrays over the stations have shape (n_chord + 1,).
+
+    Attributes
+    ----------
+    x : ndarray
+        Chordwise stations i*c/n_chord of the prestretched flat membrane (m).
+    deflection : ndarray
+        Vertical (out-of-plane) displacement of the mid-surface from the flat prestressed state
+        (m), positive up.
+    tension : ndarray
+        Chordwise stress resultant t.sigma.t h including the Maxwell stress (N/m).
+    position : ndarray, shape (n_chord + 1, 2)
+        Current mid-surface coordinates (m).
+    voltage : float
+        Electrode voltage (V).
+    u : ndarray
+        Full displacement vector of the section nodes (m), see ``docs/structure.md``.
+    """
+
+    def __init__(self, model, u, actuation, report=None):
+        self.model = model
+        self.u = np.asarray(u)
+        self._actuation = actuation
+        self.voltage = float(actuation.voltage)
+        self.report = report
+        self._out = None
+
+    def _output(self):
+        if self._out is None:
+            self._out = self.model._core.output(self.u, self.voltage)
+        return self._out
+
+    x = property(lambda self: self._output()["x"])
+
+    @property
+    def deflection(self):
+        """Vertical displacement of the mid-surface from the flat prestressed state (m)."""
+        return self.position[:, 1] - self.model.prestressed.position[:, 1]
+
+    tension = property(lambda self: self._output()["tension"])
+    position = property(lambda self: self._output()["position"])
+    tension_element = property(lambda self: self._output()["tension_element"])
+    thickness_element = property(lambda self: self._output()["thickness_element"])
+
+    @property
+    def max_deflection(self):
+        """Largest |deflection| (m)."""
+        return float(np.max(np.abs(self.deflection)))
+
+    def __repr__(self):
+        return (f"StaticState(voltage={self.voltage:g} V, max_deflection/c="
+                f"{self.max_deflection / self.model.membrane.chord:.4g}, "
+                f"mean tension={np.mean(self.tension):.4g} N/m)")
+
+
+@dataclass
+class Modes:
+    """Natural modes about a state, K_T phi = omega^2 M phi.
+
+    Attributes
+    ----------
+    frequencies : ndarray, shape (n,)
+        Natural frequencies (Hz), ascending.
+    shapes : ndarray, shape (n, n_chord + 1)
+        Out-of-plane mid-surface displacement of each mode at the stations, scaled to a maximum
+        of 1 in absolute value.
+    vectors : ndarray, shape (n_free, n)
+        Mass-normalised eigenvectors on the free degrees of freedom.
+    x : ndarray
+        Stations (m).
+    state : StaticState
+        The state the modes are taken about.
+    """
+
+    frequencies: np.ndarray
+    shapes: np.ndarray
+    vectors: np.ndarray
+    x: np.ndarray
+    state: StaticState
+
+    def strouhal(self, velocity, chord=None):
+        """Reduced frequencies St = f c / V (-) for free-stream speed ``velocity`` (m/s)."""
+        c = self.state.model.membrane.chord if chord is None else chord
+        return self.frequencies * c / positive(velocity, "velocity")
+
+
+class StructuralModel:
+    """Finite-element model of a :class:`Membrane` (C++ core, 8-node hybrid hexahedra).
+
+    Parameters
+    ----------
+    membrane : Membrane
+    rtol : float
+        Static Newton tolerance, relative to the force scale mu*h0 (N per m of span).
+    """
+
+    def __init__(self, membrane: Membrane = None, rtol: float = 1e-8):
+        if membrane is None:
+            membrane = Membrane()
+        if not isinstance(membrane, Membrane):
+            raise ValueError(f"membrane must be a dewing.Membrane, got {type(membrane).__name__}")
+        self.membrane = membrane
+        self._core = _core.StructuralModel(membrane._to_core())
+        n = membrane.n_chord
+        self.x = np.arange(n + 1) * membrane.chord / n
+        self._rtol = positive(rtol, "rtol")
+        self._prestressed = None
+        self._mass = None
+
+    # -- loads ------------------------------------------------------------------------------
+    def actuation(self, pressure_jump=0.0, voltage=0.0, *, upper_pressure=0.0, lower_pressure=0.0,
+                  upper_shear=0.0, lower_shear=0.0):
+        """Build the loads and voltage for the C++ core (see the module docstring for signs)."""
+        v = finite(voltage, "voltage")
+        if v < 0:
+            raise ValueError(f"voltage must be >= 0 (only V^2 acts), got {voltage!r}")
+        x = self.x
+        jump = station_array(pressure_jump, "pressure_jump", x)
+        act = _core.Actuation()
+        act.voltage = v
+        up = station_array(upper_pressure, "upper_pressure", x)
+        lo = station_array(lower_pressure, "lower_pressure", x)
+        if jump.shape != up.shape or jump.shape != lo.shape:
+            # Mixed station/element arrays: bring the element ones to the stations.
+            up, lo, jump = (a if a.shape[0] == len(x) else _element_to_station(a) for a in (up, lo, jump))
+        up = up - 0.5 * jump
+        lo = lo + 0.5 * jump
+        for name, arr in (("upper_pressure", up), ("lower_pressure", lo),
+                          ("upper_shear", station_array(upper_shear, "upper_shear", x)),
+                          ("lower_shear", station_array(lower_shear, "lower_shear", x))):
+            if np.any(arr != 0.0):
+                setattr(act, name, arr)
+        return act
+
+    # -- static -----------------------------------------------------------------------------
+    def _solver(self, check_stability=True):
+        opt = _core.NewtonOptions()
+        opt.rtol = self._rtol
+        opt.check_stability = bool(check_stability)
+        return _core.StaticSolver(self._core, opt)
+
+    @property
+    def prestressed(self) -> StaticState:
+        """The flat prestressed state: no load, no voltage."""
+        if self._prestressed is None:
+            act = _core.Actuation()
+            try:
+                u, rep = self._solver().solve(self._core.prestretched_guess(), act, act)
+            except ConvergenceError:
+                # Continuation from the stress-free strip (prestretch fraction 0 -> 1).
+                free = _core.Actuation()
+                free.prestretch_fraction = 0.0
+                u, rep = self._solver().solve(np.zeros(self._core.n_dofs), free, act)
+            self._prestressed = StaticState(self, u, act, rep)
+        return self._prestressed
+
+    def solve_static(self, pressure_jump=0.0, voltage=0.0, *, upper_pressure=0.0,
+                     lower_pressure=0.0, upper_shear=0.0, lower_shear=0.0,
+                     initial: Optional[StaticState] = None, check_stability=True) -> StaticState:
+        """Static equilibrium under a pressure difference, surface tractions and a voltage.
+
+        Parameters
+        ----------
+        pressure_jump : float, array_like or callable
+            p_lower - p_upper (Pa); positive pushes the membrane up. A scalar, one value per
+            station (shape (n_chord+1,), linear in between), one per element (shape
+            (n_chord,)) or a callable of the stations x (m).
+        voltage : float
+            Electrode voltage V >= 0 (V).
+        upper_pressure, lower_pressure, upper_shear, lower_shear : float, array_like or callable
+            Further tractions on each face (Pa), in the same forms as ``pressure_jump``.
+        initial : StaticState, optional
+            Continue from this converged state (default: the prestressed state).
+        check_stability : bool
+            Test the tangent for indefiniteness after each load step (default True).
+
+        Returns
+        -------
+        StaticState
+
+        Raises
+        ------
+        InstabilityError
+            The membrane goes slack (or wrinkles) on the way; ``.voltage`` says where.
+        ConvergenceError
+            Newton fails even with small load steps.
+        """
+        target = self.actuation(pressure_jump, voltage, upper_pressure=upper_pressure,
+                                lower_pressure=lower_pressure, upper_shear=upper_shear,
+                                lower_shear=lower_shear)
+        start = self.prestressed if initial is None else initial
+        if start.model is not self:
+            raise ValueError("initial must be a state of this model")
+        u, rep = self._solver(check_stability).solve(start.u, start._actuation, target)
+        return StaticState(self, u, target, rep)
+
+    def slack_voltage(self, pressure_jump=0.0, v_max=2000.0, tolerance=0.5):
+        """Voltage (V) at which the membrane loses stability under ``pressure_jump``, found by
+        the static solver's inertia test; ``inf`` if it stays stable up to ``v_max``."""
+        opt = _core.NewtonOptions()
+        opt.rtol = self._rtol
+        opt.voltage_tolerance = positive(tolerance, "tolerance")
+        solver = _core.StaticSolver(self._core, opt)
+        start = self.prestressed
+        try:
+            solver.solve(start.u, start._actuation, self.actuation(pressure_jump, v_max))
+        except InstabilityError as err:
+            return err.voltage
+        return float("inf")
+
+    # -- matrices ---------------------------------------------------------------------------
+    def mass(self):
+        """Consistent mass matrix on the free dofs (kg), scipy CSC."""
+        if self._mass is None:
+            self._mass = sp.csc_matrix(self._core.mass())
+        return self._mass
+
+    def tangent(self, state: StaticState):
+        """Tangent stiffness dr/du at ``state`` on the free dofs (N/m), scipy CSC."""
+        _, K, _ = self._core.residual(state.u, state._actuation, True)
+        return sp.csc_matrix(K)
+
+    def residual(self, state: StaticState):
+        """Out-of-balance force on the free dofs at ``state`` (N)."""
+        r, _, _ = self._core.residual(state.u, state._actuation, False)
+        return r
+
+    # -- modes ------------------------------------------------------------------------------
+    def modes(self, n=3, voltage=0.0, state: Optional[StaticState] = None) -> Modes:
+        """The ``n`` lowest natural modes about a prestressed, possibly actuated and loaded state.
+
+        Solves K_T phi = omega^2 M phi by shift-invert Lanczos (scipy ARPACK) about 0. With
+        follower pressures K_T is not symmetric and the general eigensolver is used.
+
+        Parameters
+        ----------
+        n : int
+            Number of modes.
+        voltage : float
+            Voltage (V) of the unloaded state to take the modes about (ignored when ``state``
+            is given).
+        state : StaticState, optional
+            The state to linearise about.
+
+        Raises
+        ------
+        InstabilityError
+            If the state is slack (a non-positive eigenvalue).
+        """
+        if isinstance(n, bool) or int(n) != n or n < 1:
+            raise ValueError(f"n must be a positive integer, got {n!r}")
+        n = int(n)
+        if state is None:
+            state = self.solve_static(voltage=voltage)
+        K, M = self.tangent(state), self.mass()
+        asym = spla.norm(K - K.T) / spla.norm(K)
+        if asym < 1e-12:
+            lam, vec = spla.eigsh(0.5 * (K + K.T), k=n, M=M, sigma=0.0, which="LM")
+        else:
+            lam, vec = spla.eigs(K, k=n, M=M, sigma=0.0, which="LM")
+            lam, vec = lam.real, vec.real
+        order = np.argsort(lam)
+        lam, vec = lam[order], vec[:, order]
+        if lam[0] <= 0.0:
+            raise InstabilityError(
+                f"modes: the state at {state.voltage:g} V is unstable (eigenvalue {lam[0]:.3g})",
+                state.voltage)
+        # Mass-normalise and extract the mid-surface out-of-plane component.
+        for k in range(n):
+            vec[:, k] /= np.sqrt(vec[:, k] @ (M @ vec[:, k]))
+        full = np.zeros((self._core.n_dofs, n))
+        full[self._core.free_dofs, :] = vec
+        ny = len(self.x)
+        lower_y = full[1::4][:ny]
+        upper_y = full[3::4][:ny]
+        shapes = (0.5 * (lower_y + upper_y)).T
+        for k in range(n):
+            s = shapes[k]
+            peak = s[np.argmax(np.abs(s))]
+            if peak != 0:
+                shapes[k] = s / peak
+        return Modes(np.sqrt(lam) / (2 * np.pi), shapes, vec, self.x.copy(), state)
+
+    # -- dynamics ---------------------------------------------------------------------------
+    def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8, rtol=1e-8,
+                     reuse_tangent=True, max_iterations=25) -> "TimeStepper":
+        """An implicit (generalized-alpha) time stepper starting at rest in ``state``
+        (default: the prestressed state). See :class:`TimeStepper`."""
+        return TimeStepper(self, state, rho_inf=rho_inf, rtol=rtol, reuse_tangent=reuse_tangent,
+                           max_iterations=max_iterations)
+
+
+def _element_to_station(a):
+    s = np.empty(a.shape[0] + 1)
+    s[1:-1] = 0.5 * (a[1:] + a[:-1])
+    s[0], s[-1] = a[0], a[-1]
+    return s
+
+
+class TimeStepper:
+    """Implicit dynamics of the membrane by the generalized-alpha method (Chung & Hulbert).
+
+    Second-order accurate; ``rho_inf`` in [0, 1] sets the numerical damping of high
+    frequencies (1: none, 0: the most). Each step is converged by Newton to ``rtol`` times the
+    force scale mu*h0, reusing the factorised tangent across iterations and steps while it
+    converges fast.
+
+    A step can be redone: ``snap = stepper.save()``, ``stepper.step(...)``,
+    ``stepper.restore(snap)``, as strong FSI coupling does when it sub-iterates.
+    """
+
+    def __init__(self, model: StructuralModel, state: Optional[StaticState] = None, *,
+                 rho_inf=0.8, rtol=1e-8, reuse_tangent=True, max_iterations=25):
+        self.model = model
+        state = model.prestressed if state is None else state
+        opt = _core.GeneralizedAlphaOptions()
+        r = finite(rho_inf, "rho_inf")
+        if not 0.0 <= r <= 1.0:
+            raise ValueError(f"rho_inf must lie in [0, 1], got {rho_inf!r}")
+        opt.rho_inf = r
+        opt.rtol = positive(rtol, "rtol")
+        opt.reuse_tangent = bool(reuse_tangent)
+        opt.max_iterations = int(max_iterations)
+        self._core = _core.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
+        self.last_report = None
+
+    def step(self, dt, pressure_jump=0.0, voltage=0.0, **tractions):
+        """Advance by ``dt`` (s) to the given loads and voltage (their values at the end of the
+        step; they vary linearly within it). Returns the C++ step report (iterations,
+        factorizations, residual_norm). Raises ConvergenceError, leaving the state unchanged."""
+        dt = positive(dt, "dt")
+        act = self.model.actuation(pressure_jump, voltage, **tractions)
+        self.last_report = self._core.step(dt, act)
+        return self.last_report
+
+    def save(self):
+        """A snapshot of the state and actuation to :meth:`restore` later."""
+        return self._core.save()
+
+    def restore(self, snapshot):
+        """Go back to a snapshot from :meth:`save`."""
+        self._core.restore(snapshot)
+
+    @property
+    def time(self):
+        """Time since the start (s)."""
+        return self._core.time
+
+    @property
+    def state(self) -> StaticState:
+        """The current (instantaneous) state."""
+        act = self.model.actuation(voltage=self._core.voltage)
+        return StaticState(self.model, self._core.u, act)
+
+    @property
+    def velocity(self):
+        """Velocity of the free dofs (m/s)."""
+        return self._core.v
