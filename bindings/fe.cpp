@@ -106,6 +106,7 @@ void init_fe(py::module_& m) {
       .def_readwrite("max_load_steps", &NewtonOptions::max_load_steps)
       .def_readwrite("initial_increment", &NewtonOptions::initial_increment)
       .def_readwrite("check_stability", &NewtonOptions::check_stability)
+      .def_readwrite("slack_tension", &NewtonOptions::slack_tension)
       .def_readwrite("voltage_tolerance", &NewtonOptions::voltage_tolerance);
 
   py::class_<StaticReport>(m, "StaticReport")

@@ -266,10 +266,18 @@ class StructuralModel:
         return act
 
     # -- static -----------------------------------------------------------------------------
-    def _solver(self, check_stability=True):
+    #: A membrane counts as slack when its tension falls below this fraction of the prestress
+    #: tension somewhere (it would buckle into a wrinkle of arbitrary sign).
+    SLACK_TENSION_RATIO = 0.01
+
+    def _solver(self, check_stability=True, voltage_tolerance=0.5):
         opt = _core.NewtonOptions()
         opt.rtol = self._rtol
         opt.check_stability = bool(check_stability)
+        opt.voltage_tolerance = voltage_tolerance
+        if self._prestressed is not None:
+            opt.slack_tension = self.SLACK_TENSION_RATIO * float(
+                np.median(self._prestressed.tension_element))
         return _core.StaticSolver(self._core, opt)
 
     @property
@@ -314,7 +322,9 @@ class StructuralModel:
         Raises
         ------
         InstabilityError
-            The membrane goes slack (or wrinkles) on the way; ``.voltage`` says where.
+            The membrane goes slack on the way (its tension falls below
+            ``SLACK_TENSION_RATIO`` of the prestress tension somewhere, or its tangent becomes
+            indefinite); ``.voltage`` says where, to 0.5 V.
         ConvergenceError
             Newton fails even with small load steps.
         """
@@ -330,11 +340,8 @@ class StructuralModel:
     def slack_voltage(self, pressure_jump=0.0, v_max=2000.0, tolerance=0.5):
         """Voltage (V) at which the membrane loses stability under ``pressure_jump``, found by
         the static solver's inertia test; ``inf`` if it stays stable up to ``v_max``."""
-        opt = _core.NewtonOptions()
-        opt.rtol = self._rtol
-        opt.voltage_tolerance = positive(tolerance, "tolerance")
-        solver = _core.StaticSolver(self._core, opt)
         start = self.prestressed
+        solver = self._solver(voltage_tolerance=positive(tolerance, "tolerance"))
         try:
             solver.solve(start.u, start._actuation, self.actuation(pressure_jump, v_max))
         except InstabilityError as err:

@@ -99,7 +99,9 @@ bool StaticSolver::is_stable(const VecX& u, const Actuation& act) const {
   VecX r;
   SpMat K;
   if (!model_.residual(u, act, r, &K)) return false;
-  return negative_eigenvalue_count(K) == 0;
+  if (negative_eigenvalue_count(K) != 0) return false;
+  if (act.prestretch_fraction < 1.0) return true;
+  return model_.output(u, act.voltage).tension_element.minCoeff() > opt_.slack_tension;
 }
 
 VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actuation& target,
@@ -158,8 +160,8 @@ VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actu
       }
       const double v_crit = 0.5 * (blend_actuation(start, target, lo).voltage + blend_actuation(start, target, hi).voltage);
       std::ostringstream msg;
-      msg << "static solve: the membrane loses stability (the tangent becomes indefinite: it goes "
-             "slack or wrinkles) at about "
+      msg << "static solve: the membrane goes slack or unstable (its tension vanishes or its "
+             "tangent becomes indefinite) at about "
           << v_crit << " V, between " << blend_actuation(start, target, lo).voltage << " V and "
           << blend_actuation(start, target, hi).voltage << " V";
       throw InstabilityError(msg.str(), v_crit);

@@ -11,9 +11,10 @@
 /// regularisation), and are accepted when they lower the potential energy, the follower-load work
 /// being integrated by the trapezoidal rule along the step. lambda shrinks after a success and
 /// grows after a failure, and is zero near convergence, where the iteration is plain Newton.
-/// After each converged step the inertia of the (symmetrised) tangent is checked with an LDL^T
-/// factorisation; a negative pivot means the state is unstable (a slack membrane), and the
-/// critical voltage is located by bisection and reported in an InstabilityError.
+/// After each converged step the state is tested: the (symmetrised) tangent must be positive
+/// definite (no negative LDL^T pivot) and the chordwise tension above NewtonOptions::slack_tension
+/// everywhere. A failed test means the membrane went unstable or slack; the critical voltage is
+/// located by bisection and reported in an InstabilityError.
 #include <string>
 #include <vector>
 
@@ -29,7 +30,13 @@ struct NewtonOptions {
   int max_load_steps = 400;   ///< total load steps, including cut ones
   double initial_increment = 1.0;  ///< first path increment, as a fraction of the path
   double min_increment = 1e-6;     ///< below this the solve fails
-  bool check_stability = true;     ///< tangent inertia test after each converged step
+  bool check_stability = true;     ///< tangent inertia and slack tests after each step
+  /// The membrane counts as slack when the chordwise tension of some element falls below this
+  /// (N/m). A slack membrane buckles into a wrinkle of arbitrary sign, which is an equilibrium
+  /// of the solid model but not a meaningful state, so it is reported instead. Only tested at
+  /// the full prestretch. Default 0: tension must stay positive; the Python layer sets 1 % of the
+  /// prestress tension.
+  double slack_tension = 0.0;
   double voltage_tolerance = 0.5;  ///< bisection width for the critical voltage (V)
 };
 

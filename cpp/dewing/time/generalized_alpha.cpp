@@ -67,8 +67,9 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     if (!std::isfinite(rn)) break;
     if (rn <= tol) {
       rep.iterations = it;
-      state.a = a1;
+      // un, vn, an alias the state: update v before a.
       state.v = vn + dt * ((1.0 - gamma_) * an + gamma_ * a1);
+      state.a = a1;
       state.u = u;
       state.time += dt;
       return rep;

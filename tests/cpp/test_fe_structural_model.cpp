@@ -1,0 +1,241 @@
+// The assembled membrane model, its static solver and the generalized-alpha integrator.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/SparseLU>
+
+#include "dewing/common/error.h"
+#include "dewing/fe/static_solver.h"
+#include "dewing/fe/structural_model.h"
+#include "dewing/fe/time_stepper.h"
+#include "dewing/time/generalized_alpha.h"
+
+using namespace dewing;
+using namespace dewing::fe;
+
+namespace {
+MembraneParams small_membrane(int n) {
+  MembraneParams p;
+  p.n_chord = n;
+  return p;
+}
+
+// Plane-stress Gent strip under held stretches lp (chord) and ls (span): thickness stretch from
+// sigma_yy = 0 and the chordwise Cauchy stress, by bisection on the closed-form stresses.
+void analytic_strip(const GentMaterial& m, double lp, double ls, double* lh, double* sxx) {
+  auto stress = [&](double l2, int comp) {
+    const double J = lp * l2 * ls;
+    const double l[3] = {lp, l2, ls};
+    const double I1 = lp * lp + l2 * l2 + ls * ls;
+    const double g = 1.0 - (std::pow(J, -2.0 / 3.0) * I1 - 3.0) / m.jm;
+    return (m.mu / g) * std::pow(J, -5.0 / 3.0) * (l[comp] * l[comp] - I1 / 3.0) +
+           2.0 * m.bulk * (J - 1.0);
+  };
+  double lo = 0.5 / (lp * ls), hi = 1.5 / (lp * ls);
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (stress(mid, 1) > 0 ? hi : lo) = mid;
+  }
+  *lh = 0.5 * (lo + hi);
+  *sxx = stress(*lh, 0);
+}
+
+VecX prestressed(const StructuralModel& model) {
+  StaticSolver solver(model);
+  Actuation none;
+  return solver.solve(model.prestretched_guess(), none, none);
+}
+}  // namespace
+
+TEST(StructuralModel, AssembledTangentMatchesFiniteDifferences) {
+  StructuralModel model(small_membrane(6));
+  const VecX u0 = model.prestretched_guess();
+  for (int loaded = 0; loaded < 2; ++loaded) {
+    Actuation act;
+    if (loaded) {
+      act.voltage = 300.0;
+      act.loads.lower_pressure = VecX::LinSpaced(7, 0.2, 0.6);
+      act.loads.upper_pressure = VecX::Constant(6, -0.1);
+      act.loads.upper_shear = VecX::Constant(7, 0.05);
+      act.loads.lower_shear = VecX::LinSpaced(6, 0.0, 0.02);
+    }
+    VecX u = u0;
+    // A smooth out-of-plane perturbation so that the follower loads are not on a flat state.
+    for (int s = 0; s < model.n_dofs() / 2; ++s)
+      if (model.free_dofs().end() !=
+          std::find(model.free_dofs().begin(), model.free_dofs().end(), 2 * s + 1))
+        u(2 * s + 1) += 2e-4 * std::sin(M_PI * (s / 2) / 6.0);
+    VecX r;
+    SpMat K;
+    ASSERT_TRUE(model.residual(u, act, r, &K));
+    const MatX Kd = MatX(K);
+    MatX Kfd(model.n_free(), model.n_free());
+    const double h = 1e-10;
+    for (int f = 0; f < model.n_free(); ++f) {
+      VecX up = u, um = u, rp, rm;
+      up(model.free_dofs()[f]) += h;
+      um(model.free_dofs()[f]) -= h;
+      ASSERT_TRUE(model.residual(up, act, rp, nullptr));
+      ASSERT_TRUE(model.residual(um, act, rm, nullptr));
+      Kfd.col(f) = (rp - rm) / (2 * h);
+    }
+    EXPECT_LT((Kd - Kfd).norm() / Kfd.norm(), 1e-6) << (loaded ? "loaded, 300 V" : "no load");
+  }
+}
+
+TEST(StructuralModel, PrestressedStripHasAnalyticTension) {
+  for (auto mode : {PrestretchMode::Equibiaxial, PrestretchMode::Chordwise}) {
+    MembraneParams p = small_membrane(60);
+    p.prestretch_mode = mode;
+    StructuralModel model(p);
+    const VecX u = prestressed(model);
+    const StructuralOutput out = model.output(u, 0.0);
+    // Away from the pinned ends the strip is homogeneous, at a chordwise stretch that the end
+    // rotations shift from lambda_p by O(h/c): measure it, then compare with the closed form to
+    // the solver tolerance.
+    const double L0 = p.chord / p.prestretch / p.n_chord;
+    const double lx = (out.position(31, 0) - out.position(29, 0)) / (2 * L0);
+    EXPECT_NEAR(lx, p.prestretch, 2.0 * p.thickness / p.chord);
+    double lh, sxx;
+    analytic_strip(p.material, lx, p.spanwise_stretch(), &lh, &sxx);
+    const double T = sxx * lh * p.thickness;
+    EXPECT_NEAR(out.tension(30), T, 1e-6 * T);
+    EXPECT_NEAR(out.thickness_element(30), lh * p.thickness, 1e-6 * lh * p.thickness);
+  }
+}
+
+TEST(StructuralModel, BadParametersAreRejectedByName) {
+  MembraneParams p = small_membrane(4);
+  p.thickness = 0.0;
+  try {
+    StructuralModel m(p);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("thickness"), std::string::npos);
+  }
+  p = small_membrane(4);
+  p.electrode = {1.0, 0.0};
+  EXPECT_THROW(StructuralModel m(p), InvalidArgument);
+  StructuralModel model(small_membrane(4));
+  Actuation act;
+  act.loads.lower_pressure = VecX::Constant(3, 1.0);
+  StaticSolver solver(model);
+  EXPECT_THROW(solver.solve(model.prestretched_guess(), Actuation{}, act), InvalidArgument);
+  act.loads.lower_pressure = VecX::Constant(5, std::nan(""));
+  EXPECT_THROW(solver.solve(model.prestretched_guess(), Actuation{}, act), InvalidArgument);
+}
+
+// With the chord and span held, the in-plane tension falls as sigma0 - eps (V/h)^2 (Eq. 6) and
+// the flat membrane goes slack at V = h sqrt(sigma0 / eps).
+TEST(StructuralModel, SlackVoltageIsDetectedAndNamed) {
+  StructuralModel model(small_membrane(40));
+  const VecX u0 = prestressed(model);
+  const StructuralOutput out = model.output(u0, 0.0);
+  const double h = out.thickness_element(20), sigma0 = out.tension(20) / h;
+  const double v_slack = h * std::sqrt(sigma0 / model.params().material.permittivity());
+  Actuation none, target;
+  target.voltage = 1.2 * v_slack;
+  NewtonOptions opt;
+  opt.slack_tension = 0.01 * out.tension(20);  // slack below 1 % of the prestress tension
+  StaticSolver solver(model, opt);
+  try {
+    solver.solve(u0, none, target);
+    FAIL() << "no instability reported";
+  } catch (const InstabilityError& e) {
+    // 1 % of the tension is left at V = sqrt(0.99) v_slack = 0.995 v_slack; 1 % tolerance.
+    EXPECT_NEAR(e.voltage(), v_slack, 0.01 * v_slack);
+  }
+  // Below it the solve succeeds and the tension follows Eq. (6).
+  target.voltage = 0.7 * v_slack;
+  const VecX u = solver.solve(u0, none, target);
+  const StructuralOutput o = model.output(u, target.voltage);
+  const double E = target.voltage / o.thickness_element(20);
+  const double sigma_expected = sigma0 - model.params().material.permittivity() * E * E;
+  EXPECT_NEAR(o.tension(20) / o.thickness_element(20), sigma_expected, 2e-3 * sigma0);
+}
+
+namespace {
+// x'' + w^2 x = 0 as a SecondOrderSystem, to check the integrator on its own.
+class Oscillator : public time::SecondOrderSystem {
+public:
+  explicit Oscillator(double w) : w2_(w * w) {
+    M_.resize(1, 1);
+    M_.insert(0, 0) = 1.0;
+    M_.makeCompressed();
+  }
+  int size() const override { return 1; }
+  const SpMat& mass() const override { return M_; }
+  double force_scale() const override { return 1.0; }
+  void set_load_weight(double) override {}
+  bool residual(const VecX& u, VecX& r, SpMat* K) override {
+    r = w2_ * u;
+    if (K) {
+      K->resize(1, 1);
+      K->setZero();
+      K->insert(0, 0) = w2_;
+      K->makeCompressed();
+    }
+    return true;
+  }
+
+private:
+  double w2_;
+  SpMat M_;
+};
+
+double oscillator_error(double rho_inf, int steps) {
+  // t_end away from a full period, where the phase error would enter only quadratically.
+  const double w = 2 * M_PI, t_end = 0.3;
+  Oscillator sys(w);
+  time::GeneralizedAlphaOptions opt;
+  opt.rho_inf = rho_inf;
+  opt.rtol = 1e-10;  // the acceleration update divides by beta dt^2: round-off ~1e-12
+  time::GeneralizedAlpha ga(opt);
+  time::DynamicState s;
+  s.u = VecX::Constant(1, 1.0);
+  s.v = VecX::Zero(1);
+  ga.initialize(sys, s);
+  for (int i = 0; i < steps; ++i) ga.step(sys, s, t_end / steps);
+  return std::hypot(s.u(0) - std::cos(w * t_end), s.v(0) / w + std::sin(w * t_end));
+}
+}  // namespace
+
+TEST(GeneralizedAlpha, SecondOrderAccurateForAnyRhoInf) {
+  for (double rho : {1.0, 0.8, 0.5, 0.0}) {
+    const double e1 = oscillator_error(rho, 100), e2 = oscillator_error(rho, 200);
+    const double order = std::log2(e1 / e2);
+    EXPECT_GT(order, 1.9) << "rho_inf = " << rho;
+    EXPECT_LT(order, 2.1) << "rho_inf = " << rho;
+  }
+}
+
+TEST(GeneralizedAlpha, ParametersFollowChungHulbert) {
+  time::GeneralizedAlphaOptions opt;
+  opt.rho_inf = 0.5;
+  time::GeneralizedAlpha ga(opt);
+  EXPECT_NEAR(ga.alpha_m(), 0.0, 1e-15);           // (2 rho - 1) / (rho + 1)
+  EXPECT_NEAR(ga.alpha_f(), 1.0 / 3.0, 1e-15);     // rho / (rho + 1)
+  EXPECT_NEAR(ga.gamma(), 0.5 + 1.0 / 3.0, 1e-15); // 1/2 - am + af
+  EXPECT_NEAR(ga.beta(), 0.25 * std::pow(4.0 / 3.0, 2), 1e-15);
+  opt.rho_inf = 1.5;
+  EXPECT_THROW(time::GeneralizedAlpha bad(opt), InvalidArgument);
+}
+
+TEST(TimeStepper, RestoreRepeatsAStepExactly) {
+  StructuralModel model(small_membrane(20));
+  const VecX u0 = prestressed(model);
+  TimeStepper ts(model, u0, VecX(), Actuation{});
+  Actuation act;
+  act.loads.lower_pressure = VecX::Constant(21, 0.3);
+  ts.step(1e-4, act);
+  const TimeStepperSnapshot snap = ts.save();
+  ts.step(1e-4, act);
+  const VecX first = ts.state().u;
+  ts.restore(snap);
+  EXPECT_EQ(ts.state().time, snap.state.time);
+  ts.step(1e-4, act);
+  // The cached factorisation may differ between the two tries; both converge to rtol.
+  EXPECT_LT((ts.state().u - first).norm(), 1e-10 * first.norm());
+}
