@@ -145,7 +145,9 @@ void init_fe(py::module_& m) {
   py::class_<time::StepReport>(m, "StepReport")
       .def_readonly("iterations", &time::StepReport::iterations)
       .def_readonly("factorizations", &time::StepReport::factorizations)
-      .def_readonly("residual_norm", &time::StepReport::residual_norm);
+      .def_readonly("residual_norm", &time::StepReport::residual_norm)
+      .def_readonly("history", &time::StepReport::history)
+      .def_readonly("refactored", &time::StepReport::refactored);
 
   py::class_<TimeStepperSnapshot>(m, "TimeStepperSnapshot")
       .def_property_readonly("time", [](const TimeStepperSnapshot& s) { return s.state.time; });

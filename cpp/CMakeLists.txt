@@ -1,5 +1,6 @@
 # The C++ library: one static library, namespace dewing, one folder per concept.
 add_library(dewing STATIC
+  dewing/common/direct_solver.cpp
   dewing/materials/gent.cpp
   dewing/fe/hex8.cpp
   dewing/fe/structural_model.cpp
@@ -9,7 +10,7 @@ add_library(dewing STATIC
 )
 target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dewing
-  PUBLIC Eigen3::Eigen SUNDIALS::kinsol_shared SUNDIALS::nvecserial_shared
+  PUBLIC Eigen3::Eigen SUNDIALS::kinsol_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolband_shared SUNDIALS::sunmatrixband_shared
   PRIVATE dewing_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(dewing PUBLIC OpenMP::OpenMP_CXX)

@@ -423,11 +423,11 @@ class StructuralModel:
 
     # -- dynamics ---------------------------------------------------------------------------
     def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8, rtol=1e-8,
-                     reuse_tangent=True, max_iterations=25) -> "TimeStepper":
+                     reuse_tangent=True, max_iterations=25, reuse_contraction=0.5) -> "TimeStepper":
         """An implicit (generalized-alpha) time stepper starting at rest in ``state``
         (default: the prestressed state). See :class:`TimeStepper`."""
         return TimeStepper(self, state, rho_inf=rho_inf, rtol=rtol, reuse_tangent=reuse_tangent,
-                           max_iterations=max_iterations)
+                           max_iterations=max_iterations, reuse_contraction=reuse_contraction)
 
 
 def _element_to_station(a):
@@ -442,15 +442,16 @@ class TimeStepper:
 
     Second-order accurate; ``rho_inf`` in [0, 1] sets the numerical damping of high
     frequencies (1: none, 0: the most). Each step is converged by Newton to ``rtol`` times the
-    force scale mu*h0, reusing the factorised tangent across iterations and steps while it
-    converges fast.
+    force scale mu*h0 (N per m of span), reusing the factorised tangent across iterations and
+    steps while each iteration reduces the residual by at least ``reuse_contraction``.
 
     A step can be redone: ``snap = stepper.save()``, ``stepper.step(...)``,
     ``stepper.restore(snap)``, as strong FSI coupling does when it sub-iterates.
     """
 
     def __init__(self, model: StructuralModel, state: Optional[StaticState] = None, *,
-                 rho_inf=0.8, rtol=1e-8, reuse_tangent=True, max_iterations=25):
+                 rho_inf=0.8, rtol=1e-8, reuse_tangent=True, max_iterations=25,
+                 reuse_contraction=0.5):
         self.model = model
         state = model.prestressed if state is None else state
         opt = _core.GeneralizedAlphaOptions()
@@ -461,6 +462,10 @@ class TimeStepper:
         opt.rtol = positive(rtol, "rtol")
         opt.reuse_tangent = bool(reuse_tangent)
         opt.max_iterations = int(max_iterations)
+        rc = finite(reuse_contraction, "reuse_contraction")
+        if not 0.0 < rc < 1.0:
+            raise ValueError(f"reuse_contraction must lie in (0, 1), got {reuse_contraction!r}")
+        opt.reuse_contraction = rc
         self._core = _core.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
         self.last_report = None
 

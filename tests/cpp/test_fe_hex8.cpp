@@ -180,3 +180,85 @@ TEST(Quad4, LoadStiffnessIsForceGradient) {
   }
   EXPECT_LT((K - Kfd).norm() / Kfd.norm(), 1e-6);
 }
+
+// With front and back nodes moving together in x, y and z stretched uniformly (the membrane's
+// generalised plane strain), the tied forces and stiffness do not depend on zeta, so one Gauss
+// point along zeta gives exactly what two do.
+TEST(Hex8, OnePointAlongZetaIsExactForTiedNodes) {
+  const GentMaterial m = material();
+  Coords8 X = box(37.5e-6, 50e-6, 1.0 / 1.02);
+  X(0, 2) += 3e-6;
+  X(0, 6) += 3e-6;  // an extruded (zeta-independent) distortion
+  Coords8 u;
+  for (int a = 0; a < 4; ++a) {
+    const double ux = 1e-6 * (a + 1) + 0.02 * X(0, a), uy = -2e-6 * a - 0.03 * X(1, a);
+    for (int k = 0; k < 2; ++k) {
+      u(0, a + 4 * k) = ux;
+      u(1, a + 4 * k) = uy;
+      u(2, a + 4 * k) = 0.02 * X(2, a + 4 * k);
+    }
+  }
+  const Vec3 E0(0.0, 250.0 / 50e-6, 0.0);
+  Hex8Result r2, r1;
+  ASSERT_TRUE(hex8_mixed(m, Hex8Reference::build(X, 2), u, E0, true, r2));
+  ASSERT_TRUE(hex8_mixed(m, Hex8Reference::build(X, 1), u, E0, true, r1));
+  for (int a = 0; a < 4; ++a)
+    for (int i = 0; i < 2; ++i) {
+      const double t2 = r2.force(3 * a + i) + r2.force(3 * (a + 4) + i);
+      const double t1 = r1.force(3 * a + i) + r1.force(3 * (a + 4) + i);
+      EXPECT_NEAR(t1, t2, 1e-10 * r2.force.norm());
+      for (int b = 0; b < 4; ++b)
+        for (int j = 0; j < 2; ++j) {
+          double k1 = 0, k2 = 0;
+          for (int p = 0; p < 2; ++p)
+            for (int q = 0; q < 2; ++q) {
+              k1 += r1.stiffness(3 * (a + 4 * p) + i, 3 * (b + 4 * q) + j);
+              k2 += r2.stiffness(3 * (a + 4 * p) + i, 3 * (b + 4 * q) + j);
+            }
+          EXPECT_NEAR(k1, k2, 1e-10 * r2.stiffness.norm());
+        }
+    }
+  EXPECT_NEAR(r1.energy, r2.energy, 1e-12 * std::abs(r2.energy));
+}
+
+// The plane kernel returns exactly the tied sums of the general element.
+TEST(Hex8, PlaneKernelEqualsTiedGeneralElement) {
+  const GentMaterial m = material();
+  Coords8 X = box(37.5e-6, 50e-6, 1.0 / 1.02);
+  X(0, 2) += 3e-6;
+  X(0, 6) += 3e-6;
+  X(1, 3) -= 2e-6;
+  X(1, 7) -= 2e-6;
+  Coords8 u;
+  for (int a = 0; a < 4; ++a) {
+    const double ux = 1e-6 * (a + 1) + 0.02 * X(0, a) + 0.05 * X(1, a);
+    const double uy = -2e-6 * a - 0.03 * X(1, a) + 0.1 * X(0, a);
+    for (int k = 0; k < 2; ++k) {
+      u(0, a + 4 * k) = ux;
+      u(1, a + 4 * k) = uy;
+      u(2, a + 4 * k) = 0.02 * X(2, a + 4 * k);
+    }
+  }
+  for (int nz : {1, 2})
+    for (double V : {0.0, 400.0}) {
+      const Vec3 E0(0.0, V / 50e-6, 0.0);
+      const Hex8Reference ref = Hex8Reference::build(X, nz);
+      Hex8Result full;
+      Hex8PlaneResult plane;
+      ASSERT_TRUE(hex8_mixed(m, ref, u, E0, true, full));
+      ASSERT_TRUE(hex8_mixed_plane(m, ref, u, E0, true, plane));
+      for (int a = 0; a < 4; ++a)
+        for (int i = 0; i < 2; ++i) {
+          EXPECT_NEAR(plane.force(2 * a + i), full.force(3 * a + i) + full.force(3 * (a + 4) + i),
+                      1e-12 * full.force.norm());
+          for (int b = 0; b < 4; ++b)
+            for (int j = 0; j < 2; ++j) {
+              double k = 0;
+              for (int p = 0; p < 2; ++p)
+                for (int q = 0; q < 2; ++q) k += full.stiffness(3 * (a + 4 * p) + i, 3 * (b + 4 * q) + j);
+              EXPECT_NEAR(plane.stiffness(2 * a + i, 2 * b + j), k, 1e-12 * full.stiffness.norm());
+            }
+        }
+      EXPECT_NEAR(plane.energy, full.energy, 1e-12 * std::abs(full.energy));
+    }
+}

@@ -18,14 +18,18 @@ inline Mat3 skew(const Vec3& v) {
 }
 }  // namespace
 
-Hex8Reference Hex8Reference::build(const Coords8& X) {
+Hex8Reference Hex8Reference::build(const Coords8& X, int points_zeta) {
+  if (points_zeta != 1 && points_zeta != 2)
+    throw InvalidArgument("points_zeta must be 1 or 2, got " + std::to_string(points_zeta));
   Hex8Reference ref;
+  ref.n_gauss = 4 * points_zeta;
+  const double wz = points_zeta == 1 ? 2.0 : 1.0;
   int g = 0;
-  for (int gz = 0; gz < 2; ++gz)
+  for (int gz = 0; gz < points_zeta; ++gz)
     for (int gy = 0; gy < 2; ++gy)
       for (int gx = 0; gx < 2; ++gx, ++g) {
-        const double q[3] = {(gx ? 1 : -1) * kGauss, (gy ? 1 : -1) * kGauss,
-                             (gz ? 1 : -1) * kGauss};
+        const double qz = points_zeta == 1 ? 0.0 : (gz ? 1 : -1) * kGauss;
+        const double q[3] = {(gx ? 1 : -1) * kGauss, (gy ? 1 : -1) * kGauss, qz};
         Eigen::Matrix<double, 8, 3> dNdxi;
         for (int a = 0; a < 8; ++a) {
           const double s0 = 1 + kXi[a][0] * q[0], s1 = 1 + kXi[a][1] * q[1],
@@ -41,8 +45,8 @@ Hex8Reference Hex8Reference::build(const Coords8& X) {
           throw InvalidArgument("mesh: inverted or degenerate hexahedron (det dX/dxi = " +
                                 std::to_string(det) + ")");
         ref.dNdX[g] = dNdxi * J0.inverse();
-        ref.weight[g] = det;  // Gauss weights are 1 for the 2-point rule
-        ref.volume += det;
+        ref.weight[g] = wz * det;  // in-plane Gauss weights are 1 for the 2-point rule
+        ref.volume += wz * det;
       }
   return ref;
 }
@@ -60,7 +64,7 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
   std::array<Mat3, 8> F_gp;
   std::array<double, 8> J_gp{};
   std::array<Eigen::Matrix<double, 8, 3>, 8> g_gp;  // spatial gradients dN_a/dx
-  for (int g = 0; g < 8; ++g) {
+  for (int g = 0; g < ref.n_gauss; ++g) {
     const Mat3 F = Mat3::Identity() + u * ref.dNdX[g];
     const double J = F.determinant();
     if (!(J > 0.0) || !material.admissible(F)) return false;
@@ -77,7 +81,7 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
   out.energy = ref.volume * material.volumetric_energy(theta);
   out.force += p * dv;
 
-  for (int g = 0; g < 8; ++g) {
+  for (int g = 0; g < ref.n_gauss; ++g) {
     const Mat3& F = F_gp[g];
     const double w = ref.weight[g];
     Mat3 P = material.deviatoric_stress(F);
@@ -119,9 +123,77 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
   return true;
 }
 
+bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
+                      const Vec3& E0, bool with_tangent, Hex8PlaneResult& out) {
+  const bool electric = E0.squaredNorm() > 0.0;
+  out.force.setZero();
+  if (with_tangent) out.stiffness.setZero();
+  Eigen::Matrix<double, 8, 1> dv = Eigen::Matrix<double, 8, 1>::Zero();
+  double v = 0.0;
+  std::array<Mat3, 8> F_gp;
+  std::array<double, 8> J_gp{};
+  std::array<Eigen::Matrix<double, 4, 3>, 8> G_gp;   // tied reference gradients g_c
+  std::array<Eigen::Matrix<double, 4, 3>, 8> gs_gp;  // tied spatial gradients F^{-T} g_c
+  for (int g = 0; g < ref.n_gauss; ++g) {
+    const Mat3 F = Mat3::Identity() + u * ref.dNdX[g];
+    const double J = F.determinant();
+    if (!(J > 0.0) || !material.admissible(F)) return false;
+    F_gp[g] = F;
+    J_gp[g] = J;
+    G_gp[g] = ref.dNdX[g].topRows<4>() + ref.dNdX[g].bottomRows<4>();
+    gs_gp[g] = G_gp[g] * F.inverse();
+    v += ref.weight[g] * J;
+    for (int c = 0; c < 4; ++c) {
+      dv(2 * c) += ref.weight[g] * J * gs_gp[g](c, 0);
+      dv(2 * c + 1) += ref.weight[g] * J * gs_gp[g](c, 1);
+    }
+  }
+  const double theta = v / ref.volume;
+  const double p = material.volumetric_pressure(theta);
+  out.volume_ratio = theta;
+  out.pressure = p;
+  out.energy = ref.volume * material.volumetric_energy(theta);
+  out.force += p * dv;
+  for (int g = 0; g < ref.n_gauss; ++g) {
+    const Mat3& F = F_gp[g];
+    const double w = ref.weight[g];
+    Mat3 P = material.deviatoric_stress(F);
+    out.energy += w * material.deviatoric_energy(F);
+    if (electric) {
+      P += material.electric_stress(F, E0);
+      out.energy += w * material.electric_energy(F, E0);
+    }
+    const auto& G = G_gp[g];
+    for (int c = 0; c < 4; ++c) {
+      const Vec3 t = w * P * G.row(c).transpose();
+      out.force(2 * c) += t(0);
+      out.force(2 * c + 1) += t(1);
+    }
+    if (!with_tangent) continue;
+    // g_c has no z component for an extruded element, so the in-plane block of A suffices.
+    Mat9 A = material.deviatoric_tangent(F, 2);
+    if (electric) A += material.electric_tangent(F, E0, 2);
+    const auto& gs = gs_gp[g];
+    const double cgeo = p * w * J_gp[g];
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b)
+        for (int i = 0; i < 2; ++i)
+          for (int j = 0; j < 2; ++j) {
+            double k = 0.0;
+            for (int K = 0; K < 2; ++K)
+              for (int L = 0; L < 2; ++L) k += A(3 * i + K, 3 * j + L) * G(a, K) * G(b, L);
+            k = w * k + cgeo * (gs(a, i) * gs(b, j) - gs(b, i) * gs(a, j));
+            out.stiffness(2 * a + i, 2 * b + j) += k;
+          }
+  }
+  if (with_tangent)
+    out.stiffness += (material.volumetric_stiffness(theta) / ref.volume) * dv * dv.transpose();
+  return true;
+}
+
 Mat24 hex8_mass(const Hex8Reference& ref, double density) {
   Mat24 M = Mat24::Zero();
-  for (int g = 0; g < 8; ++g)
+  for (int g = 0; g < ref.n_gauss; ++g)
     for (int a = 0; a < 8; ++a)
       for (int b = 0; b < 8; ++b) {
         const double m = density * ref.weight[g] * ref.N[g](a) * ref.N[g](b);

@@ -26,15 +26,19 @@ using Vec12 = Eigen::Matrix<double, 12, 1>;
 using Mat12 = Eigen::Matrix<double, 12, 12>;
 using Coords4 = Eigen::Matrix<double, 3, 4>;
 
-/// Reference-configuration data of one element (2x2x2 Gauss quadrature), built once.
+/// Reference-configuration data of one element, built once. Full 2x2x2 Gauss quadrature by
+/// default; `points_zeta = 1` uses one point (weight 2) along zeta, which is exact when the
+/// integrand does not vary along zeta, as in the membrane model, whose front and back nodes move
+/// together (generalised plane strain), and halves the cost.
 struct Hex8Reference {
+  int n_gauss = 8;                                  ///< Gauss points in use (8 or 4)
   std::array<Eigen::Matrix<double, 8, 3>, 8> dNdX;  ///< per Gauss point: dN_a/dX (1/m)
   std::array<Eigen::Matrix<double, 8, 1>, 8> N;     ///< per Gauss point: N_a
   std::array<double, 8> weight{};                   ///< per Gauss point: w det(dX/dxi) (m^3)
   double volume = 0.0;                              ///< reference volume V_e (m^3)
 
   /// Builds the data; throws InvalidArgument if the element is inverted or degenerate.
-  static Hex8Reference build(const Coords8& X);
+  static Hex8Reference build(const Coords8& X, int points_zeta = 2);
 };
 
 /// What one evaluation of the element returns.
@@ -54,6 +58,21 @@ struct Hex8Result {
 /// (much larger) coordinates is not amplified by the stiff volumetric term.
 bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
                 const Vec3& E0, bool with_tangent, Hex8Result& out);
+
+/// The same element with its front (nodes 0-3) and back (nodes 4-7) nodes tied in x and y, and
+/// z displacements prescribed linear in z (generalised plane strain, as in the membrane
+/// model): returns the tied force (8 = 4 corners x (x, y), N) and tied tangent (8x8, N/m),
+/// which equal the sums of the general element's entries over the tied pairs (tested), at a
+/// fraction of the cost. `u` must satisfy the tie; the reference must be an extrusion along z.
+struct Hex8PlaneResult {
+  Eigen::Matrix<double, 8, 1> force;
+  Eigen::Matrix<double, 8, 8> stiffness;
+  double energy = 0.0;
+  double volume_ratio = 1.0;
+  double pressure = 0.0;
+};
+bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
+                      const Vec3& E0, bool with_tangent, Hex8PlaneResult& out);
 
 /// Consistent mass matrix (kg) of the element for reference density rho0.
 Mat24 hex8_mass(const Hex8Reference& ref, double density);

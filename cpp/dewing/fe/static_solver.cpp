@@ -6,6 +6,7 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseLU>
 
+#include "dewing/common/direct_solver.h"
 #include "dewing/common/error.h"
 
 namespace dewing::fe {
@@ -40,22 +41,19 @@ bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
   // lambda is relative to the ratio of the diagonals of K and M.
   const double km = K.diagonal().sum() / M.diagonal().sum();
   double theta = 0.0;  // try plain Newton first
-  Eigen::SparseLU<SpMat> lu;
-  bool analysed = false;
+  DirectSolver solver;
   int it = 0;
   for (; it < opt_.max_iterations; ++it) {
     if (rn <= tol) break;
-    SpMat A = theta > 0.0 ? SpMat(K + (theta * km) * M) : K;
-    if (!analysed) {
-      lu.analyzePattern(A);
-      analysed = true;
-    }
-    lu.factorize(A);
-    bool ok = lu.info() == Eigen::Success;
+    const SpMat A = theta > 0.0 ? SpMat(K + (theta * km) * M) : K;
+    bool ok = true;
     VecX du;
-    if (ok) {
-      du = lu.solve(-r);
+    try {
+      solver.factorize(A);
+      du = solver.solve(-r);
       ok = du.allFinite();
+    } catch (const Error&) {
+      ok = false;  // singular: grow the regularisation
     }
     VecX u_t = u;
     if (ok) {

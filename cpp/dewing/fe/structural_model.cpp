@@ -129,7 +129,7 @@ void StructuralModel::build_mesh() {
         X(1, 4 * k + c) = X_(2 * sec[c] + 1);
         X(2, 4 * k + c) = k * span0_;
       }
-    ref_.push_back(Hex8Reference::build(X));
+    ref_.push_back(Hex8Reference::build(X, 1));  // exact: the integrand is z-independent
     ref_X_.push_back(X);
     std::array<int, 8> dofs;
     for (int c = 0; c < 4; ++c) {
@@ -273,32 +273,20 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
   double total_energy = 0.0;
   bool ok = true;
   Coords8 ue;
-  Hex8Result res;
+  Hex8PlaneResult res;
   Eigen::Matrix<double, 8, 1> fe;
   Eigen::Matrix<double, 8, 8> ke;
   for (int e = 0; e < n && ok; ++e) {
     element_displacements(e, u, act.prestretch_fraction, ue);
-    if (!hex8_mixed(params_.material, ref_[e], ue, nominal_field(e, act.voltage), K != nullptr,
-                    res)) {
+    // Front and back nodes of each section are tied and z is prescribed: the plane kernel.
+    if (!hex8_mixed_plane(params_.material, ref_[e], ue, nominal_field(e, act.voltage),
+                          K != nullptr, res)) {
       ok = false;
       break;
     }
     total_energy += res.energy;
-    // Tie the front (k = 0) and back (k = 1) nodes of each section; drop z (prescribed).
-    for (int a = 0; a < 8; ++a) {
-      const int c = a / 2, d = a % 2;
-      fe(a) = res.force(3 * c + d) + res.force(3 * (c + 4) + d);
-    }
-    if (K) {
-      for (int a = 0; a < 8; ++a)
-        for (int b = 0; b < 8; ++b) {
-          const int ca = a / 2, da = a % 2, cb = b / 2, db = b % 2;
-          ke(a, b) = res.stiffness(3 * ca + da, 3 * cb + db) +
-                     res.stiffness(3 * ca + da, 3 * (cb + 4) + db) +
-                     res.stiffness(3 * (ca + 4) + da, 3 * cb + db) +
-                     res.stiffness(3 * (ca + 4) + da, 3 * (cb + 4) + db);
-        }
-    }
+    fe = res.force;
+    if (K) ke = res.stiffness;
 
     // Follower loads on the two faces.
     const auto& L = act.loads;
@@ -366,16 +354,16 @@ StructuralOutput StructuralModel::output(const VecX& u, double voltage) const {
   out.thickness_element.resize(n);
   out.pressure_element.resize(n);
   Coords8 ue;
-  Hex8Result res;
+  Hex8PlaneResult res;
   const Vec3 N(0.0, 1.0, 0.0);
   for (int e = 0; e < n; ++e) {
     element_displacements(e, u, 1.0, ue);
     const Vec3 E0 = nominal_field(e, voltage);
-    if (!hex8_mixed(params_.material, ref_[e], ue, E0, false, res))
+    if (!hex8_mixed_plane(params_.material, ref_[e], ue, E0, false, res))
       throw Error("output: element " + std::to_string(e) + " is inadmissible");
     Mat3 F = Mat3::Zero();
-    for (int g = 0; g < 8; ++g) F += Mat3::Identity() + ue * ref_[e].dNdX[g];
-    F /= 8.0;
+    for (int g = 0; g < ref_[e].n_gauss; ++g) F += Mat3::Identity() + ue * ref_[e].dNdX[g];
+    F /= ref_[e].n_gauss;
     const double J = F.determinant();
     const Mat3 P = params_.material.deviatoric_stress(F) + params_.material.electric_stress(F, E0);
     const Mat3 sigma = P * F.transpose() / J + res.pressure * Mat3::Identity();

@@ -52,7 +52,7 @@ Mat3 GentMaterial::deviatoric_stress(const Mat3& F) const {
   return psi1 * D1;
 }
 
-Mat9 GentMaterial::deviatoric_tangent(const Mat3& F) const {
+Mat9 GentMaterial::deviatoric_tangent(const Mat3& F, int dim) const {
   const double J = F.determinant();
   const double Jm23 = std::pow(J, -2.0 / 3.0);
   const double I1 = F.squaredNorm();
@@ -63,10 +63,11 @@ Mat9 GentMaterial::deviatoric_tangent(const Mat3& F) const {
   const Mat3 FinvT = F.inverse().transpose();
   const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);
   Mat9 A;
-  for (int i = 0; i < 3; ++i)
-    for (int K = 0; K < 3; ++K)
-      for (int j = 0; j < 3; ++j)
-        for (int L = 0; L < 3; ++L) {
+  if (dim < 3) A.setZero();
+  for (int i = 0; i < dim; ++i)
+    for (int K = 0; K < dim; ++K)
+      for (int j = 0; j < dim; ++j)
+        for (int L = 0; L < dim; ++L) {
           // Second derivative of I1bar (see docs/theory.md, "Gent tangent").
           double H = -(4.0 / 3.0) * Jm23 * (F(i, K) * FinvT(j, L) + FinvT(i, K) * F(j, L)) +
                      (4.0 / 9.0) * Jm23 * I1 * FinvT(i, K) * FinvT(j, L) +
@@ -92,7 +93,7 @@ Mat3 GentMaterial::electric_stress(const Mat3& F, const Vec3& E0) const {
   return permittivity() * J * (e * f.transpose() - 0.5 * e.squaredNorm() * FinvT);
 }
 
-Mat9 GentMaterial::electric_tangent(const Mat3& F, const Vec3& E0) const {
+Mat9 GentMaterial::electric_tangent(const Mat3& F, const Vec3& E0, int dim) const {
   const double J = F.determinant();
   const Mat3 Finv = F.inverse();
   const Mat3 FinvT = Finv.transpose();
@@ -102,10 +103,11 @@ Mat9 GentMaterial::electric_tangent(const Mat3& F, const Vec3& E0) const {
   const double ee = e.squaredNorm();
   const double c = permittivity() * J;
   Mat9 A;
-  for (int i = 0; i < 3; ++i)
-    for (int K = 0; K < 3; ++K)
-      for (int j = 0; j < 3; ++j)
-        for (int L = 0; L < 3; ++L) {
+  if (dim < 3) A.setZero();
+  for (int i = 0; i < dim; ++i)
+    for (int K = 0; K < dim; ++K)
+      for (int j = 0; j < dim; ++j)
+        for (int L = 0; L < dim; ++L) {
           A(idx(i, K), idx(j, L)) =
               c * (FinvT(j, L) * e(i) * f(K) + FinvT(i, K) * e(j) * f(L) -
                    FinvT(i, L) * e(j) * f(K) - FinvT(j, K) * e(i) * f(L) - e(i) * e(j) * Cinv(K, L) -

@@ -44,8 +44,9 @@ struct GentMaterial {
   double deviatoric_energy(const Mat3& F) const;
   /// First Piola-Kirchhoff stress dW_dev/dF (Pa).
   Mat3 deviatoric_stress(const Mat3& F) const;
-  /// Tangent d^2 W_dev / dF dF (Pa), 9x9.
-  Mat9 deviatoric_tangent(const Mat3& F) const;
+  /// Tangent d^2 W_dev / dF dF (Pa), 9x9. With dim = 2 only the entries with all four indices
+  /// in {0, 1} are computed (the rest are zero): all a plane kernel needs.
+  Mat9 deviatoric_tangent(const Mat3& F, int dim = 3) const;
 
   /// Volumetric energy U(J) = K (J-1)^2 and its first two derivatives.
   double volumetric_energy(double J) const { return bulk * (J - 1.0) * (J - 1.0); }
@@ -56,8 +57,8 @@ struct GentMaterial {
   double electric_energy(const Mat3& F, const Vec3& E0) const;
   /// dOmega/dF: the first Piola-Kirchhoff form of the Maxwell stress, Eq. (2) (Pa).
   Mat3 electric_stress(const Mat3& F, const Vec3& E0) const;
-  /// d^2 Omega / dF dF (Pa), 9x9.
-  Mat9 electric_tangent(const Mat3& F, const Vec3& E0) const;
+  /// d^2 Omega / dF dF (Pa), 9x9; `dim` as for deviatoric_tangent.
+  Mat9 electric_tangent(const Mat3& F, const Vec3& E0, int dim = 3) const;
 
   /// Cauchy stress of a homogeneous deformation F with nominal field E0 (Pa):
   /// sigma = J^{-1} P_dev F^T + U'(J) I + Maxwell(e). Used to check the element against

@@ -22,8 +22,9 @@ void GeneralizedAlpha::initialize(SecondOrderSystem& system, DynamicState& state
   VecX r;
   if (!system.residual(state.u, r, nullptr))
     throw ConvergenceError("generalized-alpha: initial state is inadmissible");
-  Eigen::SparseLU<SpMat> lu(system.mass());
-  state.a = lu.solve(-r);
+  DirectSolver mass_solver;
+  mass_solver.factorize(system.mass());
+  state.a = mass_solver.solve(-r);
   if (state.v.size() != state.u.size()) state.v = VecX::Zero(state.u.size());
 }
 
@@ -47,7 +48,10 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
   VecX r, R;
   SpMat K;
   double prev = 0.0;
-  bool need_factor = !have_factor_ || !opt_.reuse_tangent || std::abs(dt - factor_dt_) > 1e-12 * dt;
+  // A tangent that had to be rebuilt during the last step is likely stale again: rebuild it at
+  // the predictor, which saves the iterations a stale matrix would waste.
+  bool need_factor = !have_factor_ || !opt_.reuse_tangent || refactored_last_step_ ||
+                     std::abs(dt - factor_dt_) > 1e-12 * dt;
   for (int it = 0; it <= opt_.max_iterations; ++it) {
     const VecX a1 = accel(u);
     const VecX uf = cf * u + af_ * un;
@@ -64,9 +68,11 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     R = M * am + r;
     const double rn = R.norm();
     rep.residual_norm = rn;
+    rep.history.push_back(rn);
     if (!std::isfinite(rn)) break;
     if (rn <= tol) {
       rep.iterations = it;
+      refactored_last_step_ = rep.factorizations > 0;
       // un, vn, an alias the state: update v before a.
       state.v = vn + dt * ((1.0 - gamma_) * an + gamma_ * a1);
       state.a = a1;
@@ -86,21 +92,21 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
       if (!want_tangent) {  // the residual was evaluated without the tangent
         system.residual(uf, r, &K);
       }
-      SpMat J = cm * M + cf * K;
-      if (!analysed_) {
-        lu_.analyzePattern(J);
-        analysed_ = true;
-      }
-      lu_.factorize(J);
-      if (lu_.info() != Eigen::Success)
+      const SpMat J = cm * M + cf * K;
+      try {
+        solver_.factorize(J);
+      } catch (const Error&) {
+        have_factor_ = false;
         throw ConvergenceError("generalized-alpha: singular effective matrix at t = " +
                                std::to_string(state.time + dt));
+      }
       have_factor_ = true;
       factor_dt_ = dt;
       rep.factorizations += 1;
+      rep.refactored.push_back(it);
       need_factor = false;
     }
-    u -= lu_.solve(R);
+    u -= solver_.solve(R);
     prev = rn;
   }
   have_factor_ = false;

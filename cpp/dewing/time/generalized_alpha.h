@@ -9,9 +9,9 @@
 ///
 /// The physics lives behind SecondOrderSystem: the integrator only steps it (docs/structure.md).
 #include <memory>
+#include <vector>
 
-#include <Eigen/SparseLU>
-
+#include "dewing/common/direct_solver.h"
 #include "dewing/common/types.h"
 
 namespace dewing::time {
@@ -35,7 +35,7 @@ struct GeneralizedAlphaOptions {
   double rtol = 1e-8;         ///< converged when |R| <= rtol * force scale
   int max_iterations = 25;    ///< Newton iterations per step
   bool reuse_tangent = true;  ///< modified Newton: keep the factorised matrix while it works
-  double reuse_contraction = 0.25;  ///< refactorise when |R_k+1| / |R_k| exceeds this
+  double reuse_contraction = 0.5;   ///< refactorise when |R_k+1| / |R_k| exceeds this
 };
 
 /// Kinematic state of the integrator.
@@ -48,6 +48,8 @@ struct StepReport {
   int iterations = 0;       ///< Newton iterations in this step
   int factorizations = 0;   ///< tangent factorisations in this step
   double residual_norm = 0.0;
+  std::vector<double> history;  ///< |R| at every residual evaluation (N)
+  std::vector<int> refactored;  ///< iterations at which the tangent was refactorised
 };
 
 class GeneralizedAlpha {
@@ -71,8 +73,9 @@ public:
 private:
   GeneralizedAlphaOptions opt_;
   double am_, af_, beta_, gamma_;
-  Eigen::SparseLU<SpMat> lu_;
-  bool analysed_ = false, have_factor_ = false;
+  DirectSolver solver_;
+  bool have_factor_ = false;
+  bool refactored_last_step_ = false;  // then refactorise at the predictor of the next one
   double factor_dt_ = 0.0;
 };
 
