@@ -28,6 +28,10 @@ void init_fe(py::module_& m) {
       .value("equibiaxial", PrestretchMode::Equibiaxial)
       .value("chordwise", PrestretchMode::Chordwise);
 
+  py::enum_<Supports>(m, "Supports")
+      .value("lower_edge", Supports::LowerEdge)
+      .value("end_faces", Supports::EndFaces);
+
   py::class_<MembraneParams>(m, "MembraneParams")
       .def(py::init<>())
       .def_readwrite("chord", &MembraneParams::chord)
@@ -36,6 +40,7 @@ void init_fe(py::module_& m) {
       .def_readwrite("n_chord", &MembraneParams::n_chord)
       .def_readwrite("material", &MembraneParams::material)
       .def_readwrite("prestretch_mode", &MembraneParams::prestretch_mode)
+      .def_readwrite("supports", &MembraneParams::supports)
       .def_readwrite("electrode", &MembraneParams::electrode)
       .def("spanwise_stretch", &MembraneParams::spanwise_stretch);
 

@@ -28,9 +28,10 @@ from ._validate import finite, positive, station_array
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
 
-__all__ = ["Membrane", "StructuralModel", "StaticState", "Modes", "TimeStepper", "PRESTRETCH_MODES"]
+__all__ = ["Membrane", "StructuralModel", "StaticState", "Modes", "TimeStepper", "PRESTRETCH_MODES", "SUPPORTS"]
 
 PRESTRETCH_MODES = ("equibiaxial", "chordwise")
+SUPPORTS = ("lower_edge", "end_faces")
 _ELECTRODE_PRESETS = ("full", "first_half", "second_half")
 
 
@@ -57,6 +58,11 @@ class Membrane:
         Electrode coverage per element, theta in [0, 1]. None or "full": the whole chord;
         "first_half" / "second_half": elements whose centre lies in the front / rear half;
         an array of ``n_chord`` values; or a callable of the element-centre stations x (m).
+    supports : {"lower_edge", "end_faces"}
+        "lower_edge" (default, the paper): only the lower corners of the leading and trailing
+        edges are pinned; the tension then runs through the pins and the interior prestress
+        is about 1.7 % below the homogeneous value at the default mesh. "end_faces": both
+        corners of each end face are pinned, and the prestressed strip is homogeneous.
     """
 
     chord: float = 0.03
@@ -66,6 +72,7 @@ class Membrane:
     material: GentMaterial = field(default_factory=GentMaterial)
     prestretch_mode: str = "equibiaxial"
     electrode: object = None
+    supports: str = "lower_edge"
 
     def __post_init__(self):
         object.__setattr__(self, "chord", positive(self.chord, "chord"))
@@ -81,6 +88,8 @@ class Membrane:
             raise ValueError(f"material must be a dewing.GentMaterial, got {type(self.material).__name__}")
         if self.prestretch_mode not in PRESTRETCH_MODES:
             raise ValueError(f"prestretch_mode must be one of {PRESTRETCH_MODES}, got {self.prestretch_mode!r}")
+        if self.supports not in SUPPORTS:
+            raise ValueError(f"supports must be one of {SUPPORTS}, got {self.supports!r}")
         coverage = self._coverage(self.electrode)
         coverage.setflags(write=False)
         object.__setattr__(self, "_electrode_coverage", coverage)
@@ -123,6 +132,7 @@ class Membrane:
         p.chord, p.thickness, p.prestretch, p.n_chord = self.chord, self.thickness, self.prestretch, self.n_chord
         p.material = self.material._to_core()
         p.prestretch_mode = getattr(_core.PrestretchMode, self.prestretch_mode)
+        p.supports = getattr(_core.Supports, self.supports)
         cov = self._electrode_coverage
         p.electrode = [] if np.all(cov == 1.0) else list(cov)
         return p

@@ -111,6 +111,15 @@ void StructuralModel::build_mesh() {
   fixed[2 * le] = fixed[2 * le + 1] = true;
   fixed[2 * te] = fixed[2 * te + 1] = true;
   prescribed_(2 * te) = params_.chord - L0;
+  if (params_.supports == Supports::EndFaces) {
+    // Upper end nodes: x as the lower ones; y at the homogeneous prestretched thickness (held).
+    const VecX hom = homogeneous_prestretch();
+    for (int s : {le + 1, te + 1}) {
+      fixed[2 * s] = fixed[2 * s + 1] = true;
+      prescribed_(2 * s) = prescribed_(2 * (s - 1));
+      prescribed_(2 * s + 1) = hom(2 * s + 1);
+    }
+  }
   free_.clear();
   for (int d = 0; d < n_dofs(); ++d)
     if (!fixed[d]) {
@@ -207,7 +216,7 @@ VecX StructuralModel::restrict_free(const VecX& full) const {
   return r;
 }
 
-VecX StructuralModel::prestretched_guess() const {
+VecX StructuralModel::homogeneous_prestretch() const {
   const double lp = params_.prestretch, ls = params_.spanwise_stretch();
   // Thickness stretch of the homogeneous strip with a traction-free top: sigma_yy = 0.
   auto syy = [&](double lh) {
@@ -223,16 +232,30 @@ VecX StructuralModel::prestretched_guess() const {
     (syy(mid) > 0.0 ? hi : lo) = mid;
   }
   const double lh = 0.5 * (lo + hi);
+  VecX u(n_dofs());
+  for (int s = 0; s < n_dofs() / 2; ++s) {
+    u(2 * s) = (lp - 1.0) * X_(2 * s);
+    u(2 * s + 1) = (lh - 1.0) * X_(2 * s + 1);
+  }
+  return u;
+}
+
+VecX StructuralModel::prestretched_guess() const {
+  VecX u = homogeneous_prestretch();
+  if (params_.supports == Supports::EndFaces) {
+    for (int d = 0; d < n_dofs(); ++d)
+      if (full_to_free_[d] < 0) u(d) = prescribed_(d);
+    return u;
+  }
+  const double lh = 1.0 + u(3) / params_.thickness;  // section 1 is the upper LE node
   // The pins hold the lower corners, so the tension line runs through them: away from the two
   // end columns the strip sits half a (prestretched) thickness lower than a homogeneous stretch
   // would put it. Starting Newton there avoids a long continuation through that shift.
   const double shift = 0.5 * lh * params_.thickness;
   const int n = params_.n_chord;
-  VecX u(n_dofs());
   for (int s = 0; s < n_dofs() / 2; ++s) {
     const int column = s / 2;
-    u(2 * s) = (lp - 1.0) * X_(2 * s);
-    u(2 * s + 1) = (lh - 1.0) * X_(2 * s + 1) - ((column > 0 && column < n) ? shift : 0.0);
+    if (column > 0 && column < n) u(2 * s + 1) -= shift;
   }
   for (int d = 0; d < n_dofs(); ++d)
     if (full_to_free_[d] < 0) u(d) = prescribed_(d);

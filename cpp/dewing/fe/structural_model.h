@@ -28,6 +28,15 @@ namespace dewing::fe {
 
 enum class PrestretchMode { Equibiaxial, Chordwise };
 
+/// How the membrane is held at the leading and trailing edges.
+///  - LowerEdge (the paper): only the lower corner nodes are pinned. The tension then runs
+///    through the pins, so the strip settles half a thickness lower away from the ends and the
+///    end elements rotate; the interior stretch falls short of lambda_p by O(h^2/(c l)), which
+///    lowers the tension by about 1.7 % at the default mesh (docs/structure.md).
+///  - EndFaces: both nodes of each end face are pinned (the faces bonded to rigid supports);
+///    the prestressed strip is then exactly homogeneous.
+enum class Supports { LowerEdge, EndFaces };
+
 /// Everything that defines the membrane. SI units.
 struct MembraneParams {
   double chord = 0.03;          ///< pinned span between the supports, c (m)
@@ -36,6 +45,7 @@ struct MembraneParams {
   int n_chord = 800;            ///< elements along the chord
   GentMaterial material;
   PrestretchMode prestretch_mode = PrestretchMode::Equibiaxial;
+  Supports supports = Supports::LowerEdge;
   /// Electrode coverage theta per element, in [0, 1]; empty means the whole chord. The
   /// electrical energy of element e is weighted by theta_e.
   std::vector<double> electrode;
@@ -97,6 +107,8 @@ public:
   /// sigma_yy = 0), lowered by half a thickness away from the pinned end columns so that the
   /// tension passes through the pins. Satisfies the supports.
   VecX prestretched_guess() const;
+  /// Full displacement of the homogeneous prestretched strip (m), supports not applied.
+  VecX homogeneous_prestretch() const;
   /// Full vector with the prescribed support values (full prestretch) and `u_free` in the
   /// free entries.
   VecX expand(const VecX& u_free) const;

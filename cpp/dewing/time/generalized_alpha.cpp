@@ -45,7 +45,9 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
   system.set_load_weight(1.0 - af_);
 
   StepReport rep;
-  VecX r, R;
+  VecX r, R, last_update;
+  bool predictor_reset = false;
+  int backtracks = 0;
   SpMat K;
   double prev = 0.0;
   // A tangent that had to be rebuilt during the last step is likely stale again: rebuild it at
@@ -58,13 +60,28 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     const VecX am = (1.0 - am_) * a1 + am_ * an;
     const bool want_tangent = need_factor;
     if (!system.residual(uf, r, want_tangent ? &K : nullptr)) {
-      if (have_factor_ && !need_factor && it > 0) {
+      // An iterate that inverts or over-stretches an element: step back along the last update
+      // (halving it), or, for the predictor, restart from the last displacement.
+      if (it == 0 && !predictor_reset) {
+        u = un;
+        predictor_reset = true;
         need_factor = true;
+        --it;
         continue;
       }
-      throw ConvergenceError("generalized-alpha: inadmissible state at t = " +
-                             std::to_string(state.time + dt));
+      if (it > 0 && backtracks < 10) {
+        last_update *= 0.5;
+        u += last_update;
+        ++backtracks;
+        need_factor = true;
+        --it;
+        continue;
+      }
+      throw ConvergenceError("generalized-alpha: inadmissible state (an inverted or "
+                             "over-stretched element) at t = " +
+                             std::to_string(state.time + dt) + " s; try a smaller dt");
     }
+    backtracks = 0;
     R = M * am + r;
     const double rn = R.norm();
     rep.residual_norm = rn;
@@ -106,7 +123,8 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
       rep.refactored.push_back(it);
       need_factor = false;
     }
-    u -= solver_.solve(R);
+    last_update = solver_.solve(R);
+    u -= last_update;
     prev = rn;
   }
   have_factor_ = false;

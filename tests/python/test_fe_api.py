@@ -1,0 +1,111 @@
+"""User API of the structural model: names, shapes, defaults and argument validation."""
+
+import numpy as np
+import pytest
+
+import dewing
+
+
+def test_defaults_are_the_papers_reference_membrane():
+    m = dewing.Membrane()
+    assert (m.chord, m.thickness, m.prestretch, m.n_chord) == (0.03, 0.05e-3, 1.02, 800)
+    assert m.prestretch_mode == "equibiaxial" and m.spanwise_stretch == 1.02
+    mat = m.material
+    assert (mat.mu, mat.jm, mat.bulk, mat.eps_r, mat.density) == (20e3, 100.0, 3.8e8, 2.7, 960.0)
+    assert mat.permittivity == pytest.approx(2.7 * 8.8541878128e-12, rel=1e-12)
+    assert np.all(m.electrode_coverage == 1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(thickness=0.0), "thickness"),
+        (dict(thickness=-1e-5), "thickness"),
+        (dict(chord=0.0), "chord"),
+        (dict(chord=float("nan")), "chord"),
+        (dict(prestretch=0.99), "prestretch"),
+        (dict(n_chord=0), "n_chord"),
+        (dict(n_chord=2.5), "n_chord"),
+        (dict(prestretch_mode="radial"), "prestretch_mode"),
+        (dict(electrode=np.ones(5)), "electrode"),
+        (dict(electrode="middle"), "electrode"),
+        (dict(material="VHB"), "material"),
+    ],
+)
+def test_bad_membrane_arguments_raise_value_error_naming_them(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        dewing.Membrane(**kwargs)
+
+
+@pytest.mark.parametrize("name", ["mu", "jm", "bulk", "eps_r", "density"])
+def test_bad_material_constants_are_named(name):
+    with pytest.raises(ValueError, match=name):
+        dewing.GentMaterial(**{name: -1.0})
+
+
+@pytest.fixture(scope="module")
+def small():
+    return dewing.StructuralModel(dewing.Membrane(n_chord=40))
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(pressure_jump=np.ones(7)), "pressure_jump"),
+        (dict(pressure_jump=np.ones((41, 2))), "pressure_jump"),
+        (dict(pressure_jump=np.full(41, np.nan)), "pressure_jump"),
+        (dict(pressure_jump=float("nan")), "pressure_jump"),
+        (dict(upper_shear=np.r_[np.ones(40), np.inf]), "upper_shear"),
+        (dict(voltage=float("nan")), "voltage"),
+        (dict(voltage=-10.0), "voltage"),
+    ],
+)
+def test_bad_loads_raise_value_error_naming_them(small, kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        small.solve_static(**kwargs)
+
+
+def test_state_arrays_have_documented_shapes(small):
+    s = small.solve_static(pressure_jump=0.1)
+    n = small.membrane.n_chord
+    assert s.x.shape == s.deflection.shape == s.tension.shape == (n + 1,)
+    assert s.position.shape == (n + 1, 2)
+    assert s.x[0] == 0.0 and s.x[-1] == pytest.approx(small.membrane.chord)
+    assert np.all(np.isfinite(s.deflection))
+    assert s.deflection[n // 2] > 0  # positive pressure_jump pushes up
+
+
+def test_loads_accept_scalar_station_element_and_callable_forms(small):
+    n, p = small.membrane.n_chord, 0.1
+    ref = small.solve_static(pressure_jump=p).deflection
+    for form in (np.full(n + 1, p), np.full(n, p), lambda x: p + 0 * x):
+        np.testing.assert_allclose(small.solve_static(pressure_jump=form).deflection, ref,
+                                   rtol=1e-8, atol=1e-12)
+
+
+def test_modes_api(small):
+    modes = small.modes(3)
+    assert modes.frequencies.shape == (3,) and np.all(np.diff(modes.frequencies) > 0)
+    assert modes.shapes.shape == (3, small.membrane.n_chord + 1)
+    assert np.max(np.abs(modes.shapes), axis=1) == pytest.approx(np.ones(3))
+    st = modes.strouhal(1.445)
+    np.testing.assert_allclose(st, modes.frequencies * 0.03 / 1.445)
+    with pytest.raises(ValueError, match="n"):
+        small.modes(0)
+
+
+def test_time_stepper_rejects_bad_arguments(small):
+    with pytest.raises(ValueError, match="rho_inf"):
+        small.time_stepper(rho_inf=1.5)
+    ts = small.time_stepper()
+    with pytest.raises(ValueError, match="dt"):
+        ts.step(0.0)
+    with pytest.raises(ValueError, match="pressure_jump"):
+        ts.step(1e-4, pressure_jump=np.ones(3))
+    assert ts.time == 0.0  # a rejected step leaves the state untouched
+
+
+def test_initial_state_must_belong_to_the_model(small):
+    other = dewing.StructuralModel(dewing.Membrane(n_chord=40))
+    with pytest.raises(ValueError, match="initial"):
+        small.solve_static(pressure_jump=0.1, initial=other.prestressed)
