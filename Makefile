@@ -21,16 +21,18 @@ cpp: setup
 cpp-test: cpp
 	cd $(BUILD_CPP) && ctest --output-on-failure -j $(JOBS)
 
-# The C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+# The C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer (optimised, with debug info,
+# so that the solver tests stay quick; -fno-omit-frame-pointer keeps the reports readable).
 asan-test: setup
-	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON >/dev/null
+	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON >/dev/null
 	cmake --build $(BUILD_ASAN) -j $(JOBS)
 	cd $(BUILD_ASAN) && ctest --output-on-failure -j $(JOBS)
 
 py-test: install
-	$(PYTHON) -m pytest -q tests/python
+	$(PYTHON) -m pytest -q -ra tests/python
 
-test: cpp-test py-test
+# Every test: C++ (Release, warnings as errors), C++ under the sanitizers, then Python.
+test: cpp-test asan-test py-test
 
 demo: install
 	$(PYTHON) -m dewing.demo --output $(OUT)

@@ -1,0 +1,102 @@
+"""``make demo``: the paper's reference membrane (section IV) in the structural model.
+
+Prints its static shape under a uniform pressure difference (C_l q at the paper's flow) and its
+first three natural frequencies in vacuum at 0, 150, 250 and 500 V, or the voltage at which it
+goes slack; writes ``summary.json`` and ``membrane.png`` to the output folder.
+
+Run ``python -m dewing.demo --help`` for the options.
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import dewing
+from dewing.io import atomic_savefig, atomic_write_json
+
+VOLTAGES = (0.0, 150.0, 250.0, 500.0)
+VELOCITY = 1.445          # free stream (m/s), section IV
+AIR_DENSITY = 1.225       # kg/m^3
+LIFT_COEFFICIENT = 0.47   # the reference case's C_l
+
+
+def run(output, n_chord=800, voltages=VOLTAGES, log=print):
+    output = Path(output)
+    membrane = dewing.Membrane(n_chord=n_chord)
+    model = dewing.StructuralModel(membrane)
+    c = membrane.chord
+    q = 0.5 * AIR_DENSITY * VELOCITY**2
+    dp = LIFT_COEFFICIENT * q
+    log(f"dewing {dewing.__version__}: reference membrane c = {c * 1e3:g} mm, h0 = "
+        f"{membrane.thickness * 1e3:g} mm, prestretch {membrane.prestretch} ({membrane.prestretch_mode}), "
+        f"{n_chord} elements")
+    t0 = time.perf_counter()
+    pre = model.prestressed
+    log(f"  prestressed: tension {np.median(pre.tension):.4f} N/m, thickness "
+        f"{np.median(pre.thickness_element) * 1e6:.2f} um  ({time.perf_counter() - t0:.2f} s)")
+    slack_vacuum = model.slack_voltage()
+    log(f"  in vacuum the membrane goes slack at {slack_vacuum:.1f} V")
+
+    log(f"\nStatic shape under a uniform pressure difference {dp:.3f} Pa (= C_l q, C_l = "
+        f"{LIFT_COEFFICIENT}, q = {q:.3f} Pa):")
+    log(f"  {'V (V)':>6} {'max y/c':>9} {'at x/c':>7} {'tension (N/m)':>14}")
+    states, summary_static = [], []
+    for V in voltages:
+        s = model.solve_static(pressure_jump=dp, voltage=V)
+        i = int(np.argmax(s.deflection))
+        states.append(s)
+        summary_static.append(dict(voltage=V, max_deflection_over_chord=s.deflection[i] / c,
+                                   x_over_chord=s.x[i] / c, mean_tension=float(np.mean(s.tension))))
+        log(f"  {V:6.0f} {s.deflection[i] / c:9.4f} {s.x[i] / c:7.3f} {np.mean(s.tension):14.4f}")
+
+    log("\nNatural frequencies in vacuum (Hz; St = f c / V∞ at V∞ = 1.445 m/s):")
+    freqs, summary_modes = [], []
+    for V in voltages:
+        try:
+            f = model.modes(3, voltage=V).frequencies
+            st = f * c / VELOCITY
+            log(f"  {V:6.0f} V: " + ", ".join(f"{fi:7.2f} Hz (St {si:.3f})" for fi, si in zip(f, st)))
+            freqs.append(f)
+            summary_modes.append(dict(voltage=V, frequencies_hz=f, strouhal=st, slack=False))
+        except dewing.InstabilityError as err:
+            log(f"  {V:6.0f} V: slack — the tension vanishes at {err.voltage:.1f} V in vacuum")
+            freqs.append(np.full(3, np.nan))
+            summary_modes.append(dict(voltage=V, slack=True, slack_voltage=err.voltage))
+
+    from dewing.plots import _pyplot, frequencies_plot, static_shapes_plot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    static_shapes_plot(states, [f"{V:g} V" for V in voltages], ax=axes[0])
+    axes[0].set_title(f"static shape, Δp = {dp:.2f} Pa")
+    frequencies_plot(voltages, np.array(freqs), ax=axes[1], velocity=VELOCITY, chord=c)
+    axes[1].axvline(slack_vacuum, color="k", ls="--", lw=1)
+    axes[1].annotate("slack", (slack_vacuum, axes[1].get_ylim()[1]), ha="right", va="top",
+                     textcoords="offset points", xytext=(-4, -4))
+    axes[1].set_title(f"in vacuum (slack above {slack_vacuum:.0f} V)")
+    png = atomic_savefig(fig, output / "membrane.png", dpi=120)
+    plt.close(fig)
+    js = atomic_write_json(output / "summary.json", dict(
+        membrane=dict(chord=c, thickness=membrane.thickness, prestretch=membrane.prestretch,
+                      prestretch_mode=membrane.prestretch_mode, n_chord=n_chord),
+        pressure_jump=dp, slack_voltage_vacuum=slack_vacuum, static=summary_static,
+        modes=summary_modes))
+    log(f"\nWrote {png} and {js}")
+    log(f"Output folder: {output.resolve()}")
+    return dict(static=summary_static, modes=summary_modes, slack_voltage=slack_vacuum)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m dewing.demo", description=__doc__.splitlines()[0])
+    ap.add_argument("--output", default="output/demo", help="output folder (default output/demo)")
+    ap.add_argument("--n-chord", type=int, default=800, help="elements along the chord (default 800)")
+    args = ap.parse_args(argv)
+    run(args.output, n_chord=args.n_chord)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""Plots of structural results. Compute apart from plotting: these only draw result objects."""
+
+import numpy as np
+
+__all__ = ["static_shapes_plot", "frequencies_plot"]
+
+
+def _pyplot():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        try:
+            import IPython  # noqa: F401
+
+            if IPython.get_ipython() is None:
+                matplotlib.use("Agg")
+        except ImportError:
+            matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def static_shapes_plot(states, labels=None, ax=None):
+    """Mid-surface deflection y/c against x/c for a sequence of StaticState."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    for k, s in enumerate(states):
+        c = s.model.membrane.chord
+        ax.plot(s.x / c, s.deflection / c, label=None if labels is None else labels[k])
+    ax.set_xlabel("x / c")
+    ax.set_ylabel("deflection / c")
+    ax.grid(True, alpha=0.3)
+    if labels is not None:
+        ax.legend()
+    return ax
+
+
+def frequencies_plot(voltages, frequencies, ax=None, velocity=None, chord=None):
+    """Natural frequencies (Hz) against voltage (V); ``frequencies`` is (n_voltages, n_modes)
+    with NaN where the membrane is slack. With ``velocity`` and ``chord`` a second axis gives
+    St = f c / V."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 3.5))
+    f = np.asarray(frequencies, dtype=float)
+    for k in range(f.shape[1]):
+        ax.plot(voltages, f[:, k], "o-", label=f"mode {k + 1}")
+    ax.set_xlabel("voltage (V)")
+    ax.set_ylabel("frequency in vacuum (Hz)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    if velocity is not None and chord is not None:
+        sec = ax.secondary_yaxis("right", functions=(lambda x: x * chord / velocity,
+                                                      lambda s: s * velocity / chord))
+        sec.set_ylabel("St = f c / V∞")
+    return ax
