@@ -20,6 +20,7 @@ import statistics
 import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # idle BLAS threads would spin on the 2nd core
 
 import numpy as np  # noqa: E402
 
@@ -67,23 +68,26 @@ def main(argv=None):
     res["residual_tangent_ms"] = 1e3 * t_k / n_eval
     res["us_per_element_residual"] = 1e6 * t_r / n_eval / args.n_chord
 
-    # Dynamic steps: 0.6 Pa applied suddenly at t = 0, dt = 1e-4 s (~1/400 of the first period).
-    per_step, its, facs = [], [], []
-    for _ in range(args.repeat):
-        ts = model.time_stepper()
-        t = time.perf_counter()
-        it = fa = 0
-        for _k in range(args.steps):
-            rep = ts.step(1e-4, pressure_jump=0.6)
-            it += rep.iterations
-            fa += rep.factorizations
-        per_step.append((time.perf_counter() - t) / args.steps)
-        its.append(it / args.steps)
-        facs.append(fa / args.steps)
-    res["dynamic_step_ms"] = 1e3 * statistics.median(per_step)
-    res["dynamic_steps_per_s"] = 1.0 / statistics.median(per_step)
-    res["dynamic_newton_per_step"] = statistics.median(its)
-    res["dynamic_factorizations_per_step"] = statistics.median(facs)
+    # Dynamic steps, dt = 1e-4 s (~1/400 of the first period): 0.6 Pa applied suddenly at t = 0
+    # ("sudden"), or ramped over the first 20 steps ("ramp").
+    for case in ("sudden", "ramp"):
+        per_step, its, facs = [], [], []
+        for _ in range(args.repeat):
+            ts = model.time_stepper()
+            t = time.perf_counter()
+            it = fa = 0
+            for k in range(args.steps):
+                p = 0.6 if case == "sudden" else 0.6 * min(1.0, (k + 1) / 20)
+                rep = ts.step(1e-4, pressure_jump=p)
+                it += rep.iterations
+                fa += rep.factorizations
+            per_step.append((time.perf_counter() - t) / args.steps)
+            its.append(it / args.steps)
+            facs.append(fa / args.steps)
+        res[f"dynamic_{case}_step_ms"] = 1e3 * statistics.median(per_step)
+        res[f"dynamic_{case}_steps_per_s"] = 1.0 / statistics.median(per_step)
+        res[f"dynamic_{case}_newton_per_step"] = statistics.median(its)
+        res[f"dynamic_{case}_factorizations_per_step"] = statistics.median(facs)
     res["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     print(f"dewing structural benchmark: {args.n_chord} elements, {res['n_free_dofs']} free dofs, "
@@ -95,9 +99,11 @@ def main(argv=None):
     print(f"  residual                 {res['residual_ms']:8.3f} ms  ({res['us_per_element_residual']:.2f} us/element)")
     print(f"  residual + tangent       {res['residual_tangent_ms']:8.3f} ms  "
           f"(ratio {res['residual_tangent_ms'] / res['residual_ms']:.2f})")
-    print(f"  dynamic step             {res['dynamic_step_ms']:8.3f} ms  ({res['dynamic_steps_per_s']:.0f} steps/s, "
-          f"{res['dynamic_newton_per_step']:.2f} Newton its, {res['dynamic_factorizations_per_step']:.2f} "
-          f"factorisations per step)")
+    for case in ("sudden", "ramp"):
+        print(f"  dynamic step, {case:6s}     {res[f'dynamic_{case}_step_ms']:8.3f} ms  "
+              f"({res[f'dynamic_{case}_steps_per_s']:.0f} steps/s, "
+              f"{res[f'dynamic_{case}_newton_per_step']:.2f} Newton its, "
+              f"{res[f'dynamic_{case}_factorizations_per_step']:.2f} factorisations per step)")
     print(f"  peak memory              {res['peak_memory_mb']:8.1f} MB")
     if args.json:
         from dewing.io import atomic_write_json

@@ -262,3 +262,23 @@ TEST(Hex8, PlaneKernelEqualsTiedGeneralElement) {
       EXPECT_NEAR(plane.energy, full.energy, 1e-12 * std::abs(full.energy));
     }
 }
+
+// On a face that does not vary along zeta (x, y equal at both zeta edges, z linear) one point
+// along zeta gives the two-point result.
+TEST(Quad4, OnePointAlongZetaIsExactForExtrudedFaces) {
+  Coords4 x;
+  x << 0, 2.1, 2.1, 0, 0.2, -0.1, -0.1, 0.2, 0, 0, 3, 3;
+  x *= 1e-3;
+  const Eigen::Vector4d p(1.0, 2.0, 2.0, 1.0), tau(0.1, -0.2, -0.2, 0.1);
+  Vec12 f1, f2;
+  Mat12 K1, K2;
+  quad4_follower_load(x, p, tau, f2, &K2, 2);
+  quad4_follower_load(x, p, tau, f1, &K1, 1);
+  // Summed over the zeta pairs (nodes 0/3 and 1/2) the x, y components agree.
+  for (int pair = 0; pair < 2; ++pair)
+    for (int i = 0; i < 2; ++i) {
+      const int a = pair, b = 3 - pair;
+      EXPECT_NEAR(f1(3 * a + i) + f1(3 * b + i), f2(3 * a + i) + f2(3 * b + i), 1e-14);
+    }
+  EXPECT_LT((f1 - f2).norm(), 1e-9 * f2.norm() + 1e-12);
+}

@@ -130,18 +130,20 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
   if (with_tangent) out.stiffness.setZero();
   Eigen::Matrix<double, 8, 1> dv = Eigen::Matrix<double, 8, 1>::Zero();
   double v = 0.0;
-  std::array<Mat3, 8> F_gp;
-  std::array<double, 8> J_gp{};
+  std::array<Kinematics, 8> kin{Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity()),
+                                Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity()),
+                                Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity()),
+                                Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity())};
   std::array<Eigen::Matrix<double, 4, 3>, 8> G_gp;   // tied reference gradients g_c
   std::array<Eigen::Matrix<double, 4, 3>, 8> gs_gp;  // tied spatial gradients F^{-T} g_c
   for (int g = 0; g < ref.n_gauss; ++g) {
     const Mat3 F = Mat3::Identity() + u * ref.dNdX[g];
     const double J = F.determinant();
-    if (!(J > 0.0) || !material.admissible(F)) return false;
-    F_gp[g] = F;
-    J_gp[g] = J;
+    if (!(J > 0.0)) return false;
+    kin[g] = Kinematics(F);
+    if (!(kin[g].i1bar() - 3.0 < material.jm)) return false;
     G_gp[g] = ref.dNdX[g].topRows<4>() + ref.dNdX[g].bottomRows<4>();
-    gs_gp[g] = G_gp[g] * F.inverse();
+    gs_gp[g] = G_gp[g] * kin[g].FinvT.transpose();
     v += ref.weight[g] * J;
     for (int c = 0; c < 4; ++c) {
       dv(2 * c) += ref.weight[g] * J * gs_gp[g](c, 0);
@@ -155,13 +157,13 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
   out.energy = ref.volume * material.volumetric_energy(theta);
   out.force += p * dv;
   for (int g = 0; g < ref.n_gauss; ++g) {
-    const Mat3& F = F_gp[g];
+    const Kinematics& k = kin[g];
     const double w = ref.weight[g];
-    Mat3 P = material.deviatoric_stress(F);
-    out.energy += w * material.deviatoric_energy(F);
+    Mat3 P = material.deviatoric_stress(k);
+    out.energy += w * material.deviatoric_energy(k);
     if (electric) {
-      P += material.electric_stress(F, E0);
-      out.energy += w * material.electric_energy(F, E0);
+      P += material.electric_stress(k, E0);
+      out.energy += w * material.electric_energy(k, E0);
     }
     const auto& G = G_gp[g];
     for (int c = 0; c < 4; ++c) {
@@ -171,10 +173,10 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
     }
     if (!with_tangent) continue;
     // g_c has no z component for an extruded element, so the in-plane block of A suffices.
-    Mat9 A = material.deviatoric_tangent(F, 2);
-    if (electric) A += material.electric_tangent(F, E0, 2);
+    Mat9 A = material.deviatoric_tangent(k, 2);
+    if (electric) A += material.electric_tangent(k, E0, 2);
     const auto& gs = gs_gp[g];
-    const double cgeo = p * w * J_gp[g];
+    const double cgeo = p * w * k.J;
     for (int a = 0; a < 4; ++a)
       for (int b = 0; b < 4; ++b)
         for (int i = 0; i < 2; ++i)
@@ -203,13 +205,15 @@ Mat24 hex8_mass(const Hex8Reference& ref, double density) {
 }
 
 void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
-                         const Eigen::Vector4d& shear, Vec12& force, Mat12* stiffness) {
+                         const Eigen::Vector4d& shear, Vec12& force, Mat12* stiffness,
+                         int points_zeta) {
   static constexpr double kS[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
   force.setZero();
   if (stiffness) stiffness->setZero();
+  const double wz = points_zeta == 1 ? 2.0 : 1.0;
   for (int gx = 0; gx < 2; ++gx)
-    for (int gz = 0; gz < 2; ++gz) {
-      const double q[2] = {(gx ? 1 : -1) * kGauss, (gz ? 1 : -1) * kGauss};
+    for (int gz = 0; gz < points_zeta; ++gz) {
+      const double q[2] = {(gx ? 1 : -1) * kGauss, points_zeta == 1 ? 0.0 : (gz ? 1 : -1) * kGauss};
       Eigen::Vector4d N, dNx, dNz;
       for (int a = 0; a < 4; ++a) {
         N(a) = 0.25 * (1 + kS[a][0] * q[0]) * (1 + kS[a][1] * q[1]);
@@ -221,7 +225,7 @@ void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
       const double mn = m.norm(), t1n = t1.norm();
       const double s = mn / t1n;    // |m| / |t1|: shear traction = tau * s * t1
       const double p = N.dot(pressure), tau = N.dot(shear);
-      const Vec3 traction = -p * m + tau * s * t1;
+      const Vec3 traction = wz * (-p * m + tau * s * t1);
       for (int a = 0; a < 4; ++a) force.segment<3>(3 * a) += N(a) * traction;
       if (!stiffness) continue;
       const Mat3 S1 = skew(t1), S2 = skew(t2);
@@ -229,7 +233,7 @@ void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
         const Mat3 dm = -S2 * dNx(b) + S1 * dNz(b);  // d m / d x_b
         const Eigen::RowVector3d ds =
             (m.transpose() / mn) * dm / t1n - mn * t1.transpose() * dNx(b) / (t1n * t1n * t1n);
-        const Mat3 dtr = -p * dm + tau * (s * dNx(b) * Mat3::Identity() + t1 * ds);
+        const Mat3 dtr = wz * (-p * dm + tau * (s * dNx(b) * Mat3::Identity() + t1 * ds));
         for (int a = 0; a < 4; ++a) stiffness->block<3, 3>(3 * a, 3 * b) += N(a) * dtr;
       }
     }

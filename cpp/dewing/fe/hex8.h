@@ -82,8 +82,11 @@ Mat24 hex8_mass(const Hex8Reference& ref, double density);
 /// dx/dxi x dx/dzeta. `pressure` (Pa) acts against the outward normal; `shear` (Pa) acts along
 /// the unit tangent dx/dxi / |dx/dxi|. Both are given at the four nodes and interpolated
 /// bilinearly. Returns the external nodal force (N) and, when `stiffness` is not null, its
-/// derivative d f_ext / dx (N/m), which is not symmetric.
+/// derivative d f_ext / dx (N/m), which is not symmetric. 2x2 Gauss points by default;
+/// `points_zeta = 1` uses one point (weight 2) along zeta, exact when nothing varies along it
+/// (the membrane's tied faces).
 void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
-                         const Eigen::Vector4d& shear, Vec12& force, Mat12* stiffness);
+                         const Eigen::Vector4d& shear, Vec12& force, Mat12* stiffness,
+                         int points_zeta = 2);
 
 }  // namespace dewing::fe

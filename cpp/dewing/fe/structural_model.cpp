@@ -322,7 +322,9 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
       for (int q = 0; q < 4; ++q) xf.col(q) = ref_X_[e].col(nodes[q]) + ue.col(nodes[q]);
       Vec12 ff;
       Mat12 kf;
-      quad4_follower_load(xf, face_values(pr, e, n), face_values(sh, e, n), ff, K ? &kf : nullptr);
+      // One point across the span: the tied face does not vary along it.
+      quad4_follower_load(xf, face_values(pr, e, n), face_values(sh, e, n), ff, K ? &kf : nullptr,
+                          1);
       for (int q = 0; q < 4; ++q) {
         const int hq = nodes[q] % 4;  // section corner of this face node
         for (int d = 0; d < 2; ++d) {

@@ -25,6 +25,13 @@ void GentMaterial::validate() const {
   require_positive(density, "density");
 }
 
+Kinematics::Kinematics(const Mat3& F_) : F(F_) {
+  J = F.determinant();
+  FinvT = F.inverse().transpose();
+  Jm23 = std::cbrt(1.0 / (J * J));
+  I1 = F.squaredNorm();
+}
+
 double GentMaterial::i1bar(const Mat3& F) {
   const double J = F.determinant();
   return std::pow(J, -2.0 / 3.0) * F.squaredNorm();
@@ -36,31 +43,27 @@ bool GentMaterial::admissible(const Mat3& F) const {
   return i1bar(F) - 3.0 < jm;
 }
 
-double GentMaterial::deviatoric_energy(const Mat3& F) const {
-  const double arg = 1.0 - (i1bar(F) - 3.0) / jm;
+double GentMaterial::deviatoric_energy(const Kinematics& k) const {
+  const double arg = 1.0 - (k.i1bar() - 3.0) / jm;
   return -0.5 * mu * jm * std::log(arg);
 }
 
-Mat3 GentMaterial::deviatoric_stress(const Mat3& F) const {
-  const double J = F.determinant();
-  const double Jm23 = std::pow(J, -2.0 / 3.0);
-  const double I1 = F.squaredNorm();
-  const double I1b = Jm23 * I1;
-  const double psi1 = 0.5 * mu / (1.0 - (I1b - 3.0) / jm);  // dW/dI1bar
-  const Mat3 FinvT = F.inverse().transpose();
+Mat3 GentMaterial::deviatoric_stress(const Kinematics& k) const {
+  const Mat3& F = k.F;
+  const Mat3& FinvT = k.FinvT;
+  const double Jm23 = k.Jm23, I1 = k.I1;
+  const double psi1 = 0.5 * mu / (1.0 - (k.i1bar() - 3.0) / jm);  // dW/dI1bar
   const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);  // dI1bar/dF
   return psi1 * D1;
 }
 
-Mat9 GentMaterial::deviatoric_tangent(const Mat3& F, int dim) const {
-  const double J = F.determinant();
-  const double Jm23 = std::pow(J, -2.0 / 3.0);
-  const double I1 = F.squaredNorm();
-  const double I1b = Jm23 * I1;
-  const double g = 1.0 - (I1b - 3.0) / jm;
+Mat9 GentMaterial::deviatoric_tangent(const Kinematics& k, int dim) const {
+  const Mat3& F = k.F;
+  const Mat3& FinvT = k.FinvT;
+  const double Jm23 = k.Jm23, I1 = k.I1;
+  const double g = 1.0 - (k.i1bar() - 3.0) / jm;
   const double psi1 = 0.5 * mu / g;
   const double psi11 = 0.5 * mu / (jm * g * g);
-  const Mat3 FinvT = F.inverse().transpose();
   const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);
   Mat9 A;
   if (dim < 3) A.setZero();
@@ -78,25 +81,24 @@ Mat9 GentMaterial::deviatoric_tangent(const Mat3& F, int dim) const {
   return A;
 }
 
-double GentMaterial::electric_energy(const Mat3& F, const Vec3& E0) const {
-  const double J = F.determinant();
-  const Vec3 e = F.inverse().transpose() * E0;
-  return -0.5 * permittivity() * J * e.squaredNorm();
+double GentMaterial::electric_energy(const Kinematics& k, const Vec3& E0) const {
+  const Vec3 e = k.FinvT * E0;
+  return -0.5 * permittivity() * k.J * e.squaredNorm();
 }
 
-Mat3 GentMaterial::electric_stress(const Mat3& F, const Vec3& E0) const {
-  const double J = F.determinant();
-  const Mat3 Finv = F.inverse();
-  const Mat3 FinvT = Finv.transpose();
+Mat3 GentMaterial::electric_stress(const Kinematics& k, const Vec3& E0) const {
+  const double J = k.J;
+  const Mat3& FinvT = k.FinvT;
+  const Mat3 Finv = FinvT.transpose();
   const Vec3 e = FinvT * E0;
   const Vec3 f = Finv * e;  // C^{-1} E0
   return permittivity() * J * (e * f.transpose() - 0.5 * e.squaredNorm() * FinvT);
 }
 
-Mat9 GentMaterial::electric_tangent(const Mat3& F, const Vec3& E0, int dim) const {
-  const double J = F.determinant();
-  const Mat3 Finv = F.inverse();
-  const Mat3 FinvT = Finv.transpose();
+Mat9 GentMaterial::electric_tangent(const Kinematics& k, const Vec3& E0, int dim) const {
+  const double J = k.J;
+  const Mat3& FinvT = k.FinvT;
+  const Mat3 Finv = FinvT.transpose();
   const Mat3 Cinv = Finv * FinvT;
   const Vec3 e = FinvT * E0;
   const Vec3 f = Finv * e;

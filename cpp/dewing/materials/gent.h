@@ -21,6 +21,16 @@ namespace dewing {
 
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 
+/// Quantities of F that every stress evaluation needs, computed once per Gauss point.
+struct Kinematics {
+  explicit Kinematics(const Mat3& F_);
+  Mat3 F, FinvT;  ///< F and F^{-T}
+  double J;       ///< det F
+  double Jm23;    ///< J^{-2/3}
+  double I1;      ///< tr(F^T F)
+  double i1bar() const { return Jm23 * I1; }
+};
+
 /// Material constants, SI units. Defaults: VHB 4905 as fitted in the paper; density from the
 /// VHB 4905 datasheet (the paper gives none).
 struct GentMaterial {
@@ -41,12 +51,20 @@ struct GentMaterial {
   bool admissible(const Mat3& F) const;
 
   /// Deviatoric energy density W_dev (J/m^3 of reference volume), Eq. (1).
-  double deviatoric_energy(const Mat3& F) const;
+  double deviatoric_energy(const Mat3& F) const { return deviatoric_energy(Kinematics(F)); }
+  double deviatoric_energy(const Kinematics& k) const;
+  Mat3 deviatoric_stress(const Kinematics& k) const;
+  Mat9 deviatoric_tangent(const Kinematics& k, int dim = 3) const;
+  double electric_energy(const Kinematics& k, const Vec3& E0) const;
+  Mat3 electric_stress(const Kinematics& k, const Vec3& E0) const;
+  Mat9 electric_tangent(const Kinematics& k, const Vec3& E0, int dim = 3) const;
   /// First Piola-Kirchhoff stress dW_dev/dF (Pa).
-  Mat3 deviatoric_stress(const Mat3& F) const;
+  Mat3 deviatoric_stress(const Mat3& F) const { return deviatoric_stress(Kinematics(F)); }
   /// Tangent d^2 W_dev / dF dF (Pa), 9x9. With dim = 2 only the entries with all four indices
   /// in {0, 1} are computed (the rest are zero): all a plane kernel needs.
-  Mat9 deviatoric_tangent(const Mat3& F, int dim = 3) const;
+  Mat9 deviatoric_tangent(const Mat3& F, int dim = 3) const {
+    return deviatoric_tangent(Kinematics(F), dim);
+  }
 
   /// Volumetric energy U(J) = K (J-1)^2 and its first two derivatives.
   double volumetric_energy(double J) const { return bulk * (J - 1.0) * (J - 1.0); }
@@ -54,11 +72,17 @@ struct GentMaterial {
   double volumetric_stiffness(double /*J*/) const { return 2.0 * bulk; }
 
   /// Electrical free energy at fixed voltage, Omega = -(eps/2) J |F^{-T} E0|^2 (J/m^3).
-  double electric_energy(const Mat3& F, const Vec3& E0) const;
+  double electric_energy(const Mat3& F, const Vec3& E0) const {
+    return electric_energy(Kinematics(F), E0);
+  }
   /// dOmega/dF: the first Piola-Kirchhoff form of the Maxwell stress, Eq. (2) (Pa).
-  Mat3 electric_stress(const Mat3& F, const Vec3& E0) const;
+  Mat3 electric_stress(const Mat3& F, const Vec3& E0) const {
+    return electric_stress(Kinematics(F), E0);
+  }
   /// d^2 Omega / dF dF (Pa), 9x9; `dim` as for deviatoric_tangent.
-  Mat9 electric_tangent(const Mat3& F, const Vec3& E0, int dim = 3) const;
+  Mat9 electric_tangent(const Mat3& F, const Vec3& E0, int dim = 3) const {
+    return electric_tangent(Kinematics(F), E0, dim);
+  }
 
   /// Cauchy stress of a homogeneous deformation F with nominal field E0 (Pa):
   /// sigma = J^{-1} P_dev F^T + U'(J) I + Maxwell(e). Used to check the element against
