@@ -59,7 +59,8 @@ void init_fe(py::module_& m) {
           "lower_shear", [](const Actuation& a) { return a.loads.lower_shear; },
           [](Actuation& a, const VecX& v) { a.loads.lower_shear = v; })
       .def_readwrite("voltage", &Actuation::voltage)
-      .def_readwrite("prestretch_fraction", &Actuation::prestretch_fraction);
+      .def_readwrite("prestretch_fraction", &Actuation::prestretch_fraction)
+      .def_readwrite("bulk_fraction", &Actuation::bulk_fraction);
 
   py::class_<StructuralModel>(m, "StructuralModel")
       .def(py::init<MembraneParams>(), py::arg("params"))
@@ -111,6 +112,8 @@ void init_fe(py::module_& m) {
       .def_readwrite("max_load_steps", &NewtonOptions::max_load_steps)
       .def_readwrite("initial_increment", &NewtonOptions::initial_increment)
       .def_readwrite("check_stability", &NewtonOptions::check_stability)
+      .def_readwrite("quick_iterations", &NewtonOptions::quick_iterations)
+      .def_readwrite("soft_bulk_ratio", &NewtonOptions::soft_bulk_ratio)
       .def_readwrite("slack_tension", &NewtonOptions::slack_tension)
       .def_readwrite("voltage_tolerance", &NewtonOptions::voltage_tolerance);
 

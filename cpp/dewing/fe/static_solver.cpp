@@ -28,6 +28,26 @@ StaticSolver::StaticSolver(const StructuralModel& model, NewtonOptions options)
 
 bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
                           double* residual) const {
+  int its = 0;
+  VecX u = u_full;
+  const double soft = opt_.soft_bulk_ratio * model_.params().material.mu / model_.params().material.bulk;
+  const bool continuation = opt_.soft_bulk_ratio > 0.0 && soft < 1.0;
+  bool ok = trust_region_newton(u, act, continuation ? opt_.quick_iterations : opt_.max_iterations,
+                                &its, residual);
+  if (!ok && continuation) {
+    u = u_full;
+    Actuation softened = act;
+    softened.bulk_fraction = soft;
+    ok = trust_region_newton(u, softened, opt_.max_iterations, &its, nullptr) &&
+         trust_region_newton(u, act, opt_.max_iterations, &its, residual);
+  }
+  if (iterations) *iterations += its;
+  if (ok) u_full = u;
+  return ok;
+}
+
+bool StaticSolver::trust_region_newton(VecX& u_full, const Actuation& act, int max_iterations,
+                                       int* iterations, double* residual) const {
   const double tol = opt_.rtol * model_.force_scale();
   const auto& free = model_.free_dofs();
   VecX u = u_full;
@@ -43,7 +63,7 @@ bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
   double theta = 0.0;  // try plain Newton first
   DirectSolver solver;
   int it = 0;
-  for (; it < opt_.max_iterations; ++it) {
+  for (; it < max_iterations; ++it) {
     if (rn <= tol) break;
     const SpMat A = theta > 0.0 ? SpMat(K + (theta * km) * M) : K;
     bool ok = true;
@@ -86,9 +106,9 @@ bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
       if (theta > 1e12) return false;
     }
   }
+  if (iterations) *iterations += it;
   if (rn > tol) return false;
   u_full = u;
-  if (iterations) *iterations += it;
   if (residual) *residual = rn;
   return true;
 }

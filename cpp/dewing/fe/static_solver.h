@@ -11,6 +11,10 @@
 /// regularisation), and are accepted when they lower the potential energy, the follower-load work
 /// being integrated by the trapezoidal rule along the step. lambda shrinks after a success and
 /// grows after a failure, and is zero near convergence, where the iteration is plain Newton.
+/// When that does not converge within `quick_iterations`, the solve restarts with a softened
+/// volumetric penalty (bulk modulus `soft_bulk_ratio` mu, which converges in a few iterations
+/// because a linearised rotation then costs little volumetric energy) and continues from its
+/// solution with the true one: ~20 iterations where the trust region alone takes ~100.
 /// After each converged step the state is tested: the (symmetrised) tangent must be positive
 /// definite (no negative LDL^T pivot) and the chordwise tension above NewtonOptions::slack_tension
 /// everywhere. A failed test means the membrane went unstable or slack; the critical voltage is
@@ -30,6 +34,8 @@ struct NewtonOptions {
   int max_load_steps = 400;   ///< total load steps, including cut ones
   double initial_increment = 1.0;  ///< first path increment, as a fraction of the path
   double min_increment = 1e-6;     ///< below this the solve fails
+  int quick_iterations = 12;       ///< direct attempt before the bulk-modulus continuation
+  double soft_bulk_ratio = 100.0;  ///< softened bulk modulus, in units of mu (0: no continuation)
   bool check_stability = true;     ///< tangent inertia and slack tests after each step
   /// The membrane counts as slack when the chordwise tension of some element falls below this
   /// (N/m). A slack membrane buckles into a wrinkle of arbitrary sign, which is an equilibrium
@@ -67,6 +73,8 @@ public:
 
 private:
   bool is_stable(const VecX& u_full, const Actuation& act) const;
+  bool trust_region_newton(VecX& u_full, const Actuation& act, int max_iterations,
+                           int* iterations, double* residual) const;
 
   const StructuralModel& model_;
   NewtonOptions opt_;

@@ -52,6 +52,7 @@ Actuation blend_actuation(const Actuation& a, const Actuation& b, double s) {
   const double v2 = (1.0 - s) * a.voltage * a.voltage + s * b.voltage * b.voltage;
   m.voltage = std::sqrt(std::max(v2, 0.0));
   m.prestretch_fraction = (1.0 - s) * a.prestretch_fraction + s * b.prestretch_fraction;
+  m.bulk_fraction = (1.0 - s) * a.bulk_fraction + s * b.bulk_fraction;
   return m;
 }
 
@@ -294,6 +295,8 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
   }
   double* kv = K ? K->valuePtr() : nullptr;
   double total_energy = 0.0;
+  GentMaterial material = params_.material;
+  material.bulk *= act.bulk_fraction;
   bool ok = true;
   Coords8 ue;
   Hex8PlaneResult res;
@@ -302,7 +305,7 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
   for (int e = 0; e < n && ok; ++e) {
     element_displacements(e, u, act.prestretch_fraction, ue);
     // Front and back nodes of each section are tied and z is prescribed: the plane kernel.
-    if (!hex8_mixed_plane(params_.material, ref_[e], ue, nominal_field(e, act.voltage),
+    if (!hex8_mixed_plane(material, ref_[e], ue, nominal_field(e, act.voltage),
                           K != nullptr, res)) {
       ok = false;
       break;

@@ -73,6 +73,9 @@ struct Actuation {
   /// use; the prestressed state is reached by continuation from the stress-free strip (f = 0),
   /// because the eccentric pins make the ends rotate strongly as the tension builds up.
   double prestretch_fraction = 1.0;
+  /// Fraction of the bulk modulus K in use: 1 in use; the static solver first converges with a
+  /// softened volumetric penalty and then restores it (see static_solver.h).
+  double bulk_fraction = 1.0;
 };
 
 /// (1 - s) a + s b for the loads and for V^2 (the Maxwell stress is linear in V^2).
