@@ -137,11 +137,9 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
   std::array<Eigen::Matrix<double, 4, 3>, 8> G_gp;   // tied reference gradients g_c
   std::array<Eigen::Matrix<double, 4, 3>, 8> gs_gp;  // tied spatial gradients F^{-T} g_c
   for (int g = 0; g < ref.n_gauss; ++g) {
-    const Mat3 F = Mat3::Identity() + u * ref.dNdX[g];
-    const double J = F.determinant();
-    if (!(J > 0.0)) return false;
-    kin[g] = Kinematics(F);
-    if (!(kin[g].i1bar() - 3.0 < material.jm)) return false;
+    kin[g] = Kinematics(Mat3::Identity() + u * ref.dNdX[g]);
+    const double J = kin[g].J;
+    if (!(J > 0.0) || !(kin[g].i1bar() - 3.0 < material.jm)) return false;
     G_gp[g] = ref.dNdX[g].topRows<4>() + ref.dNdX[g].bottomRows<4>();
     gs_gp[g] = G_gp[g] * kin[g].FinvT.transpose();
     v += ref.weight[g] * J;

@@ -26,8 +26,19 @@ void GentMaterial::validate() const {
 }
 
 Kinematics::Kinematics(const Mat3& F_) : F(F_) {
-  J = F.determinant();
-  FinvT = F.inverse().transpose();
+  // Cofactor matrix: F^{-T} = cof(F) / J, and J from the first row.
+  Mat3 cof;
+  cof(0, 0) = F(1, 1) * F(2, 2) - F(1, 2) * F(2, 1);
+  cof(0, 1) = F(1, 2) * F(2, 0) - F(1, 0) * F(2, 2);
+  cof(0, 2) = F(1, 0) * F(2, 1) - F(1, 1) * F(2, 0);
+  cof(1, 0) = F(0, 2) * F(2, 1) - F(0, 1) * F(2, 2);
+  cof(1, 1) = F(0, 0) * F(2, 2) - F(0, 2) * F(2, 0);
+  cof(1, 2) = F(0, 1) * F(2, 0) - F(0, 0) * F(2, 1);
+  cof(2, 0) = F(0, 1) * F(1, 2) - F(0, 2) * F(1, 1);
+  cof(2, 1) = F(0, 2) * F(1, 0) - F(0, 0) * F(1, 2);
+  cof(2, 2) = F(0, 0) * F(1, 1) - F(0, 1) * F(1, 0);
+  J = F.row(0).dot(cof.row(0));
+  FinvT = cof / J;
   Jm23 = std::cbrt(1.0 / (J * J));
   I1 = F.squaredNorm();
 }
