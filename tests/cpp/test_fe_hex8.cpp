@@ -282,3 +282,43 @@ TEST(Quad4, OnePointAlongZetaIsExactForExtrudedFaces) {
     }
   EXPECT_LT((f1 - f2).norm(), 1e-9 * f2.norm() + 1e-12);
 }
+
+// The closed-form tied face load equals the general quadrilateral's, summed over the tied pairs,
+// for both orientations; its stiffness is the derivative of its force.
+TEST(Edge2, ClosedFormEqualsTiedQuadrilateral) {
+  const Eigen::Vector2d xa(0.1e-3, 0.2e-3), xb(0.14e-3, 0.23e-3);
+  const Eigen::Vector2d p(0.7, 1.3), tau(0.05, -0.02);
+  const double span = 1.0;
+  for (int outward : {1, -1}) {
+    // Quadrilateral nodes (xi, zeta) = (-1,-1), (1,-1), (1,1), (-1,1); the outward normal is
+    // dx/dxi x dx/dzeta: zeta runs along -z for the upper (outward = +1) face.
+    Coords4 xq;
+    const double z0 = outward > 0 ? span : 0.0, z1 = outward > 0 ? 0.0 : span;
+    xq << xa.x(), xb.x(), xb.x(), xa.x(), xa.y(), xb.y(), xb.y(), xa.y(), z0, z0, z1, z1;
+    Vec12 fq;
+    quad4_follower_load(xq, Eigen::Vector4d(p(0), p(1), p(1), p(0)),
+                        Eigen::Vector4d(tau(0), tau(1), tau(1), tau(0)), fq, nullptr);
+    Eigen::Matrix2d x;
+    x.col(0) = xa;
+    x.col(1) = xb;
+    Eigen::Vector4d f;
+    Eigen::Matrix4d K;
+    edge2_follower_load(x, span, outward, p, tau, f, &K);
+    for (int d = 0; d < 2; ++d) {
+      EXPECT_NEAR(f(d), fq(d) + fq(9 + d), 1e-12 * fq.norm());      // xi = -1: nodes 0 and 3
+      EXPECT_NEAR(f(2 + d), fq(3 + d) + fq(6 + d), 1e-12 * fq.norm());  // xi = +1: nodes 1, 2
+    }
+    Eigen::Matrix4d Kfd;
+    const double h = 1e-11;
+    for (int k = 0; k < 4; ++k) {
+      Eigen::Matrix2d xp = x, xm = x;
+      xp(k % 2, k / 2) += h;
+      xm(k % 2, k / 2) -= h;
+      Eigen::Vector4d fp, fm;
+      edge2_follower_load(xp, span, outward, p, tau, fp, nullptr);
+      edge2_follower_load(xm, span, outward, p, tau, fm, nullptr);
+      Kfd.col(k) = (fp - fm) / (2 * h);
+    }
+    EXPECT_LT((K - Kfd).norm() / Kfd.norm(), 1e-6);
+  }
+}

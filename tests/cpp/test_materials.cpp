@@ -154,3 +154,13 @@ TEST(Materials, ValidateNamesTheField) {
     EXPECT_NE(std::string(e.what()).find("bulk"), std::string::npos);
   }
 }
+
+TEST(Materials, KinematicsPowerIsExact) {
+  for (double J : {0.5, 0.951, 0.97, 0.999999, 1.0, 1.000001, 1.03, 1.049, 2.0}) {
+    Mat3 F = Mat3::Identity();
+    F(1, 1) = J;
+    const Kinematics k(F);
+    EXPECT_NEAR(k.Jm23, std::pow(J, -2.0 / 3.0), 4e-16 * std::pow(J, -2.0 / 3.0)) << J;
+    EXPECT_NEAR(k.J, J, 1e-15);
+  }
+}

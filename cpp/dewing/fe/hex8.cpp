@@ -191,6 +191,28 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
   return true;
 }
 
+void edge2_follower_load(const Eigen::Matrix2d& x, double span, int outward,
+                         const Eigen::Vector2d& pressure, const Eigen::Vector2d& shear,
+                         Eigen::Vector4d& force, Eigen::Matrix4d* stiffness) {
+  // t = dx/dxi is constant on a straight edge; the area vector per unit xi is span * R t with R
+  // the rotation by +-90 degrees, and |m| / |t| = span. Linear p and tau integrate exactly with
+  // the 1D consistent matrix int N_a N_b dxi = [2/3 1/3; 1/3 2/3].
+  const Eigen::Vector2d t = 0.5 * (x.col(1) - x.col(0));
+  Eigen::Matrix2d R;
+  R << 0.0, -1.0, 1.0, 0.0;
+  if (outward < 0) R = -R;
+  const Eigen::Vector2d Rt = R * t;
+  const double Mp[2] = {(2.0 * pressure(0) + pressure(1)) / 3.0, (pressure(0) + 2.0 * pressure(1)) / 3.0};
+  const double Mt[2] = {(2.0 * shear(0) + shear(1)) / 3.0, (shear(0) + 2.0 * shear(1)) / 3.0};
+  for (int a = 0; a < 2; ++a) force.segment<2>(2 * a) = span * (-Mp[a] * Rt + Mt[a] * t);
+  if (!stiffness) return;
+  for (int a = 0; a < 2; ++a) {
+    const Eigen::Matrix2d dfa_dt = span * (-Mp[a] * R + Mt[a] * Eigen::Matrix2d::Identity());
+    stiffness->block<2, 2>(2 * a, 0) = -0.5 * dfa_dt;  // dt/dx_0 = -I/2
+    stiffness->block<2, 2>(2 * a, 2) = 0.5 * dfa_dt;   // dt/dx_1 = +I/2
+  }
+}
+
 Mat24 hex8_mass(const Hex8Reference& ref, double density) {
   Mat24 M = Mat24::Zero();
   for (int g = 0; g < ref.n_gauss; ++g)

@@ -59,6 +59,17 @@ struct Hex8Result {
 bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
                 const Vec3& E0, bool with_tangent, Hex8Result& out);
 
+/// Follower load on a face extruded along z over the span `span` (m), i.e. the membrane's tied
+/// faces, in closed form: the face is the straight edge from x.col(0) (xi = -1) to x.col(1)
+/// (xi = +1) in the (x, y) plane. `outward` = +1 when the outward normal is the tangent turned by
+/// +90 degrees (the upper face, tangent along +x), -1 for the lower face. Pressure and shear
+/// (Pa) are linear along the edge, given at its ends; signs as for quad4_follower_load. Returns
+/// the force (4 = 2 ends x (x, y), N) and optionally its derivative (N/m). Equals the sums of
+/// quad4_follower_load over the tied node pairs (tested).
+void edge2_follower_load(const Eigen::Matrix2d& x, double span, int outward,
+                         const Eigen::Vector2d& pressure, const Eigen::Vector2d& shear,
+                         Eigen::Vector4d& force, Eigen::Matrix4d* stiffness);
+
 /// The same element with its front (nodes 0-3) and back (nodes 4-7) nodes tied in x and y, and
 /// z displacements prescribed linear in z (generalised plane strain, as in the membrane
 /// model): returns the tied force (8 = 4 corners x (x, y), N) and tied tangent (8x8, N/m),

@@ -9,9 +9,6 @@
 namespace dewing::fe {
 
 namespace {
-// Hex nodes of the upper and lower faces, ordered so that dx/dxi x dx/dzeta points outward.
-constexpr int kUpperFace[4] = {7, 6, 2, 3};
-constexpr int kLowerFace[4] = {0, 1, 5, 4};
 
 void check_load(const VecX& v, int n, const char* name) {
   if (v.size() == 0) return;
@@ -89,6 +86,7 @@ void SurfaceLoads::validate(int n) const {
 StructuralModel::StructuralModel(MembraneParams params) : params_(std::move(params)) {
   params_.validate();
   span0_ = 1.0 / params_.spanwise_stretch();
+  span_ = 1.0;  // current span: every force is per metre of span
   build_mesh();
   build_pattern();
 }
@@ -314,32 +312,31 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
     fe = res.force;
     if (K) ke = res.stiffness;
 
-    // Follower loads on the two faces.
+    // Follower loads on the two faces, in the closed form for the tied (extruded) faces.
     const auto& L = act.loads;
     for (int face = 0; face < 2; ++face) {
       const VecX& pr = face == 0 ? L.upper_pressure : L.lower_pressure;
       const VecX& sh = face == 0 ? L.upper_shear : L.lower_shear;
       if (pr.size() == 0 && sh.size() == 0) continue;
-      const int* nodes = face == 0 ? kUpperFace : kLowerFace;
-      Coords4 xf;
-      for (int q = 0; q < 4; ++q) xf.col(q) = ref_X_[e].col(nodes[q]) + ue.col(nodes[q]);
-      Vec12 ff;
-      Mat12 kf;
-      // One point across the span: the tied face does not vary along it.
-      quad4_follower_load(xf, face_values(pr, e, n), face_values(sh, e, n), ff, K ? &kf : nullptr,
-                          1);
-      for (int q = 0; q < 4; ++q) {
-        const int hq = nodes[q] % 4;  // section corner of this face node
+      // Section corners of the face ends (xi = -1 at column e, +1 at e + 1): upper 3 -> 2,
+      // lower 0 -> 1; the upper face's outward normal is its tangent turned by +90 degrees.
+      const int ends[2] = {face == 0 ? 3 : 0, face == 0 ? 2 : 1};
+      Eigen::Matrix2d xf;
+      for (int q = 0; q < 2; ++q)
+        xf.col(q) = ref_X_[e].block<2, 1>(0, ends[q]) + ue.block<2, 1>(0, ends[q]);
+      const Eigen::Vector4d pv = face_values(pr, e, n), sv = face_values(sh, e, n);
+      Eigen::Vector4d ff;
+      Eigen::Matrix4d kf;
+      edge2_follower_load(xf, span_, face == 0 ? 1 : -1, pv.head<2>(), sv.head<2>(), ff,
+                          K ? &kf : nullptr);
+      for (int q = 0; q < 2; ++q)
         for (int d = 0; d < 2; ++d) {
-          fe(2 * hq + d) -= ff(3 * q + d);
-          if (external) ext(elem_dofs_[e][2 * hq + d]) += ff(3 * q + d);
+          fe(2 * ends[q] + d) -= ff(2 * q + d);
+          if (external) ext(elem_dofs_[e][2 * ends[q] + d]) += ff(2 * q + d);
           if (K)
-            for (int q2 = 0; q2 < 4; ++q2) {
-              const int hq2 = nodes[q2] % 4;
-              for (int d2 = 0; d2 < 2; ++d2) ke(2 * hq + d, 2 * hq2 + d2) -= kf(3 * q + d, 3 * q2 + d2);
-            }
+            for (int q2 = 0; q2 < 2; ++q2)
+              for (int d2 = 0; d2 < 2; ++d2) ke(2 * ends[q] + d, 2 * ends[q2] + d2) -= kf(2 * q + d, 2 * q2 + d2);
         }
-      }
     }
 
     const auto& dofs = elem_dofs_[e];

@@ -142,6 +142,7 @@ private:
 
   MembraneParams params_;
   double span0_ = 1.0;   // reference span b0 = 1 / lambda_s
+  double span_ = 1.0;    // current span b0 lambda_s = 1 m
   VecX X_;               // reference section coordinates (full)
   std::vector<int> free_;        // free dof -> full dof
   std::vector<int> full_to_free_;  // full dof -> free dof or -1

@@ -39,7 +39,19 @@ Kinematics::Kinematics(const Mat3& F_) : F(F_) {
   cof(2, 2) = F(0, 0) * F(1, 1) - F(0, 1) * F(1, 0);
   J = F.row(0).dot(cof.row(0));
   FinvT = cof / J;
-  Jm23 = std::cbrt(1.0 / (J * J));
+  // J^{-2/3}: the material is nearly incompressible, so two Newton steps on y^3 J^2 = 1 from
+  // the second-order Taylor value are exact to round-off for |J - 1| < 0.05, and much cheaper
+  // than cbrt; elsewhere cbrt.
+  const double d = J - 1.0;
+  if (std::abs(d) < 0.05) {
+    const double c = 1.0 / (J * J);
+    double y = 1.0 - (2.0 / 3.0) * d + (5.0 / 9.0) * d * d;
+    y -= (y * y * y - c) / (3.0 * y * y);
+    y -= (y * y * y - c) / (3.0 * y * y);
+    Jm23 = y;
+  } else {
+    Jm23 = std::cbrt(1.0 / (J * J));
+  }
   I1 = F.squaredNorm();
 }
 
