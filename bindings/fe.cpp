@@ -158,7 +158,20 @@ void init_fe(py::module_& m) {
       .def_readonly("refactored", &time::StepReport::refactored);
 
   py::class_<TimeStepperSnapshot>(m, "TimeStepperSnapshot")
-      .def_property_readonly("time", [](const TimeStepperSnapshot& s) { return s.state.time; });
+      .def(py::init<>())
+      .def_property(
+          "time", [](const TimeStepperSnapshot& s) { return s.state.time; },
+          [](TimeStepperSnapshot& s, double t) { s.state.time = t; })
+      .def_property(
+          "u", [](const TimeStepperSnapshot& s) { return s.state.u; },
+          [](TimeStepperSnapshot& s, const VecX& v) { s.state.u = v; })
+      .def_property(
+          "v", [](const TimeStepperSnapshot& s) { return s.state.v; },
+          [](TimeStepperSnapshot& s, const VecX& v) { s.state.v = v; })
+      .def_property(
+          "a", [](const TimeStepperSnapshot& s) { return s.state.a; },
+          [](TimeStepperSnapshot& s, const VecX& v) { s.state.a = v; })
+      .def_readwrite("actuation", &TimeStepperSnapshot::actuation);
 
   py::class_<TimeStepper>(m, "TimeStepper")
       .def(py::init<const StructuralModel&, const VecX&, const VecX&, const Actuation&,

@@ -13,7 +13,7 @@ SI units throughout. The structural model of the paper's section II.A::
 
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
-from .fe import Membrane, Modes, StaticState, StructuralModel, TimeStepper
+from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
 from . import io, plots
 
 __version__ = "0.1.0"
@@ -27,5 +27,6 @@ __all__ = [
     "Modes",
     "StaticState",
     "StructuralModel",
+    "TimeHistory",
     "TimeStepper",
 ]

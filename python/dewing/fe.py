@@ -28,7 +28,8 @@ from ._validate import finite, positive, station_array
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
 
-__all__ = ["Membrane", "StructuralModel", "StaticState", "Modes", "TimeStepper", "PRESTRETCH_MODES", "SUPPORTS"]
+__all__ = ["Membrane", "StructuralModel", "StaticState", "Modes", "TimeStepper", "TimeHistory",
+           "PRESTRETCH_MODES", "SUPPORTS"]
 
 PRESTRETCH_MODES = ("equibiaxial", "chordwise")
 SUPPORTS = ("lower_edge", "end_faces")
@@ -190,6 +191,12 @@ class StaticState:
         """Largest |deflection| (m)."""
         return float(np.max(np.abs(self.deflection)))
 
+    def plot(self, ax=None, label=None):
+        """Deflection / c against x / c."""
+        from .plots import static_shapes_plot
+
+        return static_shapes_plot([self], None if label is None else [label], ax=ax)
+
     def __repr__(self):
         return (f"StaticState(voltage={self.voltage:g} V, max_deflection/c="
                 f"{self.max_deflection / self.model.membrane.chord:.4g}, "
@@ -220,6 +227,22 @@ class Modes:
     vectors: np.ndarray
     x: np.ndarray
     state: StaticState
+
+    def plot(self, ax=None):
+        """The mode shapes against x / c, labelled with their frequencies."""
+        from .plots import _pyplot
+
+        plt = _pyplot()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 3))
+        c = self.state.model.membrane.chord
+        for k, f in enumerate(self.frequencies):
+            ax.plot(self.x / c, self.shapes[k], label=f"mode {k + 1}: {f:.2f} Hz")
+        ax.set_xlabel("x / c")
+        ax.set_ylabel("out-of-plane shape")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        return ax
 
     def strouhal(self, velocity, chord=None):
         """Reduced frequencies St = f c / V (-) for free-stream speed ``velocity`` (m/s)."""
@@ -511,3 +534,128 @@ class TimeStepper:
     def velocity(self):
         """Velocity of the free dofs (m/s)."""
         return self._core.v
+
+    def run(self, t_end, dt, pressure_jump=0.0, voltage=0.0, *, stations=None, checkpoint=None,
+            checkpoint_every=200, progress=False, **tractions) -> "TimeHistory":
+        """Step from the current time to ``t_end`` (s) with steps ``dt`` (s).
+
+        Parameters
+        ----------
+        pressure_jump, voltage, tractions
+            Constants or callables of the time t (s), in the forms :meth:`step` takes.
+        stations : array_like of int, optional
+            Station indices whose deflection is recorded (default: all).
+        checkpoint : str or Path, optional
+            An ``.npz`` file written atomically every ``checkpoint_every`` steps. If it exists
+            when ``run`` starts, the run resumes from it (same model, same ``dt``).
+        progress : bool
+            Report progress (tqdm when installed, else a line every 10 %).
+
+        Returns
+        -------
+        TimeHistory
+        """
+        import os
+        from pathlib import Path
+
+        from .io import atomic_write_npz
+
+        t_end, dt = finite(t_end, "t_end"), positive(dt, "dt")
+        idx = np.arange(len(self.model.x)) if stations is None else np.asarray(stations, dtype=int)
+        if idx.ndim != 1 or idx.size == 0 or idx.min() < 0 or idx.max() >= len(self.model.x):
+            raise ValueError(f"stations must be indices in [0, {len(self.model.x) - 1}]")
+        value = (lambda f, t: f(t) if callable(f) else f)
+        times, defl, volts, iters = [self.time], [self.state.deflection[idx]], [self._core.voltage], []
+        ckpt = None if checkpoint is None else Path(checkpoint)
+        if ckpt is not None and ckpt.exists():
+            data = np.load(ckpt)
+            if data["u"].shape != (self.model._core.n_free,) or float(data["dt"]) != dt or \
+                    not np.array_equal(data["stations"], idx):
+                raise ValueError(f"checkpoint {ckpt} does not match this model, dt or stations")
+            snap = _core.TimeStepperSnapshot()
+            snap.u, snap.v, snap.a, snap.time = data["u"], data["v"], data["a"], float(data["time"])
+            act = _core.Actuation()
+            act.voltage = float(data["voltage"])
+            for name in ("upper_pressure", "lower_pressure", "upper_shear", "lower_shear"):
+                if data[name].size:
+                    setattr(act, name, data[name])
+            snap.actuation = act
+            self.restore(snap)
+            times, defl = list(data["times"]), list(data["deflection"])
+            volts, iters = list(data["voltages"]), list(data["iterations"])
+        n_steps = int(np.ceil((t_end - self.time) / dt - 1e-9))
+        bar = None
+        if progress:
+            try:
+                from tqdm.auto import tqdm
+                bar = tqdm(total=n_steps, unit="step")
+            except ImportError:
+                bar = None
+        for k in range(n_steps):
+            t = self.time + dt
+            extra = {name: value(f, t) for name, f in tractions.items()}
+            rep = self.step(dt, value(pressure_jump, t), value(voltage, t), **extra)
+            times.append(self.time)
+            defl.append(self.state.deflection[idx])
+            volts.append(self._core.voltage)
+            iters.append(rep.iterations)
+            if bar is not None:
+                bar.update(1)
+            elif progress and n_steps >= 10 and (k + 1) % (n_steps // 10) == 0:
+                print(f"  t = {self.time:.4g} s ({100 * (k + 1) / n_steps:.0f} %), "
+                      f"{np.mean(iters[-(n_steps // 10):]):.1f} Newton its/step", flush=True)
+            if ckpt is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == n_steps):
+                snap = self.save()
+                act = snap.actuation
+                atomic_write_npz(ckpt, u=snap.u, v=snap.v, a=snap.a, time=snap.time, dt=dt,
+                                 voltage=act.voltage, stations=idx,
+                                 upper_pressure=act.upper_pressure, lower_pressure=act.lower_pressure,
+                                 upper_shear=act.upper_shear, lower_shear=act.lower_shear,
+                                 times=np.array(times), deflection=np.array(defl),
+                                 voltages=np.array(volts), iterations=np.array(iters, dtype=int))
+        if bar is not None:
+            bar.close()
+        return TimeHistory(np.array(times), self.model.x[idx], np.array(defl), np.array(volts),
+                           np.array(iters, dtype=int), self.model.membrane.chord)
+
+
+@dataclass
+class TimeHistory:
+    """Result of :meth:`TimeStepper.run`.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n + 1,)
+        Times (s), the start included.
+    x : ndarray, shape (m,)
+        Recorded stations (m).
+    deflection : ndarray, shape (n + 1, m)
+        Mid-surface deflection at the stations (m).
+    voltage : ndarray, shape (n + 1,)
+        Voltage (V).
+    iterations : ndarray, shape (n,)
+        Newton iterations of each step.
+    chord : float
+        Chord (m), for non-dimensional plots.
+    """
+
+    time: np.ndarray
+    x: np.ndarray
+    deflection: np.ndarray
+    voltage: np.ndarray
+    iterations: np.ndarray
+    chord: float
+
+    def plot(self, station=None, ax=None):
+        """Deflection / c at one station (default: the one nearest mid-chord) against t."""
+        from .plots import _pyplot
+
+        plt = _pyplot()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 3))
+        j = int(np.argmin(np.abs(self.x - 0.5 * self.chord))) if station is None else station
+        ax.plot(self.time, self.deflection[:, j] / self.chord)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(f"deflection / c at x/c = {self.x[j] / self.chord:.2f}")
+        ax.grid(True, alpha=0.3)
+        return ax

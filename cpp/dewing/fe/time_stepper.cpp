@@ -49,8 +49,12 @@ time::StepReport TimeStepper::step(double dt, const Actuation& actuation) {
 }
 
 void TimeStepper::restore(const TimeStepperSnapshot& snap) {
-  if (snap.state.u.size() != model_.n_free())
+  const int n = model_.n_free();
+  if (snap.state.u.size() != n || snap.state.v.size() != n || snap.state.a.size() != n)
     throw InvalidArgument("snapshot does not belong to this model (wrong size)");
+  if (!snap.state.u.allFinite() || !snap.state.v.allFinite() || !snap.state.a.allFinite())
+    throw InvalidArgument("snapshot contains NaN or inf");
+  snap.actuation.loads.validate(model_.n_elements());
   state_ = snap.state;
   actuation_ = snap.actuation;
 }
