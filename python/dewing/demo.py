@@ -56,6 +56,8 @@ def run(output, n_chord=800, voltages=VOLTAGES, log=print):
     freqs, summary_modes = [], []
     for V in voltages:
         try:
+            if V >= slack_vacuum:  # already located above; no need to bisect again
+                raise dewing.InstabilityError("slack", slack_vacuum)
             f = model.modes(3, voltage=V).frequencies
             st = f * c / VELOCITY
             log(f"  {V:6.0f} V: " + ", ".join(f"{fi:7.2f} Hz (St {si:.3f})" for fi, si in zip(f, st)))
