@@ -21,10 +21,10 @@ cpp: setup
 cpp-test: cpp
 	cd $(BUILD_CPP) && ctest --output-on-failure -j $(JOBS)
 
-# The C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer (optimised, with debug info,
-# so that the solver tests stay quick; -fno-omit-frame-pointer keeps the reports readable).
+# The C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer: a Debug build (Eigen's and
+# libstdc++'s assertions on, warnings as errors) at -O1 so that the solver tests stay quick.
 asan-test: setup
-	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON >/dev/null
+	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON -DDEWING_STRICT=ON >/dev/null
 	cmake --build $(BUILD_ASAN) -j $(JOBS)
 	cd $(BUILD_ASAN) && ctest --output-on-failure -j $(JOBS)
 

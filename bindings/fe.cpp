@@ -48,16 +48,16 @@ void init_fe(py::module_& m) {
       .def(py::init<>())
       .def_property(
           "upper_pressure", [](const Actuation& a) { return a.loads.upper_pressure; },
-          [](Actuation& a, const VecX& v) { a.loads.upper_pressure = v; })
+          [](Actuation& a, const SurfaceLoads::FaceValues& v) { a.loads.upper_pressure = v; })
       .def_property(
           "lower_pressure", [](const Actuation& a) { return a.loads.lower_pressure; },
-          [](Actuation& a, const VecX& v) { a.loads.lower_pressure = v; })
+          [](Actuation& a, const SurfaceLoads::FaceValues& v) { a.loads.lower_pressure = v; })
       .def_property(
           "upper_shear", [](const Actuation& a) { return a.loads.upper_shear; },
-          [](Actuation& a, const VecX& v) { a.loads.upper_shear = v; })
+          [](Actuation& a, const SurfaceLoads::FaceValues& v) { a.loads.upper_shear = v; })
       .def_property(
           "lower_shear", [](const Actuation& a) { return a.loads.lower_shear; },
-          [](Actuation& a, const VecX& v) { a.loads.lower_shear = v; })
+          [](Actuation& a, const SurfaceLoads::FaceValues& v) { a.loads.lower_shear = v; })
       .def_readwrite("voltage", &Actuation::voltage)
       .def_readwrite("prestretch_fraction", &Actuation::prestretch_fraction)
       .def_readwrite("bulk_fraction", &Actuation::bulk_fraction);
@@ -96,7 +96,7 @@ void init_fe(py::module_& m) {
         py::dict d;
         d["x"] = o.x;
         d["position"] = o.position;
-        d["deflection"] = o.deflection;
+        d["camber"] = o.camber;
         d["tension"] = o.tension;
         d["tension_element"] = o.tension_element;
         d["thickness_element"] = o.thickness_element;

@@ -10,7 +10,8 @@ add_library(dewing STATIC
 )
 target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dewing
-  PUBLIC Eigen3::Eigen SUNDIALS::kinsol_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolband_shared SUNDIALS::sunmatrixband_shared
+  PUBLIC Eigen3::Eigen SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolband_shared
+         SUNDIALS::sunmatrixband_shared
   PRIVATE dewing_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(dewing PUBLIC OpenMP::OpenMP_CXX)

@@ -27,6 +27,37 @@ def finite(value, name):
     return v
 
 
+def integer(value, name, minimum=None, maximum=None):
+    """Return ``value`` as an int, or raise ValueError naming ``name`` unless it is an integer
+    (bools excluded) within [minimum, maximum]."""
+    import operator
+
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    try:
+        v = operator.index(value)
+    except TypeError:
+        if isinstance(value, float) and math.isfinite(value) and value == int(value):
+            v = int(value)
+        else:
+            raise ValueError(f"{name} must be an integer, got {value!r}") from None
+    if minimum is not None and v < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
+    if maximum is not None and v > maximum:
+        raise ValueError(f"{name} must be <= {maximum}, got {value!r}")
+    return v
+
+
+def face_ends(value, name, x):
+    """A distributed load as the values at the two ends of each element face, shape (n, 2),
+    which is what the C++ core takes: station values (n + 1) and face values (n) are both
+    represented exactly, without smearing. ``value`` takes the forms of :func:`station_array`."""
+    arr = station_array(value, name, x)
+    if arr.shape[0] == len(x):
+        return np.ascontiguousarray(np.column_stack([arr[:-1], arr[1:]]))
+    return np.ascontiguousarray(np.column_stack([arr, arr]))
+
+
 def station_array(value, name, x):
     """Distributed quantity along the chord as an array the C++ core accepts.
 

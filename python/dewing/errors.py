@@ -16,10 +16,11 @@ class ConvergenceError(DewingError):
 
 
 class InstabilityError(ConvergenceError):
-    """The structure lost stability: its tangent stiffness became indefinite.
+    """The membrane went slack or lost stability.
 
-    For a dielectric-elastomer membrane this happens when the Maxwell stress cancels the
-    prestress (the membrane goes slack). ``voltage`` is the voltage (V) at which it was detected.
+    Slack: the Maxwell stress cancelled the prestress, so the tension fell below a small
+    fraction of it somewhere (StructuralModel.SLACK_TENSION_RATIO); unstable: the tangent
+    stiffness became indefinite. ``voltage`` is the voltage (V) at which it was detected.
     """
 
     def __init__(self, message, voltage=float("nan")):

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import _core
-from ._validate import finite, positive, station_array
+from ._validate import face_ends, finite, integer, positive
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
 
@@ -47,7 +47,7 @@ class Membrane:
     thickness : float
         Stress-free thickness h0 (m). Default 0.05e-3.
     prestretch : float
-        lambda_p, prestretched over stress-free length (-), at least 1. Default 1.02.
+        lambda_p, prestretched over stress-free length (-), above 1. Default 1.02.
     n_chord : int
         Elements along the chord (one through the thickness, one along the span). Default 800.
     material : GentMaterial
@@ -79,12 +79,10 @@ class Membrane:
         object.__setattr__(self, "chord", positive(self.chord, "chord"))
         object.__setattr__(self, "thickness", positive(self.thickness, "thickness"))
         lp = finite(self.prestretch, "prestretch")
-        if lp < 1.0:
-            raise ValueError(f"prestretch must be >= 1 (a slack strip cannot be modelled), got {lp}")
+        if not lp > 1.0:
+            raise ValueError(f"prestretch must be > 1 (a strip without prestress is slack), got {lp}")
         object.__setattr__(self, "prestretch", lp)
-        if isinstance(self.n_chord, bool) or int(self.n_chord) != self.n_chord or self.n_chord < 1:
-            raise ValueError(f"n_chord must be an integer >= 1, got {self.n_chord!r}")
-        object.__setattr__(self, "n_chord", int(self.n_chord))
+        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1))
         if not isinstance(self.material, GentMaterial):
             raise ValueError(f"material must be a dewing.GentMaterial, got {type(self.material).__name__}")
         if self.prestretch_mode not in PRESTRETCH_MODES:
@@ -276,24 +274,24 @@ class StructuralModel:
     # -- loads ------------------------------------------------------------------------------
     def actuation(self, pressure_jump=0.0, voltage=0.0, *, upper_pressure=0.0, lower_pressure=0.0,
                   upper_shear=0.0, lower_shear=0.0):
-        """Build the loads and voltage for the C++ core (see the module docstring for signs)."""
+        """Build the loads and voltage for the C++ core (see the module docstring for signs).
+
+        Every load may be a scalar, station values (n_chord + 1), face values (n_chord) or a
+        callable of the stations; each face is stored by the values at its two ends, so the
+        forms combine without smearing.
+        """
         v = finite(voltage, "voltage")
         if v < 0:
             raise ValueError(f"voltage must be >= 0 (only V^2 acts), got {voltage!r}")
         x = self.x
-        jump = station_array(pressure_jump, "pressure_jump", x)
+        jump = face_ends(pressure_jump, "pressure_jump", x)
+        up = face_ends(upper_pressure, "upper_pressure", x) - 0.5 * jump
+        lo = face_ends(lower_pressure, "lower_pressure", x) + 0.5 * jump
         act = _core.Actuation()
         act.voltage = v
-        up = station_array(upper_pressure, "upper_pressure", x)
-        lo = station_array(lower_pressure, "lower_pressure", x)
-        if jump.shape != up.shape or jump.shape != lo.shape:
-            # Mixed station/element arrays: bring the element ones to the stations.
-            up, lo, jump = (a if a.shape[0] == len(x) else _element_to_station(a) for a in (up, lo, jump))
-        up = up - 0.5 * jump
-        lo = lo + 0.5 * jump
         for name, arr in (("upper_pressure", up), ("lower_pressure", lo),
-                          ("upper_shear", station_array(upper_shear, "upper_shear", x)),
-                          ("lower_shear", station_array(lower_shear, "lower_shear", x))):
+                          ("upper_shear", face_ends(upper_shear, "upper_shear", x)),
+                          ("lower_shear", face_ends(lower_shear, "lower_shear", x))):
             if np.any(arr != 0.0):
                 setattr(act, name, arr)
         return act
@@ -365,18 +363,29 @@ class StructuralModel:
                                 lower_pressure=lower_pressure, upper_shear=upper_shear,
                                 lower_shear=lower_shear)
         start = self.prestressed if initial is None else initial
-        if start.model is not self:
+        if not isinstance(start, StaticState) or start.model is not self:
             raise ValueError("initial must be a state of this model")
-        u, rep = self._solver(check_stability).solve(start.u, start._actuation, target)
+        solver = self._solver(check_stability)
+        u, act = start.u, start._actuation
+        if act.voltage != target.voltage:
+            # Loads first at the starting voltage, then the voltage alone, so that a slack
+            # voltage is found (and named) under the full load.
+            loads_only = self.actuation(0.0, act.voltage)
+            for name in ("upper_pressure", "lower_pressure", "upper_shear", "lower_shear"):
+                setattr(loads_only, name, getattr(target, name))
+            u, rep = solver.solve(u, act, loads_only)
+            act = loads_only
+        u, rep = solver.solve(u, act, target)
         return StaticState(self, u, target, rep)
 
     def slack_voltage(self, pressure_jump=0.0, v_max=2000.0, tolerance=0.5):
-        """Voltage (V) at which the membrane loses stability under ``pressure_jump``, found by
-        the static solver's inertia test; ``inf`` if it stays stable up to ``v_max``."""
-        start = self.prestressed
+        """Voltage (V) at which the membrane goes slack or unstable under the full
+        ``pressure_jump`` (applied first, at 0 V), to ``tolerance`` (V); ``inf`` if it stays
+        stable up to ``v_max``."""
+        loaded = self.solve_static(pressure_jump=pressure_jump)
         solver = self._solver(voltage_tolerance=positive(tolerance, "tolerance"))
         try:
-            solver.solve(start.u, start._actuation, self.actuation(pressure_jump, v_max))
+            solver.solve(loaded.u, loaded._actuation, self.actuation(pressure_jump, v_max))
         except InstabilityError as err:
             return err.voltage
         return float("inf")
@@ -420,9 +429,7 @@ class StructuralModel:
         InstabilityError
             If the state is slack (a non-positive eigenvalue).
         """
-        if isinstance(n, bool) or int(n) != n or n < 1:
-            raise ValueError(f"n must be a positive integer, got {n!r}")
-        n = int(n)
+        n = integer(n, "n", minimum=1, maximum=self._core.n_free - 2)
         if state is None:
             state = self.solve_static(voltage=voltage)
         K, M = self.tangent(state), self.mass()
@@ -463,13 +470,6 @@ class StructuralModel:
                            max_iterations=max_iterations, reuse_contraction=reuse_contraction)
 
 
-def _element_to_station(a):
-    s = np.empty(a.shape[0] + 1)
-    s[1:-1] = 0.5 * (a[1:] + a[:-1])
-    s[0], s[-1] = a[0], a[-1]
-    return s
-
-
 class TimeStepper:
     """Implicit dynamics of the membrane by the generalized-alpha method (Chung & Hulbert).
 
@@ -494,7 +494,7 @@ class TimeStepper:
         opt.rho_inf = r
         opt.rtol = positive(rtol, "rtol")
         opt.reuse_tangent = bool(reuse_tangent)
-        opt.max_iterations = int(max_iterations)
+        opt.max_iterations = integer(max_iterations, "max_iterations", minimum=1)
         rc = finite(reuse_contraction, "reuse_contraction")
         if not 0.0 < rc < 1.0:
             raise ValueError(f"reuse_contraction must lie in (0, 1), got {reuse_contraction!r}")
@@ -526,9 +526,8 @@ class TimeStepper:
 
     @property
     def state(self) -> StaticState:
-        """The current (instantaneous) state."""
-        act = self.model.actuation(voltage=self._core.voltage)
-        return StaticState(self.model, self._core.u, act)
+        """The current (instantaneous) state, with the loads and voltage acting on it."""
+        return StaticState(self.model, self._core.u, self._core.save().actuation)
 
     @property
     def velocity(self):
@@ -561,9 +560,17 @@ class TimeStepper:
         from .io import atomic_write_npz
 
         t_end, dt = finite(t_end, "t_end"), positive(dt, "dt")
-        idx = np.arange(len(self.model.x)) if stations is None else np.asarray(stations, dtype=int)
-        if idx.ndim != 1 or idx.size == 0 or idx.min() < 0 or idx.max() >= len(self.model.x):
-            raise ValueError(f"stations must be indices in [0, {len(self.model.x) - 1}]")
+        checkpoint_every = integer(checkpoint_every, "checkpoint_every", minimum=1)
+        n_st = len(self.model.x)
+        if stations is None:
+            idx = np.arange(n_st)
+        else:
+            raw = np.atleast_1d(np.asarray(stations))
+            if raw.ndim != 1 or raw.size == 0 or not np.issubdtype(raw.dtype, np.integer):
+                raise ValueError(f"stations must be a 1-D array of integer indices, got {stations!r}")
+            idx = raw.astype(int)
+        if idx.min() < 0 or idx.max() >= n_st:
+            raise ValueError(f"stations must be indices in [0, {n_st - 1}]")
         value = (lambda f, t: f(t) if callable(f) else f)
         times, defl, volts, iters = [self.time], [self.state.deflection[idx]], [self._core.voltage], []
         ckpt = None if checkpoint is None else Path(checkpoint)

@@ -56,10 +56,10 @@ TEST(StructuralModel, AssembledTangentMatchesFiniteDifferences) {
     Actuation act;
     if (loaded) {
       act.voltage = 300.0;
-      act.loads.lower_pressure = VecX::LinSpaced(7, 0.2, 0.6);
-      act.loads.upper_pressure = VecX::Constant(6, -0.1);
-      act.loads.upper_shear = VecX::Constant(7, 0.05);
-      act.loads.lower_shear = VecX::LinSpaced(6, 0.0, 0.02);
+      act.loads.lower_pressure = SurfaceLoads::from_stations(VecX::LinSpaced(7, 0.2, 0.6));
+      act.loads.upper_pressure = SurfaceLoads::from_elements(VecX::Constant(6, -0.1));
+      act.loads.upper_shear = SurfaceLoads::from_stations(VecX::Constant(7, 0.05));
+      act.loads.lower_shear = SurfaceLoads::from_elements(VecX::LinSpaced(6, 0.0, 0.02));
     }
     VecX u = u0;
     // A smooth out-of-plane perturbation so that the follower loads are not on a flat state.
@@ -120,11 +120,16 @@ TEST(StructuralModel, BadParametersAreRejectedByName) {
   EXPECT_THROW(StructuralModel m(p), InvalidArgument);
   StructuralModel model(small_membrane(4));
   Actuation act;
-  act.loads.lower_pressure = VecX::Constant(3, 1.0);
+  act.loads.lower_pressure = SurfaceLoads::from_elements(VecX::Constant(3, 1.0));
   StaticSolver solver(model);
   EXPECT_THROW(solver.solve(model.prestretched_guess(), Actuation{}, act), InvalidArgument);
-  act.loads.lower_pressure = VecX::Constant(5, std::nan(""));
+  act.loads.lower_pressure = SurfaceLoads::from_stations(VecX::Constant(5, std::nan("")));
   EXPECT_THROW(solver.solve(model.prestretched_guess(), Actuation{}, act), InvalidArgument);
+  EXPECT_THROW(solver.solve(VecX::Zero(7), Actuation{}, Actuation{}), InvalidArgument);
+  EXPECT_THROW(model.output(VecX::Zero(7), 0.0), InvalidArgument);
+  p = small_membrane(4);
+  p.prestretch = 1.0;  // no prestress: slack from the start
+  EXPECT_THROW(StructuralModel m(p), InvalidArgument);
 }
 
 // With the chord and span held, the in-plane tension falls as sigma0 - eps (V/h)^2 (Eq. 6) and
@@ -167,7 +172,8 @@ public:
   }
   int size() const override { return 1; }
   const SpMat& mass() const override { return M_; }
-  double force_scale() const override { return 1.0; }
+  // the larger of the forces of a unit displacement and a unit acceleration
+  double force_scale() const override { return std::max(w2_, 1.0); }
   void set_load_weight(double) override {}
   bool residual(const VecX& u, VecX& r, SpMat* K) override {
     r = w2_ * u;
@@ -211,6 +217,95 @@ TEST(GeneralizedAlpha, SecondOrderAccurateForAnyRhoInf) {
   }
 }
 
+namespace {
+// x'' + w^2 x = sin(W t), x(0) = x'(0) = 0, through the load weighting of the integrator.
+class ForcedOscillator : public time::SecondOrderSystem {
+public:
+  ForcedOscillator(double w, double W) : w2_(w * w), W_(W) {
+    M_.resize(1, 1);
+    M_.insert(0, 0) = 1.0;
+    M_.makeCompressed();
+  }
+  int size() const override { return 1; }
+  const SpMat& mass() const override { return M_; }
+  double force_scale() const override { return 1.0; }
+  void set_load_weight(double w) override { f_ = (1 - w) * std::sin(W_ * t0_) + w * std::sin(W_ * t1_); }
+  void set_interval(double t0, double t1) { t0_ = t0; t1_ = t1; }
+  bool residual(const VecX& u, VecX& r, SpMat* K) override {
+    r = VecX::Constant(1, w2_ * u(0) - f_);
+    if (K) {
+      K->resize(1, 1);
+      K->setZero();
+      K->insert(0, 0) = w2_;
+      K->makeCompressed();
+    }
+    return true;
+  }
+
+private:
+  double w2_, W_, t0_ = 0, t1_ = 0, f_ = 0;
+  SpMat M_;
+};
+
+double forced_error(double rho_inf, int steps) {
+  const double w = 2 * M_PI, W = 0.7 * w, t_end = 0.9;
+  ForcedOscillator sys(w, W);
+  time::GeneralizedAlphaOptions opt;
+  opt.rho_inf = rho_inf;
+  opt.rtol = 1e-10;
+  time::GeneralizedAlpha ga(opt);
+  time::DynamicState s;
+  s.u = VecX::Zero(1);
+  s.v = VecX::Zero(1);
+  ga.initialize(sys, s);
+  const double dt = t_end / steps;
+  for (int i = 0; i < steps; ++i) {
+    sys.set_interval(s.time, s.time + dt);
+    ga.step(sys, s, dt);
+  }
+  const double exact = (std::sin(W * t_end) - W / w * std::sin(w * t_end)) / (w * w - W * W);
+  return std::abs(s.u(0) - exact);
+}
+}  // namespace
+
+// The load weighting at t_{n+1-alpha_f} keeps second order for a forced response.
+TEST(GeneralizedAlpha, SecondOrderForForcedResponse) {
+  for (double rho : {1.0, 0.8, 0.3}) {
+    const double order = std::log2(forced_error(rho, 100) / forced_error(rho, 200));
+    EXPECT_GT(order, 1.9) << "rho_inf = " << rho;
+    EXPECT_LT(order, 2.2) << "rho_inf = " << rho;
+  }
+}
+
+// High-frequency dissipation: the spectral radius of the one-step amplification matrix of
+// (u, v dt, a dt^2) at w dt -> infinity equals rho_inf, and at w dt -> 0 it tends to 1.
+TEST(GeneralizedAlpha, SpectralRadiusMatchesRhoInf) {
+  auto spectral_radius = [](double rho, double wdt) {
+    Oscillator sys(wdt);  // dt = 1
+    time::GeneralizedAlphaOptions opt;
+    opt.rho_inf = rho;
+    opt.rtol = 1e-13;
+    time::GeneralizedAlpha ga(opt);
+    Eigen::Matrix3d A;
+    for (int j = 0; j < 3; ++j) {
+      time::DynamicState s;
+      s.u = VecX::Constant(1, j == 0 ? 1.0 : 0.0);
+      s.v = VecX::Constant(1, j == 1 ? 1.0 : 0.0);
+      s.a = VecX::Constant(1, j == 2 ? 1.0 : 0.0);
+      ga.invalidate();
+      ga.step(sys, s, 1.0);
+      A.col(j) << s.u(0), s.v(0), s.a(0);
+    }
+    return A.eigenvalues().cwiseAbs().maxCoeff();
+  };
+  for (double rho : {1.0, 0.8, 0.5, 0.0}) {
+    // At infinity -rho_inf is a triple (defective) root, which a perturbation eps of the matrix
+    // (here 1/(w dt)^2 and round-off) splits by eps^(1/3) ~ 1e-4: tolerance 1e-3.
+    EXPECT_NEAR(spectral_radius(rho, 1e6), rho, 1e-3) << "rho_inf = " << rho;
+    EXPECT_NEAR(spectral_radius(rho, 1e-3), 1.0, 1e-6) << "rho_inf = " << rho;
+  }
+}
+
 TEST(GeneralizedAlpha, ParametersFollowChungHulbert) {
   time::GeneralizedAlphaOptions opt;
   opt.rho_inf = 0.5;
@@ -228,7 +323,7 @@ TEST(TimeStepper, RestoreRepeatsAStepExactly) {
   const VecX u0 = prestressed(model);
   TimeStepper ts(model, u0, VecX(), Actuation{});
   Actuation act;
-  act.loads.lower_pressure = VecX::Constant(21, 0.3);
+  act.loads.lower_pressure = SurfaceLoads::from_stations(VecX::Constant(21, 0.3));
   ts.step(1e-4, act);
   const TimeStepperSnapshot snap = ts.save();
   ts.step(1e-4, act);

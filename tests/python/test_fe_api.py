@@ -24,8 +24,12 @@ def test_defaults_are_the_papers_reference_membrane():
         (dict(chord=0.0), "chord"),
         (dict(chord=float("nan")), "chord"),
         (dict(prestretch=0.99), "prestretch"),
+        (dict(prestretch=1.0), "prestretch"),
         (dict(n_chord=0), "n_chord"),
         (dict(n_chord=2.5), "n_chord"),
+        (dict(n_chord=None), "n_chord"),
+        (dict(n_chord="abc"), "n_chord"),
+        (dict(n_chord=float("nan")), "n_chord"),
         (dict(prestretch_mode="radial"), "prestretch_mode"),
         (dict(electrode=np.ones(5)), "electrode"),
         (dict(electrode="middle"), "electrode"),
@@ -92,11 +96,15 @@ def test_modes_api(small):
     np.testing.assert_allclose(st, modes.frequencies * 0.03 / 1.445)
     with pytest.raises(ValueError, match="n"):
         small.modes(0)
+    with pytest.raises(ValueError, match="n"):
+        small.modes(10_000)
 
 
 def test_time_stepper_rejects_bad_arguments(small):
     with pytest.raises(ValueError, match="rho_inf"):
         small.time_stepper(rho_inf=1.5)
+    with pytest.raises(ValueError, match="max_iterations"):
+        small.time_stepper(max_iterations=0)
     ts = small.time_stepper()
     with pytest.raises(ValueError, match="dt"):
         ts.step(0.0)
@@ -131,3 +139,26 @@ def test_run_records_history_and_resumes_from_checkpoint(tmp_path):
         model.time_stepper().run(t_end, 2 * dt, stations=[10, 20], checkpoint=ckpt)
     with pytest.raises(ValueError, match="stations"):
         model.time_stepper().run(t_end, dt, stations=[99])
+    with pytest.raises(ValueError, match="stations"):
+        model.time_stepper().run(t_end, dt, stations=[1.5])
+    with pytest.raises(ValueError, match="checkpoint_every"):
+        model.time_stepper().run(t_end, dt, checkpoint=tmp_path / "x.npz", checkpoint_every=0)
+
+
+def test_loads_of_different_forms_combine_and_blend(small):
+    n = small.membrane.n_chord
+    faces, stations = np.linspace(0.1, 0.2, n), np.linspace(0.0, 0.05, n + 1)
+    a = small.solve_static(pressure_jump=faces, upper_shear=stations)
+    # continuing from a state loaded in one form to a load in the other form works
+    b = small.solve_static(pressure_jump=stations, upper_shear=faces, initial=a)
+    ts = small.time_stepper(a)
+    ts.step(1e-4, pressure_jump=stations, lower_shear=faces)
+    assert np.all(np.isfinite(b.deflection)) and np.all(np.isfinite(ts.state.deflection))
+
+
+def test_time_stepper_state_carries_its_loads(small):
+    ts = small.time_stepper()
+    ts.step(1e-4, pressure_jump=0.3)
+    state = ts.state
+    np.testing.assert_allclose(np.abs(small.residual(state)).max(), np.abs(
+        small._core.residual(state.u, small.actuation(pressure_jump=0.3), False)[0]).max())

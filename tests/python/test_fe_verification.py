@@ -43,12 +43,19 @@ def test_end_face_supports_give_the_homogeneous_prestress(strip):
 
 
 def test_string_frequencies_at_default_mesh(reference_model, strip):
-    """f_n = n/(2c) sqrt(sigma/rho) for n = 1, 2, 3 within 1 %."""
+    """f_n = n/(2c) sqrt(sigma/rho) for n = 1, 2, 3: within 1 % with sigma from the prestretch
+    (the issue's criterion; the lower-edge pins lower sigma by 1.7 %, so f by 0.9 %), and within
+    0.2 % with the model's interior stress (discretisation (pi n/N)^2/24 ~ 1e-6, the support
+    boundary layers ~1e-3)."""
     sigma0, _ = _prestress(reference_model, strip)
     m = reference_model.membrane
     f = reference_model.modes(3).frequencies
-    expected = np.arange(1, 4) / (2 * m.chord) * np.sqrt(sigma0 / m.material.density)
+    rho = m.material.density
+    expected = np.arange(1, 4) / (2 * m.chord) * np.sqrt(sigma0 / rho)
     np.testing.assert_allclose(f, expected, rtol=1e-2)
+    pre = reference_model.prestressed
+    sigma = np.median(pre.tension_element / pre.thickness_element)
+    np.testing.assert_allclose(f, np.arange(1, 4) / (2 * m.chord) * np.sqrt(sigma / rho), rtol=2e-3)
 
 
 @pytest.mark.parametrize("voltage", [150.0, 250.0, 400.0])
@@ -63,7 +70,7 @@ def test_frequency_drop_with_voltage_follows_eq6(reference_model, strip, voltage
 
 
 def test_small_pressure_deflection_matches_string_formula(reference_model, strip):
-    """delta = p c^2 / (8 T) within 2 % for a deflection of 1e-4 c."""
+    """delta = p c^2 / (8 T) within 2 % for a deflection of 1e-4 c, T from the prestretch."""
     sigma0, h = _prestress(reference_model, strip)
     c, T = reference_model.membrane.chord, sigma0 * h
     p = 8 * T * 1e-4 * c / c**2
@@ -74,6 +81,34 @@ def test_small_pressure_deflection_matches_string_formula(reference_model, strip
     x = s.x
     parabola = 4 * s.deflection[mid] * x * (c - x) / c**2
     assert np.max(np.abs(s.deflection - parabola)) < 2e-2 * s.deflection[mid]
+
+
+def test_step_load_matches_string_solution(reference_model):
+    """A pressure on the front half only (face values, piecewise constant): T w'' = -p gives
+    w(c/4) = w(c/2) = p c^2/(16 T) and w(3c/4) = p c^2/(32 T); T is the model's own prestress
+    tension, verified above; 2 % as for the uniform load."""
+    m = reference_model.membrane
+    c, n = m.chord, m.n_chord
+    T = float(np.median(reference_model.prestressed.tension))
+    p = 8 * T * 1e-4 * c / c**2
+    xc = (np.arange(n) + 0.5) * c / n
+    s = reference_model.solve_static(pressure_jump=np.where(xc < c / 2, p, 0.0))
+    w = s.deflection
+    assert w[n // 4] == pytest.approx(p * c**2 / (16 * T), rel=2e-2)
+    assert w[n // 2] == pytest.approx(p * c**2 / (16 * T), rel=2e-2)
+    assert w[3 * n // 4] == pytest.approx(p * c**2 / (32 * T), rel=2e-2)
+
+
+def test_slack_under_load_is_named_at_the_full_load():
+    """Under a pressure the membrane stays in tension past the vacuum slack voltage, and the
+    voltage it reports does not depend on how far the search ramps."""
+    model = dewing.StructuralModel(dewing.Membrane(n_chord=100))
+    v_vacuum = model.slack_voltage()
+    s = model.solve_static(pressure_jump=0.6, voltage=1.1 * v_vacuum)
+    assert np.min(s.tension) > 0.0
+    v1 = model.slack_voltage(pressure_jump=0.02, v_max=1000.0)
+    v2 = model.slack_voltage(pressure_jump=0.02, v_max=3000.0)
+    assert v1 == pytest.approx(v2, abs=1.0)
 
 
 def test_slack_voltage_is_detected_and_named(strip):

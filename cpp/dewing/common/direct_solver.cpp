@@ -5,6 +5,7 @@
 #include <string>
 
 #include <nvector/nvector_serial.h>
+#include <sundials/sundials_config.h>
 #include <sundials/sundials_context.h>
 #include <sunlinsol/sunlinsol_band.h>
 #include <sunmatrix/sunmatrix_band.h>
@@ -21,7 +22,11 @@ struct DirectSolver::Band {
   int n = 0, mu = 0, ml = 0;
 
   Band(int n_, int mu_, int ml_) : n(n_), mu(mu_), ml(ml_) {
+#if SUNDIALS_VERSION_MAJOR >= 7
+    if (SUNContext_Create(SUN_COMM_NULL, &ctx) != 0) throw Error("SUNDIALS: SUNContext_Create failed");
+#else
     if (SUNContext_Create(nullptr, &ctx) != 0) throw Error("SUNDIALS: SUNContext_Create failed");
+#endif
     x = N_VNew_Serial(n, ctx);
     b = N_VNew_Serial(n, ctx);
     A = SUNBandMatrix(n, mu, ml, ctx);  // storage for the LU fill (mu + ml above)
@@ -63,9 +68,9 @@ void DirectSolver::factorize(const SpMat& A) {
     for (int j = 0; j < A.outerSize(); ++j)
       for (SpMat::InnerIterator it(A, j); it; ++it)
         SM_ELEMENT_B(band_->A, static_cast<sunindextype>(it.row()), j) = it.value();
-    const int flag = SUNLinSolSetup(band_->ls, band_->A);
-    if (flag != 0)
-      throw Error("DirectSolver: singular matrix (zero pivot in column " + std::to_string(flag) + ")");
+    if (SUNLinSolSetup(band_->ls, band_->A) != 0)
+      throw Error("DirectSolver: singular matrix (zero pivot in column " +
+                  std::to_string(SUNLinSolLastFlag(band_->ls)) + ")");
     return;
   }
   band_.reset();
@@ -79,6 +84,11 @@ void DirectSolver::factorize(const SpMat& A) {
 }
 
 VecX DirectSolver::solve(const VecX& rhs) const {
+  if (band_ && rhs.size() != band_->n)
+    throw InvalidArgument("DirectSolver: right-hand side has " + std::to_string(rhs.size()) +
+                          " entries, the matrix " + std::to_string(band_->n));
+  if (!band_ && rhs.size() != lu_size_)
+    throw InvalidArgument("DirectSolver: right-hand side does not match the factorised matrix");
   if (band_) {
     std::copy(rhs.data(), rhs.data() + rhs.size(), N_VGetArrayPointer(band_->b));
     const int flag = SUNLinSolSolve(band_->ls, band_->A, band_->x, band_->b, 0.0);

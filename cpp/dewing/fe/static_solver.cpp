@@ -124,6 +124,9 @@ bool StaticSolver::is_stable(const VecX& u, const Actuation& act) const {
 
 VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actuation& target,
                          StaticReport* report) const {
+  if (u_start.size() != model_.n_dofs())
+    throw InvalidArgument("u must have " + std::to_string(model_.n_dofs()) + " entries, got " +
+                          std::to_string(u_start.size()));
   start.loads.validate(model_.n_elements());
   target.loads.validate(model_.n_elements());
   if (!std::isfinite(target.voltage) || !std::isfinite(start.voltage))
@@ -160,26 +163,34 @@ VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actu
     }
     rep.newton_iterations += its;
     if (opt_.check_stability && !is_stable(u_trial, act)) {
-      // Bisect between the last stable state (s) and s_new for the critical voltage.
+      // Bisect between the last stable state (s) and s_new for the critical voltage. Each trial
+      // is reached from the last stable state in sub-steps, so that only a failed stability test
+      // (not a Newton failure on a long step) moves the upper bound.
       double lo = s, hi = s_new;
       VecX u_lo = u;
+      bool newton_failed = false;
       while (blend_actuation(start, target, hi).voltage - blend_actuation(start, target, lo).voltage >
                  opt_.voltage_tolerance &&
              hi - lo > 1e-9) {
         const double mid = 0.5 * (lo + hi);
-        VecX um = u_lo;  // (the bisection only varies the voltage in practice)
-        const Actuation am = blend_actuation(start, target, mid);
-        if (newton(um, am, nullptr, nullptr) && is_stable(um, am)) {
+        VecX um = u_lo;
+        bool reached = true;
+        for (int k = 1; k <= 4 && reached; ++k)
+          reached = newton(um, blend_actuation(start, target, lo + 0.25 * k * (mid - lo)), nullptr,
+                           nullptr);
+        if (reached && is_stable(um, blend_actuation(start, target, mid))) {
           lo = mid;
           u_lo = um;
         } else {
+          newton_failed = newton_failed || !reached;
           hi = mid;
         }
       }
       const double v_crit = 0.5 * (blend_actuation(start, target, lo).voltage + blend_actuation(start, target, hi).voltage);
       std::ostringstream msg;
       msg << "static solve: the membrane goes slack or unstable (its tension vanishes or its "
-             "tangent becomes indefinite) at about "
+             "tangent becomes indefinite"
+          << (newton_failed ? ", or Newton fails" : "") << ") at about "
           << v_crit << " V, between " << blend_actuation(start, target, lo).voltage << " V and "
           << blend_actuation(start, target, hi).voltage << " V";
       throw InstabilityError(msg.str(), v_crit);

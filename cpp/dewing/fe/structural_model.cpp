@@ -10,42 +10,52 @@ namespace dewing::fe {
 
 namespace {
 
-void check_load(const VecX& v, int n, const char* name) {
+void check_load(const SurfaceLoads::FaceValues& v, int n, const char* name) {
   if (v.size() == 0) return;
-  if (v.size() != n && v.size() != n + 1)
+  if (v.rows() != n)
     throw InvalidArgument(std::string("loads: ") + name + " must have n_chord = " +
-                          std::to_string(n) + " or n_chord + 1 = " + std::to_string(n + 1) +
-                          " values, got " + std::to_string(v.size()));
+                          std::to_string(n) + " rows (one per element face), got " +
+                          std::to_string(v.rows()));
   if (!v.allFinite()) throw InvalidArgument(std::string("loads: ") + name + " contains NaN or inf");
 }
 
-// Nodal values on a face of element e: columns e and e + 1.
-Eigen::Vector4d face_values(const VecX& v, int e, int n) {
-  if (v.size() == 0) return Eigen::Vector4d::Zero();
-  double a, b;
-  if (v.size() == n) {
-    a = b = v(e);
-  } else {
-    a = v(e);
-    b = v(e + 1);
-  }
-  return Eigen::Vector4d(a, b, b, a);
+// Values at the two ends of the face of element e (zero when the load is absent).
+Eigen::Vector2d face_values(const SurfaceLoads::FaceValues& v, int e) {
+  if (v.size() == 0) return Eigen::Vector2d::Zero();
+  return v.row(e).transpose();
 }
-VecX blend_vec(const VecX& a, const VecX& b, double s) {
-  if (a.size() == 0 && b.size() == 0) return VecX();
+
+SurfaceLoads::FaceValues blend_load(const SurfaceLoads::FaceValues& a,
+                                    const SurfaceLoads::FaceValues& b, double s) {
+  if (a.size() == 0 && b.size() == 0) return {};
   if (a.size() == 0) return s * b;
   if (b.size() == 0) return (1.0 - s) * a;
-  if (a.size() != b.size()) throw InvalidArgument("loads: the two load arrays differ in size");
+  if (a.rows() != b.rows()) throw InvalidArgument("loads: the two load arrays differ in size");
   return (1.0 - s) * a + s * b;
 }
 }  // namespace
 
+SurfaceLoads::FaceValues SurfaceLoads::from_stations(const VecX& v) {
+  if (v.size() < 2) throw InvalidArgument("loads: station values need at least 2 entries");
+  FaceValues f(v.size() - 1, 2);
+  f.col(0) = v.head(v.size() - 1);
+  f.col(1) = v.tail(v.size() - 1);
+  return f;
+}
+
+SurfaceLoads::FaceValues SurfaceLoads::from_elements(const VecX& v) {
+  FaceValues f(v.size(), 2);
+  f.col(0) = v;
+  f.col(1) = v;
+  return f;
+}
+
 Actuation blend_actuation(const Actuation& a, const Actuation& b, double s) {
   Actuation m;
-  m.loads.upper_pressure = blend_vec(a.loads.upper_pressure, b.loads.upper_pressure, s);
-  m.loads.lower_pressure = blend_vec(a.loads.lower_pressure, b.loads.lower_pressure, s);
-  m.loads.upper_shear = blend_vec(a.loads.upper_shear, b.loads.upper_shear, s);
-  m.loads.lower_shear = blend_vec(a.loads.lower_shear, b.loads.lower_shear, s);
+  m.loads.upper_pressure = blend_load(a.loads.upper_pressure, b.loads.upper_pressure, s);
+  m.loads.lower_pressure = blend_load(a.loads.lower_pressure, b.loads.lower_pressure, s);
+  m.loads.upper_shear = blend_load(a.loads.upper_shear, b.loads.upper_shear, s);
+  m.loads.lower_shear = blend_load(a.loads.lower_shear, b.loads.lower_shear, s);
   const double v2 = (1.0 - s) * a.voltage * a.voltage + s * b.voltage * b.voltage;
   m.voltage = std::sqrt(std::max(v2, 0.0));
   m.prestretch_fraction = (1.0 - s) * a.prestretch_fraction + s * b.prestretch_fraction;
@@ -61,8 +71,8 @@ void MembraneParams::validate() const {
   };
   positive(chord, "chord");
   positive(thickness, "thickness");
-  if (!(prestretch >= 1.0) || !std::isfinite(prestretch))
-    throw InvalidArgument("prestretch must be >= 1 (a slack strip cannot be modelled), got " +
+  if (!(prestretch > 1.0) || !std::isfinite(prestretch))
+    throw InvalidArgument("prestretch must be > 1 (a strip without prestress is slack), got " +
                           std::to_string(prestretch));
   if (n_chord < 1) throw InvalidArgument("n_chord must be >= 1, got " + std::to_string(n_chord));
   material.validate();
@@ -210,6 +220,9 @@ void StructuralModel::apply_supports(VecX& u, double f) const {
 }
 
 VecX StructuralModel::restrict_free(const VecX& full) const {
+  if (full.size() != n_dofs())
+    throw InvalidArgument("u must have " + std::to_string(n_dofs()) + " entries, got " +
+                          std::to_string(full.size()));
   VecX r(n_free());
   for (int f = 0; f < n_free(); ++f) r(f) = full(free_[f]);
   return r;
@@ -315,8 +328,8 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
     // Follower loads on the two faces, in the closed form for the tied (extruded) faces.
     const auto& L = act.loads;
     for (int face = 0; face < 2; ++face) {
-      const VecX& pr = face == 0 ? L.upper_pressure : L.lower_pressure;
-      const VecX& sh = face == 0 ? L.upper_shear : L.lower_shear;
+      const auto& pr = face == 0 ? L.upper_pressure : L.lower_pressure;
+      const auto& sh = face == 0 ? L.upper_shear : L.lower_shear;
       if (pr.size() == 0 && sh.size() == 0) continue;
       // Section corners of the face ends (xi = -1 at column e, +1 at e + 1): upper 3 -> 2,
       // lower 0 -> 1; the upper face's outward normal is its tangent turned by +90 degrees.
@@ -324,11 +337,10 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
       Eigen::Matrix2d xf;
       for (int q = 0; q < 2; ++q)
         xf.col(q) = ref_X_[e].block<2, 1>(0, ends[q]) + ue.block<2, 1>(0, ends[q]);
-      const Eigen::Vector4d pv = face_values(pr, e, n), sv = face_values(sh, e, n);
       Eigen::Vector4d ff;
       Eigen::Matrix4d kf;
-      edge2_follower_load(xf, span_, face == 0 ? 1 : -1, pv.head<2>(), sv.head<2>(), ff,
-                          K ? &kf : nullptr);
+      edge2_follower_load(xf, span_, face == 0 ? 1 : -1, face_values(pr, e), face_values(sh, e),
+                          ff, K ? &kf : nullptr);
       for (int q = 0; q < 2; ++q)
         for (int d = 0; d < 2; ++d) {
           fe(2 * ends[q] + d) -= ff(2 * q + d);
@@ -356,6 +368,9 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
 }
 
 StructuralOutput StructuralModel::output(const VecX& u, double voltage) const {
+  if (u.size() != n_dofs())
+    throw InvalidArgument("u must have " + std::to_string(n_dofs()) + " entries, got " +
+                          std::to_string(u.size()));
   const int n = params_.n_chord;
   StructuralOutput out;
   out.x.resize(n + 1);
@@ -368,12 +383,12 @@ StructuralOutput StructuralModel::output(const VecX& u, double voltage) const {
     }
   }
   // Height above the line joining the end stations.
-  out.deflection.resize(n + 1);
+  out.camber.resize(n + 1);
   const Eigen::Vector2d p0 = out.position.row(0).transpose(), p1 = out.position.row(n).transpose();
   const Eigen::Vector2d chord = (p1 - p0).normalized();
   for (int i = 0; i <= n; ++i) {
     const Eigen::Vector2d d = out.position.row(i).transpose() - p0;
-    out.deflection(i) = chord.x() * d.y() - chord.y() * d.x();
+    out.camber(i) = chord.x() * d.y() - chord.y() * d.x();
   }
   out.tension_element.resize(n);
   out.thickness_element.resize(n);

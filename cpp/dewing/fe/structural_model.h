@@ -31,8 +31,8 @@ enum class PrestretchMode { Equibiaxial, Chordwise };
 /// How the membrane is held at the leading and trailing edges.
 ///  - LowerEdge (the paper): only the lower corner nodes are pinned. The tension then runs
 ///    through the pins, so the strip settles half a thickness lower away from the ends and the
-///    end elements rotate; the interior stretch falls short of lambda_p by O(h^2/(c l)), which
-///    lowers the tension by about 1.7 % at the default mesh (docs/structure.md).
+///    end elements rotate; the interior stretch falls short of lambda_p (by 5.3e-4 at the
+///    default mesh, measured), which lowers the tension by 1.7 % (docs/structure.md).
 ///  - EndFaces: both nodes of each end face are pinned (the faces bonded to rigid supports);
 ///    the prestressed strip is then exactly homogeneous.
 enum class Supports { LowerEdge, EndFaces };
@@ -56,13 +56,19 @@ struct MembraneParams {
   }
 };
 
-/// Distributed loads on the upper and lower faces (Pa). Each array is empty (zero load), has
-/// n_chord + 1 values (at the node columns, linear along each face) or n_chord values (constant
-/// on each face). Pressure acts against the outward normal of its face; shear along the current
-/// chordwise tangent (leading to trailing edge).
+/// Distributed loads on the upper and lower faces (Pa). Each is empty (zero load) or an
+/// (n_chord x 2) array with the values at the leading- and trailing-edge ends of each element
+/// face, linear in between: station values and piecewise-constant face values are both exact
+/// in this form, and any two loads blend. Pressure acts against the outward normal of its
+/// face; shear along the current chordwise tangent (leading to trailing edge).
 struct SurfaceLoads {
-  VecX upper_pressure, lower_pressure, upper_shear, lower_shear;
+  using FaceValues = Eigen::MatrixX2d;
+  FaceValues upper_pressure, lower_pressure, upper_shear, lower_shear;
   void validate(int n_chord) const;  ///< throws InvalidArgument on a bad size or a NaN
+  /// From n_chord + 1 station values (continuous, linear on each face).
+  static FaceValues from_stations(const VecX& v);
+  /// From n_chord face values (constant on each face).
+  static FaceValues from_elements(const VecX& v);
 };
 
 /// Loads and voltage that act on the membrane at one instant.
@@ -85,7 +91,7 @@ Actuation blend_actuation(const Actuation& a, const Actuation& b, double s);
 struct StructuralOutput {
   VecX x;            ///< stations x_i = i c / n_chord in the prestretched flat state (m)
   Eigen::MatrixX2d position;  ///< current mid-surface position of each station (m)
-  VecX deflection;   ///< mid-surface height above the chord line joining the end stations (m)
+  VecX camber;       ///< mid-surface height above the chord line joining the end stations (m)
   VecX tension;      ///< chordwise stress resultant at the stations (N/m), element values averaged
   VecX tension_element;    ///< at element centres (N/m)
   VecX thickness_element;  ///< current thickness at element centres (m)

@@ -89,6 +89,11 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     if (!std::isfinite(rn)) break;
     if (rn <= tol) {
       rep.iterations = it;
+      // Once a step has needed a new tangent, rebuild it at every predictor: for the membrane
+      // a tangent from an earlier step stalls Newton (the stiff volumetric directions rotate
+      // with the membrane), and latching only mid-step rebuilds measured slower (3.9 against
+      // 3.1 ms per step, benchmarks/README.md). A system whose tangent stays good is never
+      // latched and reuses one factorisation across steps.
       refactored_last_step_ = rep.factorizations > 0;
       // un, vn, an alias the state: update v before a.
       state.v = vn + dt * ((1.0 - gamma_) * an + gamma_ * a1);
@@ -106,9 +111,6 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
       continue;
     }
     if (need_factor) {
-      if (!want_tangent) {  // the residual was evaluated without the tangent
-        system.residual(uf, r, &K);
-      }
       const SpMat J = cm * M + cf * K;
       try {
         solver_.factorize(J);

@@ -4,8 +4,9 @@
 /// (Chung & Hulbert 1993): second-order accurate, unconditionally stable for linear problems,
 /// with the high-frequency dissipation set by the spectral radius at infinity rho_inf in [0, 1]
 /// (rho_inf = 1: no numerical damping, the trapezoidal rule; rho_inf = 0: asymptotic
-/// annihilation). Each step is a Newton solve whose tangent is reused across iterations and
-/// steps while it keeps converging fast (modified Newton), and refactorised otherwise.
+/// annihilation). Each step is a Newton solve whose factorised tangent is reused across
+/// iterations, and across steps while it keeps converging fast (modified Newton); once a step
+/// has needed a new one, it is rebuilt at each predictor.
 ///
 /// The physics lives behind SecondOrderSystem: the integrator only steps it (docs/structure.md).
 #include <memory>
