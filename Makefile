@@ -22,9 +22,10 @@ cpp-test: cpp
 	cd $(BUILD_CPP) && ctest --output-on-failure -j $(JOBS)
 
 # The C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer: a Debug build (Eigen's and
-# libstdc++'s assertions on, warnings as errors) at -O1 so that the solver tests stay quick.
+# libstdc++'s assertions on) at -O1 so that the solver tests stay quick. Warnings are errors in
+# the Release build (cpp); at -O1 GCC 12 reports false maybe-uninitialized inside Eigen.
 asan-test: setup
-	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON -DDEWING_STRICT=ON >/dev/null
+	cmake -S . -B $(BUILD_ASAN) -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g -D_GLIBCXX_ASSERTIONS" -DDEWING_BUILD_TESTS=ON -DDEWING_SANITIZE=ON >/dev/null
 	cmake --build $(BUILD_ASAN) -j $(JOBS)
 	cd $(BUILD_ASAN) && ctest --output-on-failure -j $(JOBS)
 
