@@ -221,3 +221,40 @@ def test_save_restore_redoes_a_step_exactly(reference_model):
     assert ts.time == pytest.approx(1e-4)
     ts.step(1e-4, pressure_jump=0.3, voltage=200.0)
     np.testing.assert_allclose(ts.state.u, first, rtol=0, atol=1e-12)
+
+
+def test_shear_tractions_change_the_tension_by_equilibrium():
+    """Chordwise equilibrium of the flat strip: dT/dx = -(tau_upper + tau_lower) with the
+    tractions positive towards the trailing edge; the pins take the difference."""
+    model = dewing.StructuralModel(dewing.Membrane(n_chord=200))
+    tau_u, tau_l = 0.02, 0.01
+    s = model.solve_static(upper_shear=tau_u, lower_shear=tau_l)
+    xc = 0.5 * (s.x[1:] + s.x[:-1])
+    mid = slice(20, 180)  # away from the pinned ends
+    slope = np.polyfit(xc[mid], s.tension_element[mid], 1)[0]
+    # O(h/c) from the offset of the faces from the mid-surface: 1 %
+    assert slope == pytest.approx(-(tau_u + tau_l), rel=1e-2)
+
+
+def test_one_face_pressure_acts_like_the_jump():
+    """lower_pressure = p is pressure_jump = p plus an ambient p/2 on both faces, which only
+    squeezes the 48 um thickness: the same deflection to 0.1 %."""
+    model = dewing.StructuralModel(dewing.Membrane(n_chord=200))
+    a = model.solve_static(lower_pressure=0.2)
+    b = model.solve_static(pressure_jump=0.2)
+    c = model.solve_static(upper_pressure=-0.2)
+    mid = model.membrane.n_chord // 2
+    assert a.deflection[mid] > 0
+    assert a.deflection[mid] == pytest.approx(b.deflection[mid], rel=1e-3)
+    assert c.deflection[mid] == pytest.approx(b.deflection[mid], rel=1e-3)
+
+
+def test_negative_eigenvalue_count_is_the_inertia():
+    import scipy.sparse as sp
+
+    from dewing import _core
+
+    D = sp.diags([3.0, -1.0, 2.0, -0.5, 4.0]).tocsc()
+    Q = sp.csc_matrix(np.linalg.qr(np.random.default_rng(1).standard_normal((5, 5)))[0])
+    assert _core.negative_eigenvalue_count(sp.csc_matrix(Q @ D @ Q.T)) == 2
+    assert _core.negative_eigenvalue_count(sp.identity(5, format="csc")) == 0
