@@ -162,10 +162,11 @@ TEST(StructuralModel, SlackVoltageIsDetectedAndNamed) {
 }
 
 namespace {
-// x'' + w^2 x = 0 as a SecondOrderSystem, to check the integrator on its own.
+// x'' + w^2 x = sin(W t) as a SecondOrderSystem, to check the integrator on its own; the forcing
+// goes through the integrator's load weighting between the ends of the step.
 class Oscillator : public time::SecondOrderSystem {
 public:
-  explicit Oscillator(double w) : w2_(w * w) {
+  explicit Oscillator(double w, double W = 0.0) : w2_(w * w), W_(W) {
     M_.resize(1, 1);
     M_.insert(0, 0) = 1.0;
     M_.makeCompressed();
@@ -174,9 +175,12 @@ public:
   const SpMat& mass() const override { return M_; }
   // the larger of the forces of a unit displacement and a unit acceleration
   double force_scale() const override { return std::max(w2_, 1.0); }
-  void set_load_weight(double) override {}
+  void set_interval(double t0, double t1) { t0_ = t0; t1_ = t1; }
+  void set_load_weight(double w) override {
+    f_ = (1 - w) * std::sin(W_ * t0_) + w * std::sin(W_ * t1_);
+  }
   bool residual(const VecX& u, VecX& r, SpMat* K) override {
-    r = w2_ * u;
+    r = VecX::Constant(1, w2_ * u(0) - f_);
     if (K) {
       K->resize(1, 1);
       K->setZero();
@@ -187,7 +191,7 @@ public:
   }
 
 private:
-  double w2_;
+  double w2_, W_, t0_ = 0, t1_ = 0, f_ = 0;
   SpMat M_;
 };
 
@@ -218,38 +222,9 @@ TEST(GeneralizedAlpha, SecondOrderAccurateForAnyRhoInf) {
 }
 
 namespace {
-// x'' + w^2 x = sin(W t), x(0) = x'(0) = 0, through the load weighting of the integrator.
-class ForcedOscillator : public time::SecondOrderSystem {
-public:
-  ForcedOscillator(double w, double W) : w2_(w * w), W_(W) {
-    M_.resize(1, 1);
-    M_.insert(0, 0) = 1.0;
-    M_.makeCompressed();
-  }
-  int size() const override { return 1; }
-  const SpMat& mass() const override { return M_; }
-  double force_scale() const override { return 1.0; }
-  void set_load_weight(double w) override { f_ = (1 - w) * std::sin(W_ * t0_) + w * std::sin(W_ * t1_); }
-  void set_interval(double t0, double t1) { t0_ = t0; t1_ = t1; }
-  bool residual(const VecX& u, VecX& r, SpMat* K) override {
-    r = VecX::Constant(1, w2_ * u(0) - f_);
-    if (K) {
-      K->resize(1, 1);
-      K->setZero();
-      K->insert(0, 0) = w2_;
-      K->makeCompressed();
-    }
-    return true;
-  }
-
-private:
-  double w2_, W_, t0_ = 0, t1_ = 0, f_ = 0;
-  SpMat M_;
-};
-
 double forced_error(double rho_inf, int steps) {
   const double w = 2 * M_PI, W = 0.7 * w, t_end = 0.9;
-  ForcedOscillator sys(w, W);
+  Oscillator sys(w, W);
   time::GeneralizedAlphaOptions opt;
   opt.rho_inf = rho_inf;
   opt.rtol = 1e-10;
