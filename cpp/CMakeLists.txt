@@ -6,6 +6,10 @@ add_library(dewing STATIC
   dewing/fe/static_solver.cpp
   dewing/fe/time_stepper.cpp
   dewing/time/generalized_alpha.cpp
+  dewing/fv/mesh.cpp
+  dewing/fv/flux.cpp
+  dewing/fv/flow_model.cpp
+  dewing/fv/flow_solver.cpp
 )
 target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dewing

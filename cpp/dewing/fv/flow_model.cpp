@@ -1,0 +1,490 @@
+#include "dewing/fv/flow_model.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "dewing/common/error.h"
+
+namespace dewing::fv {
+namespace {
+using Mat42 = Eigen::Matrix<double, 4, 2>;
+
+inline Mat42 grad_of(const Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g, int c) {
+  Mat42 m;
+  for (int k = 0; k < 4; ++k) {
+    m(k, 0) = g(c, k);
+    m(k, 1) = g(c, 4 + k);
+  }
+  return m;
+}
+
+// Face gradient: the given gradient with its component along t = d/|d| replaced by the
+// difference quotient of the two values (second order on smooth meshes, compact stencil).
+inline Mat42 corrected_gradient(const Mat42& gavg, const Vec4& wa, const Vec4& wb,
+                                const Vec2& d) {
+  const double len = d.norm();
+  const Vec2 t = d / len;
+  const Vec4 jump = (wb - wa) / len - gavg * t;
+  return gavg + jump * t.transpose();
+}
+}  // namespace
+
+FlowModel::FlowModel(Mesh mesh, GasModel gas, std::vector<BoundaryCondition> boundaries,
+                     FlowOptions options)
+    : mesh_(std::move(mesh)), gas_(gas), bcs_(std::move(boundaries)), opt_(options) {
+  if (int(bcs_.size()) != int(mesh_.group_names().size()))
+    throw InvalidArgument("flow model: one boundary condition per mesh group is needed (" +
+                          std::to_string(mesh_.group_names().size()) + " groups, " +
+                          std::to_string(bcs_.size()) + " conditions)");
+  if (!(gas_.viscosity >= 0)) throw InvalidArgument("flow model: viscosity must be >= 0");
+  for (size_t g = 0; g < bcs_.size(); ++g) {
+    const int nf = int(mesh_.group_faces(int(g)).size());
+    if (bcs_[g].data.rows() == 0) bcs_[g].data = State::Zero(nf, 4);
+    if (bcs_[g].data.rows() != nf)
+      throw InvalidArgument("flow model: boundary '" + mesh_.group_names()[g] + "' needs " +
+                            std::to_string(nf) + " rows of data, got " +
+                            std::to_string(bcs_[g].data.rows()));
+  }
+  source_ = State::Zero(mesh_.n_cells(), 4);
+  grid_flux_ = VecX::Zero(mesh_.n_faces());
+  build_boundary_map();
+  build_gradient_operator();
+}
+
+void FlowModel::build_boundary_map() {
+  face_bc_row_.assign(mesh_.n_faces(), -1);
+  for (int g = 0; g < int(bcs_.size()); ++g) {
+    const auto& fs = mesh_.group_faces(g);
+    for (size_t k = 0; k < fs.size(); ++k) face_bc_row_[fs[k]] = int(k);
+  }
+}
+
+void FlowModel::build_gradient_operator() {
+  const int nc = mesh_.n_cells();
+  lsq_inverse_.assign(nc, Eigen::Matrix2d::Zero());
+  const auto& faces = mesh_.faces();
+  const auto& xc = mesh_.centroids();
+  for (int c = 0; c < nc; ++c) {
+    Eigen::Matrix2d m = Eigen::Matrix2d::Zero();
+    for (int f : mesh_.cell_faces()[c]) {
+      const Face& fc = faces[f];
+      const Vec2 other = fc.neighbour < 0 ? fc.centre : xc[fc.owner == c ? fc.neighbour : fc.owner];
+      const Vec2 d = other - xc[c];
+      const double w = 1.0 / d.squaredNorm();
+      m += w * d * d.transpose();
+    }
+    if (std::abs(m.determinant()) < 1e-12 * m.squaredNorm())
+      throw InvalidArgument("flow model: least-squares gradient is singular at cell " +
+                            std::to_string(c) + " (its neighbours are collinear)");
+    lsq_inverse_[c] = m.inverse();
+  }
+}
+
+void FlowModel::set_source(const State& source) {
+  if (source.rows() != mesh_.n_cells())
+    throw InvalidArgument("flow model: source needs one row per cell");
+  source_ = source;
+}
+
+void FlowModel::set_grid_flux(const VecX& grid_flux) {
+  if (grid_flux.size() != mesh_.n_faces())
+    throw InvalidArgument("flow model: grid flux needs one value per face");
+  grid_flux_ = grid_flux;
+}
+
+void FlowModel::set_nodes(const Eigen::MatrixX2d& nodes) {
+  mesh_.set_nodes(nodes);
+  build_gradient_operator();
+}
+
+Vec4 FlowModel::boundary_state(int face, const Vec4& wi) const {
+  const Face& f = mesh_.faces()[face];
+  const auto& bc = bcs_[f.group];
+  const auto d = bc.data.row(face_bc_row_[face]);
+  switch (bc.kind) {
+    case BoundaryKind::Wall:
+      return {wi(0), d(1), d(2), wi(3)};
+    case BoundaryKind::Symmetry: {
+      const double un = wi(1) * f.normal(0) + wi(2) * f.normal(1);
+      return {wi(0), wi(1) - un * f.normal(0), wi(2) - un * f.normal(1), wi(3)};
+    }
+    case BoundaryKind::VelocityInlet:
+      return {wi(0), d(1), d(2), d(3)};
+    case BoundaryKind::PressureOutlet: {
+      const bool backflow = wi(1) * f.normal(0) + wi(2) * f.normal(1) < 0;
+      return {d(0), wi(1), wi(2), backflow ? d(3) : wi(3)};
+    }
+    case BoundaryKind::FarField:
+    case BoundaryKind::Dirichlet:
+      return d.transpose();
+  }
+  return wi;
+}
+
+void FlowModel::gradients(const State& w, Grad& g) const {
+  const int nc = mesh_.n_cells();
+  g.resize(nc, 8);
+  const auto& faces = mesh_.faces();
+  const auto& xc = mesh_.centroids();
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
+    const Vec4 wc = w.row(c).transpose();
+    for (int f : mesh_.cell_faces()[c]) {
+      const Face& fc = faces[f];
+      Vec2 d;
+      Vec4 wo;
+      if (fc.neighbour < 0) {
+        d = fc.centre - xc[c];
+        wo = boundary_state(f, wc);
+      } else {
+        const int o = fc.owner == c ? fc.neighbour : fc.owner;
+        d = xc[o] - xc[c];
+        wo = w.row(o).transpose();
+      }
+      rhs += (d / d.squaredNorm()) * (wo - wc).transpose();
+    }
+    const Eigen::Matrix<double, 2, 4> gc = lsq_inverse_[c] * rhs;
+    for (int k = 0; k < 4; ++k) {
+      g(c, k) = gc(0, k);
+      g(c, 4 + k) = gc(1, k);
+    }
+  }
+}
+
+void FlowModel::limiters(const State& w, const Grad& g, State& phi) const {
+  const int nc = mesh_.n_cells();
+  phi.setOnes(nc, 4);
+  if (!opt_.limiter) return;
+  const auto& faces = mesh_.faces();
+  const auto& xc = mesh_.centroids();
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    const Vec4 wc = w.row(c).transpose();
+    Vec4 wmax = wc, wmin = wc;
+    for (int f : mesh_.cell_faces()[c]) {
+      const Face& fc = faces[f];
+      const Vec4 wo = fc.neighbour < 0 ? boundary_state(f, wc)
+                                       : Vec4(w.row(fc.owner == c ? fc.neighbour : fc.owner).transpose());
+      wmax = wmax.cwiseMax(wo);
+      wmin = wmin.cwiseMin(wo);
+    }
+    // Venkatakrishnan: eps^2 = (K h)^3 with h = sqrt(V), in each variable's own units via
+    // the local range, so the limiter is inactive in smooth regions.
+    const double h = std::sqrt(mesh_.volumes()[c]);
+    const double eps2 = std::pow(opt_.limiter_k * h, 3);
+    const Mat42 gc = grad_of(g, c);
+    for (int f : mesh_.cell_faces()[c]) {
+      const Vec4 d2 = gc * (faces[f].centre - xc[c]);
+      for (int k = 0; k < 4; ++k) {
+        double p = 1.0;
+        const double del = d2(k);
+        const double scale = std::max(std::abs(wc(k)), 1.0);
+        const double e2 = eps2 * scale * scale;
+        if (del > 1e-300) {
+          const double d1 = wmax(k) - wc(k);
+          p = (d1 * d1 + e2 + 2 * del * d1) / (d1 * d1 + 2 * del * del + del * d1 + e2);
+        } else if (del < -1e-300) {
+          const double d1 = wmin(k) - wc(k);
+          p = (d1 * d1 + e2 + 2 * del * d1) / (d1 * d1 + 2 * del * del + del * d1 + e2);
+        }
+        phi(c, k) = std::min(phi(c, k), p);
+      }
+    }
+  }
+}
+
+void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
+                            Vec4& wr) const {
+  const Face& f = mesh_.faces()[face];
+  const auto& xc = mesh_.centroids();
+  wl = w.row(f.owner).transpose();
+  if (opt_.second_order)
+    wl += phi.row(f.owner).transpose().cwiseProduct(grad_of(g, f.owner) * (f.centre - xc[f.owner]));
+  if (f.neighbour >= 0) {
+    wr = w.row(f.neighbour).transpose();
+    if (opt_.second_order)
+      wr += phi.row(f.neighbour).transpose().cwiseProduct(grad_of(g, f.neighbour) *
+                                                          (f.centre - xc[f.neighbour]));
+  }
+}
+
+Vec4 FlowModel::interior_flux(int face, const Vec4& wl, const Vec4& wr, const Vec4& wcl,
+                              const Vec4& wcr, const Mat42& gavg) const {
+  const Face& f = mesh_.faces()[face];
+  const double nx = f.normal(0), ny = f.normal(1);
+  const double vg = grid_flux_(face) / f.area;
+  Vec4 flux = ausm_up_flux(gas_, opt_.ausm, wl, wr, nx, ny, vg);
+  if (gas_.viscosity > 0) {
+    const auto& xc = mesh_.centroids();
+    const Mat42 gf = corrected_gradient(gavg, wcl, wcr, xc[f.neighbour] - xc[f.owner]);
+    flux -= viscous_flux(gas_, 0.5 * (wl(1) + wr(1)), 0.5 * (wl(2) + wr(2)), gf.row(1),
+                         gf.row(2), gf.row(3), nx, ny);
+  }
+  return flux * f.area;
+}
+
+Vec4 FlowModel::boundary_flux(int face, const Vec4& wl, const Vec4& wcl, const Mat42& gl) const {
+  const Face& f = mesh_.faces()[face];
+  const double nx = f.normal(0), ny = f.normal(1);
+  const double vg = grid_flux_(face) / f.area;
+  const BoundaryKind kind = bcs_[f.group].kind;
+  const Vec4 wb = boundary_state(face, wl);
+  Vec4 flux;
+  if (kind == BoundaryKind::Wall || kind == BoundaryKind::Symmetry)
+    flux = wall_flux(gas_, wb, nx, ny, vg);
+  else
+    flux = ausm_up_flux(gas_, opt_.ausm, wl, wb, nx, ny, vg);
+  if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
+    const Vec4 wbc = boundary_state(face, wcl);
+    const Mat42 gf = corrected_gradient(gl, wcl, wbc, f.centre - mesh_.centroids()[f.owner]);
+    flux -= viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3), nx, ny,
+                         kind != BoundaryKind::Wall);
+  }
+  return flux * f.area;
+}
+
+void FlowModel::residual(const State& w, State& r) const {
+  const int nc = mesh_.n_cells(), nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
+  if (w.rows() != nc) throw InvalidArgument("flow model: state needs one row per cell");
+  Grad g;
+  gradients(w, g);
+  State phi;
+  limiters(w, g, phi);
+  State fluxes(nf, 4);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < nf; ++i) {
+    const Face& f = mesh_.faces()[i];
+    Vec4 wl, wr;
+    face_states(w, g, phi, i, wl, wr);
+    if (i < ni)
+      fluxes.row(i) = interior_flux(i, wl, wr, w.row(f.owner).transpose(),
+                                    w.row(f.neighbour).transpose(),
+                                    0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour)))
+                          .transpose();
+    else
+      fluxes.row(i) =
+          boundary_flux(i, wl, w.row(f.owner).transpose(), grad_of(g, f.owner)).transpose();
+  }
+  r.resize(nc, 4);
+  // Gather per cell (deterministic: the same sums in the same order for any thread count).
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    Vec4 s = -source_.row(c).transpose();
+    for (int i : mesh_.cell_faces()[c]) {
+      if (mesh_.faces()[i].owner == c)
+        s += fluxes.row(i).transpose();
+      else
+        s -= fluxes.row(i).transpose();
+    }
+    r.row(c) = s.transpose();
+  }
+}
+
+SpMat FlowModel::jacobian_pattern() const {
+  const int nc = mesh_.n_cells(), ni = mesh_.n_interior_faces();
+  std::vector<Triplet> t;
+  t.reserve(16 * (nc + 2 * ni));
+  auto block = [&](int i, int j) {
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) t.emplace_back(4 * i + a, 4 * j + b, 0.0);
+  };
+  for (int c = 0; c < nc; ++c) block(c, c);
+  for (int f = 0; f < ni; ++f) {
+    block(mesh_.faces()[f].owner, mesh_.faces()[f].neighbour);
+    block(mesh_.faces()[f].neighbour, mesh_.faces()[f].owner);
+  }
+  SpMat m(4 * nc, 4 * nc);
+  m.setFromTriplets(t.begin(), t.end());
+  m.makeCompressed();
+  auto starts = [&](int i, int j) {
+    std::array<int, 4> s;
+    for (int b = 0; b < 4; ++b) s[b] = int(&m.coeffRef(4 * i, 4 * j + b) - m.valuePtr());
+    return s;
+  };
+  diag_block_.resize(nc);
+  for (int c = 0; c < nc; ++c) diag_block_[c] = starts(c, c);
+  face_blocks_.resize(ni);
+  for (int f = 0; f < ni; ++f) {
+    const int o = mesh_.faces()[f].owner, n = mesh_.faces()[f].neighbour;
+    face_blocks_[f] = {starts(o, o), starts(o, n), starts(n, o), starts(n, n)};
+  }
+  pattern_ready_ = true;
+  return m;
+}
+
+void FlowModel::add_diagonal_block(SpMat& jac, int cell, const Mat4& block) const {
+  double* v = jac.valuePtr();
+  for (int b = 0; b < 4; ++b)
+    for (int a = 0; a < 4; ++a) v[diag_block_[cell][b] + a] += block(a, b);
+}
+
+void FlowModel::jacobian(const State& w, SpMat& jac) const {
+  if (!pattern_ready_) throw Error("flow model: call jacobian_pattern() before jacobian()");
+  const int nc = mesh_.n_cells(), nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
+  Grad g;
+  gradients(w, g);
+  State phi;
+  limiters(w, g, phi);
+  std::vector<Mat4> da(nf), db(ni);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < nf; ++i) {
+    const Face& f = mesh_.faces()[i];
+    Vec4 wl, wr;
+    face_states(w, g, phi, i, wl, wr);
+    const Vec4 wcl = w.row(f.owner).transpose();
+    const Vec4 dl = wl - wcl;
+    auto step = [&](const Vec4& x, int k) {
+      const double s = k == 0   ? 1e-8 * std::abs(gas_.pressure(x))
+                       : k == 3 ? 1e-7 * std::abs(x(3))
+                                : 1e-7 * std::max({std::abs(x(1)), std::abs(x(2)),
+                                                   opt_.reference_velocity});
+      return s;
+    };
+    if (i < ni) {
+      const Vec4 wcr = w.row(f.neighbour).transpose();
+      const Vec4 dr = wr - wcr;
+      const Mat42 gavg = 0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour));
+      const Vec4 f0 = interior_flux(i, wl, wr, wcl, wcr, gavg);
+      for (int k = 0; k < 4; ++k) {
+        Vec4 a = wcl;
+        const double h = step(wcl, k);
+        a(k) += h;
+        da[i].col(k) = (interior_flux(i, a + dl, wr, a, wcr, gavg) - f0) / h;
+        Vec4 b = wcr;
+        const double hb = step(wcr, k);
+        b(k) += hb;
+        db[i].col(k) = (interior_flux(i, wl, b + dr, wcl, b, gavg) - f0) / hb;
+      }
+    } else {
+      const Mat42 gl = grad_of(g, f.owner);
+      const Vec4 f0 = boundary_flux(i, wl, wcl, gl);
+      for (int k = 0; k < 4; ++k) {
+        Vec4 a = wcl;
+        const double h = step(wcl, k);
+        a(k) += h;
+        da[i].col(k) = (boundary_flux(i, a + dl, a, gl) - f0) / h;
+      }
+    }
+  }
+  std::fill(jac.valuePtr(), jac.valuePtr() + jac.nonZeros(), 0.0);
+  double* v = jac.valuePtr();
+  auto add = [&](const std::array<int, 4>& s, const Mat4& m, double sign) {
+    for (int b = 0; b < 4; ++b)
+      for (int a = 0; a < 4; ++a) v[s[b] + a] += sign * m(a, b);
+  };
+  for (int i = 0; i < ni; ++i) {
+    add(face_blocks_[i][0], da[i], 1.0);
+    add(face_blocks_[i][1], db[i], 1.0);
+    add(face_blocks_[i][2], da[i], -1.0);
+    add(face_blocks_[i][3], db[i], -1.0);
+  }
+  for (int i = ni; i < nf; ++i) add(diag_block_[mesh_.faces()[i].owner], da[i], 1.0);
+  (void)nc;
+}
+
+Mat4 FlowModel::preconditioner(const Vec4& w, int cell) const {
+  const double c = gas_.sound_speed(w(3));
+  const double rho = gas_.density(w);
+  const double h = mesh_.volumes()[cell] / std::sqrt(mesh_.volumes()[cell]);
+  const double speed = std::hypot(w(1), w(2));
+  double ur = std::max({speed, opt_.reference_velocity, gas_.viscosity / (rho * h)});
+  ur = std::min(ur, c);
+  const double theta = 1.0 / (ur * ur) + 1.0 / (gas_.cp() * w(3));
+  return gas_.dq_dw(w, theta);
+}
+
+void FlowModel::local_time_step(const State& w, VecX& dt) const {
+  const int nc = mesh_.n_cells();
+  dt.resize(nc);
+  const auto& faces = mesh_.faces();
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    const Vec4 wc = w.row(c).transpose();
+    const double a = gas_.sound_speed(wc(3));
+    const double rho = gas_.density(wc);
+    const double vol = mesh_.volumes()[c];
+    double hmin = std::sqrt(vol);
+    for (int f : mesh_.cell_faces()[c]) hmin = std::min(hmin, vol / faces[f].area);
+    const double speed = std::hypot(wc(1), wc(2));
+    double ur = std::max({speed, opt_.reference_velocity, gas_.viscosity / (rho * hmin)});
+    ur = std::min(ur, a);
+    const double alpha = 0.5 * (1 - ur * ur / (a * a));
+    const double nu = gas_.viscosity / rho * std::max(4.0 / 3.0, gas_.gamma / gas_.prandtl);
+    double sum = 0;
+    for (int f : mesh_.cell_faces()[c]) {
+      const Face& fc = faces[f];
+      const double un = std::abs(wc(1) * fc.normal(0) + wc(2) * fc.normal(1) -
+                                 grid_flux_(f) / fc.area);
+      const double lam = un * (1 - alpha) + std::sqrt(alpha * alpha * un * un + ur * ur);
+      sum += fc.area * lam + 2 * nu * fc.area * fc.area / vol;
+    }
+    dt(c) = vol / sum;
+  }
+}
+
+void FlowModel::wall_distribution(const State& w, int group, double p_inf, VecX& pressure,
+                                  Eigen::MatrixX2d& traction) const {
+  const auto& fs = mesh_.group_faces(group);
+  pressure.resize(fs.size());
+  traction.resize(fs.size(), 2);
+  Grad g;
+  gradients(w, g);
+  State phi;
+  limiters(w, g, phi);
+  for (size_t k = 0; k < fs.size(); ++k) {
+    const int i = fs[k];
+    const Face& f = mesh_.faces()[i];
+    Vec4 wl, wr;
+    face_states(w, g, phi, i, wl, wr);
+    const Vec4 wb = boundary_state(i, wl);
+    pressure(k) = wb(0) - p_inf;
+    traction.row(k).setZero();
+    const BoundaryKind kind = bcs_[group].kind;
+    if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
+      const Vec4 wcl = w.row(f.owner).transpose();
+      const Mat42 gf = corrected_gradient(grad_of(g, f.owner), wcl, boundary_state(i, wcl),
+                                          f.centre - mesh_.centroids()[f.owner]);
+      const Vec4 fv = viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3),
+                                   f.normal(0), f.normal(1), false);
+      // Traction on the body, whose outward normal is -n: tau.(-n).
+      traction(k, 0) = -fv(1);
+      traction(k, 1) = -fv(2);
+    }
+  }
+}
+
+WallLoads FlowModel::wall_loads(const State& w, const std::vector<int>& groups, double p_inf,
+                                const Eigen::Vector2d& ref_point) const {
+  WallLoads out;
+  for (int g : groups) {
+    VecX p;
+    Eigen::MatrixX2d t;
+    wall_distribution(w, g, p_inf, p, t);
+    const auto& fs = mesh_.group_faces(g);
+    for (size_t k = 0; k < fs.size(); ++k) {
+      const Face& f = mesh_.faces()[fs[k]];
+      const Vec2 fp = p(k) * f.normal * f.area;  // body normal is -n: -(p) n_body = p n
+      const Vec2 fvis = t.row(k).transpose() * f.area;
+      out.pressure_force += fp;
+      out.viscous_force += fvis;
+      const Vec2 r = f.centre - ref_point;
+      const Vec2 ft = fp + fvis;
+      out.moment += r(0) * ft(1) - r(1) * ft(0);
+    }
+  }
+  return out;
+}
+
+Vec4 FlowModel::residual_norms(const State& r, double temperature_ref) const {
+  const double rho = opt_.reference_density, u = opt_.reference_velocity,
+               l = opt_.reference_length;
+  const int nc = r.rows();
+  Vec4 s = Vec4::Zero();
+  for (int c = 0; c < nc; ++c) s += r.row(c).transpose().cwiseAbs2();
+  s = (s / std::max(nc, 1)).cwiseSqrt();
+  return {s(0) / (rho * u * l), s(1) / (rho * u * u * l), s(2) / (rho * u * u * l),
+          s(3) / (rho * u * gas_.cp() * temperature_ref * l)};
+}
+
+}  // namespace dewing::fv

@@ -1,0 +1,137 @@
+#pragma once
+/// \file flow_model.h
+/// The spatial operator of the 2D laminar compressible Navier-Stokes equations on a moving
+/// unstructured mesh: R(W) = sum over faces of (inviscid - viscous) flux times length, minus a
+/// source. It knows nothing of time integration: it exposes the residual, an approximate
+/// Jacobian dR/dW, dQ/dW (the "mass") and the low-Mach preconditioner, and integrators step it.
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "dewing/common/types.h"
+#include "dewing/fv/flux.h"
+#include "dewing/fv/gas.h"
+#include "dewing/fv/mesh.h"
+
+namespace dewing::fv {
+
+/// Cell states, one row (p - p_ref, u, v, T) per cell (row-major, so each row is contiguous).
+using State = Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>;
+
+/// Kinds of boundary condition. `data` (one row of 4 per face of the group) means:
+enum class BoundaryKind {
+  Wall,            ///< no-slip, adiabatic; data columns 1, 2 = wall velocity (m/s)
+  VelocityInlet,   ///< data columns 1, 2 = velocity, 3 = temperature; pressure extrapolated
+  PressureOutlet,  ///< data column 0 = gauge pressure; velocity and T extrapolated
+                   ///< (backflow takes T from column 3)
+  FarField,        ///< data = free-stream state; characteristic through the upwind flux
+  Symmetry,        ///< slip wall without shear; data unused
+  Dirichlet,       ///< every variable prescribed (data = state); for verification
+};
+
+struct BoundaryCondition {
+  BoundaryKind kind = BoundaryKind::Wall;
+  State data;  ///< one row per face of the group, in the group's face order
+};
+
+/// Discretisation options with their defaults.
+struct FlowOptions {
+  bool second_order = true;   ///< linear reconstruction from least-squares gradients
+  bool limiter = false;       ///< Venkatakrishnan limiter on the reconstruction
+  double limiter_k = 5.0;     ///< Venkatakrishnan's K
+  AusmParams ausm;            ///< inviscid flux parameters (cut-off Mach = free-stream Mach)
+  double reference_velocity = 1.0;  ///< U_ref (m/s): preconditioning floor, residual scale
+  double reference_length = 1.0;    ///< L_ref (m): residual scale
+  double reference_density = 1.0;   ///< rho_ref (kg/m^3): residual scale
+};
+
+/// Forces on a set of wall faces, per unit span, by the fluid on the body.
+struct WallLoads {
+  Eigen::Vector2d pressure_force{0, 0};  ///< integral of (p - p_inf) n_body (N/m)
+  Eigen::Vector2d viscous_force{0, 0};   ///< integral of shear traction (N/m)
+  double moment = 0;  ///< z-moment about the reference point, counter-clockwise (N m / m)
+};
+
+class FlowModel {
+public:
+  FlowModel(Mesh mesh, GasModel gas, std::vector<BoundaryCondition> boundaries,
+            FlowOptions options);
+  FlowModel(const FlowModel&) = delete;
+  FlowModel& operator=(const FlowModel&) = delete;
+
+  const Mesh& mesh() const { return mesh_; }
+  const GasModel& gas() const { return gas_; }
+  const FlowOptions& options() const { return opt_; }
+  int n_cells() const { return mesh_.n_cells(); }
+  /// Boundary condition of a group; `data` may be changed between steps (gusts, wall motion).
+  BoundaryCondition& boundary(int group) { return bcs_.at(group); }
+  const BoundaryCondition& boundary(int group) const { return bcs_.at(group); }
+
+  /// Volume source subtracted from the residual (one row per cell, integrated over the cell).
+  void set_source(const State& source);
+  /// Grid flux (v_g . n) * length per face (m^2/s), from a GCL-consistent integrator.
+  void set_grid_flux(const VecX& grid_flux);
+  const VecX& grid_flux() const { return grid_flux_; }
+  /// Move the mesh nodes (topology unchanged).
+  void set_nodes(const Eigen::MatrixX2d& nodes);
+
+  /// R(W): net outflow of (inviscid - viscous) flux from each cell, minus the source.
+  void residual(const State& w, State& r) const;
+  /// Approximate Jacobian dR/dW (first-neighbour stencil, frozen gradients), finite
+  /// differences of each face flux. `jac` must have the pattern of jacobian_pattern().
+  void jacobian(const State& w, SpMat& jac) const;
+  /// Sparse matrix with the block pattern of the Jacobian (4x4 blocks, zeros).
+  SpMat jacobian_pattern() const;
+  /// Add `block` (4x4) to the diagonal block of `cell` in a matrix of jacobian_pattern().
+  void add_diagonal_block(SpMat& jac, int cell, const Mat4& block) const;
+
+  /// Local pseudo-time step at CFL 1, using the preconditioned wave speeds (s).
+  void local_time_step(const State& w, VecX& dt) const;
+  /// Weiss-Smith preconditioner Gamma of a cell state (theta from the reference velocity).
+  Mat4 preconditioner(const Vec4& w, int cell) const;
+
+  /// Boundary-face state of face f (index into mesh faces) given the owner's face state.
+  Vec4 boundary_state(int face, const Vec4& w_inner) const;
+  /// Per wall face of `group`: (p - p_inf) and traction on the body (tx, ty) (Pa).
+  void wall_distribution(const State& w, int group, double p_inf, VecX& pressure,
+                         Eigen::MatrixX2d& traction) const;
+  /// Loads on the listed groups, moment about `ref_point`.
+  WallLoads wall_loads(const State& w, const std::vector<int>& groups, double p_inf,
+                       const Eigen::Vector2d& ref_point) const;
+  /// Least-squares gradients of W (n_cells rows of [dW/dx (4), dW/dy (4)]).
+  void gradients(const State& w, Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g) const;
+  /// Normalised RMS of each equation's residual: R / (rho U L) [mass], / (rho U^2 L)
+  /// [momentum], / (rho U cp T L)... see the implementation for the energy scale.
+  Vec4 residual_norms(const State& r, double temperature_ref) const;
+
+private:
+  using Grad = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
+  void build_gradient_operator();
+  void build_boundary_map();
+  void limiters(const State& w, const Grad& g, State& phi) const;
+  /// Face flux between given face states, with viscous gradient from the given averaged
+  /// gradient corrected by the cell values wcl, wcr (interior faces).
+  Vec4 interior_flux(int face, const Vec4& wl, const Vec4& wr, const Vec4& wcl, const Vec4& wcr,
+                     const Eigen::Matrix<double, 4, 2>& gavg) const;
+  Vec4 boundary_flux(int face, const Vec4& wl, const Vec4& wcl,
+                     const Eigen::Matrix<double, 4, 2>& gl) const;
+  void face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
+                   Vec4& wr) const;
+
+  Mesh mesh_;
+  GasModel gas_;
+  std::vector<BoundaryCondition> bcs_;
+  FlowOptions opt_;
+  State source_;
+  VecX grid_flux_;
+  std::vector<int> face_bc_row_;  // position of a boundary face within its group
+  std::vector<Eigen::Matrix2d> lsq_inverse_;
+  // Jacobian block offsets: for each face, blocks (owner,owner), (owner,nb), (nb,owner),
+  // (nb,nb); for each cell its diagonal block. Each is 4 column start positions in valuePtr.
+  mutable std::vector<std::array<int, 4>> diag_block_;
+  mutable std::vector<std::array<std::array<int, 4>, 4>> face_blocks_;
+  mutable bool pattern_ready_ = false;
+};
+
+}  // namespace dewing::fv

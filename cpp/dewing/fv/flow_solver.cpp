@@ -1,0 +1,210 @@
+#include "dewing/fv/flow_solver.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "dewing/common/error.h"
+
+namespace dewing::fv {
+
+VecX swept_areas(const Mesh& mesh, const Eigen::MatrixX2d& x0, const Eigen::MatrixX2d& x1) {
+  VecX s(mesh.n_faces());
+  for (int i = 0; i < mesh.n_faces(); ++i) {
+    const Face& f = mesh.faces()[i];
+    const Eigen::RowVector2d p[4] = {x0.row(f.n0), x0.row(f.n1), x1.row(f.n1), x1.row(f.n0)};
+    double a = 0;
+    for (int k = 0; k < 4; ++k) {
+      const auto& u = p[k];
+      const auto& v = p[(k + 1) % 4];
+      a += u(0) * v(1) - v(0) * u(1);
+    }
+    // (a, b, b', a') is clockwise when the face moves along its normal (right of a -> b).
+    s(i) = -0.5 * a;
+  }
+  return s;
+}
+
+FlowSolver::FlowSolver(FlowModel& model, const State& initial, double temperature_ref)
+    : model_(model), temperature_ref_(temperature_ref) {
+  set_state(initial);
+  jac_ = model_.jacobian_pattern();
+  swept_prev_ = VecX::Zero(model_.mesh().n_faces());
+}
+
+void FlowSolver::set_state(const State& w) {
+  if (w.rows() != model_.n_cells())
+    throw InvalidArgument("flow solver: the state needs one row per cell (" +
+                          std::to_string(model_.n_cells()) + ")");
+  if (!w.allFinite()) throw InvalidArgument("flow solver: the state contains NaN or inf");
+  for (int c = 0; c < w.rows(); ++c)
+    if (!(w(c, 3) > 0) || !(model_.gas().pressure(w.row(c).transpose()) > 0))
+      throw InvalidArgument("flow solver: non-positive temperature or pressure in cell " +
+                            std::to_string(c));
+  w_ = w;
+}
+
+State FlowSolver::conservative_times_volume(const State& w) const {
+  State q(w.rows(), 4);
+  const auto& vol = model_.mesh().volumes();
+  for (int c = 0; c < w.rows(); ++c)
+    q.row(c) = (vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose();
+  return q;
+}
+
+void FlowSolver::unsteady_residual(const State& w, const Physical& phys, State& r) const {
+  model_.residual(w, r);
+  if (phys.active) r += phys.coef0 * conservative_times_volume(w) + phys.history;
+}
+
+double FlowSolver::norm(const State& r) const {
+  return model_.residual_norms(r, temperature_ref_).maxCoeff();
+}
+
+double FlowSolver::steady_residual_norm(const State& w) const {
+  State r;
+  model_.residual(w, r);
+  return norm(r);
+}
+
+SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physical& phys,
+                                       bool require_convergence, const char* what) {
+  const int nc = model_.n_cells();
+  const auto& vol = model_.mesh().volumes();
+  SolveReport rep;
+  State r;
+  unsteady_residual(w_, phys, r);
+  double res = norm(r);
+  if (!std::isfinite(res)) {
+    std::ostringstream os;
+    os << what << ": the residual is not finite at the start (step " << step_ << ")";
+    throw ConvergenceError(os.str());
+  }
+  rep.initial_residual = res;
+  double cfl = opt.cfl_initial;
+  VecX dtau;
+  VecX rhs(4 * nc);
+  int failures = 0;
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    if (res <= opt.absolute_tolerance || res <= opt.relative_tolerance * rep.initial_residual) {
+      rep.converged = true;
+      break;
+    }
+    model_.jacobian(w_, jac_);
+    model_.local_time_step(w_, dtau);
+    for (int c = 0; c < nc; ++c) {
+      const Vec4 wc = w_.row(c).transpose();
+      Mat4 d = (vol[c] / (cfl * dtau(c))) * model_.preconditioner(wc, c);
+      if (phys.active) d += phys.coef0 * vol[c] * model_.gas().dq_dw(wc);
+      model_.add_diagonal_block(jac_, c, d);
+    }
+    for (int c = 0; c < nc; ++c)
+      for (int k = 0; k < 4; ++k) rhs(4 * c + k) = -r(c, k);
+    if (!analysed_) {
+      lu_.analyzePattern(jac_);
+      analysed_ = true;
+    }
+    lu_.factorize(jac_);
+    bool ok = lu_.info() == Eigen::Success;
+    State w_new = w_;
+    if (ok) {
+      const VecX dw = lu_.solve(rhs);
+      for (int c = 0; c < nc; ++c)
+        for (int k = 0; k < 4; ++k) w_new(c, k) += dw(4 * c + k);
+      for (int c = 0; c < nc && ok; ++c)
+        ok = w_new(c, 3) > 0 && model_.gas().pressure(w_new.row(c).transpose()) > 0 &&
+             w_new.row(c).allFinite();
+    }
+    State r_new;
+    double res_new = std::numeric_limits<double>::infinity();
+    if (ok) {
+      unsteady_residual(w_new, phys, r_new);
+      res_new = norm(r_new);
+      ok = std::isfinite(res_new) && res_new < 1e3 * res;
+    }
+    if (!ok) {
+      // Reject the update and retry with a smaller pseudo-time step.
+      cfl = std::max(cfl / 10.0, 1e-3);
+      if (++failures > 8) {
+        std::ostringstream os;
+        os << what << " diverged at step " << step_ << ", pseudo-iteration " << it
+           << ": normalised residual " << res << " (started at " << rep.initial_residual
+           << "); try a smaller time step or a lower cfl_initial";
+        throw ConvergenceError(os.str());
+      }
+      continue;
+    }
+    failures = 0;
+    cfl = res_new < res ? std::min(cfl * opt.cfl_growth, opt.cfl_max) : std::max(cfl * 0.5, 1e-3);
+    w_ = std::move(w_new);
+    r = std::move(r_new);
+    res = res_new;
+    rep.history.push_back(res);
+    ++rep.iterations;
+  }
+  if (!rep.converged &&
+      (res <= opt.absolute_tolerance || res <= opt.relative_tolerance * rep.initial_residual))
+    rep.converged = true;
+  rep.final_residual = res;
+  if (!rep.converged && require_convergence) {
+    std::ostringstream os;
+    os << what << " did not converge at step " << step_ << " in " << rep.iterations
+       << " pseudo-iterations: normalised residual " << res << " (started at "
+       << rep.initial_residual << ", tolerance " << opt.relative_tolerance << " relative or "
+       << opt.absolute_tolerance << " absolute)";
+    throw ConvergenceError(os.str());
+  }
+  return rep;
+}
+
+SolveReport FlowSolver::solve_steady(const PseudoTimeOptions& opt, bool require_convergence) {
+  return pseudo_iterate(opt, Physical{}, require_convergence, "steady solve");
+}
+
+SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
+                                const Eigen::MatrixX2d& new_nodes) {
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw InvalidArgument("flow solver: dt must be positive and finite");
+  const Mesh& mesh = model_.mesh();
+  const State q_now = conservative_times_volume(w_);
+  VecX swept = VecX::Zero(mesh.n_faces());
+  if (new_nodes.rows() > 0) {
+    if (new_nodes.rows() != mesh.n_nodes())
+      throw InvalidArgument("flow solver: new_nodes needs one row per mesh node");
+    const Eigen::MatrixX2d old_nodes = mesh.nodes();
+    swept = swept_areas(mesh, old_nodes, new_nodes);
+    model_.set_nodes(new_nodes);
+  }
+  Physical phys;
+  phys.active = true;
+  VecX grid_flux;
+  if (step_ == 0) {  // BDF1
+    phys.coef0 = 1.0 / dt;
+    phys.history = -q_now / dt;
+    grid_flux = swept / dt;
+  } else {  // variable-step BDF2, omega = dt_n / dt_{n-1}
+    const double om = dt / dt_prev_;
+    const double a0 = (1 + 2 * om) / ((1 + om) * dt), a1 = -(1 + om) / dt,
+                 a2 = om * om / ((1 + om) * dt);
+    phys.coef0 = a0;
+    phys.history = a1 * q_now + a2 * q_prev_;
+    // a0 V^{n+1} + a1 V^n + a2 V^{n-1} = a0 dV^{n+1} - a2 dV^n: the discrete GCL.
+    grid_flux = a0 * swept - a2 * swept_prev_;
+  }
+  model_.set_grid_flux(grid_flux);
+  const State w_save = w_;
+  SolveReport rep;
+  try {
+    rep = pseudo_iterate(opt, phys, true, "time step");
+  } catch (...) {
+    w_ = w_save;
+    throw;
+  }
+  q_prev_ = q_now;
+  swept_prev_ = swept;
+  dt_prev_ = dt;
+  time_ += dt;
+  ++step_;
+  return rep;
+}
+
+}  // namespace dewing::fv

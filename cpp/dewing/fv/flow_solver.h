@@ -1,0 +1,85 @@
+#pragma once
+/// \file flow_solver.h
+/// Time integration of a FlowModel: implicit pseudo-time iterations (backward Euler in pseudo
+/// time with the Weiss-Smith preconditioner and the approximate Jacobian, one sparse LU solve
+/// per iteration, CFL ramped on residual decrease), used alone for steady flows and inside
+/// each BDF2 physical step (dual time stepping). Moving meshes enter through face grid fluxes
+/// built from swept areas, which satisfy the discrete geometric conservation law of BDF2.
+#include <vector>
+
+#include <Eigen/SparseLU>
+
+#include "dewing/fv/flow_model.h"
+
+namespace dewing::fv {
+
+/// Pseudo-time iteration controls with their defaults.
+struct PseudoTimeOptions {
+  double cfl_initial = 5.0;     ///< starting CFL number
+  double cfl_max = 1e8;         ///< CFL cap (1e8 is in effect Newton's method)
+  double cfl_growth = 2.0;      ///< CFL multiplier after an iteration that reduced the residual
+  int max_iterations = 300;     ///< pseudo-iterations allowed per solve
+  double relative_tolerance = 1e-8;  ///< converged when the residual norm fell by this factor
+  double absolute_tolerance = 1e-12; ///< ... or is below this (normalised, see residual_norms)
+};
+
+/// What one solve (steady, or one physical step) did.
+struct SolveReport {
+  int iterations = 0;
+  double initial_residual = 0;
+  double final_residual = 0;
+  bool converged = false;
+  std::vector<double> history;  ///< normalised residual after each iteration
+};
+
+class FlowSolver {
+public:
+  /// \param model  lent: must outlive the solver, which moves its mesh and sets its grid flux
+  FlowSolver(FlowModel& model, const State& initial, double temperature_ref);
+  FlowSolver(const FlowSolver&) = delete;
+  FlowSolver& operator=(const FlowSolver&) = delete;
+
+  /// Pseudo-time iterations to the steady state. Throws ConvergenceError on divergence or when
+  /// max_iterations pass without meeting the tolerance and `require_convergence`.
+  SolveReport solve_steady(const PseudoTimeOptions& opt, bool require_convergence = true);
+  /// One physical step of length dt (BDF1 for the first step, variable-step BDF2 after).
+  /// `new_nodes`, when non-empty, is the mesh at the end of the step (ALE).
+  SolveReport advance(double dt, const PseudoTimeOptions& opt, const Eigen::MatrixX2d& new_nodes);
+
+  const State& state() const { return w_; }
+  void set_state(const State& w);
+  double time() const { return time_; }
+  int step() const { return step_; }
+  /// Normalised residual norm (max over the equations) of the steady residual of a state.
+  double steady_residual_norm(const State& w) const;
+
+private:
+  struct Physical {  // BDF terms: coef0 * V Q(W) + history (zero for steady solves)
+    bool active = false;
+    double coef0 = 0;
+    State history;   // a1 V^n Q^n + a2 V^{n-1} Q^{n-1}
+  };
+  SolveReport pseudo_iterate(const PseudoTimeOptions& opt, const Physical& phys,
+                             bool require_convergence, const char* what);
+  void unsteady_residual(const State& w, const Physical& phys, State& r) const;
+  double norm(const State& r) const;
+  State conservative_times_volume(const State& w) const;
+
+  FlowModel& model_;
+  State w_;
+  double temperature_ref_;
+  SpMat jac_;
+  Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
+  bool analysed_ = false;
+  // Time history for BDF2.
+  double time_ = 0;
+  int step_ = 0;
+  double dt_prev_ = 0;
+  State q_prev_;      // V^{n-1} Q^{n-1}
+  VecX swept_prev_;   // swept area per face over the previous step
+};
+
+/// Area swept by each face moving from `x0` to `x1` (positive along the face normal).
+VecX swept_areas(const Mesh& mesh, const Eigen::MatrixX2d& x0, const Eigen::MatrixX2d& x1);
+
+}  // namespace dewing::fv

@@ -1,0 +1,41 @@
+#pragma once
+/// \file flux.h
+/// Numerical fluxes across one face: the all-speed AUSM+-up inviscid flux (Liou, J. Comput.
+/// Phys. 214, 2006) in a moving (ALE) frame, and the laminar viscous flux.
+#include "dewing/fv/gas.h"
+
+namespace dewing::fv {
+
+/// Parameters of AUSM+-up. The cut-off Mach number sets the low-Mach scaling of the
+/// dissipation (f_a); it is set to the free-stream Mach number, which makes the scheme's
+/// dissipation scale with the flow speed rather than the sound speed as M -> 0.
+struct AusmParams {
+  double cutoff_mach = 0.1;  ///< M_co (-)
+  double kp = 0.25;          ///< pressure diffusion coefficient K_p
+  double ku = 0.75;          ///< velocity diffusion coefficient K_u
+  double sigma = 1.0;        ///< sigma of the pressure diffusion term
+};
+
+/// Inviscid flux per unit face length through a face of unit normal n moving with normal
+/// speed `grid_speed`, between the left (owner) state wl and the right state wr.
+/// Momentum uses the gauge pressure (the constant p_ref cancels around every closed cell);
+/// energy uses the absolute pressure, as its p v_g term does not cancel on a moving mesh.
+Vec4 ausm_up_flux(const GasModel& gas, const AusmParams& ap, const Vec4& wl, const Vec4& wr,
+                  double nx, double ny, double grid_speed);
+
+/// Flux through a wall or symmetry face carrying the boundary state wb, whose velocity is the
+/// wall velocity: mass moves with (u_b.n - grid_speed), the rest is the pressure force.
+Vec4 wall_flux(const GasModel& gas, const Vec4& wb, double nx, double ny, double grid_speed);
+
+/// Viscous flux per unit length (the part subtracted from the inviscid one): face velocity
+/// (u, v), gradients of u, v and T as rows (d/dx, d/dy). `heat` false drops the heat flux
+/// (adiabatic wall).
+Vec4 viscous_flux(const GasModel& gas, double u, double v, const Eigen::Vector2d& grad_u,
+                  const Eigen::Vector2d& grad_v, const Eigen::Vector2d& grad_t, double nx,
+                  double ny, bool heat = true);
+
+/// Exact (physical) inviscid flux F(W).n of a state, in the same gauge convention.
+Vec4 physical_inviscid_flux(const GasModel& gas, const Vec4& w, double nx, double ny,
+                            double grid_speed = 0.0);
+
+}  // namespace dewing::fv
