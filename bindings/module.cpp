@@ -7,6 +7,7 @@
 namespace py = pybind11;
 
 void init_fe(py::module_& m);
+void init_fv(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "dewing C++ core (use the dewing package, not this module directly)";
@@ -28,4 +29,5 @@ PYBIND11_MODULE(_core, m) {
     }
   });
   init_fe(m);
+  init_fv(m);
 }

@@ -14,12 +14,16 @@ SI units throughout. The structural model of the paper's section II.A::
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeStepper
+from . import fv
+from .fv import FlowConditions, FlowSolver
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConvergenceError",
     "DewingError",
+    "FlowConditions",
+    "FlowSolver",
     "GentMaterial",
     "InstabilityError",
     "Membrane",

@@ -25,6 +25,14 @@ inline double p5m(double m, double alpha) {
   return std::abs(m) >= 1 ? m1m(m) / m : m2m(m) * ((-2 - m) + 16 * alpha * m * m2p(m));
 }
 
+// P5+(M) - 1/2, an odd function of M (P5-(M) - 1/2 = -(P5+(M) - 1/2)), written without the
+// cancellation of P5+(ML) + P5-(MR) - 1, which multiplies p_ref and must stay O(M^2 p_ref)
+// accurate down to M = 1e-3.
+inline double p5p_minus_half(double m, double alpha) {
+  if (std::abs(m) >= 1) return m > 0 ? 0.5 : -0.5;
+  return 0.25 * m * (3 - m * m) + alpha * m * (m * m - 1) * (m * m - 1);
+}
+
 }  // namespace
 
 Vec4 ausm_up_flux(const GasModel& gas, const AusmParams& ap, const Vec4& wl, const Vec4& wr,
@@ -46,7 +54,8 @@ Vec4 ausm_up_flux(const GasModel& gas, const AusmParams& ap, const Vec4& wl, con
   const double ppl = p5p(ml, alpha), pmr = p5m(mr, alpha);
   const double pu = -ap.ku * ppl * pmr * (rl + rr) * fa * c * (unr - unl);
   // Gauge part of the interface pressure, and the full one for the energy equation.
-  const double pg = ppl * wl(0) + pmr * wr(0) + (ppl + pmr - 1.0) * gas.reference_pressure + pu;
+  const double psum_minus_one = p5p_minus_half(ml, alpha) - p5p_minus_half(mr, alpha);
+  const double pg = ppl * wl(0) + pmr * wr(0) + psum_minus_one * gas.reference_pressure + pu;
   const double pabs = pg + gas.reference_pressure;
   const Vec4& wu = mdot > 0 ? wl : wr;
   const double hu = gas.cp() * wu(3) + 0.5 * (wu(1) * wu(1) + wu(2) * wu(2));

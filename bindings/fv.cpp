@@ -1,0 +1,147 @@
+// Bindings of dewing::fv (the finite-volume flow solver): conversion and forwarding only;
+// defaults, validation messages and documentation for users live in python/dewing/fv.py.
+// States cross as (n_cells, 4) float64 arrays (copied into row-major Eigen matrices).
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "dewing/common/error.h"
+#include "dewing/fv/flow_solver.h"
+
+namespace py = pybind11;
+using namespace dewing;
+using namespace dewing::fv;
+
+void init_fv(py::module_& m) {
+  py::class_<Mesh>(m, "FvMesh")
+      .def(py::init([](const Eigen::MatrixX2d& nodes, std::vector<std::vector<int>> cells,
+                       const std::vector<std::array<int, 2>>& edges, const std::vector<int>& group,
+                       std::vector<std::string> names, double max_skewness) {
+             QualityLimits q;
+             q.max_skewness = max_skewness;
+             return Mesh(nodes, std::move(cells), edges, group, std::move(names), q);
+           }),
+           py::arg("nodes"), py::arg("cells"), py::arg("boundary_edges"),
+           py::arg("boundary_edge_group"), py::arg("group_names"), py::arg("max_skewness"))
+      .def_property_readonly("n_cells", &Mesh::n_cells)
+      .def_property_readonly("n_nodes", &Mesh::n_nodes)
+      .def_property_readonly("n_faces", &Mesh::n_faces)
+      .def_property_readonly("nodes", &Mesh::nodes)
+      .def_property_readonly("cells", &Mesh::cells)
+      .def_property_readonly("group_names", &Mesh::group_names)
+      .def("group_faces", &Mesh::group_faces, py::arg("group"))
+      .def_property_readonly("volumes", &Mesh::volumes)
+      .def_property_readonly("skewness", &Mesh::skewness)
+      .def_property_readonly("centroids",
+                             [](const Mesh& me) {
+                               Eigen::MatrixX2d c(me.n_cells(), 2);
+                               for (int i = 0; i < me.n_cells(); ++i)
+                                 c.row(i) = me.centroids()[i].transpose();
+                               return c;
+                             })
+      .def("face_geometry", [](const Mesh& me, const std::vector<int>& faces) {
+        // rows: centre x, centre y, normal x, normal y, length
+        Eigen::MatrixXd g(faces.size(), 5);
+        for (size_t k = 0; k < faces.size(); ++k) {
+          const Face& f = me.faces().at(faces[k]);
+          g.row(k) << f.centre(0), f.centre(1), f.normal(0), f.normal(1), f.area;
+        }
+        return g;
+      });
+
+  py::class_<GasModel>(m, "GasModel")
+      .def(py::init<>())
+      .def_readwrite("gas_constant", &GasModel::gas_constant)
+      .def_readwrite("gamma", &GasModel::gamma)
+      .def_readwrite("prandtl", &GasModel::prandtl)
+      .def_readwrite("viscosity", &GasModel::viscosity)
+      .def_readwrite("reference_pressure", &GasModel::reference_pressure);
+
+  py::enum_<BoundaryKind>(m, "BoundaryKind")
+      .value("wall", BoundaryKind::Wall)
+      .value("velocity_inlet", BoundaryKind::VelocityInlet)
+      .value("pressure_outlet", BoundaryKind::PressureOutlet)
+      .value("far_field", BoundaryKind::FarField)
+      .value("symmetry", BoundaryKind::Symmetry)
+      .value("dirichlet", BoundaryKind::Dirichlet);
+
+  py::class_<BoundaryCondition>(m, "BoundaryCondition")
+      .def(py::init([](BoundaryKind k, const State& d) { return BoundaryCondition{k, d}; }),
+           py::arg("kind"), py::arg("data"))
+      .def_readwrite("kind", &BoundaryCondition::kind)
+      .def_readwrite("data", &BoundaryCondition::data);
+
+  py::class_<FlowOptions>(m, "FlowOptions")
+      .def(py::init<>())
+      .def_readwrite("second_order", &FlowOptions::second_order)
+      .def_readwrite("limiter", &FlowOptions::limiter)
+      .def_readwrite("limiter_k", &FlowOptions::limiter_k)
+      .def_property(
+          "cutoff_mach", [](const FlowOptions& o) { return o.ausm.cutoff_mach; },
+          [](FlowOptions& o, double v) { o.ausm.cutoff_mach = v; })
+      .def_readwrite("reference_velocity", &FlowOptions::reference_velocity)
+      .def_readwrite("reference_length", &FlowOptions::reference_length)
+      .def_readwrite("reference_density", &FlowOptions::reference_density);
+
+  py::class_<WallLoads>(m, "WallLoads")
+      .def_readonly("pressure_force", &WallLoads::pressure_force)
+      .def_readonly("viscous_force", &WallLoads::viscous_force)
+      .def_readonly("moment", &WallLoads::moment);
+
+  py::class_<FlowModel>(m, "FlowModel")
+      .def(py::init([](const Mesh& mesh, const GasModel& gas, std::vector<BoundaryCondition> b,
+                       const FlowOptions& o) { return new FlowModel(mesh, gas, std::move(b), o); }),
+           py::arg("mesh"), py::arg("gas"), py::arg("boundaries"), py::arg("options"))
+      .def_property_readonly("mesh", &FlowModel::mesh, py::return_value_policy::reference_internal)
+      .def("set_boundary_data",
+           [](FlowModel& fm, int group, const State& data) {
+             if (data.rows() != fm.boundary(group).data.rows())
+               throw InvalidArgument("boundary data has the wrong number of rows");
+             fm.boundary(group).data = data;
+           })
+      .def("boundary_data", [](const FlowModel& fm, int group) { return fm.boundary(group).data; })
+      .def("set_source", &FlowModel::set_source)
+      .def("residual",
+           [](const FlowModel& fm, const State& w) {
+             State r;
+             fm.residual(w, r);
+             return r;
+           })
+      .def("residual_norms", &FlowModel::residual_norms)
+      .def("wall_distribution",
+           [](const FlowModel& fm, const State& w, int group, double p_inf) {
+             VecX p;
+             Eigen::MatrixX2d t;
+             fm.wall_distribution(w, group, p_inf, p, t);
+             return py::make_tuple(p, t);
+           })
+      .def("wall_loads", &FlowModel::wall_loads);
+
+  py::class_<PseudoTimeOptions>(m, "PseudoTimeOptions")
+      .def(py::init<>())
+      .def_readwrite("cfl_initial", &PseudoTimeOptions::cfl_initial)
+      .def_readwrite("cfl_max", &PseudoTimeOptions::cfl_max)
+      .def_readwrite("cfl_growth", &PseudoTimeOptions::cfl_growth)
+      .def_readwrite("max_iterations", &PseudoTimeOptions::max_iterations)
+      .def_readwrite("relative_tolerance", &PseudoTimeOptions::relative_tolerance)
+      .def_readwrite("absolute_tolerance", &PseudoTimeOptions::absolute_tolerance);
+
+  py::class_<SolveReport>(m, "SolveReport")
+      .def_readonly("iterations", &SolveReport::iterations)
+      .def_readonly("initial_residual", &SolveReport::initial_residual)
+      .def_readonly("final_residual", &SolveReport::final_residual)
+      .def_readonly("converged", &SolveReport::converged)
+      .def_readonly("history", &SolveReport::history);
+
+  py::class_<FlowSolver>(m, "FlowSolverCore")
+      .def(py::init<FlowModel&, const State&, double>(), py::arg("model"), py::arg("initial"),
+           py::arg("temperature_ref"), py::keep_alive<1, 2>())
+      .def("solve_steady", &FlowSolver::solve_steady, py::arg("options"),
+           py::arg("require_convergence") = true, py::call_guard<py::gil_scoped_release>())
+      .def("advance", &FlowSolver::advance, py::arg("dt"), py::arg("options"),
+           py::arg("new_nodes"), py::call_guard<py::gil_scoped_release>())
+      .def_property("state", &FlowSolver::state, &FlowSolver::set_state)
+      .def_property_readonly("time", &FlowSolver::time)
+      .def_property_readonly("step", &FlowSolver::step)
+      .def("steady_residual_norm", &FlowSolver::steady_residual_norm);
+}
