@@ -366,9 +366,9 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     Groups: ``"upper"``, ``"lower"`` (the membrane surfaces), ``"leading_edge"``,
     ``"trailing_edge"`` (the supports) and ``"far_field"``.
     """
-    p = dict(MEMBRANE_PRESETS[preset]) if preset is not None else {}
     if preset is not None and preset not in MEMBRANE_PRESETS:
         raise ValueError(f"unknown preset {preset!r}; choose one of {list(MEMBRANE_PRESETS)}")
+    p = dict(MEMBRANE_PRESETS[preset]) if preset is not None else {}
     for k, v in dict(n_around=n_around, n_across=n_across, first_cell_height=first_cell_height,
                      far_field_chords=far_field_chords).items():
         if v is not None:
@@ -406,7 +406,11 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
         mu = mu0 + _layers(h1 / (a * math.cosh(mu0)), None, mu1 - mu0, n_across)
     # nu from 0 (trailing edge, x = c) through pi (leading edge), counter-clockwise so that
     # cells (j, i), (j+1, i), (j+1, i+1), (j, i+1) are counter-clockwise.
-    nu = 2 * math.pi * np.arange(n_around) / n_around
+    # Cosine clustering in nu towards the edges: near a tip the elliptic map squares angles,
+    # so a cell stays convex and of low skewness only if its nu-extent is of the order of mu0.
+    xi = np.arange(n_around) / (n_around // 2)
+    nu = 0.5 * math.pi * (1 - np.cos(math.pi * xi)) + np.where(xi > 1, math.pi, 0.0)
+    nu = np.where(xi > 1, math.pi + 0.5 * math.pi * (1 - np.cos(math.pi * (xi - 1))), nu)
     x = np.stack([a + a * np.outer(np.cosh(mu), np.cos(nu)),
                   a * np.outer(np.sinh(mu), np.sin(nu))], axis=-1)
     xb = x[0, :, 0]
