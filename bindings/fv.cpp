@@ -124,10 +124,21 @@ void init_fv(py::module_& m) {
       .def_readwrite("cfl_growth", &PseudoTimeOptions::cfl_growth)
       .def_readwrite("max_iterations", &PseudoTimeOptions::max_iterations)
       .def_readwrite("relative_tolerance", &PseudoTimeOptions::relative_tolerance)
-      .def_readwrite("absolute_tolerance", &PseudoTimeOptions::absolute_tolerance);
+      .def_readwrite("absolute_tolerance", &PseudoTimeOptions::absolute_tolerance)
+      .def_readwrite("direct_solver", &PseudoTimeOptions::direct_solver)
+      .def_property(
+          "linear_tolerance", [](const PseudoTimeOptions& o) { return o.gmres.relative_tolerance; },
+          [](PseudoTimeOptions& o, double v) { o.gmres.relative_tolerance = v; })
+      .def_property(
+          "gmres_restart", [](const PseudoTimeOptions& o) { return o.gmres.restart; },
+          [](PseudoTimeOptions& o, int v) { o.gmres.restart = v; })
+      .def_property(
+          "linear_max_iterations", [](const PseudoTimeOptions& o) { return o.gmres.max_iterations; },
+          [](PseudoTimeOptions& o, int v) { o.gmres.max_iterations = v; });
 
   py::class_<SolveReport>(m, "SolveReport")
       .def_readonly("iterations", &SolveReport::iterations)
+      .def_readonly("linear_iterations", &SolveReport::linear_iterations)
       .def_readonly("initial_residual", &SolveReport::initial_residual)
       .def_readonly("final_residual", &SolveReport::final_residual)
       .def_readonly("converged", &SolveReport::converged)

@@ -10,6 +10,7 @@ add_library(dewing STATIC
   dewing/fv/flux.cpp
   dewing/fv/flow_model.cpp
   dewing/fv/flow_solver.cpp
+  dewing/fv/linear_solver.cpp
 )
 target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dewing

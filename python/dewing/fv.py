@@ -53,6 +53,7 @@ GAS_CONSTANT = 287.05  # J/(kg K), air
 GAMMA = 1.4
 PRANDTL = 0.72
 
+LINEAR_SOLVERS = ("gmres", "direct")
 BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "symmetry")
 
 
@@ -484,6 +485,7 @@ class SteadyResult:
     iterations: int
     residual_history: np.ndarray
     converged: bool
+    linear_iterations: int = 0
 
 
 @dataclass
@@ -677,17 +679,30 @@ class FlowSolver:
 
     # -- solves ------------------------------------------------------------------------------
     @staticmethod
-    def _options(tolerance, max_iterations, cfl, absolute_tolerance):
+    def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
+                 linear_tolerance):
+        if linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         o = _core.PseudoTimeOptions()
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
         o.max_iterations = int(max_iterations)
         o.cfl_initial = positive(cfl, "cfl")
+        o.cfl_max = positive(cfl_max, "cfl_max")
+        o.direct_solver = linear_solver == "direct"
+        o.linear_tolerance = positive(linear_tolerance, "linear_tolerance")
         return o
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
-                     absolute_tolerance=1e-13) -> SteadyResult:
+                     absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
+                     linear_tolerance=1e-3) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
+
+        Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
+        preconditioner Gamma and a local pseudo-time step at CFL number ``cfl``, which grows
+        2x per iteration that lowers the residual (up to ``cfl_max``; 1e8 is in effect Newton's
+        method). ``linear_solver``: "gmres" (default: block-ILU(0) GMRES to the relative
+        ``linear_tolerance``) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
 
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
@@ -695,13 +710,15 @@ class FlowSolver:
         giving the iteration and the residual.
         """
         rep = self._solver.solve_steady(self._options(tolerance, max_iterations, cfl,
-                                                      absolute_tolerance))
+                                                      absolute_tolerance, cfl_max, linear_solver,
+                                                      linear_tolerance))
         c = self.coefficients()
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
-                            rep.converged)
+                            rep.converged, rep.linear_iterations)
 
     def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4, max_iterations=60,
-                cfl=100.0, absolute_tolerance=1e-12) -> StepReport:
+                cfl=100.0, absolute_tolerance=1e-12, cfl_max=1e8, linear_solver="gmres",
+                linear_tolerance=1e-3) -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
         Each step is converged by pseudo-time iterations until its residual has fallen by
@@ -720,7 +737,8 @@ class FlowSolver:
             if not np.all(np.isfinite(x)):
                 raise ValueError("nodes contain NaN or inf")
         rep = self._solver.advance(dt, self._options(tolerance, max_iterations, cfl,
-                                                     absolute_tolerance), x)
+                                                     absolute_tolerance, cfl_max, linear_solver,
+                                                     linear_tolerance), x)
         if nodes is not None:
             self.mesh = Mesh._from_core(self._model.mesh)
         c = self.coefficients()

@@ -99,15 +99,25 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     }
     for (int c = 0; c < nc; ++c)
       for (int k = 0; k < 4; ++k) rhs(4 * c + k) = -r(c, k);
-    if (!analysed_) {
-      lu_.analyzePattern(jac_);
-      analysed_ = true;
+    bool ok;
+    VecX dw;
+    if (opt.direct_solver) {
+      if (!analysed_) {
+        lu_.analyzePattern(jac_);
+        analysed_ = true;
+      }
+      lu_.factorize(jac_);
+      ok = lu_.info() == Eigen::Success;
+      if (ok) dw = lu_.solve(rhs);
+    } else {
+      if (!gmres_) gmres_ = std::make_unique<BlockIluGmres>(jac_);
+      ok = gmres_->factorize(jac_);
+      double lin_res = 0;
+      if (ok) rep.linear_iterations += gmres_->solve(rhs, dw, opt.gmres, lin_res);
+      ok = ok && std::isfinite(lin_res) && lin_res < 1.0;
     }
-    lu_.factorize(jac_);
-    bool ok = lu_.info() == Eigen::Success;
     State w_new = w_;
     if (ok) {
-      const VecX dw = lu_.solve(rhs);
       for (int c = 0; c < nc; ++c)
         for (int k = 0; k < 4; ++k) w_new(c, k) += dw(4 * c + k);
       for (int c = 0; c < nc && ok; ++c)

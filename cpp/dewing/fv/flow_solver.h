@@ -5,11 +5,13 @@
 /// per iteration, CFL ramped on residual decrease), used alone for steady flows and inside
 /// each BDF2 physical step (dual time stepping). Moving meshes enter through face grid fluxes
 /// built from swept areas, which satisfy the discrete geometric conservation law of BDF2.
+#include <memory>
 #include <vector>
 
 #include <Eigen/SparseLU>
 
 #include "dewing/fv/flow_model.h"
+#include "dewing/fv/linear_solver.h"
 
 namespace dewing::fv {
 
@@ -21,11 +23,14 @@ struct PseudoTimeOptions {
   int max_iterations = 300;     ///< pseudo-iterations allowed per solve
   double relative_tolerance = 1e-8;  ///< converged when the residual norm fell by this factor
   double absolute_tolerance = 1e-12; ///< ... or is below this (normalised, see residual_norms)
+  bool direct_solver = false;   ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
+  GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
 };
 
 /// What one solve (steady, or one physical step) did.
 struct SolveReport {
   int iterations = 0;
+  int linear_iterations = 0;  ///< GMRES iterations summed over the pseudo-iterations
   double initial_residual = 0;
   double final_residual = 0;
   bool converged = false;
@@ -71,6 +76,7 @@ private:
   SpMat jac_;
   Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
   bool analysed_ = false;
+  std::unique_ptr<BlockIluGmres> gmres_;
   // Time history for BDF2.
   double time_ = 0;
   int step_ = 0;

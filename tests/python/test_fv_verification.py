@@ -1,0 +1,95 @@
+"""Verification of the flow solver against published results and mathematics (dewing.fv)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import dewing
+from dewing import fv
+
+
+@pytest.fixture(scope="module")
+def cylinder_re40():
+    """Steady cylinder at Re = 40 on a 64 x 48 O-grid to 30 D, at four Mach numbers."""
+    mesh = fv.cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30.0)
+    out = {}
+    for mach in (0.1, 0.05, 0.01, 0.001):
+        cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0,
+                                     mach=mach)
+        s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+        out[mach] = (s, s.solve_steady(tolerance=1e-8))
+    return out
+
+
+def test_cylinder_re40_drag_is_mach_independent(cylinder_re40):
+    cd = {m: r.cd for m, (_, r) in cylinder_re40.items()}
+    # Published steady Re = 40 drag: 1.50 (Fornberg 1980) to 1.60 (Tritton 1959); this coarse
+    # mesh and 30 D domain add a few percent (1.54 measured).
+    for m, v in cd.items():
+        assert 1.45 < v < 1.65, (m, v)
+    lo = [cd[0.05], cd[0.01], cd[0.001]]
+    # Mach independence at the low-Mach end: 0.5 % (measured 0.2 %, of which ~0.1 % is the
+    # real compressibility at M = 0.05).
+    assert (max(lo) - min(lo)) / cd[0.001] < 5e-3
+    assert abs(cd[0.01] - cd[0.001]) / cd[0.001] < 1e-3  # incompressible limit reached
+
+
+def test_cylinder_re40_iterations_do_not_grow_at_low_mach(cylinder_re40):
+    its = {m: r.iterations for m, (_, r) in cylinder_re40.items()}
+    assert all(r.converged for _, r in cylinder_re40.values())
+    assert its[0.001] <= 1.5 * its[0.1], its
+    assert its[0.01] <= 1.5 * its[0.1], its
+
+
+def test_cylinder_re40_surface_outputs_integrate_to_the_coefficients(cylinder_re40):
+    s, r = cylinder_re40[0.01]
+    surf = s.surface("wall")
+    q = s.conditions.dynamic_pressure
+    # Force on the body: p n_fluid_out + shear traction (n points into the body).
+    f = ((surf.pressure[:, None] * surf.normal + surf.shear) * surf.length[:, None]).sum(axis=0)
+    assert f[0] / q == pytest.approx(r.cd, rel=1e-12)
+    assert abs(r.cl) < 1e-8  # symmetric flow
+    # Front stagnation point: cp = 1 + O(1/Re) viscous correction (1.2-1.3 at Re = 40).
+    front = np.argmin(surf.centre[:, 0])
+    assert 1.0 < surf.cp[front] < 1.4
+
+
+def test_bdf2_is_second_order_in_time():
+    """Self-convergence in time of a vortex convected through a box (fixed mesh)."""
+    n = 16
+    x = np.array([[i / n, j / n] for j in range(n + 1) for i in range(n + 1)])
+
+    def nid(i, j):
+        return j * (n + 1) + i
+
+    cells = [[nid(i, j), nid(i + 1, j), nid(i + 1, j + 1), nid(i, j + 1)]
+             for j in range(n) for i in range(n)]
+    b = {"edges": [(nid(i, 0), nid(i + 1, 0)) for i in range(n)]
+         + [(nid(n, j), nid(n, j + 1)) for j in range(n)]
+         + [(nid(i + 1, n), nid(i, n)) for i in range(n)]
+         + [(nid(0, j + 1), nid(0, j)) for j in range(n)]}
+    mesh = fv.Mesh(x, cells, b)
+    cond = dewing.FlowConditions(reynolds=200, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    xc = mesh.centroids
+    r2 = ((xc[:, 0] - 0.4) ** 2 + (xc[:, 1] - 0.5) ** 2) / 0.1**2
+    w0 = np.tile(cond.free_stream_state(), (mesh.n_cells, 1))
+    g = 0.3 * np.exp(-0.5 * r2)
+    w0[:, 1] += -g * (xc[:, 1] - 0.5) / 0.1
+    w0[:, 2] += g * (xc[:, 0] - 0.4) / 0.1
+    t_end = 0.2
+
+    def solve(dt):
+        s = dewing.FlowSolver(mesh, cond, {"edges": "far_field"})
+        s.state = w0
+        s.run(t_end, dt, tolerance=1e-10, absolute_tolerance=1e-14, max_iterations=100)
+        return s.state[:, 1:3]
+
+    ref = solve(t_end / 64)
+    err = [np.sqrt(np.mean((solve(t_end / k) - ref) ** 2)) for k in (4, 8, 16)]
+    # Richardson: with the reference at dt/4 of the finest, the error estimate is biased by
+    # (1/4)^2 ~ 6 % for a second-order scheme, so the observed order from the two finest is
+    # within ~0.1 of the true one.
+    order = math.log2(err[1] / err[2])
+    print(f"BDF2 self-convergence: errors {err}, orders {math.log2(err[0] / err[1]):.3f} {order:.3f}")
+    assert order > 1.8, (err, order)
