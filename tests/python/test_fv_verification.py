@@ -93,3 +93,31 @@ def test_bdf2_is_second_order_in_time():
     order = math.log2(err[1] / err[2])
     print(f"BDF2 self-convergence: errors {err}, orders {math.log2(err[0] / err[1]):.3f} {order:.3f}")
     assert order > 1.8, (err, order)
+
+
+@pytest.mark.slow
+def test_cylinder_re100_shedding_strouhal_and_mean_drag():
+    """Vortex shedding behind a cylinder at Re = 100 (coarse mesh, wide bounds).
+
+    Published: St = 0.164-0.166, mean cd = 1.33-1.35 (Williamson 1996; Park et al. 1998).
+    On this 64 x 48, 30 D mesh with dt* = 0.2 the bounds are widened to +-8 % (St) and
+    1.25-1.50 (cd); the tight numbers belong to the benchmark's finer mesh.
+    """
+    mesh = fv.cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30.0)
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    dt = 0.2
+    # A brief incidence pulse breaks the symmetry so shedding starts early.
+    h = s.run(200.0, dt, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0, tolerance=1e-3)
+    keep = h.time_convective > 120.0
+    t, cl, cd = h.time_convective[keep], h.cl[keep], h.cd[keep]
+    c = cl - cl.mean()
+    up = np.where((c[:-1] < 0) & (c[1:] >= 0))[0]
+    # Linear interpolation of the upward zero crossings.
+    tc = t[up] - c[up] * (t[up + 1] - t[up]) / (c[up + 1] - c[up])
+    st = 1.0 / np.mean(np.diff(tc))
+    print(f"Re=100: St {st:.4f}, mean cd {cd.mean():.4f}, cl amplitude {np.ptp(cl) / 2:.3f}, "
+          f"iterations/step {np.mean(h.iterations[keep]):.1f}")
+    assert 0.150 < st < 0.180
+    assert 1.25 < cd.mean() < 1.50
+    assert np.ptp(cl) > 0.2  # shedding developed (cl amplitude ~0.3 published)

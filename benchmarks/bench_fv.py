@@ -1,0 +1,89 @@
+"""Benchmark of the flow solver: the rigid membrane at Re = 2500, alpha = 4 deg (the paper's
+conditions, M ~ 0.004), dual time stepping at dt* = dt V / c = 0.01.
+
+Prints, for 1 and 2 OpenMP threads (each in a fresh process), the median over ``--repeats``
+runs of: us per cell per nonlinear (pseudo-time) iteration, iterations per physical step, wall
+time per convective time unit c / V, and the peak resident memory.
+
+    python benchmarks/bench_fv.py --preset quick --steps 20 --repeats 3
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+
+def one_run(preset, steps, dt_star):
+    import resource
+
+    import dewing
+
+    mesh = dewing.fv.membrane_mesh(preset)
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    solver = dewing.FlowSolver(mesh, cond, bcs)
+    t0 = time.perf_counter()
+    steady = solver.solve_steady(tolerance=1e-6)
+    t_steady = time.perf_counter() - t0
+    dt = dt_star * cond.convective_time
+    iters = []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        iters.append(solver.advance(dt).iterations)
+    wall = time.perf_counter() - t0
+    n_iter = sum(iters)
+    return {
+        "cells": mesh.n_cells,
+        "steady_iterations": steady.iterations,
+        "steady_seconds": t_steady,
+        "us_per_cell_iteration": 1e6 * wall / (n_iter * mesh.n_cells),
+        "iterations_per_step": n_iter / steps,
+        "seconds_per_convective_unit": wall / (steps * dt_star),
+        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "cl": steady.cl,
+        "cd": steady.cd,
+    }
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--preset", default="quick")
+    p.add_argument("--steps", type=int, default=20, help="physical steps timed per run")
+    p.add_argument("--dt-star", type=float, default=0.01)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--threads", default="1,2")
+    p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.child:
+        print(json.dumps(one_run(a.preset, a.steps, a.dt_star)))
+        return
+    print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
+          f"{a.steps} steps, median of {a.repeats} runs")
+    keys = ["us_per_cell_iteration", "iterations_per_step", "seconds_per_convective_unit",
+            "peak_memory_mb"]
+    for threads in [int(t) for t in a.threads.split(",")]:
+        env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+        runs = []
+        for _ in range(a.repeats):
+            out = subprocess.run([sys.executable, __file__, "--child", "--preset", a.preset,
+                                  "--steps", str(a.steps), "--dt-star", str(a.dt_star)],
+                                 env=env, check=True, capture_output=True, text=True).stdout
+            runs.append(json.loads(out.strip().splitlines()[-1]))
+        med = {k: statistics.median(r[k] for r in runs) for k in keys}
+        r0 = runs[0]
+        print(f"threads {threads}: cells {r0['cells']}, "
+              f"{med['us_per_cell_iteration']:.2f} us/cell/iteration, "
+              f"{med['iterations_per_step']:.1f} iterations/step, "
+              f"{med['seconds_per_convective_unit']:.2f} s per c/V, "
+              f"peak {med['peak_memory_mb']:.0f} MB "
+              f"(steady: {r0['steady_iterations']} iterations, {r0['steady_seconds']:.1f} s, "
+              f"cl {r0['cl']:.4f}, cd {r0['cd']:.4f})")
+
+
+if __name__ == "__main__":
+    main()
