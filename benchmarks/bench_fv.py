@@ -1,5 +1,6 @@
 """Benchmark of the flow solver: the rigid membrane at Re = 2500, alpha = 4 deg (the paper's
-conditions, M ~ 0.004), dual time stepping at dt* = dt V / c = 0.01.
+conditions, M ~ 0.004), dual time stepping at dt* = dt V / c = 0.01 through a sinusoidal gust
+alpha = 4 + 2 sin(2 pi St_g t*) deg, St_g = 0.5 (so that every step has work to do).
 
 Prints, for 1 and 2 OpenMP threads (each in a fresh process), the median over ``--repeats``
 runs of: us per cell per nonlinear (pseudo-time) iteration, iterations per physical step, wall
@@ -10,6 +11,7 @@ time per convective time unit c / V, and the peak resident memory.
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -33,8 +35,10 @@ def one_run(preset, steps, dt_star):
     dt = dt_star * cond.convective_time
     iters = []
     t0 = time.perf_counter()
-    for _ in range(steps):
-        iters.append(solver.advance(dt).iterations)
+    for k in range(steps):
+        t_star = (k + 1) * dt_star
+        alpha = 4.0 + 2.0 * math.sin(2 * math.pi * 0.5 * t_star)
+        iters.append(solver.advance(dt, alpha_deg=alpha).iterations)
     wall = time.perf_counter() - t0
     n_iter = sum(iters)
     return {

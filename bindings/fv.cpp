@@ -126,6 +126,7 @@ void init_fv(py::module_& m) {
       .def_readwrite("relative_tolerance", &PseudoTimeOptions::relative_tolerance)
       .def_readwrite("absolute_tolerance", &PseudoTimeOptions::absolute_tolerance)
       .def_readwrite("direct_solver", &PseudoTimeOptions::direct_solver)
+      .def_readwrite("extrapolate", &PseudoTimeOptions::extrapolate)
       .def_property(
           "linear_tolerance", [](const PseudoTimeOptions& o) { return o.gmres.relative_tolerance; },
           [](PseudoTimeOptions& o, double v) { o.gmres.relative_tolerance = v; })

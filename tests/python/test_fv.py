@@ -176,3 +176,40 @@ def test_channel_inlet_outlet_symmetry_gives_uniform_flow_and_vtk(tmp_path):
     text = path.read_text()
     assert f"CELLS {mesh.n_cells} {5 * mesh.n_cells}" in text
     assert "VECTORS velocity double" in text
+
+
+def test_sliding_wall_at_free_stream_speed_keeps_uniform_flow_exact():
+    """A no-slip wall moving with the flow exerts no shear: uniform flow is then the exact
+    discrete solution (the wall-velocity data reaches the fluxes); a still wall is not."""
+    mesh = square_mesh(6, distortion=0.2, seed=7)
+    cond = dewing.FlowConditions(reynolds=100, velocity=2.0, chord=1.0, alpha_deg=0.0, mach=0.02)
+    bcs = {"left": "velocity_inlet", "right": "pressure_outlet", "bottom": "wall",
+           "top": "symmetry"}
+    s = dewing.FlowSolver(mesh, cond, bcs)
+    assert s.residual_norm() > 1e-3  # still wall: a boundary layer must grow
+    s.set_wall_velocity("bottom", [2.0, 0.0])
+    assert s.residual_norm() < 1e-13
+    with pytest.raises(ValueError, match="not a wall"):
+        s.set_wall_velocity("top", [1.0, 0.0])
+    with pytest.raises(ValueError, match="NaN"):
+        s.set_wall_velocity("bottom", [np.nan, 0.0])
+
+
+def test_one_and_two_threads_give_the_same_flow():
+    import os
+    import subprocess
+    import sys
+
+    code = ("import dewing;"
+            "m=dewing.fv.cylinder_mesh(1.0,32,16,15.0);"
+            "c=dewing.FlowConditions(reynolds=40,velocity=1.0,chord=1.0,alpha_deg=3.0,mach=0.05);"
+            "s=dewing.FlowSolver(m,c,{'wall':'wall','far_field':'far_field'});"
+            "r=s.solve_steady(tolerance=1e-6);print(repr(r.cd),repr(r.cl),r.iterations)")
+    out = []
+    for n in ("1", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=n)
+        out.append(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                  capture_output=True, text=True).stdout.split())
+    # Face fluxes are gathered per cell in a fixed order, so the sums do not depend on the
+    # thread count: the results agree to the last bit.
+    assert out[0] == out[1]

@@ -67,7 +67,8 @@ double FlowSolver::steady_residual_norm(const State& w) const {
 }
 
 SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physical& phys,
-                                       bool require_convergence, const char* what) {
+                                       bool require_convergence, const char* what,
+                                       double reference) {
   const int nc = model_.n_cells();
   const auto& vol = model_.mesh().volumes();
   SolveReport rep;
@@ -79,7 +80,9 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     os << what << ": the residual is not finite at the start (step " << step_ << ")";
     throw ConvergenceError(os.str());
   }
-  rep.initial_residual = res;
+  // Each physical step's tolerance refers to the residual of the unchanged state W^n
+  // (the size of the step's change), not to that of the extrapolated starting guess.
+  rep.initial_residual = reference > 0 ? std::max(reference, res) : res;
   double cfl = opt.cfl_initial;
   VecX dtau;
   VecX rhs(4 * nc);
@@ -202,14 +205,25 @@ SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
   }
   model_.set_grid_flux(grid_flux);
   const State w_save = w_;
+  State r_ref;
+  unsteady_residual(w_, phys, r_ref);
+  const double reference = norm(r_ref);
+  if (opt.extrapolate && step_ > 0) {
+    const State guess = w_ + (dt / dt_prev_) * (w_ - w_prev_);
+    bool ok = guess.allFinite();
+    for (int c = 0; c < guess.rows() && ok; ++c)
+      ok = guess(c, 3) > 0 && model_.gas().pressure(guess.row(c).transpose()) > 0;
+    if (ok) w_ = guess;
+  }
   SolveReport rep;
   try {
-    rep = pseudo_iterate(opt, phys, true, "time step");
+    rep = pseudo_iterate(opt, phys, true, "time step", reference);
   } catch (...) {
     w_ = w_save;
     throw;
   }
   q_prev_ = q_now;
+  w_prev_ = w_save;
   swept_prev_ = swept;
   dt_prev_ = dt;
   time_ += dt;

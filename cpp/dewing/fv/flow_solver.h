@@ -24,6 +24,8 @@ struct PseudoTimeOptions {
   double relative_tolerance = 1e-8;  ///< converged when the residual norm fell by this factor
   double absolute_tolerance = 1e-12; ///< ... or is below this (normalised, see residual_norms)
   bool direct_solver = false;   ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
+  bool extrapolate = true;      ///< start each physical step from the linear extrapolation
+                                ///< of the last two states (fewer pseudo-iterations)
   GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
 };
 
@@ -31,7 +33,7 @@ struct PseudoTimeOptions {
 struct SolveReport {
   int iterations = 0;
   int linear_iterations = 0;  ///< GMRES iterations summed over the pseudo-iterations
-  double initial_residual = 0;
+  double initial_residual = 0;  ///< the residual the relative tolerance refers to
   double final_residual = 0;
   bool converged = false;
   std::vector<double> history;  ///< normalised residual after each iteration
@@ -64,8 +66,9 @@ private:
     double coef0 = 0;
     State history;   // a1 V^n Q^n + a2 V^{n-1} Q^{n-1}
   };
+  /// `reference`: the residual the relative tolerance refers to (<= 0: the initial one).
   SolveReport pseudo_iterate(const PseudoTimeOptions& opt, const Physical& phys,
-                             bool require_convergence, const char* what);
+                             bool require_convergence, const char* what, double reference = 0);
   void unsteady_residual(const State& w, const Physical& phys, State& r) const;
   double norm(const State& r) const;
   State conservative_times_volume(const State& w) const;
@@ -82,6 +85,7 @@ private:
   int step_ = 0;
   double dt_prev_ = 0;
   State q_prev_;      // V^{n-1} Q^{n-1}
+  State w_prev_;      // W^{n-1}
   VecX swept_prev_;   // swept area per face over the previous step
 };
 
