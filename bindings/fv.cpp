@@ -126,7 +126,9 @@ void init_fv(py::module_& m) {
       .def_readwrite("relative_tolerance", &PseudoTimeOptions::relative_tolerance)
       .def_readwrite("absolute_tolerance", &PseudoTimeOptions::absolute_tolerance)
       .def_readwrite("direct_solver", &PseudoTimeOptions::direct_solver)
+      .def_readwrite("update_tolerance", &PseudoTimeOptions::update_tolerance)
       .def_readwrite("extrapolate", &PseudoTimeOptions::extrapolate)
+      .def_readwrite("jacobian_free", &PseudoTimeOptions::jacobian_free)
       .def_property(
           "linear_tolerance", [](const PseudoTimeOptions& o) { return o.gmres.relative_tolerance; },
           [](PseudoTimeOptions& o, double v) { o.gmres.relative_tolerance = v; })
@@ -142,6 +144,7 @@ void init_fv(py::module_& m) {
       .def_readonly("linear_iterations", &SolveReport::linear_iterations)
       .def_readonly("initial_residual", &SolveReport::initial_residual)
       .def_readonly("final_residual", &SolveReport::final_residual)
+      .def_readonly("final_update", &SolveReport::final_update)
       .def_readonly("converged", &SolveReport::converged)
       .def_readonly("history", &SolveReport::history);
 

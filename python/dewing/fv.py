@@ -716,14 +716,24 @@ class FlowSolver:
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
                             rep.converged, rep.linear_iterations)
 
-    def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4, max_iterations=60,
-                cfl=100.0, absolute_tolerance=1e-12, cfl_max=1e8, linear_solver="gmres",
-                linear_tolerance=1e-3) -> StepReport:
+    def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
+                residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
+                cfl_max=1e8, linear_solver="gmres", linear_tolerance=1e-3) -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
-        Each step is converged by pseudo-time iterations until its residual has fallen by
-        ``tolerance`` (or is below ``absolute_tolerance``). ``alpha_deg`` sets the flow angle
-        for this step (gusts); ``nodes`` (n_nodes, 2) is the mesh at the end of the step (ALE).
+        Each step is converged by Newton-Krylov pseudo-time iterations until the last Newton
+        update is below ``tolerance`` in every cell, relative to q_inf (pressure), V (velocity)
+        and V^2 / c_p (temperature); or until the step's residual has fallen by
+        ``residual_tolerance`` from that of the previous state (or is below
+        ``absolute_tolerance``). The update measure is the one that does not degrade at low
+        Mach, where a small mass residual can hide a large pressure error.
+
+        The pseudo-time CFL number starts at ``cfl`` = 1e8 (Newton's method: the physical-time
+        term already makes the system diagonally dominant) and is cut tenfold after any
+        rejected update. 2-4 iterations per step are typical at dt* = 0.01.
+
+        ``alpha_deg`` sets the flow angle for this step (gusts); ``nodes`` (n_nodes, 2) is the
+        mesh at the end of the step (ALE). The other options are those of ``solve_steady``.
         """
         dt = positive(dt, "dt")
         if alpha_deg is not None:
@@ -736,9 +746,10 @@ class FlowSolver:
                 raise ValueError(f"nodes must have shape ({self.mesh.n_nodes}, 2)")
             if not np.all(np.isfinite(x)):
                 raise ValueError("nodes contain NaN or inf")
-        rep = self._solver.advance(dt, self._options(tolerance, max_iterations, cfl,
-                                                     absolute_tolerance, cfl_max, linear_solver,
-                                                     linear_tolerance), x)
+        opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
+                            cfl_max, linear_solver, linear_tolerance)
+        opt.update_tolerance = positive(tolerance, "tolerance")
+        rep = self._solver.advance(dt, opt, x)
         if nodes is not None:
             self.mesh = Mesh._from_core(self._model.mesh)
         c = self.coefficients()

@@ -94,9 +94,11 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     }
     model_.jacobian(w_, jac_);
     model_.local_time_step(w_, dtau);
+    std::vector<Mat4> pseudo(nc);
     for (int c = 0; c < nc; ++c) {
       const Vec4 wc = w_.row(c).transpose();
-      Mat4 d = (vol[c] / (cfl * dtau(c))) * model_.preconditioner(wc, c);
+      pseudo[c] = (vol[c] / (cfl * dtau(c))) * model_.preconditioner(wc, c);
+      Mat4 d = pseudo[c];
       if (phys.active) d += phys.coef0 * vol[c] * model_.gas().dq_dw(wc);
       model_.add_diagonal_block(jac_, c, d);
     }
@@ -116,7 +118,35 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       if (!gmres_) gmres_ = std::make_unique<BlockIluGmres>(jac_);
       ok = gmres_->factorize(jac_);
       double lin_res = 0;
-      if (ok) rep.linear_iterations += gmres_->solve(rhs, dw, opt.gmres, lin_res);
+      BlockIluGmres::Operator op = nullptr;
+      State wp, rp;
+      if (opt.jacobian_free) {
+        // (V Gamma / dtau) v + (R_u(W + h v) - R_u(W)) / h, with h making the largest
+        // perturbation 1e-7 of its variable's scale (p_abs, U_ref, U_ref, T_ref).
+        const double scale[4] = {model_.gas().reference_pressure,
+                                 model_.options().reference_velocity,
+                                 model_.options().reference_velocity, temperature_ref_};
+        op = [&](const VecX& v, VecX& y) {
+          double vmax = 0;
+          for (int c = 0; c < nc; ++c)
+            for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
+          y.resize(4 * nc);
+          if (vmax == 0) {
+            y.setZero();
+            return;
+          }
+          const double h = 1e-7 / vmax;
+          wp = w_;
+          for (int c = 0; c < nc; ++c)
+            for (int k = 0; k < 4; ++k) wp(c, k) += h * v(4 * c + k);
+          unsteady_residual(wp, phys, rp);
+          for (int c = 0; c < nc; ++c) {
+            const Vec4 d = pseudo[c] * v.segment<4>(4 * c);
+            for (int k = 0; k < 4; ++k) y(4 * c + k) = d(k) + (rp(c, k) - r(c, k)) / h;
+          }
+        };
+      }
+      if (ok) rep.linear_iterations += gmres_->solve(rhs, dw, opt.gmres, lin_res, op);
       ok = ok && std::isfinite(lin_res) && lin_res < 1.0;
     }
     State w_new = w_;
@@ -147,12 +177,27 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       continue;
     }
     failures = 0;
+    {
+      const auto& o = model_.options();
+      const double u = o.reference_velocity;
+      const double sc[4] = {o.reference_density * u * u, u, u, u * u / model_.gas().cp()};
+      double du = 0;
+      for (int c = 0; c < nc; ++c)
+        for (int k = 0; k < 4; ++k) du = std::max(du, std::abs(w_new(c, k) - w_(c, k)) / sc[k]);
+      rep.final_update = du;
+    }
     cfl = res_new < res ? std::min(cfl * opt.cfl_growth, opt.cfl_max) : std::max(cfl * 0.5, 1e-3);
     w_ = std::move(w_new);
     r = std::move(r_new);
     res = res_new;
     rep.history.push_back(res);
     ++rep.iterations;
+    // The first update is the step's change itself: judge convergence from the second on.
+    if (opt.update_tolerance > 0 && rep.iterations >= 2 &&
+        rep.final_update <= opt.update_tolerance) {
+      rep.converged = true;
+      break;
+    }
   }
   if (!rep.converged &&
       (res <= opt.absolute_tolerance || res <= opt.relative_tolerance * rep.initial_residual))

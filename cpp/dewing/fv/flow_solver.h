@@ -23,7 +23,15 @@ struct PseudoTimeOptions {
   int max_iterations = 300;     ///< pseudo-iterations allowed per solve
   double relative_tolerance = 1e-8;  ///< converged when the residual norm fell by this factor
   double absolute_tolerance = 1e-12; ///< ... or is below this (normalised, see residual_norms)
+  /// Also converged when the last Newton update is below this in every cell, each variable
+  /// scaled by (rho U^2, U, U, U^2 / c_p) of the references: the error measure that stays
+  /// meaningful at low Mach, where a small mass residual can hide a large pressure error.
+  /// 0 switches it off.
+  double update_tolerance = 0.0;
   bool direct_solver = false;   ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
+  bool jacobian_free = true;    ///< Newton-Krylov: GMRES on finite differences of the full
+                                ///< residual, preconditioned by ILU(0) of the approximate
+                                ///< Jacobian (false: GMRES on the approximate Jacobian)
   bool extrapolate = true;      ///< start each physical step from the linear extrapolation
                                 ///< of the last two states (fewer pseudo-iterations)
   GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
@@ -35,6 +43,7 @@ struct SolveReport {
   int linear_iterations = 0;  ///< GMRES iterations summed over the pseudo-iterations
   double initial_residual = 0;  ///< the residual the relative tolerance refers to
   double final_residual = 0;
+  double final_update = 0;  ///< scaled size of the last Newton update (see update_tolerance)
   bool converged = false;
   std::vector<double> history;  ///< normalised residual after each iteration
 };

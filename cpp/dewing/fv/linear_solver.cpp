@@ -97,8 +97,14 @@ void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const {
   }
 }
 
-int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt,
-                         double& residual) const {
+int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double& residual,
+                         const Operator& op) const {
+  auto apply = [&](const VecX& in, VecX& out) {
+    if (op)
+      op(in, out);
+    else
+      apply_matrix(in, out);
+  };
   const int n = 4 * n_;
   x = VecX::Zero(n);
   const double bnorm = b.norm();
@@ -118,7 +124,7 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt,
     int k = 0;
     for (; k < m && total < opt.max_iterations; ++k, ++total) {
       apply_preconditioner(v[k], z[k]);
-      apply_matrix(z[k], w);
+      apply(z[k], w);
       for (int j = 0; j <= k; ++j) {  // modified Gram-Schmidt
         h(j, k) = w.dot(v[j]);
         w -= h(j, k) * v[j];
@@ -146,7 +152,7 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt,
     // x += Z y with H y = g (upper triangular k x k).
     VecX y = h.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
     for (int j = 0; j < k; ++j) x += y(j) * z[j];
-    apply_matrix(x, w);
+    apply(x, w);
     r = b - w;
     rnorm = r.norm();
     residual = rnorm / bnorm;

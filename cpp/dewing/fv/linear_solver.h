@@ -4,6 +4,7 @@
 /// linear solver of the pseudo-time iterations. The matrix comes as an Eigen sparse matrix
 /// with a 4x4 block pattern (FlowModel::jacobian_pattern()); the blocks are copied into a
 /// block-CSR array whose layout is fixed at construction.
+#include <functional>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -25,9 +26,13 @@ public:
   /// Copy the values of `a` (same pattern as at construction) and factorise ILU(0).
   /// Returns false if a diagonal block is singular.
   bool factorize(const SpMat& a);
+  /// y = A x for a matrix-free operator (GMRES then solves with it, preconditioned by the
+  /// factorised matrix).
+  using Operator = std::function<void(const VecX& x, VecX& y)>;
   /// Solve A x = b approximately; x starts at zero. Returns the iterations used; `residual`
-  /// gets the final relative residual norm.
-  int solve(const VecX& b, VecX& x, const GmresOptions& opt, double& residual) const;
+  /// gets the final relative residual norm. `op`, when given, replaces the stored matrix.
+  int solve(const VecX& b, VecX& x, const GmresOptions& opt, double& residual,
+            const Operator& op = nullptr) const;
 
 private:
   using Block = Eigen::Matrix4d;
