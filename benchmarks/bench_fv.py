@@ -19,12 +19,12 @@ import sys
 import time
 
 
-def one_run(preset, steps, dt_star):
+def one_run(preset, steps, dt_star, n_around=None, n_across=None):
     import resource
 
     import dewing
 
-    mesh = dewing.fv.membrane_mesh(preset)
+    mesh = dewing.fv.membrane_mesh(preset, n_around=n_around, n_across=n_across)
     cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
@@ -61,10 +61,12 @@ def main():
     p.add_argument("--dt-star", type=float, default=0.01)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--threads", default="1,2")
+    p.add_argument("--n-around", type=int, default=None, help="override the preset")
+    p.add_argument("--n-across", type=int, default=None, help="override the preset")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
-        print(json.dumps(one_run(a.preset, a.steps, a.dt_star)))
+        print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across)))
         return
     print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
           f"{a.steps} steps, median of {a.repeats} runs")
@@ -74,8 +76,13 @@ def main():
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
         runs = []
         for _ in range(a.repeats):
-            out = subprocess.run([sys.executable, __file__, "--child", "--preset", a.preset,
-                                  "--steps", str(a.steps), "--dt-star", str(a.dt_star)],
+            cmd = [sys.executable, __file__, "--child", "--preset", a.preset,
+                   "--steps", str(a.steps), "--dt-star", str(a.dt_star)]
+            if a.n_around:
+                cmd += ["--n-around", str(a.n_around)]
+            if a.n_across:
+                cmd += ["--n-across", str(a.n_across)]
+            out = subprocess.run(cmd,
                                  env=env, check=True, capture_output=True, text=True).stdout
             runs.append(json.loads(out.strip().splitlines()[-1]))
         med = {k: statistics.median(r[k] for r in runs) for k in keys}

@@ -695,14 +695,14 @@ class FlowSolver:
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
-                     linear_tolerance=1e-3) -> SteadyResult:
+                     linear_tolerance=0.1) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
         preconditioner Gamma and a local pseudo-time step at CFL number ``cfl``, which grows
         2x per iteration that lowers the residual (up to ``cfl_max``; 1e8 is in effect Newton's
         method). ``linear_solver``: "gmres" (default: block-ILU(0) GMRES to the relative
-        ``linear_tolerance``) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
+        ``linear_tolerance``; 0.1, inexact Newton, was fastest in tests) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
 
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
@@ -718,7 +718,7 @@ class FlowSolver:
 
     def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
-                cfl_max=1e8, linear_solver="gmres", linear_tolerance=1e-3) -> StepReport:
+                cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1) -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
         Each step is converged by Newton-Krylov pseudo-time iterations until the last Newton

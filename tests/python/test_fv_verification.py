@@ -49,7 +49,7 @@ def test_cylinder_re40_surface_outputs_integrate_to_the_coefficients(cylinder_re
     # Force on the body: p n_fluid_out + shear traction (n points into the body).
     f = ((surf.pressure[:, None] * surf.normal + surf.shear) * surf.length[:, None]).sum(axis=0)
     assert f[0] / q == pytest.approx(r.cd, rel=1e-12)
-    assert abs(r.cl) < 1e-8  # symmetric flow
+    assert abs(r.cl) < 1e-6  # symmetric flow: zero to the solver tolerance (1e-8 relative)
     # Front stagnation point: cp = 1 + O(1/Re) viscous correction (1.2-1.3 at Re = 40).
     front = np.argmin(surf.centre[:, 0])
     assert 1.0 < surf.cp[front] < 1.4

@@ -14,7 +14,8 @@
 namespace dewing::fv {
 
 struct GmresOptions {
-  double relative_tolerance = 1e-3;  ///< ||b - A x|| <= tol ||b|| (inexact Newton)
+  double relative_tolerance = 0.1;  ///< ||b - A x|| <= tol ||b|| (inexact Newton: 0.1 was fastest
+                                   ///< on the cylinder and the membrane, Mach-independent)
   int restart = 40;                  ///< Krylov vectors per cycle
   int max_iterations = 200;          ///< total GMRES iterations
 };
