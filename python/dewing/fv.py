@@ -429,10 +429,33 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     return Mesh(nodes, cells, b)
 
 
+def _bandwidth_order(cells):
+    """Cells in reverse Cuthill-McKee order of their face adjacency: a narrow matrix band
+    makes the ILU(0) preconditioner of the implicit solver far more effective."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    owner = {}
+    rows, cols = [], []
+    for c, cell in enumerate(cells):
+        for k in range(len(cell)):
+            e = tuple(sorted((cell[k], cell[(k + 1) % len(cell)])))
+            if e in owner:
+                rows += [owner[e], c]
+                cols += [c, owner[e]]
+            else:
+                owner[e] = c
+    n = len(cells)
+    adj = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    perm = reverse_cuthill_mckee(adj, symmetric_mode=True)
+    return [cells[i] for i in perm]
+
+
 def read_mesh(path, max_skewness: float = 0.95) -> Mesh:
     """Read a 2D Gmsh mesh (through meshio); its physical names become the boundary groups.
 
-    Triangles and quadrilaterals are the cells; line elements tagged with a physical name are
+    Triangles and quadrilaterals are the cells (renumbered in reverse Cuthill-McKee order, which
+    the implicit solver's preconditioner needs); line elements tagged with a physical name are
     the boundary edges. Cells are reoriented counter-clockwise if the whole mesh is clockwise;
     a mesh with cells of both orientations has inverted cells and raises ValueError.
     """
@@ -466,6 +489,7 @@ def read_mesh(path, max_skewness: float = 0.95) -> Mesh:
     area = np.array(area)
     if np.all(area < 0):
         cells = [c[::-1] for c in cells]
+    cells = _bandwidth_order(cells)
     used = np.unique(np.concatenate([np.ravel(c) for c in cells]))
     # Drop nodes not used by a cell (Gmsh keeps geometry points).
     remap = -np.ones(len(pts), dtype=np.int64)
@@ -639,6 +663,20 @@ class FlowSolver:
         v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
         if not np.all(np.isfinite(v)):
             raise ValueError(f"wall velocity of {group!r} contains NaN or inf")
+        d[:, 1:3] = v
+        self._model.set_boundary_data(gi, d)
+
+    def set_inlet_velocity(self, group: str, velocity):
+        """Prescribe the velocity (m/s) of a velocity inlet: shape (2,) or (n_faces, 2), for a
+        profile (faces in the group's order, see ``Mesh.face_geometry``). ``set_flow_angle``
+        and ``advance(alpha_deg=...)`` reset it to the uniform free stream."""
+        gi = self.mesh.group_index(group)
+        if self.boundaries[group] != "velocity_inlet":
+            raise ValueError(f"boundary {group!r} is not a velocity inlet")
+        d = np.array(self._model.boundary_data(gi))
+        v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"inlet velocity of {group!r} contains NaN or inf")
         d[:, 1:3] = v
         self._model.set_boundary_data(gi, d)
 

@@ -121,3 +121,37 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     assert 0.150 < st < 0.180
     assert 1.25 < cd.mean() < 1.50
     assert np.ptp(cl) > 0.2  # shedding developed (cl amplitude ~0.3 published)
+
+
+def test_rigid_membrane_re2500_alpha4_coarse():
+    """The paper's conditions (Re 2500, V 1.445 m/s, M 0.004) on the rigid membrane."""
+    mesh = fv.membrane_mesh("coarse")
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    r = dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+    # Thin-aerofoil theory gives 2 pi sin(4 deg) = 0.44; viscous decambering at Re = 2500
+    # lowers it (0.39 on the three preset meshes, see test_rigid_membrane_mesh_convergence).
+    assert 0.30 < r.cl < 0.44
+    assert 0.03 < r.cd < 0.10
+    assert r.iterations < 40
+
+
+@pytest.mark.slow
+def test_rigid_membrane_mesh_convergence():
+    """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three presets."""
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    res = {}
+    for preset in ("coarse", "quick", "paper"):
+        mesh = fv.membrane_mesh(preset)
+        bcs = {g: "wall" for g in mesh.groups}
+        bcs["far_field"] = "far_field"
+        r = dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+        res[preset] = (mesh.n_cells, r.cl, r.cd, r.cm)
+        print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.4f}, cd {r.cd:.5f}, "
+              f"cm {r.cm:.5f}, {r.iterations} iterations")
+    cl = np.array([v[1] for v in res.values()])
+    cd = np.array([v[2] for v in res.values()])
+    # Converging: the quick and paper meshes agree to 1 % in cl and 2 % in cd.
+    assert abs(cl[1] - cl[2]) / cl[2] < 0.01
+    assert abs(cd[1] - cd[2]) / cd[2] < 0.02
