@@ -87,17 +87,23 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
   VecX dtau;
   VecX rhs(4 * nc);
   int failures = 0;
+  bool preconditioner_ready = false;  // built afresh at the start of every solve
   for (int it = 0; it < opt.max_iterations; ++it) {
     if (res <= opt.absolute_tolerance || res <= opt.relative_tolerance * rep.initial_residual) {
       rep.converged = true;
       break;
     }
-    model_.jacobian(w_, jac_);
+    // A lagged preconditioner is only valid with the Jacobian-free operator (which always
+    // sees the current state); the direct solver needs the current Jacobian.
+    const bool rebuild = !opt.reuse_preconditioner || !opt.jacobian_free || opt.direct_solver ||
+                         !preconditioner_ready || failures > 0;
+    if (rebuild) model_.jacobian(w_, jac_);
     model_.local_time_step(w_, dtau);
     std::vector<Mat4> pseudo(nc);
     for (int c = 0; c < nc; ++c) {
       const Vec4 wc = w_.row(c).transpose();
       pseudo[c] = (vol[c] / (cfl * dtau(c))) * model_.preconditioner(wc, c);
+      if (!rebuild) continue;
       Mat4 d = pseudo[c];
       if (phys.active) d += phys.coef0 * vol[c] * model_.gas().dq_dw(wc);
       model_.add_diagonal_block(jac_, c, d);
@@ -116,7 +122,8 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       if (ok) dw = lu_.solve(rhs);
     } else {
       if (!gmres_) gmres_ = std::make_unique<BlockIluGmres>(jac_);
-      ok = gmres_->factorize(jac_);
+      ok = rebuild ? gmres_->factorize(jac_) : true;
+      preconditioner_ready = ok;
       double lin_res = 0;
       BlockIluGmres::Operator op = nullptr;
       State wp, rp;

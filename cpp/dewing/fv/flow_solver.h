@@ -32,6 +32,8 @@ struct PseudoTimeOptions {
   bool jacobian_free = true;    ///< Newton-Krylov: GMRES on finite differences of the full
                                 ///< residual, preconditioned by ILU(0) of the approximate
                                 ///< Jacobian (false: GMRES on the approximate Jacobian)
+  bool reuse_preconditioner = false;  ///< keep the ILU(0) of the first iteration for the
+                                      ///< whole solve (a physical step), rebuilt on rejection
   bool extrapolate = true;      ///< start each physical step from the linear extrapolation
                                 ///< of the last two states (fewer pseudo-iterations)
   GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
