@@ -155,3 +155,57 @@ def test_rigid_membrane_mesh_convergence():
     # Converging: the quick and paper meshes agree to 1 % in cl and 2 % in cd.
     assert abs(cl[1] - cl[2]) / cl[2] < 0.01
     assert abs(cd[1] - cd[2]) / cd[2] < 0.02
+
+
+def _poiseuille(nx, ny):
+    """Inlet (parabolic profile), pressure outlet and two no-slip walls: the exact solution
+    u = 4 U y (h - y) / h^2, dp/dx = -8 mu U / h^2 (incompressible; O(M^2) = 1e-4 here).
+    Returns the max velocity error (/U) in a column of cells and the relative dp/dx error."""
+    length, h = 2.0, 1.0
+    x = np.array([[length * i / nx, h * j / ny] for j in range(ny + 1) for i in range(nx + 1)])
+
+    def nid(i, j):
+        return j * (nx + 1) + i
+
+    cells = [[nid(i, j), nid(i + 1, j), nid(i + 1, j + 1), nid(i, j + 1)]
+             for j in range(ny) for i in range(nx)]
+    b = {"inlet": [(nid(0, j + 1), nid(0, j)) for j in range(ny)],
+         "outlet": [(nid(nx, j), nid(nx, j + 1)) for j in range(ny)],
+         "walls": [(nid(i, 0), nid(i + 1, 0)) for i in range(nx)]
+         + [(nid(i + 1, ny), nid(i, ny)) for i in range(nx)]}
+    mesh = fv.Mesh(x, cells, b)
+    u_max = 1.0
+    cond = dewing.FlowConditions(reynolds=20, velocity=u_max, chord=h, alpha_deg=0.0, mach=0.01)
+    s = dewing.FlowSolver(mesh, cond, {"inlet": "velocity_inlet", "outlet": "pressure_outlet",
+                                       "walls": "wall"})
+    yf = mesh.face_geometry("inlet")["centre"][:, 1]
+    dy = h / ny
+    y0, y1 = yf - dy / 2, yf + dy / 2
+    # The inlet faces carry the profile's mean over each face.
+    mean = 4 * u_max / h**2 * ((h * (y1**2 - y0**2) / 2 - (y1**3 - y0**3) / 3) / dy)
+    s.set_inlet_velocity("inlet", np.stack([mean, 0 * mean], axis=1))
+    s.solve_steady(tolerance=1e-9)
+    w, xc = s.state, mesh.centroids
+    dx = length / nx
+
+    def col(x0):
+        return np.abs(xc[:, 0] - x0) < 1e-9
+
+    mid = col(1.0 + dx / 2)
+    y = xc[mid, 1]
+    err_u = np.max(np.abs(w[mid, 1] - 4 * u_max * y * (h - y) / h**2)) / u_max
+    assert np.max(np.abs(w[mid, 2])) < 1e-3 * u_max
+    xa, xb = 0.75 + dx / 2, 1.25 + dx / 2  # the developed middle of the channel
+    dpdx = (w[col(xb), 0].mean() - w[col(xa), 0].mean()) / (xb - xa)
+    exact = -8 * cond.viscosity * u_max / h**2
+    return err_u, abs(dpdx / exact - 1)
+
+
+def test_plane_poiseuille_flow_is_second_order():
+    e1, p1 = _poiseuille(24, 12)
+    e2, p2 = _poiseuille(48, 24)
+    print(f"Poiseuille: velocity errors {e1:.2e} {e2:.2e} (order {math.log2(e1 / e2):.2f}), "
+          f"dp/dx errors {p1:.2e} {p2:.2e} (order {math.log2(p1 / p2):.2f})")
+    assert e1 < 1e-2 and p1 < 2e-2  # 12 cells across: 0.8 % and 1.5 % measured
+    assert math.log2(e1 / e2) > 1.7  # second order (1.88 measured)
+    assert math.log2(p1 / p2) > 1.7
