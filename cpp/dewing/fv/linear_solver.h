@@ -14,8 +14,9 @@
 namespace dewing::fv {
 
 struct GmresOptions {
-  double relative_tolerance = 0.1;  ///< ||b - A x|| <= tol ||b|| (inexact Newton: 0.1 was fastest
-                                   ///< on the cylinder and the membrane, Mach-independent)
+  /// ||b - A x|| <= tol ||b|| (inexact Newton). 0.01 is robust for steady solves (0.1
+  /// stagnates on the 48k-cell membrane mesh); physical steps converge with 0.1.
+  double relative_tolerance = 0.01;
   int restart = 40;                  ///< Krylov vectors per cycle
   int max_iterations = 200;          ///< total GMRES iterations
 };
