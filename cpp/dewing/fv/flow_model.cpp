@@ -321,7 +321,7 @@ void FlowModel::add_diagonal_block(SpMat& jac, int cell, const Mat4& block) cons
 
 void FlowModel::jacobian(const State& w, SpMat& jac) const {
   if (!pattern_ready_) throw Error("flow model: call jacobian_pattern() before jacobian()");
-  const int nc = mesh_.n_cells(), nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
+  const int nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
   Grad g;
   gradients(w, g);
   State phi;
@@ -380,7 +380,6 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
     add(face_blocks_[i][3], db[i], -1.0);
   }
   for (int i = ni; i < nf; ++i) add(diag_block_[mesh_.faces()[i].owner], da[i], 1.0);
-  (void)nc;
 }
 
 Mat4 FlowModel::preconditioner(const Vec4& w, int cell) const {

@@ -101,8 +101,9 @@ public:
                        const Eigen::Vector2d& ref_point) const;
   /// Least-squares gradients of W (n_cells rows of [dW/dx (4), dW/dy (4)]).
   void gradients(const State& w, Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g) const;
-  /// Normalised RMS of each equation's residual: R / (rho U L) [mass], / (rho U^2 L)
-  /// [momentum], / (rho U cp T L)... see the implementation for the energy scale.
+  /// RMS over cells of each equation's residual, normalised by rho U L (mass), rho U^2 L
+  /// (momentum) and rho U c_p T L (energy), with the reference density, velocity and length
+  /// of the options and the temperature given.
   Vec4 residual_norms(const State& r, double temperature_ref) const;
 
 private:
