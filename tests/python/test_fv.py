@@ -213,3 +213,27 @@ def test_one_and_two_threads_give_the_same_flow():
     # Face fluxes are gathered per cell in a fixed order, so the sums do not depend on the
     # thread count: the results agree to the last bit.
     assert out[0] == out[1]
+
+
+def test_module_docstring_example_runs():
+    """The example at the top of dewing.fv runs as written (STYLE: examples are tests)."""
+    doc = fv.__doc__
+    code = doc[doc.index("Example::") + len("Example::"):]
+    code = "\n".join(line[4:] for line in code.strip("\n").splitlines() if line.strip())
+    ns = {}
+    exec(code.replace("print(result.cd)", "cd = result.cd"), ns)
+    assert 1.45 < ns["cd"] < 1.65  # Re = 40 cylinder
+
+
+def test_failed_step_leaves_solver_unchanged():
+    mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    w0, x0 = s.state, s.mesh.nodes
+    with pytest.raises(dewing.ConvergenceError, match="step 0"):
+        s.advance(0.1, nodes=1.01 * x0, max_iterations=1, tolerance=1e-12)
+    assert np.array_equal(s.state, w0)
+    assert np.array_equal(np.asarray(s._model.mesh.nodes), x0)  # the C++ mesh, not a copy
+    assert s.time == 0.0
+    s.advance(0.1, nodes=1.01 * x0)  # the retry works
+    assert s.time == pytest.approx(0.1)

@@ -232,10 +232,12 @@ SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
   const Mesh& mesh = model_.mesh();
   const State q_now = conservative_times_volume(w_);
   VecX swept = VecX::Zero(mesh.n_faces());
-  if (new_nodes.rows() > 0) {
+  const Eigen::MatrixX2d old_nodes = mesh.nodes();
+  const VecX old_grid_flux = model_.grid_flux();
+  const bool moving = new_nodes.rows() > 0;
+  if (moving) {
     if (new_nodes.rows() != mesh.n_nodes())
       throw InvalidArgument("flow solver: new_nodes needs one row per mesh node");
-    const Eigen::MatrixX2d old_nodes = mesh.nodes();
     swept = swept_areas(mesh, old_nodes, new_nodes);
     model_.set_nodes(new_nodes);
   }
@@ -271,7 +273,10 @@ SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
   try {
     rep = pseudo_iterate(opt, phys, true, "time step", reference);
   } catch (...) {
+    // Leave the solver as before the step, so the caller can retry (e.g. with a smaller dt).
     w_ = w_save;
+    if (moving) model_.set_nodes(old_nodes);
+    model_.set_grid_flux(old_grid_flux);
     throw;
   }
   q_prev_ = q_now;
