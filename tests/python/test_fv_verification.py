@@ -97,18 +97,19 @@ def test_bdf2_is_second_order_in_time():
 
 @pytest.mark.slow
 def test_cylinder_re100_shedding_strouhal_and_mean_drag():
-    """Vortex shedding behind a cylinder at Re = 100 (coarse mesh, wide bounds).
+    """Vortex shedding behind a cylinder at Re = 100 (about 4 min on one core).
 
     Published: St = 0.164-0.166, mean cd = 1.33-1.35 (Williamson 1996; Park et al. 1998).
-    On this 64 x 48, 30 D mesh with dt* = 0.2 the bounds are widened to +-8 % (St) and
-    1.25-1.50 (cd); the tight numbers belong to the benchmark's finer mesh.
+    Measured on this 96 x 64, 30 D mesh at dt* = 0.1: St 0.160, cd 1.318 (on 64 x 48 at
+    dt* = 0.2: St 0.153, cd 1.297, so both converge towards the published values). The bounds,
+    St 0.155-0.175 and cd 1.28-1.42, allow for this mesh's ~3 % discretisation error.
     """
-    mesh = fv.cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30.0)
+    mesh = fv.cylinder_mesh(diameter=1.0, n_around=96, n_radial=64, far_field_diameters=30.0)
     cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
     s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
-    dt = 0.2
+    dt = 0.1
     # A brief incidence pulse breaks the symmetry so shedding starts early.
-    h = s.run(200.0, dt, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0, tolerance=1e-3)
+    h = s.run(200.0, dt, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0)
     keep = h.time_convective > 120.0
     t, cl, cd = h.time_convective[keep], h.cl[keep], h.cd[keep]
     c = cl - cl.mean()
@@ -118,9 +119,9 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     st = 1.0 / np.mean(np.diff(tc))
     print(f"Re=100: St {st:.4f}, mean cd {cd.mean():.4f}, cl amplitude {np.ptp(cl) / 2:.3f}, "
           f"iterations/step {np.mean(h.iterations[keep]):.1f}")
-    assert 0.150 < st < 0.180
-    assert 1.25 < cd.mean() < 1.50
-    assert np.ptp(cl) > 0.2  # shedding developed (cl amplitude ~0.3 published)
+    assert 0.155 < st < 0.175
+    assert 1.28 < cd.mean() < 1.42
+    assert np.ptp(cl) / 2 > 0.25  # shedding developed (amplitude 0.33 published)
 
 
 def test_rigid_membrane_re2500_alpha4_coarse():

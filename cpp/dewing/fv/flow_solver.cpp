@@ -127,12 +127,13 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       double lin_res = 0;
       BlockIluGmres::Operator op = nullptr;
       State wp, rp;
+      // (V Gamma / dtau) v + (R_u(W + h v) - R_u(W)) / h, with h making the largest
+      // perturbation 1e-7 of its variable's scale (p_abs, U_ref, U_ref, T_ref). The operator
+      // captures by reference: everything it uses lives until the solve below returns.
+      const double scale[4] = {model_.gas().reference_pressure,
+                               model_.options().reference_velocity,
+                               model_.options().reference_velocity, temperature_ref_};
       if (opt.jacobian_free) {
-        // (V Gamma / dtau) v + (R_u(W + h v) - R_u(W)) / h, with h making the largest
-        // perturbation 1e-7 of its variable's scale (p_abs, U_ref, U_ref, T_ref).
-        const double scale[4] = {model_.gas().reference_pressure,
-                                 model_.options().reference_velocity,
-                                 model_.options().reference_velocity, temperature_ref_};
         op = [&](const VecX& v, VecX& y) {
           double vmax = 0;
           for (int c = 0; c < nc; ++c)
