@@ -11,11 +11,11 @@ SI units throughout. The structural model of the paper's section II.A::
     modes = model.modes(3, voltage=250.0)
 """
 
+from . import fv  # the flow solver (issue 3)
+from .fv import FlowConditions, FlowSolver
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeStepper
-from . import fv
-from .fv import FlowConditions, FlowSolver
 
 __version__ = "0.1.0"
 
