@@ -130,6 +130,7 @@ void init_fv(py::module_& m) {
       .def_readwrite("extrapolate", &PseudoTimeOptions::extrapolate)
       .def_readwrite("jacobian_free", &PseudoTimeOptions::jacobian_free)
       .def_readwrite("reuse_preconditioner", &PseudoTimeOptions::reuse_preconditioner)
+      .def_readwrite("preconditioner_steps", &PseudoTimeOptions::preconditioner_steps)
       .def_property(
           "linear_tolerance", [](const PseudoTimeOptions& o) { return o.gmres.relative_tolerance; },
           [](PseudoTimeOptions& o, double v) { o.gmres.relative_tolerance = v; })

@@ -750,7 +750,7 @@ class FlowSolver:
     def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
                 cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
-                reuse_preconditioner=True) -> StepReport:
+                reuse_preconditioner=True, preconditioner_steps=1) -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
         Each step is converged by Newton-Krylov pseudo-time iterations until the last Newton
@@ -763,7 +763,8 @@ class FlowSolver:
         The pseudo-time CFL number starts at ``cfl`` = 1e8 (Newton's method: the physical-time
         term already makes the system diagonally dominant) and is cut tenfold after any
         rejected update. 2-5 iterations per step are typical at dt* = 0.01.
-        ``reuse_preconditioner`` keeps the ILU(0) of the step's first iteration for the others.
+        ``reuse_preconditioner`` keeps the ILU(0) of the step's first iteration for the others,
+        and for the next ``preconditioner_steps - 1`` steps (rebuilt after any failure).
 
         ``alpha_deg`` sets the flow angle for this step (gusts); ``nodes`` (n_nodes, 2) is the
         mesh at the end of the step (ALE). The other options are those of ``solve_steady``.
@@ -784,6 +785,9 @@ class FlowSolver:
         opt.update_tolerance = positive(tolerance, "tolerance")
         # One preconditioner per step: the Jacobian-free operator keeps Newton's convergence.
         opt.reuse_preconditioner = bool(reuse_preconditioner)
+        opt.preconditioner_steps = int(preconditioner_steps)
+        if opt.preconditioner_steps < 1:
+            raise ValueError("preconditioner_steps must be >= 1")
         rep = self._solver.advance(dt, opt, x)
         if nodes is not None:
             self.mesh = Mesh._from_core(self._model.mesh)

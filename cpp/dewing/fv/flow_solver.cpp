@@ -87,7 +87,11 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
   VecX dtau;
   VecX rhs(4 * nc);
   int failures = 0;
-  bool preconditioner_ready = false;  // built afresh at the start of every solve
+  // Reuse across solves only for physical steps with the same BDF coefficient (a steady
+  // solve's or a BDF1 step's factorisation is of a different operator).
+  bool preconditioner_ready = opt.reuse_preconditioner && preconditioner_valid_ &&
+                              phys.active && phys.coef0 == preconditioner_coef0_ &&
+                              preconditioner_age_ < opt.preconditioner_steps;
   for (int it = 0; it < opt.max_iterations; ++it) {
     if (res <= opt.absolute_tolerance || res <= opt.relative_tolerance * rep.initial_residual) {
       rep.converged = true;
@@ -124,6 +128,11 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       if (!gmres_) gmres_ = std::make_unique<BlockIluGmres>(jac_);
       ok = rebuild ? gmres_->factorize(jac_) : true;
       preconditioner_ready = ok;
+      preconditioner_valid_ = ok;
+      if (rebuild) {
+        preconditioner_age_ = 0;
+        preconditioner_coef0_ = phys.active ? phys.coef0 : -1.0;
+      }
       double lin_res = 0;
       BlockIluGmres::Operator op = nullptr;
       State wp, rp;
@@ -276,10 +285,12 @@ SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
   } catch (...) {
     // Leave the solver as before the step, so the caller can retry (e.g. with a smaller dt).
     w_ = w_save;
+    preconditioner_valid_ = false;
     if (moving) model_.set_nodes(old_nodes);
     model_.set_grid_flux(old_grid_flux);
     throw;
   }
+  ++preconditioner_age_;
   q_prev_ = q_now;
   w_prev_ = w_save;
   swept_prev_ = swept;

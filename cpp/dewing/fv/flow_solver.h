@@ -34,6 +34,7 @@ struct PseudoTimeOptions {
                                 ///< Jacobian (false: GMRES on the approximate Jacobian)
   bool reuse_preconditioner = false;  ///< keep the ILU(0) of the first iteration for the
                                       ///< whole solve (a physical step), rebuilt on rejection
+  int preconditioner_steps = 1;       ///< with reuse: keep it for this many physical steps
   bool extrapolate = true;      ///< start each physical step from the linear extrapolation
                                 ///< of the last two states (fewer pseudo-iterations)
   GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
@@ -91,6 +92,9 @@ private:
   Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
   bool analysed_ = false;
   std::unique_ptr<BlockIluGmres> gmres_;
+  bool preconditioner_valid_ = false;  // the ILU(0) may be reused (see reuse_preconditioner)
+  int preconditioner_age_ = 0;         // physical steps since it was built
+  double preconditioner_coef0_ = -1;   // BDF coefficient it was built with (-1: steady)
   // Time history for BDF2.
   double time_ = 0;
   int step_ = 0;
