@@ -40,6 +40,7 @@ demo: install
 
 bench: install
 	$(PYTHON) benchmarks/bench_fe.py
+	$(PYTHON) benchmarks/bench_fv.py --preset quick --steps 20 --repeats 3
 
 clean:
 	rm -rf build output

@@ -11,6 +11,8 @@ SI units throughout. The structural model of the paper's section II.A::
     modes = model.modes(3, voltage=250.0)
 """
 
+from . import fv  # the flow solver (issue 3)
+from .fv import FlowConditions, FlowSolver
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
@@ -21,6 +23,8 @@ __version__ = "0.1.0"
 __all__ = [
     "ConvergenceError",
     "DewingError",
+    "FlowConditions",
+    "FlowSolver",
     "GentMaterial",
     "InstabilityError",
     "Membrane",

@@ -1,0 +1,212 @@
+"""Verification of the flow solver against published results and mathematics (dewing.fv)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import dewing
+from dewing import fv
+
+
+@pytest.fixture(scope="module")
+def cylinder_re40():
+    """Steady cylinder at Re = 40 on a 64 x 48 O-grid to 30 D, at four Mach numbers."""
+    mesh = fv.cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30.0)
+    out = {}
+    for mach in (0.1, 0.05, 0.01, 0.001):
+        cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0,
+                                     mach=mach)
+        s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+        out[mach] = (s, s.solve_steady(tolerance=1e-8))
+    return out
+
+
+def test_cylinder_re40_drag_is_mach_independent(cylinder_re40):
+    cd = {m: r.cd for m, (_, r) in cylinder_re40.items()}
+    # Published steady Re = 40 drag: 1.50 (Fornberg 1980) to 1.60 (Tritton 1959); this coarse
+    # mesh and 30 D domain add a few percent (1.54 measured).
+    for m, v in cd.items():
+        assert 1.45 < v < 1.65, (m, v)
+    lo = [cd[0.05], cd[0.01], cd[0.001]]
+    # Mach independence at the low-Mach end: 0.5 % (measured 0.2 %, of which ~0.1 % is the
+    # real compressibility at M = 0.05).
+    assert (max(lo) - min(lo)) / cd[0.001] < 5e-3
+    assert abs(cd[0.01] - cd[0.001]) / cd[0.001] < 1e-3  # incompressible limit reached
+
+
+def test_cylinder_re40_iterations_do_not_grow_at_low_mach(cylinder_re40):
+    its = {m: r.iterations for m, (_, r) in cylinder_re40.items()}
+    assert all(r.converged for _, r in cylinder_re40.values())
+    assert its[0.001] <= 1.5 * its[0.1], its
+    assert its[0.01] <= 1.5 * its[0.1], its
+
+
+def test_cylinder_re40_surface_outputs_integrate_to_the_coefficients(cylinder_re40):
+    s, r = cylinder_re40[0.01]
+    surf = s.surface("wall")
+    q = s.conditions.dynamic_pressure
+    # Force on the body: p n_fluid_out + shear traction (n points into the body).
+    f = ((surf.pressure[:, None] * surf.normal + surf.shear) * surf.length[:, None]).sum(axis=0)
+    assert f[0] / q == pytest.approx(r.cd, rel=1e-12)
+    assert abs(r.cl) < 1e-6  # symmetric flow: zero to the solver tolerance (1e-8 relative)
+    # Front stagnation point: cp = 1 + O(1/Re) viscous correction (1.2-1.3 at Re = 40).
+    front = np.argmin(surf.centre[:, 0])
+    assert 1.0 < surf.cp[front] < 1.4
+
+
+def test_bdf2_is_second_order_in_time():
+    """Self-convergence in time of a vortex convected through a box (fixed mesh)."""
+    n = 16
+    x = np.array([[i / n, j / n] for j in range(n + 1) for i in range(n + 1)])
+
+    def nid(i, j):
+        return j * (n + 1) + i
+
+    cells = [[nid(i, j), nid(i + 1, j), nid(i + 1, j + 1), nid(i, j + 1)]
+             for j in range(n) for i in range(n)]
+    b = {"edges": [(nid(i, 0), nid(i + 1, 0)) for i in range(n)]
+         + [(nid(n, j), nid(n, j + 1)) for j in range(n)]
+         + [(nid(i + 1, n), nid(i, n)) for i in range(n)]
+         + [(nid(0, j + 1), nid(0, j)) for j in range(n)]}
+    mesh = fv.Mesh(x, cells, b)
+    cond = dewing.FlowConditions(reynolds=200, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    xc = mesh.centroids
+    r2 = ((xc[:, 0] - 0.4) ** 2 + (xc[:, 1] - 0.5) ** 2) / 0.1**2
+    w0 = np.tile(cond.free_stream_state(), (mesh.n_cells, 1))
+    g = 0.3 * np.exp(-0.5 * r2)
+    w0[:, 1] += -g * (xc[:, 1] - 0.5) / 0.1
+    w0[:, 2] += g * (xc[:, 0] - 0.4) / 0.1
+    t_end = 0.2
+
+    def solve(dt):
+        s = dewing.FlowSolver(mesh, cond, {"edges": "far_field"})
+        s.state = w0
+        s.run(t_end, dt, tolerance=1e-10, absolute_tolerance=1e-14, max_iterations=100)
+        return s.state[:, 1:3]
+
+    ref = solve(t_end / 64)
+    err = [np.sqrt(np.mean((solve(t_end / k) - ref) ** 2)) for k in (4, 8, 16)]
+    # Richardson: with the reference at dt/4 of the finest, the error estimate is biased by
+    # (1/4)^2 ~ 6 % for a second-order scheme, so the observed order from the two finest is
+    # within ~0.1 of the true one.
+    order = math.log2(err[1] / err[2])
+    print(f"BDF2 self-convergence: errors {err}, orders {math.log2(err[0] / err[1]):.3f} {order:.3f}")
+    assert order > 1.8, (err, order)
+
+
+@pytest.mark.slow
+def test_cylinder_re100_shedding_strouhal_and_mean_drag():
+    """Vortex shedding behind a cylinder at Re = 100 (about 4 min on one core).
+
+    Published: St = 0.164-0.166, mean cd = 1.33-1.35 (Williamson 1996; Park et al. 1998).
+    Measured on this 96 x 64, 30 D mesh at dt* = 0.1: St 0.160, cd 1.318 (on 64 x 48 at
+    dt* = 0.2: St 0.153, cd 1.297, so both converge towards the published values). The bounds,
+    St 0.155-0.175 and cd 1.28-1.42, allow for this mesh's ~3 % discretisation error.
+    """
+    mesh = fv.cylinder_mesh(diameter=1.0, n_around=96, n_radial=64, far_field_diameters=30.0)
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    dt = 0.1
+    # A brief incidence pulse breaks the symmetry so shedding starts early.
+    h = s.run(200.0, dt, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0)
+    keep = h.time_convective > 120.0
+    t, cl, cd = h.time_convective[keep], h.cl[keep], h.cd[keep]
+    c = cl - cl.mean()
+    up = np.where((c[:-1] < 0) & (c[1:] >= 0))[0]
+    # Linear interpolation of the upward zero crossings.
+    tc = t[up] - c[up] * (t[up + 1] - t[up]) / (c[up + 1] - c[up])
+    st = 1.0 / np.mean(np.diff(tc))
+    print(f"Re=100: St {st:.4f}, mean cd {cd.mean():.4f}, cl amplitude {np.ptp(cl) / 2:.3f}, "
+          f"iterations/step {np.mean(h.iterations[keep]):.1f}")
+    assert 0.155 < st < 0.175
+    assert 1.28 < cd.mean() < 1.42
+    assert np.ptp(cl) / 2 > 0.25  # shedding developed (amplitude 0.33 published)
+
+
+def test_rigid_membrane_re2500_alpha4_coarse():
+    """The paper's conditions (Re 2500, V 1.445 m/s, M 0.004) on the rigid membrane."""
+    mesh = fv.membrane_mesh("coarse")
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    r = dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+    # Thin-aerofoil theory gives 2 pi sin(4 deg) = 0.44; viscous decambering at Re = 2500
+    # lowers it (0.39 on the three preset meshes, see test_rigid_membrane_mesh_convergence).
+    assert 0.30 < r.cl < 0.44
+    assert 0.03 < r.cd < 0.10
+    assert r.iterations < 40
+
+
+@pytest.mark.slow
+def test_rigid_membrane_mesh_convergence():
+    """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three presets."""
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    res = {}
+    for preset in ("coarse", "quick", "paper"):
+        mesh = fv.membrane_mesh(preset)
+        bcs = {g: "wall" for g in mesh.groups}
+        bcs["far_field"] = "far_field"
+        r = dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+        res[preset] = (mesh.n_cells, r.cl, r.cd, r.cm)
+        print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.4f}, cd {r.cd:.5f}, "
+              f"cm {r.cm:.5f}, {r.iterations} iterations")
+    cl = np.array([v[1] for v in res.values()])
+    cd = np.array([v[2] for v in res.values()])
+    # Converging: the quick and paper meshes agree to 1 % in cl and 2 % in cd.
+    assert abs(cl[1] - cl[2]) / cl[2] < 0.01
+    assert abs(cd[1] - cd[2]) / cd[2] < 0.02
+
+
+def _poiseuille(nx, ny):
+    """Inlet (parabolic profile), pressure outlet and two no-slip walls: the exact solution
+    u = 4 U y (h - y) / h^2, dp/dx = -8 mu U / h^2 (incompressible; O(M^2) = 1e-4 here).
+    Returns the max velocity error (/U) in a column of cells and the relative dp/dx error."""
+    length, h = 2.0, 1.0
+    x = np.array([[length * i / nx, h * j / ny] for j in range(ny + 1) for i in range(nx + 1)])
+
+    def nid(i, j):
+        return j * (nx + 1) + i
+
+    cells = [[nid(i, j), nid(i + 1, j), nid(i + 1, j + 1), nid(i, j + 1)]
+             for j in range(ny) for i in range(nx)]
+    b = {"inlet": [(nid(0, j + 1), nid(0, j)) for j in range(ny)],
+         "outlet": [(nid(nx, j), nid(nx, j + 1)) for j in range(ny)],
+         "walls": [(nid(i, 0), nid(i + 1, 0)) for i in range(nx)]
+         + [(nid(i + 1, ny), nid(i, ny)) for i in range(nx)]}
+    mesh = fv.Mesh(x, cells, b)
+    u_max = 1.0
+    cond = dewing.FlowConditions(reynolds=20, velocity=u_max, chord=h, alpha_deg=0.0, mach=0.01)
+    s = dewing.FlowSolver(mesh, cond, {"inlet": "velocity_inlet", "outlet": "pressure_outlet",
+                                       "walls": "wall"})
+    yf = mesh.face_geometry("inlet")["centre"][:, 1]
+    dy = h / ny
+    y0, y1 = yf - dy / 2, yf + dy / 2
+    # The inlet faces carry the profile's mean over each face.
+    mean = 4 * u_max / h**2 * ((h * (y1**2 - y0**2) / 2 - (y1**3 - y0**3) / 3) / dy)
+    s.set_inlet_velocity("inlet", np.stack([mean, 0 * mean], axis=1))
+    s.solve_steady(tolerance=1e-9)
+    w, xc = s.state, mesh.centroids
+    dx = length / nx
+
+    def col(x0):
+        return np.abs(xc[:, 0] - x0) < 1e-9
+
+    mid = col(1.0 + dx / 2)
+    y = xc[mid, 1]
+    err_u = np.max(np.abs(w[mid, 1] - 4 * u_max * y * (h - y) / h**2)) / u_max
+    assert np.max(np.abs(w[mid, 2])) < 1e-3 * u_max
+    xa, xb = 0.75 + dx / 2, 1.25 + dx / 2  # the developed middle of the channel
+    dpdx = (w[col(xb), 0].mean() - w[col(xa), 0].mean()) / (xb - xa)
+    exact = -8 * cond.viscosity * u_max / h**2
+    return err_u, abs(dpdx / exact - 1)
+
+
+def test_plane_poiseuille_flow_is_second_order():
+    e1, p1 = _poiseuille(24, 12)
+    e2, p2 = _poiseuille(48, 24)
+    print(f"Poiseuille: velocity errors {e1:.2e} {e2:.2e} (order {math.log2(e1 / e2):.2f}), "
+          f"dp/dx errors {p1:.2e} {p2:.2e} (order {math.log2(p1 / p2):.2f})")
+    assert e1 < 1e-2 and p1 < 2e-2  # 12 cells across: 0.8 % and 1.5 % measured
+    assert math.log2(e1 / e2) > 1.7  # second order (1.88 measured)
+    assert math.log2(p1 / p2) > 1.7
