@@ -112,19 +112,17 @@ double GentMaterial::electric_energy(const Kinematics& k, const Vec3& E0) const 
 Mat3 GentMaterial::electric_stress(const Kinematics& k, const Vec3& E0) const {
   const double J = k.J;
   const Mat3& FinvT = k.FinvT;
-  const Mat3 Finv = FinvT.transpose();
   const Vec3 e = FinvT * E0;
-  const Vec3 f = Finv * e;  // C^{-1} E0
+  const Vec3 f = FinvT.transpose() * e;  // C^{-1} E0
   return permittivity() * J * (e * f.transpose() - 0.5 * e.squaredNorm() * FinvT);
 }
 
 Mat9 GentMaterial::electric_tangent(const Kinematics& k, const Vec3& E0, int dim) const {
   const double J = k.J;
   const Mat3& FinvT = k.FinvT;
-  const Mat3 Finv = FinvT.transpose();
-  const Mat3 Cinv = Finv * FinvT;
+  const Mat3 Cinv = FinvT.transpose() * FinvT;
   const Vec3 e = FinvT * E0;
-  const Vec3 f = Finv * e;
+  const Vec3 f = FinvT.transpose() * e;
   const double ee = e.squaredNorm();
   const double c = permittivity() * J;
   Mat9 A;
