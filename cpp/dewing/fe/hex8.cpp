@@ -11,6 +11,30 @@ constexpr double kXi[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1}
                               {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
 const double kGauss = 1.0 / std::sqrt(3.0);
 
+// Kinematics at every Gauss point of the element; false if any is inadmissible (an inverted
+// point or I1bar - 3 >= Jm).
+bool gauss_kinematics(const GentMaterial& material, const Hex8Reference& ref, const Coords8& u,
+                      std::array<Kinematics, 8>& kin) {
+  for (int g = 0; g < ref.n_gauss; ++g) {
+    kin[g] = Kinematics(Mat3::Identity() + u * ref.dNdX[g]);
+    if (!(kin[g].J > 0.0) || !(kin[g].i1bar() - 3.0 < material.jm)) return false;
+  }
+  return true;
+}
+
+// First Piola-Kirchhoff stress (Gent deviatoric + Maxwell) at a Gauss point; adds w times the
+// energy density to `energy`.
+Mat3 gauss_stress(const GentMaterial& material, const Kinematics& k, const Vec3& E0,
+                  bool electric, double w, double& energy) {
+  Mat3 P = material.deviatoric_stress(k);
+  energy += w * material.deviatoric_energy(k);
+  if (electric) {
+    P += material.electric_stress(k, E0);
+    energy += w * material.electric_energy(k, E0);
+  }
+  return P;
+}
+
 inline Mat3 skew(const Vec3& v) {
   Mat3 S;
   S << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;
@@ -59,18 +83,14 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
   out.energy = 0.0;
 
   // First pass: the current volume v_e and its gradient dv/dx.
+  std::array<Kinematics, 8> kin;
+  if (!gauss_kinematics(material, ref, u, kin)) return false;
   Vec24 dv = Vec24::Zero();
   double v = 0.0;
-  std::array<Mat3, 8> F_gp;
-  std::array<double, 8> J_gp{};
   std::array<Eigen::Matrix<double, 8, 3>, 8> g_gp;  // spatial gradients dN_a/dx
   for (int g = 0; g < ref.n_gauss; ++g) {
-    const Mat3 F = Mat3::Identity() + u * ref.dNdX[g];
-    const double J = F.determinant();
-    if (!(J > 0.0) || !material.admissible(F)) return false;
-    F_gp[g] = F;
-    J_gp[g] = J;
-    g_gp[g] = ref.dNdX[g] * F.inverse();  // row a: (F^{-T} dN_a/dX)^T
+    const double J = kin[g].J;
+    g_gp[g] = ref.dNdX[g] * kin[g].FinvT.transpose();  // row a: (F^{-T} dN_a/dX)^T
     v += ref.weight[g] * J;
     for (int a = 0; a < 8; ++a) dv.segment<3>(3 * a) += ref.weight[g] * J * g_gp[g].row(a).transpose();
   }
@@ -82,20 +102,15 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
   out.force += p * dv;
 
   for (int g = 0; g < ref.n_gauss; ++g) {
-    const Mat3& F = F_gp[g];
+    const Kinematics& k = kin[g];
     const double w = ref.weight[g];
-    Mat3 P = material.deviatoric_stress(F);
-    out.energy += w * material.deviatoric_energy(F);
-    if (electric) {
-      P += material.electric_stress(F, E0);
-      out.energy += w * material.electric_energy(F, E0);
-    }
+    const Mat3 P = gauss_stress(material, k, E0, electric, w, out.energy);
     const auto& dN = ref.dNdX[g];
     for (int a = 0; a < 8; ++a) out.force.segment<3>(3 * a) += w * P * dN.row(a).transpose();
 
     if (!with_tangent) continue;
-    Mat9 A = material.deviatoric_tangent(F);
-    if (electric) A += material.electric_tangent(F, E0);
+    Mat9 A = material.deviatoric_tangent(k);
+    if (electric) A += material.electric_tangent(k, E0);
     // K_ab(i,j) = w sum_KL A(iK, jL) dN_a,K dN_b,L, contracted in two steps.
     for (int a = 0; a < 8; ++a) {
       Eigen::Matrix<double, 3, 9> Ta = Eigen::Matrix<double, 3, 9>::Zero();
@@ -110,7 +125,7 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
       }
     }
     // Geometric part of the volume constraint: p d^2 v / dx dx.
-    const double c = p * w * J_gp[g];
+    const double c = p * w * k.J;
     const auto& gs = g_gp[g];
     for (int a = 0; a < 8; ++a)
       for (int b = 0; b < 8; ++b) {
@@ -130,16 +145,12 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
   if (with_tangent) out.stiffness.setZero();
   Eigen::Matrix<double, 8, 1> dv = Eigen::Matrix<double, 8, 1>::Zero();
   double v = 0.0;
-  std::array<Kinematics, 8> kin{Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity()),
-                                Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity()),
-                                Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity()),
-                                Kinematics(Mat3::Identity()), Kinematics(Mat3::Identity())};
+  std::array<Kinematics, 8> kin;
+  if (!gauss_kinematics(material, ref, u, kin)) return false;
   std::array<Eigen::Matrix<double, 4, 3>, 8> G_gp;   // tied reference gradients g_c
   std::array<Eigen::Matrix<double, 4, 3>, 8> gs_gp;  // tied spatial gradients F^{-T} g_c
   for (int g = 0; g < ref.n_gauss; ++g) {
-    kin[g] = Kinematics(Mat3::Identity() + u * ref.dNdX[g]);
     const double J = kin[g].J;
-    if (!(J > 0.0) || !(kin[g].i1bar() - 3.0 < material.jm)) return false;
     G_gp[g] = ref.dNdX[g].topRows<4>() + ref.dNdX[g].bottomRows<4>();
     gs_gp[g] = G_gp[g] * kin[g].FinvT.transpose();
     v += ref.weight[g] * J;
@@ -157,12 +168,7 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
   for (int g = 0; g < ref.n_gauss; ++g) {
     const Kinematics& k = kin[g];
     const double w = ref.weight[g];
-    Mat3 P = material.deviatoric_stress(k);
-    out.energy += w * material.deviatoric_energy(k);
-    if (electric) {
-      P += material.electric_stress(k, E0);
-      out.energy += w * material.electric_energy(k, E0);
-    }
+    const Mat3 P = gauss_stress(material, k, E0, electric, w, out.energy);
     const auto& G = G_gp[g];
     for (int c = 0; c < 4; ++c) {
       const Vec3 t = w * P * G.row(c).transpose();

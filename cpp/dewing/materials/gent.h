@@ -23,6 +23,7 @@ using Mat9 = Eigen::Matrix<double, 9, 9>;
 
 /// Quantities of F that every stress evaluation needs, computed once per Gauss point.
 struct Kinematics {
+  Kinematics() : Kinematics(Mat3::Identity()) {}
   explicit Kinematics(const Mat3& F_);
   Mat3 F, FinvT;  ///< F and F^{-T}
   double J;       ///< det F
