@@ -646,31 +646,30 @@ class FlowSolver:
                 d[:, 1:3] = w[1:3]
                 self._model.set_boundary_data(gi, d)
 
-    def set_wall_velocity(self, group: str, velocity):
-        """Prescribe the wall velocity (m/s) of a wall group: shape (2,) or (n_faces, 2)."""
+    def _set_boundary_velocity(self, group, kind, what, velocity):
         gi = self.mesh.group_index(group)
-        if self.boundaries[group] != "wall":
-            raise ValueError(f"boundary {group!r} is not a wall")
+        if self.boundaries[group] != kind:
+            raise ValueError(f"boundary {group!r} is not a {kind.replace('_', ' ')}")
         d = np.array(self._model.boundary_data(gi))
-        v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
+        try:
+            v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
+        except ValueError:
+            raise ValueError(f"{what} of {group!r} must have shape (2,) or ({d.shape[0]}, 2), "
+                             f"got {np.shape(velocity)}") from None
         if not np.all(np.isfinite(v)):
-            raise ValueError(f"wall velocity of {group!r} contains NaN or inf")
+            raise ValueError(f"{what} of {group!r} contains NaN or inf")
         d[:, 1:3] = v
         self._model.set_boundary_data(gi, d)
+
+    def set_wall_velocity(self, group: str, velocity):
+        """Prescribe the wall velocity (m/s) of a wall group: shape (2,) or (n_faces, 2)."""
+        self._set_boundary_velocity(group, "wall", "wall velocity", velocity)
 
     def set_inlet_velocity(self, group: str, velocity):
         """Prescribe the velocity (m/s) of a velocity inlet: shape (2,) or (n_faces, 2), for a
         profile (faces in the group's order, see ``Mesh.face_geometry``). ``set_flow_angle``
         and ``advance(alpha_deg=...)`` reset it to the uniform free stream."""
-        gi = self.mesh.group_index(group)
-        if self.boundaries[group] != "velocity_inlet":
-            raise ValueError(f"boundary {group!r} is not a velocity inlet")
-        d = np.array(self._model.boundary_data(gi))
-        v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
-        if not np.all(np.isfinite(v)):
-            raise ValueError(f"inlet velocity of {group!r} contains NaN or inf")
-        d[:, 1:3] = v
-        self._model.set_boundary_data(gi, d)
+        self._set_boundary_velocity(group, "velocity_inlet", "inlet velocity", velocity)
 
     def set_outlet_pressure(self, group: str, pressure):
         """Static pressure (Pa, gauge: p - p_inf) at a pressure outlet, scalar or per face."""

@@ -237,3 +237,16 @@ def test_failed_step_leaves_solver_unchanged():
     assert s.time == 0.0
     s.advance(0.1, nodes=1.01 * x0)  # the retry works
     assert s.time == pytest.approx(0.1)
+
+
+def test_boundary_velocity_setters_name_their_errors():
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0, mach=0.05)
+    mesh = dewing.fv.cylinder_mesh(diameter=1.0, n_around=16, n_radial=8)
+    s = dewing.FlowSolver(mesh, cond, boundaries={"wall": "wall", "far_field": "far_field"})
+    s.set_wall_velocity("wall", (0.1, 0.0))
+    with pytest.raises(ValueError, match="wall velocity of 'wall' must have shape"):
+        s.set_wall_velocity("wall", np.ones(3))
+    with pytest.raises(ValueError, match="NaN"):
+        s.set_wall_velocity("wall", (np.nan, 0.0))
+    with pytest.raises(ValueError, match="not a velocity inlet"):
+        s.set_inlet_velocity("wall", (1.0, 0.0))
