@@ -108,6 +108,14 @@ void init_fv(py::module_& m) {
              return r;
            })
       .def("residual_norms", &FlowModel::residual_norms)
+      .def("jacobian",
+           [](const FlowModel& fm, const State& w) {
+             SpMat j = fm.jacobian_pattern();
+             fm.jacobian(w, j);
+             return j;
+           },
+           "The approximate Jacobian dR/dW (first-neighbour stencil), unknowns ordered "
+           "(cell, variable) with the variable fastest.")
       .def("wall_distribution",
            [](const FlowModel& fm, const State& w, int group, double p_inf) {
              VecX p;
@@ -127,6 +135,8 @@ void init_fv(py::module_& m) {
       .def_readwrite("absolute_tolerance", &PseudoTimeOptions::absolute_tolerance)
       .def_readwrite("direct_solver", &PseudoTimeOptions::direct_solver)
       .def_readwrite("update_tolerance", &PseudoTimeOptions::update_tolerance)
+      .def_readwrite("update_max_norm", &PseudoTimeOptions::update_max_norm)
+      .def_readwrite("scaled_linear_residual", &PseudoTimeOptions::scaled_linear_residual)
       .def_readwrite("extrapolate", &PseudoTimeOptions::extrapolate)
       .def_readwrite("jacobian_free", &PseudoTimeOptions::jacobian_free)
       .def_readwrite("reuse_preconditioner", &PseudoTimeOptions::reuse_preconditioner)
@@ -134,6 +144,21 @@ void init_fv(py::module_& m) {
       .def_property(
           "linear_tolerance", [](const PseudoTimeOptions& o) { return o.gmres.relative_tolerance; },
           [](PseudoTimeOptions& o, double v) { o.gmres.relative_tolerance = v; })
+      .def_property(
+          "multigrid_levels", [](const PseudoTimeOptions& o) { return o.multigrid.levels; },
+          [](PseudoTimeOptions& o, int v) { o.multigrid.levels = v; })
+      .def_property(
+          "multigrid_coarsest_rows",
+          [](const PseudoTimeOptions& o) { return o.multigrid.coarsest_rows; },
+          [](PseudoTimeOptions& o, int v) { o.multigrid.coarsest_rows = v; })
+      .def_property(
+          "smoother_partitions",
+          [](const PseudoTimeOptions& o) { return o.multigrid.smoother_partitions; },
+          [](PseudoTimeOptions& o, int v) { o.multigrid.smoother_partitions = v; })
+      .def_property(
+          "multigrid_pre_smoothing",
+          [](const PseudoTimeOptions& o) { return o.multigrid.pre_smoothing; },
+          [](PseudoTimeOptions& o, bool v) { o.multigrid.pre_smoothing = v; })
       .def_property(
           "gmres_restart", [](const PseudoTimeOptions& o) { return o.gmres.restart; },
           [](PseudoTimeOptions& o, int v) { o.gmres.restart = v; })
@@ -148,7 +173,14 @@ void init_fv(py::module_& m) {
       .def_readonly("final_residual", &SolveReport::final_residual)
       .def_readonly("final_update", &SolveReport::final_update)
       .def_readonly("converged", &SolveReport::converged)
-      .def_readonly("history", &SolveReport::history);
+      .def_readonly("history", &SolveReport::history)
+      .def_readonly("update_history", &SolveReport::update_history)
+      .def_readonly("final_update_cell", &SolveReport::final_update_cell)
+      .def_readonly("final_update_variable", &SolveReport::final_update_variable)
+      .def_readonly("seconds_residual", &SolveReport::seconds_residual)
+      .def_readonly("seconds_jacobian", &SolveReport::seconds_jacobian)
+      .def_readonly("seconds_factorization", &SolveReport::seconds_factorization)
+      .def_readonly("seconds_krylov", &SolveReport::seconds_krylov);
 
   py::class_<FlowSolver>(m, "FlowSolverCore")
       .def(py::init<FlowModel&, const State&, double>(), py::arg("model"), py::arg("initial"),

@@ -1,7 +1,12 @@
 // The block-ILU(0) GMRES solver of dewing::fv against exact linear algebra.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <Eigen/SparseLU>
 
@@ -33,12 +38,52 @@ SpMat block_ring(int n, bool wrap, unsigned seed) {
   m.makeCompressed();
   return m;
 }
+
+// 4x4-block 5-point diffusion operator on an n x n grid, with a small diagonal shift (as the
+// physical-time term of a step) and a random coupling inside each block: the globally
+// coupled, elliptic system on which ILU(0) alone needs many iterations.
+SpMat block_grid(int n, double shift, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  std::vector<Triplet> t;
+  auto id = [n](int i, int j) { return i * n + j; };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const int c = id(i, j);
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) t.emplace_back(4 * c + a, 4 * c + b, a == b ? 4.0 + shift : u(gen));
+      const int nb[4][2] = {{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}};
+      for (const auto& q : nb)
+        if (q[0] >= 0 && q[0] < n && q[1] >= 0 && q[1] < n)
+          for (int a = 0; a < 4; ++a) t.emplace_back(4 * c + a, 4 * id(q[0], q[1]) + a, -1.0);
+    }
+  SpMat m(4 * n * n, 4 * n * n);
+  m.setFromTriplets(t.begin(), t.end());
+  // Full 4x4 blocks in the pattern (the solver requires them): explicit zeros.
+  std::vector<Triplet> z;
+  for (int k = 0; k < m.outerSize(); ++k)
+    for (SpMat::InnerIterator it(m, k); it; ++it)
+      for (int a = 0; a < 4; ++a)
+        z.emplace_back(4 * (it.row() / 4) + a, 4 * (it.col() / 4) + it.col() % 4, 0.0);
+  SpMat zero(m.rows(), m.cols());
+  zero.setFromTriplets(z.begin(), z.end());
+  SpMat full = m + zero;
+  full.makeCompressed();
+  return full;
+}
+
+MultigridOptions ilu_only() {
+  MultigridOptions o;
+  o.levels = 1;
+  o.smoother_partitions = 1;
+  return o;
+}
 }  // namespace
 
 TEST(FvLinearSolver, IluIsExactOnBlockTridiagonal) {
   // No fill-in outside the pattern: ILU(0) = LU, so one GMRES iteration solves to round-off.
   const SpMat a = block_ring(50, false, 3);
-  BlockIluGmres s(a);
+  BlockIluGmres s(a, ilu_only());
   ASSERT_TRUE(s.factorize(a));
   const VecX b = VecX::LinSpaced(a.rows(), -1.0, 2.0);
   VecX x;
@@ -70,4 +115,94 @@ TEST(FvLinearSolver, GmresMatchesSparseLuWithFillIn) {
   VecX x2;
   s.solve(b, x2, opt, res, [&](const VecX& v, VecX& y) { y = a * v; });
   EXPECT_LT((x2 - xe).norm() / xe.norm(), 1e-9);
+}
+
+TEST(FvLinearSolver, MultigridCutsIterationsOnDiffusion) {
+  // The V-cycle's coarse levels carry the smooth error that ILU(0) damps slowly: on a 64 x 64
+  // grid the iterations to 1e-8 fall by more than half (measured: 202 -> 35), and both solve
+  // the system (error <= cond * residual; cond ~ 1e3 here).
+  const SpMat a = block_grid(64, 1e-3, 5);
+  const VecX b = VecX::Random(a.rows());
+  const VecX xe = Eigen::SparseLU<SpMat>(a).solve(b);
+  GmresOptions opt;
+  opt.relative_tolerance = 1e-8;
+  opt.max_iterations = 1000;
+  opt.restart = 60;
+  double res = 0;
+  VecX x1, x2;
+  BlockIluGmres ilu(a, ilu_only());
+  ASSERT_TRUE(ilu.factorize(a));
+  const int its_ilu = ilu.solve(b, x1, opt, res);
+  EXPECT_LT(res, 1e-8);
+  BlockIluGmres mg(a);
+  ASSERT_TRUE(mg.factorize(a));
+  const int its_mg = mg.solve(b, x2, opt, res);
+  EXPECT_LT(res, 1e-8);
+  EXPECT_LT(2 * its_mg, its_ilu) << "ILU(0) " << its_ilu << ", V-cycle " << its_mg;
+  std::printf("64 x 64 diffusion: GMRES iterations %d (ILU(0)), %d (V-cycle), levels", its_ilu, its_mg);
+  for (int n : mg.level_sizes()) std::printf(" %d", n);
+  std::printf("\n");
+  EXPECT_LT((x1 - xe).norm() / xe.norm(), 1e-4);
+  EXPECT_LT((x2 - xe).norm() / xe.norm(), 1e-4);
+  // Aggregation groups ~5 rows per level (>= 3 on this grid) down to the coarsest size.
+  const auto sizes = mg.level_sizes();
+  ASSERT_GE(sizes.size(), 3u);
+  for (size_t l = 1; l < sizes.size(); ++l) EXPECT_LE(3 * sizes[l], sizes[l - 1]);
+  EXPECT_LE(sizes.back(), MultigridOptions{}.coarsest_rows);
+}
+
+TEST(FvLinearSolver, PartitionedSmootherSolvesAndIsThreadIndependent) {
+  // Dropping the coupling between the smoother's partitions keeps GMRES convergent, and the
+  // result does not depend on the number of threads (the partitions are fixed).
+  const SpMat a = block_grid(40, 1e-2, 8);
+  const VecX b = VecX::LinSpaced(a.rows(), -1.0, 1.0);
+  GmresOptions opt;
+  opt.relative_tolerance = 1e-10;
+  opt.max_iterations = 500;
+  MultigridOptions mo;
+  mo.smoother_partitions = 3;
+  BlockIluGmres s(a, mo);
+  ASSERT_TRUE(s.factorize(a));
+  double res = 0;
+  VecX x1, x2;
+#ifdef _OPENMP
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+#endif
+  s.solve(b, x1, opt, res);
+  EXPECT_LT(res, 1e-10);
+#ifdef _OPENMP
+  omp_set_num_threads(2);
+  ASSERT_TRUE(s.factorize(a));
+  s.solve(b, x2, opt, res);
+  omp_set_num_threads(saved);
+  EXPECT_EQ((x1 - x2).cwiseAbs().maxCoeff(), 0.0);
+#endif
+  const VecX xe = Eigen::SparseLU<SpMat>(a).solve(b);
+  EXPECT_LT((x1 - xe).norm() / xe.norm(), 1e-7);
+}
+
+TEST(FvLinearSolver, ScaledResidualKeepsTheSolution) {
+  // The residual scaling changes the norm GMRES minimises, not the system it solves.
+  const SpMat a = block_grid(24, 0.1, 2);
+  const VecX b = VecX::Random(a.rows());
+  const VecX xe = Eigen::SparseLU<SpMat>(a).solve(b);
+  BlockIluGmres s(a);
+  s.set_unknown_scales(Eigen::Vector4d(1e3, 1.0, 1.0, 1e-4));
+  ASSERT_TRUE(s.factorize(a));
+  GmresOptions opt;
+  opt.relative_tolerance = 1e-12;
+  double res = 0;
+  VecX x;
+  s.solve(b, x, opt, res);
+  EXPECT_LT((x - xe).norm() / xe.norm(), 1e-9);
+}
+
+TEST(FvLinearSolver, SingularDiagonalBlockIsReported) {
+  SpMat a = block_ring(60, false, 4);
+  for (int k = 0; k < a.outerSize(); ++k)
+    for (SpMat::InnerIterator it(a, k); it; ++it)
+      if (it.row() / 4 == 7) it.valueRef() = 0.0;  // block row 7: a zero pivot
+  BlockIluGmres s(a, ilu_only());
+  EXPECT_FALSE(s.factorize(a));
 }

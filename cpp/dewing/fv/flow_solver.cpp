@@ -1,11 +1,17 @@
 #include "dewing/fv/flow_solver.h"
 
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
 #include "dewing/common/error.h"
 
 namespace dewing::fv {
+namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
 
 VecX swept_areas(const Mesh& mesh, const Eigen::MatrixX2d& x0, const Eigen::MatrixX2d& x1) {
   VecX s(mesh.n_faces());
@@ -101,6 +107,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     // sees the current state); the direct solver needs the current Jacobian.
     const bool rebuild = !opt.reuse_preconditioner || !opt.jacobian_free || opt.direct_solver ||
                          !preconditioner_ready || failures > 0;
+    auto t0 = std::chrono::steady_clock::now();
     if (rebuild) model_.jacobian(w_, jac_);
     model_.local_time_step(w_, dtau);
     std::vector<Mat4> pseudo(nc);
@@ -114,6 +121,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     }
     for (int c = 0; c < nc; ++c)
       for (int k = 0; k < 4; ++k) rhs(4 * c + k) = -r(c, k);
+    rep.seconds_jacobian += seconds_since(t0);
     bool ok;
     VecX dw;
     if (opt.direct_solver) {
@@ -125,8 +133,27 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       ok = lu_.info() == Eigen::Success;
       if (ok) dw = lu_.solve(rhs);
     } else {
-      if (!gmres_) gmres_ = std::make_unique<BlockIluGmres>(jac_);
-      ok = rebuild ? gmres_->factorize(jac_) : true;
+      bool fresh = false;
+      const auto& mg = opt.multigrid;
+      if (!gmres_ || gmres_multigrid_.levels != mg.levels ||
+          gmres_multigrid_.coarsest_rows != mg.coarsest_rows ||
+          gmres_multigrid_.pre_smoothing != mg.pre_smoothing ||
+          gmres_multigrid_.smoother_partitions != mg.smoother_partitions) {
+        gmres_ = std::make_unique<BlockIluGmres>(jac_, mg);
+        gmres_multigrid_ = mg;
+        fresh = true;
+      }
+      if (opt.scaled_linear_residual) {
+        const auto& o = model_.options();
+        const double u = o.reference_velocity;
+        gmres_->set_unknown_scales({o.reference_density * u * u, u, u, u * u / model_.gas().cp()});
+      } else {
+        gmres_->clear_unknown_scales();
+      }
+      t0 = std::chrono::steady_clock::now();
+      // jac_ holds the last assembled matrix when this iteration reuses the preconditioner.
+      ok = rebuild || fresh ? gmres_->factorize(jac_) : true;
+      rep.seconds_factorization += seconds_since(t0);
       preconditioner_ready = ok;
       preconditioner_valid_ = ok;
       if (rebuild) {
@@ -163,7 +190,9 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
           }
         };
       }
+      t0 = std::chrono::steady_clock::now();
       if (ok) rep.linear_iterations += gmres_->solve(rhs, dw, opt.gmres, lin_res, op);
+      rep.seconds_krylov += seconds_since(t0);
       ok = ok && std::isfinite(lin_res) && lin_res < 1.0;
     }
     State w_new = w_;
@@ -177,7 +206,9 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     State r_new;
     double res_new = std::numeric_limits<double>::infinity();
     if (ok) {
+      t0 = std::chrono::steady_clock::now();
       unsteady_residual(w_new, phys, r_new);
+      rep.seconds_residual += seconds_since(t0);
       res_new = norm(r_new);
       ok = std::isfinite(res_new) && res_new < 1e3 * res;
     }
@@ -198,10 +229,19 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       const auto& o = model_.options();
       const double u = o.reference_velocity;
       const double sc[4] = {o.reference_density * u * u, u, u, u * u / model_.gas().cp()};
-      double du = 0;
+      double du = 0, sum2 = 0;
       for (int c = 0; c < nc; ++c)
-        for (int k = 0; k < 4; ++k) du = std::max(du, std::abs(w_new(c, k) - w_(c, k)) / sc[k]);
-      rep.final_update = du;
+        for (int k = 0; k < 4; ++k) {
+          const double d = std::abs(w_new(c, k) - w_(c, k)) / sc[k];
+          sum2 += d * d;
+          if (d > du) {
+            du = d;
+            rep.final_update_cell = c;
+            rep.final_update_variable = k;
+          }
+        }
+      rep.final_update = opt.update_max_norm ? du : std::sqrt(sum2 / (4.0 * nc));
+      rep.update_history.push_back(rep.final_update);
     }
     cfl = res_new < res ? std::min(cfl * opt.cfl_growth, opt.cfl_max) : std::max(cfl * 0.5, 1e-3);
     w_ = std::move(w_new);

@@ -28,6 +28,10 @@ struct PseudoTimeOptions {
   /// meaningful at low Mach, where a small mass residual can hide a large pressure error.
   /// 0 switches it off.
   double update_tolerance = 0.0;
+  /// How the scaled update is measured across cells: the largest value (true) or the RMS
+  /// over cells and variables (false, the default: a few tiny cells at a sharp edge would
+  /// otherwise set the cost of every step).
+  bool update_max_norm = false;
   bool direct_solver = false;   ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
   bool jacobian_free = true;    ///< Newton-Krylov: GMRES on finite differences of the full
                                 ///< residual, preconditioned by ILU(0) of the approximate
@@ -37,7 +41,11 @@ struct PseudoTimeOptions {
   int preconditioner_steps = 1;       ///< with reuse: keep it for this many physical steps
   bool extrapolate = true;      ///< start each physical step from the linear extrapolation
                                 ///< of the last two states (fewer pseudo-iterations)
+  /// GMRES measures its residual as the block-Jacobi update it would cause, scaled like the
+  /// update tolerance (BlockIluGmres::set_unknown_scales); false: the raw 2-norm.
+  bool scaled_linear_residual = true;
   GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
+  MultigridOptions multigrid;   ///< the V-cycle that preconditions it
 };
 
 /// What one solve (steady, or one physical step) did.
@@ -47,8 +55,15 @@ struct SolveReport {
   double initial_residual = 0;  ///< the residual the relative tolerance refers to
   double final_residual = 0;
   double final_update = 0;  ///< scaled size of the last Newton update (see update_tolerance)
+  int final_update_cell = -1;      ///< the cell where it is largest
+  int final_update_variable = -1;  ///< and the variable (0 p, 1 u, 2 v, 3 T)
   bool converged = false;
   std::vector<double> history;  ///< normalised residual after each iteration
+  std::vector<double> update_history;  ///< scaled Newton update of each iteration
+  /// Wall time (s) spent in: residual evaluations outside the Krylov solver, Jacobian
+  /// assembly, preconditioner factorisation, and the Krylov solves (operator included).
+  double seconds_residual = 0, seconds_jacobian = 0, seconds_factorization = 0,
+         seconds_krylov = 0;
 };
 
 class FlowSolver {
@@ -92,6 +107,7 @@ private:
   Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
   bool analysed_ = false;
   std::unique_ptr<BlockIluGmres> gmres_;
+  MultigridOptions gmres_multigrid_;  // what gmres_ was built with
   bool preconditioner_valid_ = false;  // the ILU(0) may be reused (see reuse_preconditioner)
   int preconditioner_age_ = 0;         // physical steps since it was built
   double preconditioner_coef0_ = -1;   // BDF coefficient it was built with (-1: steady)

@@ -7,30 +7,34 @@
 
 namespace dewing::fv {
 
-BlockIluGmres::BlockIluGmres(const SpMat& p) {
+BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
+    : pre_smoothing_(mg.pre_smoothing) {
   if (p.rows() % 4 != 0 || p.rows() != p.cols())
     throw InvalidArgument("block ILU: the matrix must be square with 4x4 blocks");
-  n_ = int(p.rows() / 4);
-  std::vector<std::vector<int>> cols(n_);
+  if (mg.levels < 1) throw InvalidArgument("block ILU: multigrid levels must be >= 1");
+  Level l0;
+  l0.n = int(p.rows() / 4);
+  const int n = l0.n;
+  std::vector<std::vector<int>> cols(n);
   for (int c = 0; c < p.outerSize(); c += 4)
     for (SpMat::InnerIterator it(p, c); it; ++it)
       if (it.row() % 4 == 0) cols[it.row() / 4].push_back(c / 4);
-  row_start_.assign(n_ + 1, 0);
-  diag_.assign(n_, -1);
-  for (int i = 0; i < n_; ++i) {
+  l0.row_start.assign(n + 1, 0);
+  l0.diag.assign(n, -1);
+  for (int i = 0; i < n; ++i) {
     std::sort(cols[i].begin(), cols[i].end());
-    row_start_[i + 1] = row_start_[i] + int(cols[i].size());
+    l0.row_start[i + 1] = l0.row_start[i] + int(cols[i].size());
     for (int j : cols[i]) {
-      if (j == i) diag_[i] = int(col_.size());
-      col_.push_back(j);
+      if (j == i) l0.diag[i] = int(l0.col.size());
+      l0.col.push_back(j);
     }
-    if (diag_[i] < 0) throw InvalidArgument("block ILU: a diagonal block is missing");
+    if (l0.diag[i] < 0) throw InvalidArgument("block ILU: a diagonal block is missing");
   }
   auto find = [&](int bi, int bj) {
-    const auto b = col_.begin() + row_start_[bi], e = col_.begin() + row_start_[bi + 1];
+    const auto b = l0.col.begin() + l0.row_start[bi], e = l0.col.begin() + l0.row_start[bi + 1];
     const auto it = std::lower_bound(b, e, bj);
     if (it == e || *it != bj) throw InvalidArgument("block ILU: the pattern is not 4x4 blocks");
-    return int(it - col_.begin());
+    return int(it - l0.col.begin());
   };
   value_map_.resize(p.nonZeros());
   for (int c = 0; c < p.outerSize(); ++c)
@@ -38,83 +42,276 @@ BlockIluGmres::BlockIluGmres(const SpMat& p) {
       const int k = int(&it.value() - p.valuePtr());
       value_map_[k] = 16 * find(int(it.row() / 4), c / 4) + 4 * (c % 4) + int(it.row() % 4);
     }
-  a_.assign(col_.size(), Block::Zero());
-  lu_ = a_;
-  diag_inverse_.assign(n_, Block::Zero());
+  l0.a.assign(l0.col.size(), Block::Zero());
+  levels_.push_back(std::move(l0));
+  while (int(levels_.size()) < mg.levels && levels_.back().n > mg.coarsest_rows) {
+    Level next = coarsen(levels_.back());
+    if (next.n >= levels_.back().n) {  // nothing left to aggregate (no neighbours)
+      levels_.back().aggregate.clear();
+      break;
+    }
+    levels_.push_back(std::move(next));
+  }
+  for (size_t k = 0; k < levels_.size(); ++k) {
+    auto& l = levels_[k];
+    l.lu = l.a;
+    l.diag_inverse.assign(l.n, Block::Zero());
+    l.set_partitions(k == 0 ? std::max(1, mg.smoother_partitions) : 1);
+  }
+  work_b_.resize(levels_.size());
+  work_x_.resize(levels_.size());
+  work_r_.resize(levels_.size());
+}
+
+BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine) {
+  const int n = fine.n;
+  std::vector<int> group(n, -1);
+  int ng = 0;
+  auto neighbours = [&](int i, auto&& f) {
+    for (int q = fine.row_start[i]; q < fine.row_start[i + 1]; ++q)
+      if (fine.col[q] != i) f(fine.col[q]);
+  };
+  for (int i = 0; i < n; ++i) {  // a row with all its neighbours still free
+    if (group[i] >= 0) continue;
+    bool free = true;
+    neighbours(i, [&](int j) { free = free && group[j] < 0; });
+    if (!free) continue;
+    group[i] = ng;
+    neighbours(i, [&](int j) { group[j] = ng; });
+    ++ng;
+  }
+  for (int i = 0; i < n; ++i) {  // stragglers join a neighbouring aggregate
+    if (group[i] >= 0) continue;
+    neighbours(i, [&](int j) {
+      if (group[i] < 0 && group[j] >= 0) group[i] = group[j];
+    });
+    if (group[i] < 0) group[i] = ng++;
+  }
+  Level c;
+  c.n = ng;
+  std::vector<std::vector<int>> cols(ng);
+  for (int i = 0; i < n; ++i)
+    for (int q = fine.row_start[i]; q < fine.row_start[i + 1]; ++q)
+      cols[group[i]].push_back(group[fine.col[q]]);
+  c.row_start.assign(ng + 1, 0);
+  c.diag.assign(ng, -1);
+  for (int I = 0; I < ng; ++I) {
+    auto& cc = cols[I];
+    std::sort(cc.begin(), cc.end());
+    cc.erase(std::unique(cc.begin(), cc.end()), cc.end());
+    c.row_start[I + 1] = c.row_start[I] + int(cc.size());
+    for (int J : cc) {
+      if (J == I) c.diag[I] = int(c.col.size());
+      c.col.push_back(J);
+    }
+  }
+  fine.aggregate = group;
+  fine.coarse_block.resize(fine.col.size());
+  for (int i = 0; i < n; ++i)
+    for (int q = fine.row_start[i]; q < fine.row_start[i + 1]; ++q) {
+      const int I = group[i], J = group[fine.col[q]];
+      const auto b = c.col.begin() + c.row_start[I], e = c.col.begin() + c.row_start[I + 1];
+      fine.coarse_block[q] = int(std::lower_bound(b, e, J) - c.col.begin());
+    }
+  c.a.assign(c.col.size(), Block::Zero());
+  return c;
+}
+
+std::vector<int> BlockIluGmres::level_sizes() const {
+  std::vector<int> s;
+  for (const auto& l : levels_) s.push_back(l.n);
+  return s;
+}
+
+void BlockIluGmres::Level::set_partitions(int parts) {
+  parts = std::min(parts, n);
+  part_start.resize(parts + 1);
+  for (int p = 0; p <= parts; ++p) part_start[p] = int((long long)n * p / parts);
+  lower_begin.resize(n);
+  upper_end.resize(n);
+  for (int p = 0; p < parts; ++p)
+    for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
+      int q = row_start[i];
+      while (col[q] < part_start[p]) ++q;
+      lower_begin[i] = q;
+      q = row_start[i + 1];
+      while (q > row_start[i] && col[q - 1] >= part_start[p + 1]) --q;
+      upper_end[i] = q;
+    }
+}
+
+bool BlockIluGmres::Level::factorize_rows(int begin, int end) {
+  // ILU(0) of the diagonal block of rows/columns [begin, end): `pos` maps a column of the
+  // current row to its block.
+  std::vector<int> pos(end - begin, -1);
+  for (int i = begin; i < end; ++i) {
+    for (int q = lower_begin[i]; q < upper_end[i]; ++q) {
+      lu[q] = a[q];
+      pos[col[q] - begin] = q;
+    }
+    for (int q = lower_begin[i]; q < diag[i]; ++q) {
+      const int k = col[q];
+      lu[q] = lu[q] * diag_inverse[k];
+      for (int r = diag[k] + 1; r < upper_end[k]; ++r) {
+        const int j = pos[col[r] - begin];
+        if (j >= 0) lu[j] -= lu[q] * lu[r];
+      }
+    }
+    Eigen::FullPivLU<Block> d(lu[diag[i]]);
+    if (!d.isInvertible()) return false;
+    diag_inverse[i] = d.inverse();
+    for (int q = lower_begin[i]; q < upper_end[i]; ++q) pos[col[q] - begin] = -1;
+  }
+  return true;
+}
+
+bool BlockIluGmres::Level::factorize_ilu() {
+  const int parts = int(part_start.size()) - 1;
+  int failed = 0;
+#pragma omp parallel for schedule(static) reduction(+ : failed)
+  for (int p = 0; p < parts; ++p) failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
+  return failed == 0;
 }
 
 bool BlockIluGmres::factorize(const SpMat& a) {
   if (a.nonZeros() != Eigen::Index(value_map_.size()))
     throw InvalidArgument("block ILU: the matrix pattern changed");
+  Level& l0 = levels_[0];
   const double* v = a.valuePtr();
-  for (auto& b : a_) b.setZero();
-  for (size_t k = 0; k < value_map_.size(); ++k) a_[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
-  lu_ = a_;
-  std::vector<int> pos(n_, -1);
-  for (int i = 0; i < n_; ++i) {
-    for (int q = row_start_[i]; q < row_start_[i + 1]; ++q) pos[col_[q]] = q;
-    for (int q = row_start_[i]; q < row_start_[i + 1]; ++q) {
-      const int k = col_[q];
-      if (k >= i) break;
-      lu_[q] = lu_[q] * diag_inverse_[k];
-      for (int r = diag_[k] + 1; r < row_start_[k + 1]; ++r) {
-        const int j = col_[r];
-        if (pos[j] >= 0) lu_[pos[j]] -= lu_[q] * lu_[r];
-      }
+  for (auto& b : l0.a) b.setZero();
+  for (size_t k = 0; k < value_map_.size(); ++k)
+    l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
+  scaled_ = scale_next_;
+  if (scaled_) {
+    left_.resize(l0.n);
+    left_inverse_.resize(l0.n);
+    for (int i = 0; i < l0.n; ++i) {
+      const Eigen::FullPivLU<Block> d(l0.a[l0.diag[i]]);
+      if (!d.isInvertible()) return false;
+      left_inverse_[i] = l0.a[l0.diag[i]] * unknown_scale_.asDiagonal();
+      left_[i] = unknown_scale_.cwiseInverse().asDiagonal() * d.inverse();
     }
-    Eigen::FullPivLU<Block> d(lu_[diag_[i]]);
-    if (!d.isInvertible()) return false;
-    diag_inverse_[i] = d.inverse();
-    for (int q = row_start_[i]; q < row_start_[i + 1]; ++q) pos[col_[q]] = -1;
+  }
+  for (size_t l = 0; l + 1 < levels_.size(); ++l) {  // Galerkin coarse matrices
+    Level& f = levels_[l];
+    Level& c = levels_[l + 1];
+    for (auto& b : c.a) b.setZero();
+    for (size_t q = 0; q < f.a.size(); ++q) c.a[f.coarse_block[q]] += f.a[q];
+  }
+  const size_t smoothed = levels_.size() > 1 ? levels_.size() - 1 : 1;
+  for (size_t l = 0; l < smoothed; ++l)
+    if (!levels_[l].factorize_ilu()) return false;
+  if (levels_.size() > 1) {
+    const Level& c = levels_.back();
+    MatX dense = MatX::Zero(4 * c.n, 4 * c.n);
+    for (int i = 0; i < c.n; ++i)
+      for (int q = c.row_start[i]; q < c.row_start[i + 1]; ++q)
+        dense.block<4, 4>(4 * i, 4 * c.col[q]) = c.a[q];
+    coarsest_lu_.compute(dense);
+    // PartialPivLU does not report singularity: check the pivots.
+    const VecX piv = coarsest_lu_.matrixLU().diagonal().cwiseAbs();
+    if (!(piv.minCoeff() > 1e-14 * piv.maxCoeff())) return false;
   }
   return true;
 }
 
-void BlockIluGmres::apply_matrix(const VecX& x, VecX& y) const {
-  y.resize(4 * n_);
-  // Serial: called once per Krylov iteration, too little work to amortise a parallel region
-  // on a loaded 2-core machine.
-  for (int i = 0; i < n_; ++i) {
+void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
+  y.resize(4 * n);
+#pragma omp parallel for schedule(static) if (n > 2000)
+  for (int i = 0; i < n; ++i) {
     Eigen::Vector4d s = Eigen::Vector4d::Zero();
-    for (int q = row_start_[i]; q < row_start_[i + 1]; ++q)
-      s += a_[q] * x.segment<4>(4 * col_[q]);
+    for (int q = row_start[i]; q < row_start[i + 1]; ++q) s += a[q] * x.segment<4>(4 * col[q]);
     y.segment<4>(4 * i) = s;
   }
 }
 
-void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const {
-  x.resize(4 * n_);
-  for (int i = 0; i < n_; ++i) {  // unit lower triangle
-    Eigen::Vector4d s = b.segment<4>(4 * i);
-    for (int q = row_start_[i]; q < diag_[i]; ++q) s -= lu_[q] * x.segment<4>(4 * col_[q]);
-    x.segment<4>(4 * i) = s;
-  }
-  for (int i = n_ - 1; i >= 0; --i) {  // upper triangle
-    Eigen::Vector4d s = x.segment<4>(4 * i);
-    for (int q = diag_[i] + 1; q < row_start_[i + 1]; ++q)
-      s -= lu_[q] * x.segment<4>(4 * col_[q]);
-    x.segment<4>(4 * i) = diag_inverse_[i] * s;
+void BlockIluGmres::Level::ilu_solve(const VecX& b, VecX& x) const {
+  x.resize(4 * n);
+  const int parts = int(part_start.size()) - 1;
+#pragma omp parallel for schedule(static) if (parts > 1)
+  for (int p = 0; p < parts; ++p) {
+    for (int i = part_start[p]; i < part_start[p + 1]; ++i) {  // unit lower triangle
+      Eigen::Vector4d s = b.segment<4>(4 * i);
+      for (int q = lower_begin[i]; q < diag[i]; ++q) s -= lu[q] * x.segment<4>(4 * col[q]);
+      x.segment<4>(4 * i) = s;
+    }
+    for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {  // upper triangle
+      Eigen::Vector4d s = x.segment<4>(4 * i);
+      for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= lu[q] * x.segment<4>(4 * col[q]);
+      x.segment<4>(4 * i) = diag_inverse[i] * s;
+    }
   }
 }
 
+void BlockIluGmres::vcycle(int l, const VecX& b, VecX& x) const {
+  const Level& f = levels_[l];
+  if (l + 1 == int(levels_.size())) {
+    if (l == 0)
+      f.ilu_solve(b, x);
+    else
+      x = coarsest_lu_.solve(b);
+    return;
+  }
+  VecX& r = work_r_[l];
+  if (pre_smoothing_) {
+    f.ilu_solve(b, x);
+    f.multiply(x, r);
+    r = b - r;
+  } else {
+    x.setZero(4 * f.n);
+    r = b;
+  }
+  // Coarse correction: restrict (sum over each aggregate), solve, prolong (inject).
+  const int nc = levels_[l + 1].n;
+  VecX& bc = work_b_[l + 1];
+  VecX& xc = work_x_[l + 1];
+  bc.setZero(4 * nc);
+  for (int i = 0; i < f.n; ++i) bc.segment<4>(4 * f.aggregate[i]) += r.segment<4>(4 * i);
+  vcycle(l + 1, bc, xc);
+  for (int i = 0; i < f.n; ++i) x.segment<4>(4 * i) += xc.segment<4>(4 * f.aggregate[i]);
+  // Post-smoothing on what the coarse levels left.
+  f.multiply(x, r);
+  r = b - r;
+  VecX& d = work_b_[l];
+  f.ilu_solve(r, d);
+  x += d;
+}
+
+void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const { vcycle(0, b, x); }
+
 int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double& residual,
                          const Operator& op) const {
+  // GMRES runs on L A M^-1 L^-1 (z = L M x) with right-hand side L b, L the residual scaling
+  // (identity unless set_unknown_scales): the same iterates, residuals measured as ||L r||.
+  auto scale_by = [&](const std::vector<Block>& m, VecX& v) {
+    if (!scaled_) return;
+    for (int i = 0; i < levels_[0].n; ++i) v.segment<4>(4 * i) = m[i] * v.segment<4>(4 * i);
+  };
+  VecX tmp;
   auto apply = [&](const VecX& in, VecX& out) {
     if (op)
       op(in, out);
     else
-      apply_matrix(in, out);
+      levels_[0].multiply(in, out);
+    scale_by(left_, out);
   };
-  const int n = 4 * n_;
+  auto precondition = [&](const VecX& in, VecX& out) {
+    tmp = in;
+    scale_by(left_inverse_, tmp);
+    apply_preconditioner(tmp, out);
+  };
+  const int n = 4 * levels_[0].n;
   x = VecX::Zero(n);
-  const double bnorm = b.norm();
+  VecX bs = b;
+  scale_by(left_, bs);
+  const double bnorm = bs.norm();
   residual = 0;
   if (bnorm == 0) return 0;
   const int m = std::max(1, opt.restart);
   std::vector<VecX> v(m + 1), z(m);
   MatX h = MatX::Zero(m + 1, m);
   VecX cs(m), sn(m), g(m + 1);
-  VecX r = b, w;
+  VecX r = bs, w;
   int total = 0;
   double rnorm = bnorm;
   while (total < opt.max_iterations) {
@@ -123,7 +320,7 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
     g(0) = rnorm;
     int k = 0;
     for (; k < m && total < opt.max_iterations; ++k, ++total) {
-      apply_preconditioner(v[k], z[k]);
+      precondition(v[k], z[k]);
       apply(z[k], w);
       for (int j = 0; j <= k; ++j) {  // modified Gram-Schmidt
         h(j, k) = w.dot(v[j]);
@@ -153,7 +350,7 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
     VecX y = h.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
     for (int j = 0; j < k; ++j) x += y(j) * z[j];
     apply(x, w);
-    r = b - w;
+    r = bs - w;
     rnorm = r.norm();
     residual = rnorm / bnorm;
     if (residual <= opt.relative_tolerance || !std::isfinite(rnorm)) break;

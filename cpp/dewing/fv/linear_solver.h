@@ -1,9 +1,10 @@
 #pragma once
 /// \file linear_solver.h
-/// Restarted GMRES, right-preconditioned by a block ILU(0) factorisation with 4x4 blocks: the
-/// linear solver of the pseudo-time iterations. The matrix comes as an Eigen sparse matrix
-/// with a 4x4 block pattern (FlowModel::jacobian_pattern()); the blocks are copied into a
-/// block-CSR array whose layout is fixed at construction.
+/// Restarted GMRES, right-preconditioned by an aggregation multigrid V-cycle with block ILU(0)
+/// smoothing (4x4 blocks): the linear solver of the pseudo-time iterations. The matrix comes
+/// as an Eigen sparse matrix with a 4x4 block pattern (FlowModel::jacobian_pattern()); its
+/// blocks are copied into a block-CSR array whose layout is fixed at construction, and so are
+/// the coarse levels (Galerkin products of piecewise-constant aggregation).
 #include <functional>
 #include <vector>
 
@@ -12,6 +13,24 @@
 #include "dewing/common/types.h"
 
 namespace dewing::fv {
+
+/// Multigrid hierarchy of the preconditioner. Level 0 is the matrix; each coarser level groups
+/// the block rows of the one above into aggregates (greedy: a row with all its neighbours, the
+/// stragglers joining a neighbouring aggregate, about 5 rows each on quadrilateral meshes) and
+/// carries the Galerkin matrix P^T A P of the piecewise-constant prolongation P. A V-cycle
+/// smooths with block ILU(0) on every level and solves the coarsest exactly. The coarse levels
+/// remove the smooth, globally coupled error (the acoustic pressure modes of a low-Mach time
+/// step) that ILU(0) alone damps slowly. `levels` = 1 is plain ILU(0).
+struct MultigridOptions {
+  int levels = 8;           ///< most levels, the matrix included (1: ILU(0) only)
+  int coarsest_rows = 48;   ///< stop coarsening at this many block rows (solved by dense LU)
+  bool pre_smoothing = true;  ///< ILU(0) before the coarse correction too (post: always)
+  /// The finest level's ILU(0) drops the couplings between this many contiguous blocks of
+  /// rows, which are then factorised and solved in parallel (OpenMP); the coarse levels carry
+  /// what is dropped. A fixed number, not the thread count, so that results do not depend on
+  /// the number of threads.
+  int smoother_partitions = 2;
+};
 
 struct GmresOptions {
   /// ||b - A x|| <= tol ||b|| (inexact Newton). 0.01 is robust for steady solves (0.1
@@ -24,9 +43,10 @@ struct GmresOptions {
 class BlockIluGmres {
 public:
   /// \param pattern  sparse matrix whose nonzeros are full 4x4 blocks, including the diagonal
-  explicit BlockIluGmres(const SpMat& pattern);
-  /// Copy the values of `a` (same pattern as at construction) and factorise ILU(0).
-  /// Returns false if a diagonal block is singular.
+  explicit BlockIluGmres(const SpMat& pattern, const MultigridOptions& mg = MultigridOptions{});
+  /// Copy the values of `a` (same pattern as at construction), build the coarse matrices and
+  /// factorise every level. Returns false if a diagonal block (or the coarsest matrix) is
+  /// singular.
   bool factorize(const SpMat& a);
   /// y = A x for a matrix-free operator (GMRES then solves with it, preconditioned by the
   /// factorised matrix).
@@ -35,18 +55,53 @@ public:
   /// gets the final relative residual norm. `op`, when given, replaces the stored matrix.
   int solve(const VecX& b, VecX& x, const GmresOptions& opt, double& residual,
             const Operator& op = nullptr) const;
+  /// Measure residuals, from the next factorize() on, in the norm || S^-1 D^-1 r || with D the
+  /// diagonal blocks of A and S = diag(scale) per block: the block-Jacobi correction a residual
+  /// would cause, in the units of each unknown. Without it the 2-norm of an unscaled system is
+  /// dominated by its largest equation (at low Mach the energy equation, by a factor c_p T/V^2,
+  /// so that a relative tolerance would converge little else).
+  void set_unknown_scales(const Eigen::Vector4d& scale) {
+    unknown_scale_ = scale;
+    scale_next_ = true;
+  }
+  void clear_unknown_scales() { scale_next_ = false; }
+  /// Block rows of each level, finest first.
+  std::vector<int> level_sizes() const;
+
+  /// x = M^-1 b: one V-cycle (the preconditioner GMRES uses).
+  void apply_preconditioner(const VecX& b, VecX& x) const;
 
 private:
   using Block = Eigen::Matrix4d;
-  void apply_matrix(const VecX& x, VecX& y) const;      // y = A x (original values)
-  void apply_preconditioner(const VecX& b, VecX& x) const;  // x = (LU)^-1 b
+  struct Level {
+    int n = 0;                          // block rows
+    std::vector<int> row_start, col;    // block CSR
+    std::vector<int> diag;              // index of the diagonal block in each row
+    std::vector<Block> a, lu, diag_inverse;
+    // ILU(0) restricted to row partitions: partition boundaries, and per row the first lower
+    // and one past the last upper block inside the row's partition.
+    std::vector<int> part_start, lower_begin, upper_end;
+    // Restriction to the next level: aggregate of each row, coarse block of each block.
+    std::vector<int> aggregate, coarse_block;
+    void multiply(const VecX& x, VecX& y) const;        // y = A x
+    void ilu_solve(const VecX& b, VecX& x) const;       // x = (LU)^-1 b
+    bool factorize_ilu();
+    void set_partitions(int parts);
+    bool factorize_rows(int begin, int end);
+  };
+  static Level coarsen(Level& fine);
+  void vcycle(int l, const VecX& b, VecX& x) const;
 
-  int n_ = 0;                       // block rows
-  std::vector<int> row_start_, col_;  // block CSR
-  std::vector<int> diag_;           // index of the diagonal block in each row
-  std::vector<int> value_map_;      // SpMat value k -> 16 * block + 4 * col_local + row_local
-  std::vector<Block> a_, lu_;       // original and factorised blocks
-  std::vector<Block> diag_inverse_;
+  std::vector<Level> levels_;
+  std::vector<int> value_map_;  // SpMat value k -> 16 * block + 4 * col_local + row_local
+  bool pre_smoothing_ = false;
+  Eigen::PartialPivLU<MatX> coarsest_lu_;  // the coarsest level (when there are two or more)
+  mutable std::vector<VecX> work_b_, work_x_, work_r_;  // per-level scratch of the V-cycle
+  // Residual-norm scaling (see set_unknown_scales): L = S^-1 D^-1 per block and its inverse.
+  bool scale_next_ = false;  // requested for the next factorize()
+  bool scaled_ = false;      // in force (left_ is built)
+  Eigen::Vector4d unknown_scale_ = Eigen::Vector4d::Ones();
+  std::vector<Block> left_, left_inverse_;
 };
 
 }  // namespace dewing::fv
