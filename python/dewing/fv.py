@@ -32,7 +32,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import _core
-from ._validate import finite, positive
+from ._validate import finite, integer, positive
 
 __all__ = [
     "FlowConditions",
@@ -515,6 +515,13 @@ class StepReport:
     cl: float
     cd: float
     cm: float
+    #: GMRES iterations summed over the step's Newton iterations.
+    linear_iterations: int = 0
+    #: Scaled size of each Newton update (the measure ``tolerance`` applies to).
+    updates: tuple = ()
+    #: Wall time (s) of the step's phases: residuals, Jacobian assembly, preconditioner
+    #: factorisation, Krylov solves.
+    seconds: dict = None
 
 
 @dataclass
@@ -709,10 +716,11 @@ class FlowSolver:
     # -- solves ------------------------------------------------------------------------------
     @staticmethod
     def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
-                 linear_tolerance):
+                 linear_tolerance, multigrid_levels=1):
         if linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         o = _core.PseudoTimeOptions()
+        o.multigrid_levels = integer(multigrid_levels, "multigrid_levels", minimum=1)
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
         o.max_iterations = int(max_iterations)
@@ -724,7 +732,7 @@ class FlowSolver:
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
-                     linear_tolerance=0.01) -> SteadyResult:
+                     linear_tolerance=0.01, multigrid_levels=1) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
@@ -733,15 +741,21 @@ class FlowSolver:
         method). ``linear_solver``: "gmres" (default: block-ILU(0) GMRES to the relative
         ``linear_tolerance``: 0.01 converges the paper's 48 000-cell membrane mesh in 18 iterations,
         where 0.1 stagnates) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
+        ``multigrid_levels`` > 1 adds aggregation coarse levels to the ILU(0) preconditioner
+        (see ``advance``); for steady solves the default is 1, plain ILU(0): at large CFL the
+        operator is convection-dominated and the piecewise-constant coarse levels cost more
+        than they save (quick membrane mesh: 1535 Krylov iterations with ILU(0), 2048 with
+        eight levels).
 
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
         ``tolerance`` or is below ``absolute_tolerance``. Raises ConvergenceError otherwise,
         giving the iteration and the residual.
         """
-        rep = self._solver.solve_steady(self._options(tolerance, max_iterations, cfl,
-                                                      absolute_tolerance, cfl_max, linear_solver,
-                                                      linear_tolerance))
+        opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
+                            linear_solver, linear_tolerance, multigrid_levels)
+        opt.scaled_linear_residual = False
+        rep = self._solver.solve_steady(opt)
         c = self.coefficients()
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
                             rep.converged, rep.linear_iterations)
@@ -749,21 +763,33 @@ class FlowSolver:
     def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
                 cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
-                reuse_preconditioner=True, preconditioner_steps=1) -> StepReport:
+                reuse_preconditioner=True, preconditioner_steps=4, update_norm="rms",
+                multigrid_levels=8) -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
-        Each step is converged by Newton-Krylov pseudo-time iterations until the last Newton
-        update is below ``tolerance`` in every cell, relative to q_inf (pressure), V (velocity)
-        and V^2 / c_p (temperature); or until the step's residual has fallen by
+        Each step is converged by Newton-Krylov pseudo-time iterations until the Newton update
+        (from the second on) is below ``tolerance``, each variable relative to q_inf
+        (pressure), V (velocity) and V^2 / c_p (temperature), measured over the cells as
+        ``update_norm``: "rms" (default) or "max" (the largest cell; a few tiny cells at a sharp
+        edge then set the cost of every step); or until the step's residual has fallen by
         ``residual_tolerance`` from that of the previous state (or is below
         ``absolute_tolerance``). The update measure is the one that does not degrade at low
-        Mach, where a small mass residual can hide a large pressure error.
+        Mach, where a small mass residual can hide a large pressure error. Measured on the
+        quick membrane mesh through a gust (dt* = 0.01): the default 1e-4 keeps cl within 1e-4
+        and cd within 1e-5 of a tightly converged run (1e-7), at 2.8 Newton iterations a step.
 
         The pseudo-time CFL number starts at ``cfl`` = 1e8 (Newton's method: the physical-time
         term already makes the system diagonally dominant) and is cut tenfold after any
-        rejected update. 2-5 iterations per step are typical at dt* = 0.01.
-        ``reuse_preconditioner`` keeps the ILU(0) of the step's first iteration for the others,
-        and for the next ``preconditioner_steps - 1`` steps (rebuilt after any failure).
+        rejected update. Each Newton step runs GMRES to ``linear_tolerance`` on the
+        Jacobian-free operator, its residual measured as the block-Jacobi correction it would
+        cause (in the same scaled units), preconditioned by an aggregation multigrid V-cycle
+        (``multigrid_levels``; 1 is plain ILU(0)) smoothed by block ILU(0) of the first-order
+        Jacobian: the coarse levels carry the globally coupled acoustic pressure error of a
+        low-Mach time step, which ILU(0) alone damps slowly (quick mesh: 19 instead of ~100
+        Krylov iterations a step).
+        ``reuse_preconditioner`` keeps the preconditioner of the step's first iteration for the
+        others, and for the next ``preconditioner_steps - 1`` steps (rebuilt after any failure
+        or change of the time step): over four steps the Krylov counts do not change measurably.
 
         ``alpha_deg`` sets the flow angle for this step (gusts); ``nodes`` (n_nodes, 2) is the
         mesh at the end of the step (ALE). The other options are those of ``solve_steady``.
@@ -779,9 +805,13 @@ class FlowSolver:
                 raise ValueError(f"nodes must have shape ({self.mesh.n_nodes}, 2)")
             if not np.all(np.isfinite(x)):
                 raise ValueError("nodes contain NaN or inf")
+        if update_norm not in ("rms", "max"):
+            raise ValueError(f"update_norm must be 'rms' or 'max', got {update_norm!r}")
         opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
-                            cfl_max, linear_solver, linear_tolerance)
+                            cfl_max, linear_solver, linear_tolerance, multigrid_levels)
         opt.update_tolerance = positive(tolerance, "tolerance")
+        opt.update_max_norm = update_norm == "max"
+        opt.scaled_linear_residual = True
         # One preconditioner per step: the Jacobian-free operator keeps Newton's convergence.
         opt.reuse_preconditioner = bool(reuse_preconditioner)
         opt.preconditioner_steps = int(preconditioner_steps)
@@ -792,7 +822,11 @@ class FlowSolver:
             self.mesh = Mesh._from_core(self._model.mesh)
         c = self.coefficients()
         out = StepReport(self.time, rep.iterations, rep.initial_residual, rep.final_residual,
-                         c["cl"], c["cd"], c["cm"])
+                         c["cl"], c["cd"], c["cm"], rep.linear_iterations,
+                         tuple(rep.update_history),
+                         {"residual": rep.seconds_residual, "jacobian": rep.seconds_jacobian,
+                          "factorization": rep.seconds_factorization,
+                          "krylov": rep.seconds_krylov})
         self._history.append(out)
         return out
 
