@@ -105,22 +105,166 @@ def test_divergence_raises_convergence_error_with_step_and_residual():
         s.solve_steady(max_iterations=2)
 
 
-def test_membrane_mesh_presets():
-    m = fv.membrane_mesh("coarse")
-    assert set(m.groups) == {"upper", "lower", "leading_edge", "trailing_edge", "far_field"}
-    walls = sum(len(m.face_geometry(g)["length"]) for g in m.groups if g != "far_field")
-    assert walls == fv.MEMBRANE_PRESETS["coarse"]["n_around"]
-    far = m.face_geometry("far_field")["centre"]
-    r = np.hypot(far[:, 0] - 0.015, far[:, 1])
-    assert r.min() > 0.99 * 20 * 0.03  # far field at 20 chords (an ellipse, nearly a circle)
-    # First cell at mid-chord as asked (the elliptic grid is orthogonal there).
-    up = m.face_geometry("upper")
-    assert np.all(up["normal"][:, 1] < 0)  # normals point out of the fluid, into the body
-    p = fv.membrane_mesh(None, n_around=400, n_across=60, first_cell_height=50e-6,
-                         far_field_chords=100.0)
-    assert p.n_cells == 400 * 60
-    with pytest.raises(ValueError, match="preset"):
-        fv.membrane_mesh("huge")
+def _stadium_distance(p, chord=0.03, thickness=0.05e-3):
+    """Distance (m) of points (n, 2) from the stadium body (outside it)."""
+    xs = np.clip(p[:, 0], 0.0, chord)
+    return np.hypot(p[:, 0] - xs, p[:, 1]) - 0.5 * thickness
+
+
+def _wall_cells(mesh, group):
+    """For each face of a group, in order: its two nodes and the two other nodes of its cell."""
+    from scipy.spatial import cKDTree
+
+    x = mesh.nodes
+    cells = [c for c in mesh.cells]
+    pairs, others = [], []
+    for c in cells:
+        for k in range(4):
+            a, b = c[k], c[(k + 1) % 4]
+            pairs.append((a, b))
+            others.append((c[(k + 2) % 4], c[(k + 3) % 4]))
+    pairs, others = np.array(pairs), np.array(others)
+    mid = 0.5 * (x[pairs[:, 0]] + x[pairs[:, 1]])
+    dist, idx = cKDTree(mid).query(mesh.face_geometry(group)["centre"])
+    assert np.all(dist < 1e-12)
+    return pairs[idx], others[idx]
+
+
+MEMBRANE = dict(chord=0.03, thickness=0.05e-3)
+
+
+@pytest.mark.parametrize("topology", ["o", "c"])
+def test_membrane_mesh_geometry(topology):
+    """The paper's body (flat membrane between semicircular supports) and its grid, measured."""
+    c, t = MEMBRANE["chord"], MEMBRANE["thickness"]
+    r = t / 2
+    preset = fv.MEMBRANE_PRESETS["coarse"]
+    m = fv.membrane_mesh("coarse", topology=topology)
+    n_around, n_across, h1 = preset["n_around"], preset["n_across"], preset["first_cell_height"]
+    far = preset["far_field_chords"] * c
+    cap_cells = 6  # the default for n_around = 96
+    n_wake = preset["n_wake"] if topology == "c" else 0
+    assert m.groups == ["upper", "lower", "leading_edge", "trailing_edge", "far_field"]
+    assert m.n_cells == (n_around + 2 * n_wake) * n_across
+    walls = ["upper", "lower", "leading_edge", "trailing_edge"]
+    geo = {g: m.face_geometry(g) for g in m.groups}
+    assert sum(len(geo[g]["length"]) for g in walls) == n_around
+
+    # Counter-clockwise, valid cells: positive signed areas summing to the exact area between
+    # body and far field, up to the polygon's cut-off circular segments (chord L of a circle
+    # of radius rho: L^3 / (12 rho)) on the caps and the round parts of the far field.
+    assert np.all(m.volumes > 0)
+    cap = np.concatenate([geo[g]["length"][np.abs(geo[g]["centre"][:, 1]) < r * (1 - 1e-9)]
+                          for g in ("leading_edge", "trailing_edge")])
+    assert len(cap) == 2 * cap_cells  # several faces on each semicircular support
+    R = r + far
+    if topology == "o":
+        exact = (2 * c * R + np.pi * R**2) - (2 * c * r + np.pi * r**2)
+    else:  # the body's offset joined to the strip |y| <= D along the wake, up to the exit
+        overlap = far * np.sqrt(R**2 - far**2) + R**2 * np.arcsin(far / R)
+        exact = (2 * c * R + np.pi * R**2) + 2 * far * R - overlap - (2 * c * r + np.pi * r**2)
+    segments = np.sum(cap**3) / (12 * r) + np.sum(geo["far_field"]["length"] ** 3) / (12 * R)
+    assert abs(m.volumes.sum() - exact) <= segments + 1e-12 * exact
+    assert segments < 5e-3 * exact  # so the area is checked to 0.5 % (0.4 % O, 0.1 % C)
+
+    # Perimeter 2 c + pi t of the stadium, short by the caps' polygon: each cap face, a chord L
+    # of the radius-r circle, cuts off its arc 2 r asin(L / 2r) (about L^3 / (24 r^2) longer).
+    perimeter = sum(geo[g]["length"].sum() for g in walls)
+    arcs = np.sum(2 * r * np.arcsin(cap / (2 * r)) - cap)
+    assert 2 * c + np.pi * t - perimeter == pytest.approx(arcs, rel=1e-6)
+    assert arcs / (2 * c + np.pi * t) < 1e-4
+
+    # Quality: the measured worst skewness is 0.43 (O) and 0.70 (C, the two cells at the
+    # trailing-edge tip, where the wake cut meets the cap at 90 degrees); every cell convex.
+    assert m.skewness.max() < (0.45 if topology == "o" else 0.75)
+    x = m.nodes
+    quad = x[np.array(m.cells)]
+    e = np.roll(quad, -1, axis=1) - quad
+    turn = e[..., 0] * np.roll(e[..., 1], -1, axis=1) - e[..., 1] * np.roll(e[..., 0], -1, axis=1)
+    assert np.all(turn > 0)
+
+    # First cells: exactly first_cell_height tall and orthogonal to the wall (round-off only),
+    # on the membrane and on the leading-edge support; all wall nodes on the body.
+    for g in ("upper", "lower", "leading_edge") + (("trailing_edge",) if topology == "o" else ()):
+        on, off = _wall_cells(m, g)
+        assert np.all(np.abs(_stadium_distance(x[on.ravel()])) < 1e-12)
+        assert np.allclose(_stadium_distance(x[off.ravel()]), h1, rtol=1e-9, atol=0)
+        w = x[on[:, 0]]
+        line = x[off[:, 1]] - w                     # from a wall node to its node across
+        n = w - np.stack([np.clip(w[:, 0], 0, c), 0 * w[:, 0]], axis=1)  # the wall normal, r long
+        cosine = np.einsum("ij,ij->i", line, n) / np.linalg.norm(line, axis=1) / r
+        assert np.all(cosine > 1 - 1e-9), (g, cosine.min())
+
+    # Far field at far_field_chords chords from the body (and the cut, for the C-grid).
+    dist = _stadium_distance(x)
+    if topology == "c":  # distance from body and cut together
+        cut_x = np.clip(x[:, 0], c + r, c + r + far)
+        dist = np.minimum(dist, np.hypot(x[:, 0] - cut_x, x[:, 1]))
+    assert dist.max() == pytest.approx(far, rel=1e-12)
+    if topology == "o":
+        assert np.sum(dist > far * (1 - 1e-9)) == n_around
+    else:
+        # Exit plane at c + r + D; outer C at distance D from body and cut; the cut conformal:
+        # its nodes are shared by the cells above and below (Mesh rejects hanging edges).
+        assert x[:, 0].max() == pytest.approx(c + r + far, rel=1e-12)
+        assert len(geo["far_field"]["length"]) == n_around + 2 * n_wake + 2 * n_across
+        cut = np.where((np.abs(x[:, 1]) < 1e-15) & (x[:, 0] > c + r * (1 + 1e-9)))[0]
+        assert len(cut) == n_wake
+        above = {n for cell in m.cells for n in cell if x[cell, 1].max() > 0} & set(cut)
+        below = {n for cell in m.cells for n in cell if x[cell, 1].min() < 0} & set(cut)
+        assert above == below == set(cut)
+
+    # Groups: membrane faces ordered from leading to trailing edge along the chord (the
+    # coupling relies on it); normals into the body; supports cover 2 % of the chord a side.
+    for g, side in (("upper", 1), ("lower", -1)):
+        xc = geo[g]["centre"][:, 0]
+        assert np.all(np.diff(xc) > 0)
+        assert np.all(np.sign(geo[g]["centre"][:, 1]) == side)
+        assert np.all(geo[g]["normal"][:, 1] * side < -0.999999)
+        assert geo[g]["length"].sum() == pytest.approx(c - 2 * 0.02 * c, rel=1e-12)
+    for g in ("leading_edge", "trailing_edge"):
+        flat = np.abs(geo[g]["centre"][:, 1]) > r * (1 - 1e-9)
+        assert geo[g]["length"][flat].sum() == pytest.approx(2 * 0.02 * c, rel=1e-12)
+
+
+def test_membrane_mesh_presets_and_options():
+    n = {p: fv.membrane_mesh(p).n_cells for p in fv.MEMBRANE_PRESETS}
+    assert n == {"paper": 48000, "quick": 10240, "coarse": 3840}
+    paper = fv.membrane_mesh("paper")
+    walls = [paper.face_geometry(g) for g in ("upper", "lower", "leading_edge", "trailing_edge")]
+    assert sum(len(w["length"]) for w in walls) == 400
+    assert paper.skewness.max() < 0.45  # 0.42 measured
+    # The benchmark's ~20k-cell mesh.
+    assert fv.membrane_mesh("quick", n_around=256, n_across=80).n_cells == 256 * 80
+    # growth_ratio instead of n_across: the count follows, the ratio is matched to 1 %.
+    m = fv.membrane_mesh(None, n_around=64, first_cell_height=1e-4, far_field_chords=10.0,
+                         growth_ratio=1.3)
+    d = np.unique(np.round(_stadium_distance(m.nodes), 12))
+    ratio = np.diff(d)[1:] / np.diff(d)[:-1]
+    assert np.allclose(ratio, 1.3, rtol=0.01)
+    assert m.n_cells == 64 * (len(d) - 1)
+    # Other bodies and supports.
+    m = fv.membrane_mesh("coarse", chord=0.1, thickness=1e-3, support_length=5e-3, cap_cells=8,
+                         topology="c", n_wake=20)
+    le = m.face_geometry("leading_edge")
+    assert np.sum(le["centre"][:, 0] < 0) == 8
+    assert m.face_geometry("upper")["length"].sum() == pytest.approx(0.1 - 2 * 5e-3, rel=1e-12)
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(preset="huge"), "preset"), (dict(topology="h"), "topology"),
+    (dict(n_around=97), "n_around"), (dict(n_around=20), "n_around"),
+    (dict(n_across=1), "n_across"), (dict(first_cell_height=0.0), "first_cell_height"),
+    (dict(first_cell_height=0.1), "first_cell_height"),
+    (dict(growth_ratio=1.0), "growth_ratio"), (dict(far_field_chords=-1.0), "far_field_chords"),
+    (dict(chord=0.0), "chord"), (dict(thickness=0.05), "thickness"),
+    (dict(cap_cells=5), "cap_cells"), (dict(support_length=0.02), "support_length"),
+    (dict(topology="c", n_wake=1), "n_wake"),
+])
+def test_membrane_mesh_rejects_bad_input(kw, word):
+    kw = {"preset": "coarse", **kw}
+    with pytest.raises(ValueError, match=word):
+        fv.membrane_mesh(kw.pop("preset"), **kw)
 
 
 def test_read_gmsh_mesh(tmp_path):
