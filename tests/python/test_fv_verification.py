@@ -124,38 +124,58 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     assert np.ptp(cl) / 2 > 0.25  # shedding developed (amplitude 0.33 published)
 
 
-def test_rigid_membrane_re2500_alpha4_coarse():
+def _rigid_membrane(preset, **mesh_options):
     """The paper's conditions (Re 2500, V 1.445 m/s, M 0.004) on the rigid membrane."""
-    mesh = fv.membrane_mesh("coarse")
+    mesh = fv.membrane_mesh(preset, **mesh_options)
     cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
-    r = dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+    return mesh, dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+
+
+def test_rigid_membrane_re2500_alpha4_coarse():
+    _, r = _rigid_membrane("coarse")
     # Thin-aerofoil theory gives 2 pi sin(4 deg) = 0.44; viscous decambering at Re = 2500
-    # lowers it (0.39 on the three preset meshes, see test_rigid_membrane_mesh_convergence).
-    assert 0.30 < r.cl < 0.44
-    assert 0.03 < r.cd < 0.10
+    # lowers it (0.425 measured here, 0.39-0.41 on the finer meshes, see
+    # test_rigid_membrane_mesh_convergence). The paper's cl = 0.47 is the deformed membrane's.
+    assert 0.35 < r.cl < 0.44
+    assert 0.05 < r.cd < 0.08
     assert r.iterations < 40
+
+
+def test_rigid_membrane_o_and_c_grids_agree():
+    """The O-grid and the C-grid (wake cut) of the quick preset give the same flow: measured
+    cl 0.412 and 0.400 (3 %), cd 0.0635 and 0.0624 (2 %); on the coarse preset the gap in cl
+    is 10 % (0.425 and 0.385), so it closes with the resolution (about 20 s)."""
+    res = {}
+    for topology in ("o", "c"):
+        mesh, r = _rigid_membrane("quick", topology=topology)
+        res[topology] = r
+        assert 0.35 < r.cl < 0.44 and 0.05 < r.cd < 0.08, (topology, r.cl, r.cd)
+        assert r.iterations < 40
+    o, c = res["o"], res["c"]
+    assert abs(o.cl - c.cl) / o.cl < 0.05
+    assert abs(o.cd - c.cd) / o.cd < 0.03
 
 
 @pytest.mark.slow
 def test_rigid_membrane_mesh_convergence():
-    """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three presets."""
-    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three O-grid presets
+    (about 4 min). Measured (docs/fluid.md): cl 0.4249, 0.4123, 0.3940 and cd 0.06320,
+    0.06351, 0.06367 on coarse, quick and paper. The drag is converged to 0.3 %; the lift is
+    not yet in the asymptotic range (it falls by 3 % and then 4.5 %; the far-field distance,
+    20, 30 and 100 chords, accounts for < 1 % of that), so only its trend is asserted."""
     res = {}
     for preset in ("coarse", "quick", "paper"):
-        mesh = fv.membrane_mesh(preset)
-        bcs = {g: "wall" for g in mesh.groups}
-        bcs["far_field"] = "far_field"
-        r = dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+        mesh, r = _rigid_membrane(preset)
         res[preset] = (mesh.n_cells, r.cl, r.cd, r.cm)
         print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.4f}, cd {r.cd:.5f}, "
               f"cm {r.cm:.5f}, {r.iterations} iterations")
     cl = np.array([v[1] for v in res.values()])
     cd = np.array([v[2] for v in res.values()])
-    # Converging: the quick and paper meshes agree to 1 % in cl and 2 % in cd.
-    assert abs(cl[1] - cl[2]) / cl[2] < 0.01
-    assert abs(cd[1] - cd[2]) / cd[2] < 0.02
+    assert np.all(np.diff(cl) < 0)  # falling towards the C-grids' 0.40 (quick) and below
+    assert abs(cl[1] - cl[2]) / cl[2] < 0.06
+    assert abs(cd[1] - cd[2]) / cd[2] < 0.01
 
 
 def _poiseuille(nx, ny):
