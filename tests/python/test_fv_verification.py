@@ -164,7 +164,9 @@ def test_rigid_membrane_mesh_convergence():
     (about 4 min). Measured (docs/fluid.md): cl 0.4249, 0.4123, 0.3940 and cd 0.06320,
     0.06351, 0.06367 on coarse, quick and paper. The drag is converged to 0.3 %; the lift is
     not yet in the asymptotic range (it falls by 3 % and then 4.5 %; the far-field distance,
-    20, 30 and 100 chords, accounts for < 1 % of that), so only its trend is asserted."""
+    20, 30 and 100 chords, accounts for < 1 % of that), so only its trend is asserted. The
+    C-grid at the paper's resolution (n_wake = 200, 96 000 cells, 18 min loaded) gives cl 0.3926,
+    cd 0.06354: within 0.4 % of the paper O-grid, so both approach cl ~ 0.39."""
     res = {}
     for preset in ("coarse", "quick", "paper"):
         mesh, r = _rigid_membrane(preset)
@@ -173,7 +175,7 @@ def test_rigid_membrane_mesh_convergence():
               f"cm {r.cm:.5f}, {r.iterations} iterations")
     cl = np.array([v[1] for v in res.values()])
     cd = np.array([v[2] for v in res.values()])
-    assert np.all(np.diff(cl) < 0)  # falling towards the C-grids' 0.40 (quick) and below
+    assert np.all(np.diff(cl) < 0)  # falling towards the paper C-grid's 0.393
     assert abs(cl[1] - cl[2]) / cl[2] < 0.06
     assert abs(cd[1] - cd[2]) / cd[2] < 0.01
 
