@@ -62,6 +62,7 @@ void init_fv(py::module_& m) {
       .value("velocity_inlet", BoundaryKind::VelocityInlet)
       .value("pressure_outlet", BoundaryKind::PressureOutlet)
       .value("far_field", BoundaryKind::FarField)
+      .value("free_stream", BoundaryKind::FreeStream)
       .value("symmetry", BoundaryKind::Symmetry)
       .value("dirichlet", BoundaryKind::Dirichlet);
 

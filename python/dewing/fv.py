@@ -54,7 +54,8 @@ GAMMA = 1.4
 PRANDTL = 0.72
 
 LINEAR_SOLVERS = ("gmres", "direct")
-BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "symmetry")
+BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "free_stream",
+                  "symmetry")
 
 
 @dataclass(frozen=True)
@@ -547,6 +548,7 @@ _KIND = {
     "velocity_inlet": _core.BoundaryKind.velocity_inlet,
     "pressure_outlet": _core.BoundaryKind.pressure_outlet,
     "far_field": _core.BoundaryKind.far_field,
+    "free_stream": _core.BoundaryKind.free_stream,
     "symmetry": _core.BoundaryKind.symmetry,
 }
 
@@ -565,7 +567,11 @@ class FlowSolver:
         "wall" (no-slip, adiabatic; wall velocity zero until ``set_wall_velocity``),
         "velocity_inlet" (free-stream velocity at the current flow angle, free-stream
         temperature), "pressure_outlet" (free-stream static pressure), "far_field"
-        (free-stream state, characteristic through the upwind flux), "symmetry".
+        (characteristic far field: locally 1D waves normal to each face, linearised about
+        the free stream at the current flow angle; the outgoing ones are taken from the
+        interior, the incoming ones from the free stream, using the wave speeds of the
+        low-Mach preconditioned system, see docs/fluid.md), "free_stream" (the free-stream
+        state as the outer state of the upwind flux: the earlier "far_field"), "symmetry".
     load_walls : list of str, optional
         Groups whose loads give cl, cd and cm. Default: every "wall" group.
     reference_point : (float, float), optional
@@ -640,7 +646,7 @@ class FlowSolver:
         self.alpha_deg = finite(alpha_deg, "alpha_deg")
         w = self.conditions.free_stream_state(self.alpha_deg)
         for g, kind in self.boundaries.items():
-            if kind in ("velocity_inlet", "far_field"):
+            if kind in ("velocity_inlet", "far_field", "free_stream"):
                 gi = self.mesh.group_index(g)
                 d = np.array(self._model.boundary_data(gi))
                 d[:, 1:3] = w[1:3]

@@ -115,10 +115,47 @@ Vec4 FlowModel::boundary_state(int face, const Vec4& wi) const {
       return {d(0), wi(1), wi(2), backflow ? d(3) : wi(3)};
     }
     case BoundaryKind::FarField:
+      return characteristic_state(wi, d.transpose(), f.normal(0), f.normal(1),
+                                  grid_flux_(face) / f.area);
+    case BoundaryKind::FreeStream:
     case BoundaryKind::Dirichlet:
       return d.transpose();
   }
   return wi;
+}
+
+Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, double ny,
+                                     double grid_speed) const {
+  // Waves of the Weiss-Smith preconditioned system normal to the face (Darmofal, Moinier and
+  // Giles, J. Comput. Phys. 160, 2000: boundary conditions from the preconditioned, not the
+  // physical, characteristics keep the convergence Mach-independent). With
+  // delta = U_r^2 / c^2 and alpha = (1 - delta) / 2, the system in (p, u_n, u_t, T) has
+  //   lambda = u_n:                    u_t  and  T - p / (rho c_p)  (vorticity, entropy)
+  //   lambda = u_n (1 - alpha) +- c':  p + rho (alpha u_n +- c') u_n  (acoustic),
+  //   c' = sqrt(alpha^2 u_n^2 + U_r^2);
+  // U_r = c gives the physical ones (p +- rho c u_n). Linearised about the free stream, each
+  // wave's amplitude is taken from the interior if it leaves the domain and is zero (the free
+  // stream) if it enters. Every difference is of gauge pressures, velocities and
+  // temperatures: no p_abs difference is formed, so O(M^2) pressures keep their digits.
+  const double rho = gas_.density(wf), c = gas_.sound_speed(wf(3)), cp = gas_.cp();
+  const double un = wf(1) * nx + wf(2) * ny - grid_speed;
+  const double ur =
+      std::min(c, std::max(std::hypot(wf(1), wf(2)), opt_.reference_velocity));
+  const double alpha = 0.5 * (1.0 - ur * ur / (c * c));
+  const double cprime = std::sqrt(alpha * alpha * un * un + ur * ur);
+  const double zp = rho * (alpha * un + cprime), zm = rho * (alpha * un - cprime);
+  const Vec4 d = wi - wf;
+  const double dp = d(0), dun = d(1) * nx + d(2) * ny, dut = -d(1) * ny + d(2) * nx;
+  const double ds = d(3) - dp / (rho * cp);
+  const double lam = un * (1.0 - alpha);
+  const double ap = lam + cprime > 0 ? dp + zp * dun : 0.0;
+  const double am = lam - cprime > 0 ? dp + zm * dun : 0.0;
+  const bool outflow = un > 0;
+  const double dut_b = outflow ? dut : 0.0, ds_b = outflow ? ds : 0.0;
+  const double dun_b = (ap - am) / (zp - zm);  // zp - zm = 2 rho c' > 0
+  const double dp_b = ap - zp * dun_b;
+  return {wf(0) + dp_b, wf(1) + dun_b * nx - dut_b * ny, wf(2) + dun_b * ny + dut_b * nx,
+          wf(3) + ds_b + dp_b / (rho * cp)};
 }
 
 void FlowModel::gradients(const State& w, Grad& g) const {
@@ -233,6 +270,8 @@ Vec4 FlowModel::boundary_flux(int face, const Vec4& wl, const Vec4& wcl, const M
   Vec4 flux;
   if (kind == BoundaryKind::Wall || kind == BoundaryKind::Symmetry)
     flux = wall_flux(gas_, wb, nx, ny, vg);
+  else if (kind == BoundaryKind::FarField)
+    flux = physical_inviscid_flux(gas_, wb, nx, ny, vg);  // wb is already upwinded
   else
     flux = ausm_up_flux(gas_, opt_.ausm, wl, wb, nx, ny, vg);
   if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {

@@ -25,7 +25,9 @@ enum class BoundaryKind {
   VelocityInlet,   ///< data columns 1, 2 = velocity, 3 = temperature; pressure extrapolated
   PressureOutlet,  ///< data column 0 = gauge pressure; velocity and T extrapolated
                    ///< (backflow takes T from column 3)
-  FarField,        ///< data = free-stream state; characteristic through the upwind flux
+  FarField,        ///< data = free-stream state; characteristic boundary state (locally 1D,
+                   ///< preconditioned characteristics linearised about the free stream)
+  FreeStream,      ///< data = free-stream state, used as the outer state of the upwind flux
   Symmetry,        ///< slip wall without shear; data unused
   Dirichlet,       ///< every variable prescribed (data = state); for verification
 };
@@ -93,6 +95,12 @@ public:
 
   /// Boundary-face state of face f (index into mesh faces) given the owner's face state.
   Vec4 boundary_state(int face, const Vec4& w_inner) const;
+  /// FarField: the face state from locally 1D characteristics normal to the face, linearised
+  /// about the free stream `w_free` (outgoing waves from `w_inner`, incoming ones from the free
+  /// stream). Affine in w_inner, so smooth for the finite-difference Jacobian, and exactly
+  /// w_free when w_inner is.
+  Vec4 characteristic_state(const Vec4& w_inner, const Vec4& w_free, double nx, double ny,
+                            double grid_speed) const;
   /// Per wall face of `group`: (p - p_inf) and traction on the body (tx, ty) (Pa).
   void wall_distribution(const State& w, int group, double p_inf, VecX& pressure,
                          Eigen::MatrixX2d& traction) const;
