@@ -35,11 +35,12 @@ FlowOptions options(double u_ref, double mach, bool limiter = false) {
   return o;
 }
 
-std::vector<BoundaryCondition> uniform_far_field(const Mesh& m, const Vec4& w) {
+std::vector<BoundaryCondition> uniform_far_field(const Mesh& m, const Vec4& w,
+                                                 BoundaryKind kind = BoundaryKind::FarField) {
   std::vector<BoundaryCondition> bcs;
   for (size_t g = 0; g < m.group_names().size(); ++g) {
     BoundaryCondition bc;
-    bc.kind = BoundaryKind::FarField;
+    bc.kind = kind;
     bc.data = State(m.group_faces(int(g)).size(), 4);
     bc.data.rowwise() = w.transpose();
     bcs.push_back(bc);
@@ -51,18 +52,83 @@ std::vector<BoundaryCondition> uniform_far_field(const Mesh& m, const Vec4& w) {
 
 // A uniform flow is an exact discrete solution on any mesh: its residual is round-off.
 TEST(FvFlow, FreeStreamIsPreservedOnRandomlyDistortedMixedMesh) {
-  for (bool limiter : {false, true}) {
-    const Mesh m = box_mesh(16, 12, 1.0, 1.0, 0.35, true, 11);
-    const Vec4 w0(0.0, 30.0, -12.0, 288.15);
-    FlowModel model(Mesh(m), air(1e-3), uniform_far_field(m, w0), options(30.0, 0.1, limiter));
-    State w(m.n_cells(), 4);
-    w.rowwise() = w0.transpose();
-    State r;
-    model.residual(w, r);
-    const Vec4 n = model.residual_norms(r, 288.15);
-    // Normalised by rho U^k L: each face flux carries round-off of eps times its largest term
-    // (rho cp T U for energy, p_ref-free momentum): 1e3 eps leaves room for the sums.
-    EXPECT_LT(n.maxCoeff(), 1e3 * kEps) << "limiter " << limiter << ": " << n.transpose();
+  for (BoundaryKind kind : {BoundaryKind::FarField, BoundaryKind::FreeStream})
+    for (bool limiter : {false, true})
+      for (double speed : {30.0, 0.3}) {  // M = 0.1 and 0.001
+        const Mesh m = box_mesh(16, 12, 1.0, 1.0, 0.35, true, 11);
+        const Vec4 w0(0.0, speed, -0.4 * speed, 288.15);
+        FlowModel model(Mesh(m), air(1e-3 * speed / 30.0), uniform_far_field(m, w0, kind),
+                        options(speed, speed / 340.0, limiter));
+        State w(m.n_cells(), 4);
+        w.rowwise() = w0.transpose();
+        State r;
+        model.residual(w, r);
+        const Vec4 n = model.residual_norms(r, 288.15);
+        // Normalised by rho U^k L: each face flux carries round-off of eps times its largest
+        // term (rho cp T U for energy, p_ref-free momentum): 1e3 eps leaves room for the sums.
+        std::printf("free stream, kind %d, limiter %d, M %.3f: residual %.2e\n", int(kind),
+                    int(limiter), std::hypot(w0(1), w0(2)) / model.gas().sound_speed(w0(3)),
+                    n.maxCoeff());
+        EXPECT_LT(n.maxCoeff(), 1e3 * kEps)
+            << "kind " << int(kind) << " limiter " << limiter << ": " << n.transpose();
+      }
+}
+
+namespace {
+
+// Right eigenvectors (columns) and eigenvalues of Gamma^-1 A_n, A_n = dF.n/dW by central
+// differences of the exact flux: computed independently of the boundary condition's algebra.
+void preconditioned_waves(const FlowModel& model, const Vec4& w, double nx, double ny,
+                          Mat4& vectors, Vec4& speeds) {
+  const GasModel& gas = model.gas();
+  Mat4 a;
+  for (int k = 0; k < 4; ++k) {
+    const double h = 1e-6 * (k == 0 ? gas.reference_pressure : k == 3 ? w(3) : 1.0);
+    Vec4 wp = w, wm = w;
+    wp(k) += h;
+    wm(k) -= h;
+    a.col(k) = (physical_inviscid_flux(gas, wp, nx, ny) - physical_inviscid_flux(gas, wm, nx, ny)) /
+               (2 * h);
+  }
+  Eigen::EigenSolver<Mat4> es(model.preconditioner(w, 0).inverse() * a);
+  vectors = es.eigenvectors().real();
+  speeds = es.eigenvalues().real();
+}
+
+}  // namespace
+
+// The characteristic far field keeps exactly the outgoing waves of an interior perturbation
+// and removes the incoming ones, for the waves of the preconditioned system (U_r = V) at
+// low Mach and of the physical one (U_r = c) otherwise, on inflow, outflow and nearly
+// tangential faces, subsonic and supersonic.
+TEST(FvFlow, CharacteristicFarFieldKeepsOutgoingAndRemovesIncomingWaves) {
+  const Mesh m = box_mesh(4, 4);
+  struct Case {
+    double speed, u_ref;
+  };
+  // c = 340 m/s: M = 0.001 preconditioned, M = 0.3 with U_ref = c (physical waves), M = 1.5.
+  for (const Case cs : {Case{0.34, 0.34}, Case{102.0, 340.0}, Case{510.0, 510.0}}) {
+    const double t0 = 340.0 * 340.0 / (1.4 * 287.05);
+    const Vec4 wf(0.0, cs.speed * std::cos(0.3), cs.speed * std::sin(0.3), t0);
+    FlowModel model(Mesh(m), air(0.0), uniform_far_field(m, wf), options(cs.u_ref, 0.1));
+    for (double angle : {0.1, 1.2, 0.3 + M_PI / 2 - 1e-3, 2.5, 3.6}) {
+      const double nx = std::cos(angle), ny = std::sin(angle);
+      Mat4 r;
+      Vec4 lam;
+      preconditioned_waves(model, wf, nx, ny, r, lam);
+
+      const Vec4 scale(1.2 * cs.speed * 340.0, cs.speed, cs.speed, cs.speed * 340.0 / 1005.0);
+      for (int k = 0; k < 4; ++k) {
+        const Vec4 dw = 1e-3 * r.col(k) / (r.col(k).cwiseQuotient(scale)).cwiseAbs().maxCoeff();
+        const Vec4 wb = model.characteristic_state(wf + dw, wf, nx, ny, 0.0);
+        const Vec4 expect = lam(k) > 0 ? Vec4(wf + dw) : wf;
+        // Eigenvectors from finite differences of the flux (relative error ~1e-8), applied
+        // to a perturbation of 1e-3 of the scales: 1e-9 of the scales is the truncation.
+        EXPECT_LT(((wb - expect).cwiseQuotient(scale)).cwiseAbs().maxCoeff(), 1e-9)
+            << "speed " << cs.speed << " angle " << angle << " wave " << k << " lambda "
+            << lam(k) << ": wb - wf = " << (wb - wf).transpose();
+      }
+    }
   }
 }
 
