@@ -11,39 +11,71 @@ from dewing import fv
 
 @pytest.fixture(scope="module")
 def cylinder_re40():
-    """Steady cylinder at Re = 40 on a 64 x 48 O-grid to 30 D, at four Mach numbers."""
-    mesh = fv.cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30.0)
+    """Steady cylinder at Re = 40 on 64 x 48 O-grids to 15 D and 30 D, at four Mach numbers,
+    with the characteristic far field and with the free-stream (upwind-flux) condition:
+    {(kind, far-field diameters, mach): (solver, result)} (about 7 s in all)."""
     out = {}
-    for mach in (0.1, 0.05, 0.01, 0.001):
-        cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0,
-                                     mach=mach)
-        s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
-        out[mach] = (s, s.solve_steady(tolerance=1e-8))
+    for far in (15.0, 30.0):
+        mesh = fv.cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=far)
+        for kind in ("far_field", "free_stream"):
+            for mach in (0.1, 0.05, 0.01, 0.001):
+                cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0,
+                                             mach=mach)
+                s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": kind})
+                out[kind, far, mach] = (s, s.solve_steady(tolerance=1e-8))
     return out
 
 
-def test_cylinder_re40_drag_is_mach_independent(cylinder_re40):
-    cd = {m: r.cd for m, (_, r) in cylinder_re40.items()}
+@pytest.mark.parametrize("kind", ["far_field", "free_stream"])
+@pytest.mark.parametrize("far", [15.0, 30.0])
+def test_cylinder_re40_drag_is_mach_independent(cylinder_re40, kind, far):
+    cd = {m: r.cd for (k, f, m), (_, r) in cylinder_re40.items() if (k, f) == (kind, far)}
+    print(f"Re 40, {kind}, {far} D: cd " + ", ".join(f"M {m}: {v:.5f}" for m, v in cd.items()))
     # Published steady Re = 40 drag: 1.50 (Fornberg 1980) to 1.60 (Tritton 1959); this coarse
-    # mesh and 30 D domain add a few percent (1.54 measured).
+    # mesh and a 15-30 D domain add a few percent (1.53-1.58 measured).
     for m, v in cd.items():
         assert 1.45 < v < 1.65, (m, v)
     lo = [cd[0.05], cd[0.01], cd[0.001]]
-    # Mach independence at the low-Mach end: 0.5 % (measured 0.2 %, of which ~0.1 % is the
-    # real compressibility at M = 0.05).
+    # Mach independence at the low-Mach end: 0.5 % (measured 0.15-0.25 %, of which ~0.1 % is
+    # the real compressibility at M = 0.05).
     assert (max(lo) - min(lo)) / cd[0.001] < 5e-3
     assert abs(cd[0.01] - cd[0.001]) / cd[0.001] < 1e-3  # incompressible limit reached
 
 
-def test_cylinder_re40_iterations_do_not_grow_at_low_mach(cylinder_re40):
-    its = {m: r.iterations for m, (_, r) in cylinder_re40.items()}
-    assert all(r.converged for _, r in cylinder_re40.values())
+@pytest.mark.parametrize("kind", ["far_field", "free_stream"])
+@pytest.mark.parametrize("far", [15.0, 30.0])
+def test_cylinder_re40_iterations_do_not_grow_at_low_mach(cylinder_re40, kind, far):
+    res = {m: r for (k, f, m), (_, r) in cylinder_re40.items() if (k, f) == (kind, far)}
+    its = {m: r.iterations for m, r in res.items()}
+    lin = {m: r.linear_iterations for m, r in res.items()}
+    print(f"Re 40, {kind}, {far} D: Newton iterations {its}, GMRES iterations {lin}")
+    assert all(r.converged for r in res.values())
+    # The issue's bound: no more than 1.5x from M = 0.1 to 0.001 (13-14 measured at every M),
+    # for the Newton iterations and for the inner (GMRES) iterations they took.
     assert its[0.001] <= 1.5 * its[0.1], its
     assert its[0.01] <= 1.5 * its[0.1], its
+    assert lin[0.001] <= 1.5 * lin[0.1], lin
+
+
+def test_cylinder_re40_characteristic_far_field_is_less_sensitive_to_distance(cylinder_re40):
+    """Drag at 15 D against 30 D (M = 0.001): the characteristic far field lets the wake and
+    the displacement flow through, so the domain's blockage changes cd less."""
+    cd = {(k, f): r.cd for (k, f, m), (_, r) in cylinder_re40.items() if m == 0.001}
+    change = {k: abs(cd[k, 15.0] - cd[k, 30.0]) / cd[k, 30.0] for k in ("far_field", "free_stream")}
+    print(f"Re 40, M 0.001: cd 15 D / 30 D: far_field {cd['far_field', 15.0]:.5f} / "
+          f"{cd['far_field', 30.0]:.5f} ({100 * change['far_field']:.2f} %), free_stream "
+          f"{cd['free_stream', 15.0]:.5f} / {cd['free_stream', 30.0]:.5f} "
+          f"({100 * change['free_stream']:.2f} %)")
+    # Measured 0.97 % against 2.36 % (both include the coarser radial spacing of the 30 D
+    # mesh, the same for both conditions): bounds with ~50 % margin.
+    assert change["far_field"] < 1.5e-2
+    assert change["far_field"] < 0.6 * change["free_stream"]
+    # Both approach the same large-domain drag: at 30 D they agree to 1 % (0.95 % measured).
+    assert abs(cd["far_field", 30.0] - cd["free_stream", 30.0]) / cd["far_field", 30.0] < 1.5e-2
 
 
 def test_cylinder_re40_surface_outputs_integrate_to_the_coefficients(cylinder_re40):
-    s, r = cylinder_re40[0.01]
+    s, r = cylinder_re40["far_field", 30.0, 0.01]
     surf = s.surface("wall")
     q = s.conditions.dynamic_pressure
     # Force on the body: p n_fluid_out + shear traction (n points into the body).
@@ -210,3 +242,76 @@ def test_plane_poiseuille_flow_is_second_order():
     assert e1 < 1e-2 and p1 < 2e-2  # 12 cells across: 0.8 % and 1.5 % measured
     assert math.log2(e1 / e2) > 1.7  # second order (1.88 measured)
     assert math.log2(p1 / p2) > 1.7
+
+
+def _box_mesh(nx, ny, x0, y0, h):
+    """nx x ny square cells of side h from (x0, y0), one boundary group "edges"."""
+    x = np.array([[x0 + h * i, y0 + h * j] for j in range(ny + 1) for i in range(nx + 1)])
+
+    def nid(i, j):
+        return j * (nx + 1) + i
+
+    cells = [[nid(i, j), nid(i + 1, j), nid(i + 1, j + 1), nid(i, j + 1)]
+             for j in range(ny) for i in range(nx)]
+    b = {"edges": [(nid(i, 0), nid(i + 1, 0)) for i in range(nx)]
+         + [(nid(nx, j), nid(nx, j + 1)) for j in range(ny)]
+         + [(nid(i + 1, ny), nid(i, ny)) for i in range(nx)]
+         + [(nid(0, j + 1), nid(0, j)) for j in range(ny)]}
+    return fv.Mesh(x, cells, b)
+
+
+def test_vortex_leaving_through_the_far_field_reflects_less_than_with_free_stream():
+    """A vortex (peak swirl g = 0.3 V, core 0.1 L) convected out of the unit box at M = 0.001.
+
+    The reflection is the difference from the same computation on a 3x larger box (the same
+    cells where they overlap, its boundary far away): RMS over the unit box of the velocity
+    difference / g and of the pressure difference / (rho V g), when the vortex centre crosses
+    the outflow (t V / L = 0.5) and after it (0.75).
+    """
+    n, h, g, rc, dt = 16, 1.0 / 16, 0.3, 0.1, 0.02
+    cond = dewing.FlowConditions(reynolds=200, velocity=1.0, chord=1.0, alpha_deg=0.0,
+                                 mach=0.001)
+
+    def start(mesh, kind):
+        s = dewing.FlowSolver(mesh, cond, {"edges": kind})
+        xc = mesh.centroids
+        r2 = ((xc[:, 0] - 0.5) ** 2 + (xc[:, 1] - 0.5) ** 2) / rc**2
+        w = np.tile(cond.free_stream_state(), (mesh.n_cells, 1))
+        e = g * np.exp(-0.5 * r2)
+        w[:, 1] -= e * (xc[:, 1] - 0.5) / rc
+        w[:, 2] += e * (xc[:, 0] - 0.5) / rc
+        w[:, 0] -= 0.5 * cond.density * g**2 * np.exp(-r2)  # cyclostrophic balance
+        s.state = w
+        return s
+
+    big = _box_mesh(3 * n, 3 * n, -1.0, -1.0, h)
+    xb = big.centroids
+    inside = np.all((xb > 0) & (xb < 1), axis=1)
+    # Both meshes number their cells row by row, so the overlap keeps the small box's order.
+    assert np.allclose(xb[inside], _box_mesh(n, n, 0.0, 0.0, h).centroids, atol=1e-12)
+    times = (0.5, 0.75)
+    ref = start(big, "free_stream")
+    w_ref = {}
+    for t in times:
+        ref.run(t, dt)
+        w_ref[t] = ref.state[inside]
+    reflection = {}
+    for kind in ("far_field", "free_stream"):
+        small = start(_box_mesh(n, n, 0.0, 0.0, h), kind)
+        for t in times:
+            small.run(t, dt)
+            d = small.state - w_ref[t]
+            reflection[kind, t] = (np.sqrt(np.mean(d[:, 1] ** 2 + d[:, 2] ** 2)) / g,
+                                   np.sqrt(np.mean(d[:, 0] ** 2)) / (cond.density * g))
+    for (kind, t), (du, dp) in reflection.items():
+        print(f"vortex exit, {kind}, t* {t}: reflected velocity {du:.2e} g, pressure "
+              f"{dp:.2e} rho V g")
+    # Measured at t* = 0.5: velocity 1.7e-2 against 3.9e-2 (0.43x), pressure 1.6e-2 against
+    # 4.5e-2 (0.35x); the same at M = 0.05 and on a 32-cell box, so the ratios are the
+    # conditions', not the mesh's or the Mach number's. At t* = 0.75 (the vortex gone, what
+    # is left): 0.63x and 0.71x. Bounds with 15-40 % margin.
+    (du, dp), (du0, dp0) = reflection["far_field", 0.5], reflection["free_stream", 0.5]
+    assert du < 0.6 * du0 and dp < 0.6 * dp0, reflection
+    assert du < 0.025, reflection
+    (du, dp), (du0, dp0) = reflection["far_field", 0.75], reflection["free_stream", 0.75]
+    assert du < 0.85 * du0 and dp < 0.85 * dp0, reflection
