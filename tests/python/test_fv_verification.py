@@ -132,9 +132,11 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     """Vortex shedding behind a cylinder at Re = 100 (about 4 min on one core).
 
     Published: St = 0.164-0.166, mean cd = 1.33-1.35 (Williamson 1996; Park et al. 1998).
-    Measured on this 96 x 64, 30 D mesh at dt* = 0.1: St 0.160, cd 1.318 (on 64 x 48 at
-    dt* = 0.2: St 0.153, cd 1.297, so both converge towards the published values). The bounds,
-    St 0.155-0.175 and cd 1.28-1.42, allow for this mesh's ~3 % discretisation error.
+    Measured on this 96 x 64, 30 D mesh at dt* = 0.1 with the characteristic far field:
+    St 0.1588, cd 1.307, cl amplitude 0.322 (with "free_stream": St 0.160, cd 1.318; on
+    64 x 48 at dt* = 0.2: St 0.153, cd 1.297, so both converge towards the published values;
+    benchmarks/bench_fv_cylinder.py gives the tight numbers on a finer mesh). The bounds,
+    St 0.155-0.175 and cd 1.28-1.42, allow for this mesh's ~3-4 % discretisation error.
     """
     mesh = fv.cylinder_mesh(diameter=1.0, n_around=96, n_radial=64, far_field_diameters=30.0)
     cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
