@@ -113,6 +113,8 @@ def run(a):
                   f"{cl[last].max():+.3f}), cd {cd[k]:.4f}, {its[last].mean():.1f} "
                   f"iterations/step, {wall[last].mean():.3f} s/step, "
                   f"{time.perf_counter() - t0:.0f} s elapsed", flush=True)
+    if a.history:
+        np.savez(a.history, time_convective=t, cl=cl, cd=cd, iterations=its, seconds=wall)
     keep = t >= a.t_start
     out = shedding_statistics(t[keep], cl[keep], cd[keep])
     steps_per_period = 1.0 / (out["strouhal"] * a.dt_star)
@@ -143,6 +145,7 @@ def main():
     p.add_argument("--pulse", type=float, default=5.0, help="incidence pulse length (D / V)")
     p.add_argument("--progress", type=float, default=10.0, help="report every (D / V)")
     p.add_argument("--json", default=None, help="write the results to this file")
+    p.add_argument("--history", default=None, help="save t*, cl, cd per step to this .npz")
     a = p.parse_args()
     if not 0 <= a.t_start < a.t_end:
         p.error("need 0 <= --t-start < --t-end")
