@@ -130,10 +130,10 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
   // Giles, J. Comput. Phys. 160, 2000: boundary conditions from the preconditioned, not the
   // physical, characteristics keep the convergence Mach-independent). With
   // delta = U_r^2 / c^2 and alpha = (1 - delta) / 2, the system in (p, u_n, u_t, T) has
-  //   lambda = u_n:                    u_t  and  T - p / (rho c_p)  (vorticity, entropy)
-  //   lambda = u_n (1 - alpha) +- c':  p + rho (alpha u_n +- c') u_n  (acoustic),
+  //   lambda = u_n:                    du_t  and  dT - dp / (rho c_p)  (vorticity, entropy)
+  //   lambda = u_n (1 - alpha) +- c':  dp + rho (alpha u_n +- c') du_n  (acoustic),
   //   c' = sqrt(alpha^2 u_n^2 + U_r^2);
-  // U_r = c gives the physical ones (p +- rho c u_n). Linearised about the free stream, each
+  // U_r = c gives the physical ones (dp +- rho c du_n). Linearised about the free stream, each
   // wave's amplitude is taken from the interior if it leaves the domain and is zero (the free
   // stream) if it enters. Every difference is of gauge pressures, velocities and
   // temperatures: no p_abs difference is formed, so O(M^2) pressures keep their digits.
