@@ -170,6 +170,10 @@ bool BlockIluGmres::Level::factorize_ilu() {
   int failed = 0;
 #pragma omp parallel for schedule(static) reduction(+ : failed)
   for (int p = 0; p < parts; ++p) failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
+  lu_f.resize(lu.size());
+  diag_inverse_f.resize(diag_inverse.size());
+  for (size_t q = 0; q < lu.size(); ++q) lu_f[q] = lu[q].cast<float>();
+  for (size_t i = 0; i < diag_inverse.size(); ++i) diag_inverse_f[i] = diag_inverse[i].cast<float>();
   return failed == 0;
 }
 
@@ -198,6 +202,10 @@ bool BlockIluGmres::factorize(const SpMat& a) {
     for (auto& b : c.a) b.setZero();
     for (size_t q = 0; q < f.a.size(); ++q) c.a[f.coarse_block[q]] += f.a[q];
   }
+  for (auto& l : levels_) {
+    l.a_f.resize(l.a.size());
+    for (size_t q = 0; q < l.a.size(); ++q) l.a_f[q] = l.a[q].cast<float>();
+  }
   const size_t smoothed = levels_.size() > 1 ? levels_.size() - 1 : 1;
   for (size_t l = 0; l < smoothed; ++l)
     if (!levels_[l].factorize_ilu()) return false;
@@ -225,34 +233,44 @@ void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
   }
 }
 
-void BlockIluGmres::Level::ilu_solve(const VecX& b, VecX& x) const {
+void BlockIluGmres::Level::multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const {
+  y.resize(4 * n);
+#pragma omp parallel for schedule(static) if (n > 2000)
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector4f s = Eigen::Vector4f::Zero();
+    for (int q = row_start[i]; q < row_start[i + 1]; ++q) s += a_f[q] * x.segment<4>(4 * col[q]);
+    y.segment<4>(4 * i) = s;
+  }
+}
+
+void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
   x.resize(4 * n);
   const int parts = int(part_start.size()) - 1;
 #pragma omp parallel for schedule(static) if (parts > 1)
   for (int p = 0; p < parts; ++p) {
     for (int i = part_start[p]; i < part_start[p + 1]; ++i) {  // unit lower triangle
-      Eigen::Vector4d s = b.segment<4>(4 * i);
-      for (int q = lower_begin[i]; q < diag[i]; ++q) s -= lu[q] * x.segment<4>(4 * col[q]);
+      Eigen::Vector4f s = b.segment<4>(4 * i);
+      for (int q = lower_begin[i]; q < diag[i]; ++q) s -= lu_f[q] * x.segment<4>(4 * col[q]);
       x.segment<4>(4 * i) = s;
     }
     for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {  // upper triangle
-      Eigen::Vector4d s = x.segment<4>(4 * i);
-      for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= lu[q] * x.segment<4>(4 * col[q]);
-      x.segment<4>(4 * i) = diag_inverse[i] * s;
+      Eigen::Vector4f s = x.segment<4>(4 * i);
+      for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= lu_f[q] * x.segment<4>(4 * col[q]);
+      x.segment<4>(4 * i) = diag_inverse_f[i] * s;
     }
   }
 }
 
-void BlockIluGmres::vcycle(int l, const VecX& b, VecX& x) const {
+void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
   const Level& f = levels_[l];
   if (l + 1 == int(levels_.size())) {
     if (l == 0)
       f.ilu_solve(b, x);
     else
-      x = coarsest_lu_.solve(b);
+      x = coarsest_lu_.solve(b.cast<double>()).cast<float>();
     return;
   }
-  VecX& r = work_r_[l];
+  Eigen::VectorXf& r = work_r_[l];
   if (pre_smoothing_) {
     f.ilu_solve(b, x);
     f.multiply(x, r);
@@ -263,8 +281,8 @@ void BlockIluGmres::vcycle(int l, const VecX& b, VecX& x) const {
   }
   // Coarse correction: restrict (sum over each aggregate), solve, prolong (inject).
   const int nc = levels_[l + 1].n;
-  VecX& bc = work_b_[l + 1];
-  VecX& xc = work_x_[l + 1];
+  Eigen::VectorXf& bc = work_b_[l + 1];
+  Eigen::VectorXf& xc = work_x_[l + 1];
   bc.setZero(4 * nc);
   for (int i = 0; i < f.n; ++i) bc.segment<4>(4 * f.aggregate[i]) += r.segment<4>(4 * i);
   vcycle(l + 1, bc, xc);
@@ -272,12 +290,16 @@ void BlockIluGmres::vcycle(int l, const VecX& b, VecX& x) const {
   // Post-smoothing on what the coarse levels left.
   f.multiply(x, r);
   r = b - r;
-  VecX& d = work_b_[l];
+  Eigen::VectorXf& d = work_b_[l];
   f.ilu_solve(r, d);
   x += d;
 }
 
-void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const { vcycle(0, b, x); }
+void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const {
+  bf_ = b.cast<float>();
+  vcycle(0, bf_, xf_);
+  x = xf_.cast<double>();
+}
 
 int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double& residual,
                          const Operator& op) const {

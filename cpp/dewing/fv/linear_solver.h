@@ -78,25 +78,30 @@ private:
     std::vector<int> row_start, col;    // block CSR
     std::vector<int> diag;              // index of the diagonal block in each row
     std::vector<Block> a, lu, diag_inverse;
+    // Single-precision copies the V-cycle works with: a preconditioner needs no more, and
+    // the triangular solves and products are memory-bound.
+    std::vector<Eigen::Matrix4f> a_f, lu_f, diag_inverse_f;
     // ILU(0) restricted to row partitions: partition boundaries, and per row the first lower
     // and one past the last upper block inside the row's partition.
     std::vector<int> part_start, lower_begin, upper_end;
     // Restriction to the next level: aggregate of each row, coarse block of each block.
     std::vector<int> aggregate, coarse_block;
     void multiply(const VecX& x, VecX& y) const;        // y = A x
-    void ilu_solve(const VecX& b, VecX& x) const;       // x = (LU)^-1 b
+    void multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const;
+    void ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const;  // x = (LU)^-1 b
     bool factorize_ilu();
     void set_partitions(int parts);
     bool factorize_rows(int begin, int end);
   };
   static Level coarsen(Level& fine);
-  void vcycle(int l, const VecX& b, VecX& x) const;
+  void vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const;
 
   std::vector<Level> levels_;
   std::vector<int> value_map_;  // SpMat value k -> 16 * block + 4 * col_local + row_local
   bool pre_smoothing_ = false;
   Eigen::PartialPivLU<MatX> coarsest_lu_;  // the coarsest level (when there are two or more)
-  mutable std::vector<VecX> work_b_, work_x_, work_r_;  // per-level scratch of the V-cycle
+  mutable std::vector<Eigen::VectorXf> work_b_, work_x_, work_r_;  // per-level V-cycle scratch
+  mutable Eigen::VectorXf bf_, xf_;
   // Residual-norm scaling (see set_unknown_scales): L = S^-1 D^-1 per block and its inverse.
   bool scale_next_ = false;  // requested for the next factorize()
   bool scaled_ = false;      // in force (left_ is built)
