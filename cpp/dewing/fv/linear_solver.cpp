@@ -5,7 +5,29 @@
 
 #include "dewing/common/error.h"
 
+#if defined(__SSE__) || defined(_M_X64)
+#include <xmmintrin.h>
+#define DEWING_HAVE_MXCSR 1
+#endif
+
 namespace dewing::fv {
+namespace {
+// Flush single-precision denormals to zero while a guard lives (in this thread). The V-cycle's
+// vectors decay by many orders of magnitude towards the far field, and arithmetic on denormal
+// floats is ~100x slower on x86; OpenMP's worker threads do not inherit the setting, so every
+// parallel region sets it too. The same flushing in every thread keeps the results independent
+// of the thread count.
+class FlushDenormals {
+public:
+#ifdef DEWING_HAVE_MXCSR
+  FlushDenormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040); }  // FTZ | DAZ
+  ~FlushDenormals() { _mm_setcsr(saved_); }
+
+private:
+  unsigned saved_;
+#endif
+};
+}  // namespace
 
 BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
     : pre_smoothing_(mg.pre_smoothing) {
@@ -235,11 +257,15 @@ void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
 
 void BlockIluGmres::Level::multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const {
   y.resize(4 * n);
-#pragma omp parallel for schedule(static) if (n > 2000)
-  for (int i = 0; i < n; ++i) {
-    Eigen::Vector4f s = Eigen::Vector4f::Zero();
-    for (int q = row_start[i]; q < row_start[i + 1]; ++q) s += a_f[q] * x.segment<4>(4 * col[q]);
-    y.segment<4>(4 * i) = s;
+#pragma omp parallel if (n > 2000)
+  {
+    const FlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector4f s = Eigen::Vector4f::Zero();
+      for (int q = row_start[i]; q < row_start[i + 1]; ++q) s += a_f[q] * x.segment<4>(4 * col[q]);
+      y.segment<4>(4 * i) = s;
+    }
   }
 }
 
@@ -248,6 +274,7 @@ void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& 
   const int parts = int(part_start.size()) - 1;
 #pragma omp parallel for schedule(static) if (parts > 1)
   for (int p = 0; p < parts; ++p) {
+    const FlushDenormals ftz;
     for (int i = part_start[p]; i < part_start[p + 1]; ++i) {  // unit lower triangle
       Eigen::Vector4f s = b.segment<4>(4 * i);
       for (int q = lower_begin[i]; q < diag[i]; ++q) s -= lu_f[q] * x.segment<4>(4 * col[q]);
@@ -296,6 +323,7 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
 }
 
 void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const {
+  const FlushDenormals ftz;
   bf_ = b.cast<float>();
   vcycle(0, bf_, xf_);
   x = xf_.cast<double>();
