@@ -7,6 +7,8 @@ runs of: us per cell per nonlinear (pseudo-time) iteration, iterations per physi
 time per convective time unit c / V, and the peak resident memory.
 
     python benchmarks/bench_fv.py --preset quick --steps 20 --repeats 3
+    python benchmarks/bench_fv.py --n-around 256 --n-across 80     # ~20 000 cells (the target)
+    python benchmarks/bench_fv.py --multigrid-levels 1              # ILU(0) alone, for the ratio
 """
 
 import argparse
@@ -19,7 +21,8 @@ import sys
 import time
 
 
-def one_run(preset, steps, dt_star, n_around=None, n_across=None):
+def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
+            steady_tolerance=1e-2):
     import resource
 
     import dewing
@@ -30,18 +33,27 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None):
     bcs["far_field"] = "far_field"
     solver = dewing.FlowSolver(mesh, cond, bcs)
     t0 = time.perf_counter()
-    steady = solver.solve_steady(tolerance=1e-6)
+    # The start of the gust; on the finer meshes of the rounded-support geometry the steady
+    # iterations stall near 1e-3 (a weakly unsteady separation), so 1e-2 is asked for.
+    steady = solver.solve_steady(tolerance=steady_tolerance)
     t_steady = time.perf_counter() - t0
     dt = dt_star * cond.convective_time
-    iters = []
+    iters, krylov = [], []
+    phases = dict.fromkeys(("residual", "jacobian", "factorization", "krylov"), 0.0)
     t0 = time.perf_counter()
     for k in range(steps):
         t_star = (k + 1) * dt_star
         alpha = 4.0 + 2.0 * math.sin(2 * math.pi * 0.5 * t_star)
-        iters.append(solver.advance(dt, alpha_deg=alpha).iterations)
+        rep = solver.advance(dt, alpha_deg=alpha, multigrid_levels=levels)
+        iters.append(rep.iterations)
+        krylov.append(rep.linear_iterations)
+        for key, v in rep.seconds.items():
+            phases[key] += v
     wall = time.perf_counter() - t0
     n_iter = sum(iters)
     return {
+        "krylov_per_step": sum(krylov) / steps,
+        "ms_per_step": {k: 1e3 * v / steps for k, v in phases.items()},
         "cells": mesh.n_cells,
         "steady_iterations": steady.iterations,
         "steady_seconds": t_steady,
@@ -63,10 +75,13 @@ def main():
     p.add_argument("--threads", default="1,2")
     p.add_argument("--n-around", type=int, default=None, help="override the preset")
     p.add_argument("--n-across", type=int, default=None, help="override the preset")
+    p.add_argument("--multigrid-levels", type=int, default=8,
+                   help="preconditioner levels (1: ILU(0) only)")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
-        print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across)))
+        print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across,
+                                 a.multigrid_levels)))
         return
     print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
           f"{a.steps} steps, median of {a.repeats} runs")
@@ -77,7 +92,8 @@ def main():
         runs = []
         for _ in range(a.repeats):
             cmd = [sys.executable, __file__, "--child", "--preset", a.preset,
-                   "--steps", str(a.steps), "--dt-star", str(a.dt_star)]
+                   "--steps", str(a.steps), "--dt-star", str(a.dt_star),
+                   "--multigrid-levels", str(a.multigrid_levels)]
             if a.n_around:
                 cmd += ["--n-around", str(a.n_around)]
             if a.n_across:
@@ -87,13 +103,16 @@ def main():
             runs.append(json.loads(out.strip().splitlines()[-1]))
         med = {k: statistics.median(r[k] for r in runs) for k in keys}
         r0 = runs[0]
+        ph = {k: statistics.median(r["ms_per_step"][k] for r in runs) for k in r0["ms_per_step"]}
         print(f"threads {threads}: cells {r0['cells']}, "
               f"{med['us_per_cell_iteration']:.2f} us/cell/iteration, "
-              f"{med['iterations_per_step']:.1f} iterations/step, "
+              f"{med['iterations_per_step']:.2f} iterations/step "
+              f"({statistics.median(r['krylov_per_step'] for r in runs):.1f} Krylov), "
               f"{med['seconds_per_convective_unit']:.2f} s per c/V, "
               f"peak {med['peak_memory_mb']:.0f} MB "
               f"(steady: {r0['steady_iterations']} iterations, {r0['steady_seconds']:.1f} s, "
-              f"cl {r0['cl']:.4f}, cd {r0['cd']:.4f})")
+              f"cl {r0['cl']:.4f}, cd {r0['cd']:.4f}); ms per step: "
+              + ", ".join(f"{k} {v:.1f}" for k, v in ph.items()))
 
 
 if __name__ == "__main__":
