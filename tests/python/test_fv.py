@@ -359,6 +359,28 @@ def test_one_and_two_threads_give_the_same_flow():
     assert out[0] == out[1]
 
 
+def test_time_steps_are_thread_independent():
+    """The multigrid V-cycle of a time step (parallel smoother partitions, parallel products
+    above 2000 rows) gives the same flow with 1 and 2 threads, to the last bit."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import dewing;"
+            "m=dewing.fv.cylinder_mesh(1.0,64,40,15.0);"
+            "c=dewing.FlowConditions(reynolds=100,velocity=1.0,chord=1.0,alpha_deg=3.0,mach=0.05);"
+            "s=dewing.FlowSolver(m,c,{'wall':'wall','far_field':'far_field'});"
+            "s.solve_steady(tolerance=1e-3);"
+            "r=[s.advance(0.05) for _ in range(3)];"
+            "print(*[repr(x.cl) for x in r], *[x.linear_iterations for x in r])")
+    out = []
+    for n in ("1", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=n)
+        out.append(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                  capture_output=True, text=True).stdout.split())
+    assert out[0] == out[1]
+
+
 def test_module_docstring_example_runs():
     """The example at the top of dewing.fv runs as written (STYLE: examples are tests)."""
     doc = fv.__doc__

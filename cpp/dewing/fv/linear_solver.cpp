@@ -78,7 +78,9 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
     auto& l = levels_[k];
     l.lu = l.a;
     l.diag_inverse.assign(l.n, Block::Zero());
-    l.set_partitions(k == 0 ? std::max(1, mg.smoother_partitions) : 1);
+    // Without coarse levels nothing carries the dropped coupling: plain ILU(0) then.
+    const bool partitioned = k == 0 && levels_.size() > 1;
+    l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1);
   }
   work_b_.resize(levels_.size());
   work_x_.resize(levels_.size());

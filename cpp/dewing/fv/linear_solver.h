@@ -28,7 +28,8 @@ struct MultigridOptions {
   /// The finest level's ILU(0) drops the couplings between this many contiguous blocks of
   /// rows, which are then factorised and solved in parallel (OpenMP); the coarse levels carry
   /// what is dropped. A fixed number, not the thread count, so that results do not depend on
-  /// the number of threads.
+  /// the number of threads. Only with coarse levels (levels > 1), which carry what is dropped
+  /// (steady membrane solve, plain ILU(0): 1430 Krylov iterations whole, 1825 in two halves).
   int smoother_partitions = 2;
 };
 
