@@ -195,10 +195,12 @@ def test_rigid_membrane_o_and_c_grids_agree():
 @pytest.mark.slow
 def test_rigid_membrane_mesh_convergence():
     """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three O-grid presets
-    (about 4 min). Measured (docs/fluid.md): cl 0.4249, 0.4123, 0.3940 and cd 0.06320,
-    0.06351, 0.06367 on coarse, quick and paper. The drag is converged to 0.3 %; the lift is
-    not yet in the asymptotic range (it falls by 3 % and then 4.5 %; the far-field distance,
-    20, 30 and 100 chords, accounts for < 1 % of that), so only its trend is asserted. The
+    (about 1 min on an idle machine). Measured with the characteristic far field
+    (docs/fluid.md): cl 0.4190, 0.4081, 0.3930 and cd 0.06325, 0.06359, 0.06370 on coarse,
+    quick and paper (with the `free_stream` outer boundary: cl 0.4249, 0.4123, 0.3940). The
+    drag is converged to 0.2 %; the lift is not yet in the asymptotic range (it falls by 2.6 %
+    and then 3.7 %; the far-field distance, 20, 30 and 100 chords, accounts for < 1 % of that),
+    so only its trend is asserted. The
     C-grid at the paper's resolution (n_wake = 200, 96 000 cells, 18 min loaded) gives cl 0.3926,
     cd 0.06354: within 0.4 % of the paper O-grid, so both approach cl ~ 0.39."""
     res = {}
