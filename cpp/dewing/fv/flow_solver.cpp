@@ -52,14 +52,22 @@ void FlowSolver::set_state(const State& w) {
 State FlowSolver::conservative_times_volume(const State& w) const {
   State q(w.rows(), 4);
   const auto& vol = model_.mesh().volumes();
-  for (int c = 0; c < w.rows(); ++c)
+  const int n = int(w.rows());
+#pragma omp parallel for schedule(static) if (n > 5000)
+  for (int c = 0; c < n; ++c)
     q.row(c) = (vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose();
   return q;
 }
 
 void FlowSolver::unsteady_residual(const State& w, const Physical& phys, State& r) const {
   model_.residual(w, r);
-  if (phys.active) r += phys.coef0 * conservative_times_volume(w) + phys.history;
+  if (!phys.active) return;
+  const auto& vol = model_.mesh().volumes();
+  const int n = int(w.rows());
+#pragma omp parallel for schedule(static) if (n > 5000)
+  for (int c = 0; c < n; ++c)
+    r.row(c) += (phys.coef0 * vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose() +
+                phys.history.row(c);
 }
 
 double FlowSolver::norm(const State& r) const {
@@ -111,16 +119,16 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     if (rebuild) model_.jacobian(w_, jac_);
     model_.local_time_step(w_, dtau);
     std::vector<Mat4> pseudo(nc);
-    for (int c = 0; c < nc; ++c) {
+#pragma omp parallel for schedule(static) if (nc > 5000)
+    for (int c = 0; c < nc; ++c) {  // each cell writes only its own diagonal block
       const Vec4 wc = w_.row(c).transpose();
       pseudo[c] = (vol[c] / (cfl * dtau(c))) * model_.preconditioner(wc, c);
+      for (int k = 0; k < 4; ++k) rhs(4 * c + k) = -r(c, k);
       if (!rebuild) continue;
       Mat4 d = pseudo[c];
       if (phys.active) d += phys.coef0 * vol[c] * model_.gas().dq_dw(wc);
       model_.add_diagonal_block(jac_, c, d);
     }
-    for (int c = 0; c < nc; ++c)
-      for (int k = 0; k < 4; ++k) rhs(4 * c + k) = -r(c, k);
     rep.seconds_jacobian += seconds_since(t0);
     bool ok;
     VecX dw;
@@ -171,7 +179,9 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
                                model_.options().reference_velocity, temperature_ref_};
       if (opt.jacobian_free) {
         op = [&](const VecX& v, VecX& y) {
+          // The loops are per cell (the max is order-independent): thread-count independent.
           double vmax = 0;
+#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
           for (int c = 0; c < nc; ++c)
             for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
           y.resize(4 * nc);
@@ -180,10 +190,12 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
             return;
           }
           const double h = 1e-7 / vmax;
-          wp = w_;
+          wp.resize(nc, 4);
+#pragma omp parallel for schedule(static) if (nc > 5000)
           for (int c = 0; c < nc; ++c)
-            for (int k = 0; k < 4; ++k) wp(c, k) += h * v(4 * c + k);
+            for (int k = 0; k < 4; ++k) wp(c, k) = w_(c, k) + h * v(4 * c + k);
           unsteady_residual(wp, phys, rp);
+#pragma omp parallel for schedule(static) if (nc > 5000)
           for (int c = 0; c < nc; ++c) {
             const Vec4 d = pseudo[c] * v.segment<4>(4 * c);
             for (int k = 0; k < 4; ++k) y(4 * c + k) = d(k) + (rp(c, k) - r(c, k)) / h;

@@ -27,6 +27,33 @@ private:
   unsigned saved_;
 #endif
 };
+
+// Vector kernels of GMRES, parallel over a fixed number of chunks whose partial sums are added
+// in order: the results are the same for any number of threads.
+constexpr int kChunks = 16;
+inline Eigen::Index chunk_begin(Eigen::Index n, int k) { return n * k / kChunks; }
+
+double dot(const VecX& a, const VecX& b) {
+  const Eigen::Index n = a.size();
+  double part[kChunks];
+#pragma omp parallel for schedule(static) if (n > 20000)
+  for (int k = 0; k < kChunks; ++k) {
+    const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
+    part[k] = a.segment(i0, len).dot(b.segment(i0, len));
+  }
+  double s = 0;
+  for (int k = 0; k < kChunks; ++k) s += part[k];
+  return s;
+}
+
+void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
+  const Eigen::Index n = x.size();
+#pragma omp parallel for schedule(static) if (n > 20000)
+  for (int k = 0; k < kChunks; ++k) {
+    const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
+    y.segment(i0, len) += alpha * x.segment(i0, len);
+  }
+}
 }  // namespace
 
 BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
@@ -78,8 +105,9 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
     auto& l = levels_[k];
     l.lu = l.a;
     l.diag_inverse.assign(l.n, Block::Zero());
-    // Without coarse levels nothing carries the dropped coupling: plain ILU(0) then.
-    const bool partitioned = k == 0 && levels_.size() > 1;
+    // Without coarse levels nothing carries the dropped coupling: plain ILU(0) then. Levels
+    // with a coarser one below and enough rows to share are partitioned.
+    const bool partitioned = k + 1 < levels_.size() && (k == 0 || l.n >= 2000);
     l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1);
   }
   work_b_.resize(levels_.size());
@@ -337,7 +365,9 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
   // (identity unless set_unknown_scales): the same iterates, residuals measured as ||L r||.
   auto scale_by = [&](const std::vector<Block>& m, VecX& v) {
     if (!scaled_) return;
-    for (int i = 0; i < levels_[0].n; ++i) v.segment<4>(4 * i) = m[i] * v.segment<4>(4 * i);
+    const int nb = levels_[0].n;
+#pragma omp parallel for schedule(static) if (nb > 5000)
+    for (int i = 0; i < nb; ++i) v.segment<4>(4 * i) = m[i] * v.segment<4>(4 * i);
   };
   VecX tmp;
   auto apply = [&](const VecX& in, VecX& out) {
@@ -356,7 +386,7 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
   x = VecX::Zero(n);
   VecX bs = b;
   scale_by(left_, bs);
-  const double bnorm = bs.norm();
+  const double bnorm = std::sqrt(dot(bs, bs));
   residual = 0;
   if (bnorm == 0) return 0;
   const int m = std::max(1, opt.restart);
@@ -375,11 +405,12 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
       precondition(v[k], z[k]);
       apply(z[k], w);
       for (int j = 0; j <= k; ++j) {  // modified Gram-Schmidt
-        h(j, k) = w.dot(v[j]);
-        w -= h(j, k) * v[j];
+        h(j, k) = dot(w, v[j]);
+        axpy(-h(j, k), v[j], w);
       }
-      h(k + 1, k) = w.norm();
-      v[k + 1] = h(k + 1, k) > 0 ? VecX(w / h(k + 1, k)) : VecX(VecX::Zero(n));
+      h(k + 1, k) = std::sqrt(dot(w, w));
+      v[k + 1].setZero(n);
+      if (h(k + 1, k) > 0) axpy(1.0 / h(k + 1, k), w, v[k + 1]);
       for (int j = 0; j < k; ++j) {  // previous Givens rotations
         const double t = cs(j) * h(j, k) + sn(j) * h(j + 1, k);
         h(j + 1, k) = -sn(j) * h(j, k) + cs(j) * h(j + 1, k);
@@ -400,10 +431,10 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
     }
     // x += Z y with H y = g (upper triangular k x k).
     VecX y = h.topLeftCorner(k, k).triangularView<Eigen::Upper>().solve(g.head(k));
-    for (int j = 0; j < k; ++j) x += y(j) * z[j];
+    for (int j = 0; j < k; ++j) axpy(y(j), z[j], x);
     apply(x, w);
     r = bs - w;
-    rnorm = r.norm();
+    rnorm = std::sqrt(dot(r, r));
     residual = rnorm / bnorm;
     if (residual <= opt.relative_tolerance || !std::isfinite(rnorm)) break;
   }

@@ -25,8 +25,9 @@ struct MultigridOptions {
   int levels = 8;           ///< most levels, the matrix included (1: ILU(0) only)
   int coarsest_rows = 48;   ///< stop coarsening at this many block rows (solved by dense LU)
   bool pre_smoothing = true;  ///< ILU(0) before the coarse correction too (post: always)
-  /// The finest level's ILU(0) drops the couplings between this many contiguous blocks of
-  /// rows, which are then factorised and solved in parallel (OpenMP); the coarse levels carry
+  /// The finest level's ILU(0) (and that of any coarse level of >= 2000 rows) drops the
+  /// couplings between this many contiguous blocks of rows, which are then factorised and
+  /// solved in parallel (OpenMP); the coarser levels carry
   /// what is dropped. A fixed number, not the thread count, so that results do not depend on
   /// the number of threads. Only with coarse levels (levels > 1), which carry what is dropped
   /// (steady membrane solve, plain ILU(0): 1430 Krylov iterations whole, 1825 in two halves).
