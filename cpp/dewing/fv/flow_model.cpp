@@ -158,30 +158,34 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
           wf(3) + ds_b + dp_b / (rho * cp)};
 }
 
+Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) const {
+  const auto& faces = mesh_.faces();
+  const auto& xc = mesh_.centroids();
+  Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
+  const Vec4 wc = w.row(c).transpose();
+  for (int f : mesh_.cell_faces()[c]) {
+    const Face& fc = faces[f];
+    Vec2 d;
+    Vec4 wo;
+    if (fc.neighbour < 0) {
+      d = fc.centre - xc[c];
+      wo = boundary_state(f, wc);
+    } else {
+      const int o = fc.owner == c ? fc.neighbour : fc.owner;
+      d = xc[o] - xc[c];
+      wo = w.row(o).transpose();
+    }
+    rhs += (d / d.squaredNorm()) * (wo - wc).transpose();
+  }
+  return lsq_inverse_[c] * rhs;
+}
+
 void FlowModel::gradients(const State& w, Grad& g) const {
   const int nc = mesh_.n_cells();
   g.resize(nc, 8);
-  const auto& faces = mesh_.faces();
-  const auto& xc = mesh_.centroids();
 #pragma omp parallel for schedule(static)
   for (int c = 0; c < nc; ++c) {
-    Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
-    const Vec4 wc = w.row(c).transpose();
-    for (int f : mesh_.cell_faces()[c]) {
-      const Face& fc = faces[f];
-      Vec2 d;
-      Vec4 wo;
-      if (fc.neighbour < 0) {
-        d = fc.centre - xc[c];
-        wo = boundary_state(f, wc);
-      } else {
-        const int o = fc.owner == c ? fc.neighbour : fc.owner;
-        d = xc[o] - xc[c];
-        wo = w.row(o).transpose();
-      }
-      rhs += (d / d.squaredNorm()) * (wo - wc).transpose();
-    }
-    const Eigen::Matrix<double, 2, 4> gc = lsq_inverse_[c] * rhs;
+    const Eigen::Matrix<double, 2, 4> gc = cell_gradient(w, c);
     for (int k = 0; k < 4; ++k) {
       g(c, k) = gc(0, k);
       g(c, 4 + k) = gc(1, k);
@@ -193,10 +197,17 @@ void FlowModel::limiters(const State& w, const Grad& g, State& phi) const {
   const int nc = mesh_.n_cells();
   phi.setOnes(nc, 4);
   if (!opt_.limiter) return;
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < nc; ++c) phi.row(c) = cell_limiter(w, grad_of(g, c), c).transpose();
+}
+
+Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& gc,
+                             int c) const {
+  Vec4 phi = Vec4::Ones();
+  if (!opt_.limiter) return phi;
   const auto& faces = mesh_.faces();
   const auto& xc = mesh_.centroids();
-#pragma omp parallel for schedule(static)
-  for (int c = 0; c < nc; ++c) {
+  {
     const Vec4 wc = w.row(c).transpose();
     Vec4 wmax = wc, wmin = wc;
     for (int f : mesh_.cell_faces()[c]) {
@@ -210,7 +221,6 @@ void FlowModel::limiters(const State& w, const Grad& g, State& phi) const {
     // the local range, so the limiter is inactive in smooth regions.
     const double h = std::sqrt(mesh_.volumes()[c]);
     const double eps2 = std::pow(opt_.limiter_k * h, 3);
-    const Mat42 gc = grad_of(g, c);
     for (int f : mesh_.cell_faces()[c]) {
       const Vec4 d2 = gc * (faces[f].centre - xc[c]);
       for (int k = 0; k < 4; ++k) {
@@ -225,10 +235,11 @@ void FlowModel::limiters(const State& w, const Grad& g, State& phi) const {
           const double d1 = wmin(k) - wc(k);
           p = (d1 * d1 + e2 + 2 * del * d1) / (d1 * d1 + 2 * del * del + del * d1 + e2);
         }
-        phi(c, k) = std::min(phi(c, k), p);
+        phi(k) = std::min(phi(k), p);
       }
     }
   }
+  return phi;
 }
 
 void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
@@ -466,22 +477,21 @@ void FlowModel::wall_distribution(const State& w, int group, double p_inf, VecX&
   const auto& fs = mesh_.group_faces(group);
   pressure.resize(fs.size());
   traction.resize(fs.size(), 2);
-  Grad g;
-  gradients(w, g);
-  State phi;
-  limiters(w, g, phi);
   for (size_t k = 0; k < fs.size(); ++k) {
+    // Only the owner's gradient and limiter are needed: computed here, not over the mesh.
     const int i = fs[k];
     const Face& f = mesh_.faces()[i];
-    Vec4 wl, wr;
-    face_states(w, g, phi, i, wl, wr);
+    const Mat42 go = cell_gradient(w, f.owner).transpose();
+    Vec4 wl = w.row(f.owner).transpose();
+    if (opt_.second_order)
+      wl += cell_limiter(w, go, f.owner).cwiseProduct(go * (f.centre - mesh_.centroids()[f.owner]));
     const Vec4 wb = boundary_state(i, wl);
     pressure(k) = wb(0) - p_inf;
     traction.row(k).setZero();
     const BoundaryKind kind = bcs_[group].kind;
     if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
       const Vec4 wcl = w.row(f.owner).transpose();
-      const Mat42 gf = corrected_gradient(grad_of(g, f.owner), wcl, boundary_state(i, wcl),
+      const Mat42 gf = corrected_gradient(go, wcl, boundary_state(i, wcl),
                                           f.centre - mesh_.centroids()[f.owner]);
       const Vec4 fv = viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3),
                                    f.normal(0), f.normal(1), false);

@@ -119,6 +119,10 @@ private:
   void build_gradient_operator();
   void build_boundary_map();
   void limiters(const State& w, const Grad& g, State& phi) const;
+  /// Least-squares gradient of one cell (rows d/dx, d/dy; columns the variables).
+  Eigen::Matrix<double, 2, 4> cell_gradient(const State& w, int c) const;
+  /// Venkatakrishnan limiter of one cell given its gradient (ones when the limiter is off).
+  Vec4 cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& gc, int c) const;
   /// Face flux between given face states, with viscous gradient from the given averaged
   /// gradient corrected by the cell values wcl, wcr (interior faces).
   Vec4 interior_flux(int face, const Vec4& wl, const Vec4& wr, const Vec4& wcl, const Vec4& wcr,
