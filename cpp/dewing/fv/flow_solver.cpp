@@ -343,6 +343,13 @@ SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
     throw;
   }
   ++preconditioner_age_;
+  // A kept preconditioner is rebuilt early once it costs clearly more Krylov iterations per
+  // Newton iteration than it did when it was new (the flow or the mesh has moved on).
+  const double krylov = double(rep.linear_iterations) / std::max(1, rep.iterations);
+  if (preconditioner_age_ == 1)
+    preconditioner_krylov_ = krylov;
+  else if (krylov > 1.5 * preconditioner_krylov_ + 1.0)
+    preconditioner_valid_ = false;
   q_prev_ = q_now;
   w_prev_ = w_save;
   swept_prev_ = swept;

@@ -38,7 +38,9 @@ struct PseudoTimeOptions {
                                 ///< Jacobian (false: GMRES on the approximate Jacobian)
   bool reuse_preconditioner = false;  ///< keep the ILU(0) of the first iteration for the
                                       ///< whole solve (a physical step), rebuilt on rejection
-  int preconditioner_steps = 1;       ///< with reuse: keep it for this many physical steps
+  int preconditioner_steps = 1;       ///< with reuse: keep it for up to this many physical
+                                      ///< steps (sooner rebuilt once its Krylov iterations per
+                                      ///< Newton iteration exceed 1.5x those of its first step)
   bool extrapolate = true;      ///< start each physical step from the linear extrapolation
                                 ///< of the last two states (fewer pseudo-iterations)
   /// GMRES measures its residual as the block-Jacobi update it would cause, scaled like the
@@ -110,6 +112,7 @@ private:
   MultigridOptions gmres_multigrid_;  // what gmres_ was built with
   bool preconditioner_valid_ = false;  // the ILU(0) may be reused (see reuse_preconditioner)
   int preconditioner_age_ = 0;         // physical steps since it was built
+  double preconditioner_krylov_ = 0;   // Krylov per Newton iteration in its first step
   double preconditioner_coef0_ = -1;   // BDF coefficient it was built with (-1: steady)
   // Time history for BDF2.
   double time_ = 0;
