@@ -1012,7 +1012,7 @@ class FlowSolver:
         cause (in the same scaled units), preconditioned by an aggregation multigrid V-cycle
         (``multigrid_levels``; 1 is plain ILU(0)) smoothed by block ILU(0) of the first-order
         Jacobian: the coarse levels carry the globally coupled acoustic pressure error of a
-        low-Mach time step, which ILU(0) alone damps slowly (quick mesh: 19 instead of ~100
+        low-Mach time step, which ILU(0) alone damps slowly (quick mesh: ~15 instead of ~100
         Krylov iterations a step).
         ``reuse_preconditioner`` keeps the preconditioner of the step's first iteration for the
         others, and for up to ``preconditioner_steps - 1`` further steps: rebuilt after any
