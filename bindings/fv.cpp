@@ -183,6 +183,17 @@ void init_fv(py::module_& m) {
       .def_readonly("seconds_factorization", &SolveReport::seconds_factorization)
       .def_readonly("seconds_krylov", &SolveReport::seconds_krylov);
 
+  py::class_<TimeLevels>(m, "TimeLevels")
+      .def(py::init<>())
+      .def_readwrite("time", &TimeLevels::time)
+      .def_readwrite("step", &TimeLevels::step)
+      .def_readwrite("dt_prev", &TimeLevels::dt_prev)
+      .def_readwrite("w", &TimeLevels::w)
+      .def_readwrite("w_prev", &TimeLevels::w_prev)
+      .def_readwrite("q_prev", &TimeLevels::q_prev)
+      .def_readwrite("swept_prev", &TimeLevels::swept_prev)
+      .def_readwrite("nodes", &TimeLevels::nodes);
+
   py::class_<FlowSolver>(m, "FlowSolverCore")
       .def(py::init<FlowModel&, const State&, double>(), py::arg("model"), py::arg("initial"),
            py::arg("temperature_ref"), py::keep_alive<1, 2>())
@@ -193,5 +204,7 @@ void init_fv(py::module_& m) {
       .def_property("state", &FlowSolver::state, &FlowSolver::set_state)
       .def_property_readonly("time", &FlowSolver::time)
       .def_property_readonly("step", &FlowSolver::step)
-      .def("steady_residual_norm", &FlowSolver::steady_residual_norm);
+      .def("steady_residual_norm", &FlowSolver::steady_residual_norm)
+      .def("time_levels", &FlowSolver::time_levels)
+      .def("set_time_levels", &FlowSolver::set_time_levels, py::arg("levels"));
 }

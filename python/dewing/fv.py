@@ -1059,29 +1059,101 @@ class FlowSolver:
         self._history.append(out)
         return out
 
+    def save_checkpoint(self, path, **extra):
+        """Write everything a BDF2 run needs to resume exactly (state, previous time level,
+        mesh, flow angle, boundary data) to an ``.npz`` file, atomically; ``extra`` arrays are
+        stored alongside (``run`` keeps its histories there)."""
+        from .io import atomic_write_npz
+
+        lv = self._solver.time_levels()
+        bc = {f"bc_{g}": self._model.boundary_data(self.mesh.group_index(g))
+              for g in self.mesh.groups}
+        atomic_write_npz(path, w=lv.w, w_prev=lv.w_prev, q_prev=lv.q_prev,
+                         swept_prev=lv.swept_prev, nodes=lv.nodes, time=lv.time, step=lv.step,
+                         dt_prev=lv.dt_prev, alpha_deg=self.alpha_deg, n_cells=self.mesh.n_cells,
+                         **bc, **extra)
+
+    def load_checkpoint(self, path) -> dict:
+        """Resume from a file of :meth:`save_checkpoint` (same mesh topology and conditions);
+        returns its arrays (the ``extra`` ones included). ValueError if it does not fit."""
+        data = dict(np.load(path))
+        if int(data["n_cells"]) != self.mesh.n_cells:
+            raise ValueError(f"checkpoint {path} has {int(data['n_cells'])} cells, the mesh "
+                             f"{self.mesh.n_cells}")
+        lv = _core.TimeLevels()
+        lv.w, lv.w_prev, lv.q_prev = data["w"], data["w_prev"], data["q_prev"]
+        lv.swept_prev, lv.nodes = data["swept_prev"], data["nodes"]
+        lv.time, lv.step, lv.dt_prev = float(data["time"]), int(data["step"]), float(data["dt_prev"])
+        self._solver.set_time_levels(lv)
+        self.mesh = Mesh._from_core(self._model.mesh)
+        self.alpha_deg = float(data["alpha_deg"])
+        for g in self.mesh.groups:
+            self._model.set_boundary_data(self.mesh.group_index(g), data[f"bc_{g}"])
+        return data
+
     def run(self, t_end, dt, *, alpha_deg: Optional[Callable[[float], float]] = None,
             nodes: Optional[Callable[[float], np.ndarray]] = None, callback=None,
+            checkpoint=None, checkpoint_every=100, progress=False,
             **step_options) -> FlowHistory:
         """Advance to ``t_end`` (s) in steps of ``dt``; returns the coefficient histories.
 
         ``alpha_deg(t)`` and ``nodes(t)`` give the flow angle and the mesh at time t (the end
-        of each step); ``callback(solver, report)`` runs after each step.
+        of each step); ``callback(solver, report)`` runs after each step. ``checkpoint``: an
+        ``.npz`` file written atomically every ``checkpoint_every`` steps and at the end; if it
+        exists when ``run`` starts, the run resumes from it (same mesh and ``dt``) and the
+        returned histories include the steps before the restart. ``progress``: a tqdm bar
+        when tqdm is installed, else a line every 10 % (time, c/V, cl, Newton iterations).
+        ``step_options`` go to :meth:`advance`.
         """
+        from pathlib import Path
+
         t_end = positive(t_end, "t_end")
         dt = positive(dt, "dt")
-        n = max(1, int(round((t_end - self.time) / dt)))
-        reps = []
-        for _ in range(n):
+        checkpoint_every = integer(checkpoint_every, "checkpoint_every", minimum=1)
+        hist = {k: [] for k in ("time", "cl", "cd", "cm", "iterations")}
+        ckpt = None if checkpoint is None else Path(checkpoint)
+        if ckpt is not None and ckpt.exists():
+            data = self.load_checkpoint(ckpt)
+            if float(data["run_dt"]) != dt:
+                raise ValueError(f"checkpoint {ckpt} was written with dt = {float(data['run_dt'])}, "
+                                 f"not {dt}")
+            for k in hist:
+                hist[k] = list(data[f"history_{k}"])
+        n = max(0, int(round((t_end - self.time) / dt)))
+        bar = None
+        if progress:
+            try:
+                from tqdm.auto import tqdm
+                bar = tqdm(total=n, unit="step")
+            except ImportError:
+                bar = None
+
+        def save():
+            self.save_checkpoint(ckpt, run_dt=dt, **{f"history_{k}": np.array(v)
+                                                     for k, v in hist.items()})
+
+        for k in range(n):
             t1 = self.time + dt
             rep = self.advance(dt, alpha_deg=None if alpha_deg is None else alpha_deg(t1),
                                nodes=None if nodes is None else nodes(t1), **step_options)
-            reps.append(rep)
+            for key in hist:
+                hist[key].append(getattr(rep, key))
             if callback is not None:
                 callback(self, rep)
-        t = np.array([r.time for r in reps])
-        return FlowHistory(t, t / self.conditions.convective_time, np.array([r.cl for r in reps]),
-                           np.array([r.cd for r in reps]), np.array([r.cm for r in reps]),
-                           np.array([r.iterations for r in reps]))
+            if bar is not None:
+                bar.update(1)
+            elif progress and n >= 10 and (k + 1) % (n // 10) == 0:
+                print(f"  t = {self.time:.4g} s (t* = {self.time / self.conditions.convective_time:.3f},"
+                      f" {100 * (k + 1) / n:.0f} %), cl {rep.cl:.4f}, "
+                      f"{np.mean(hist['iterations'][-(n // 10):]):.1f} Newton its/step", flush=True)
+            if ckpt is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == n):
+                save()
+        if bar is not None:
+            bar.close()
+        t = np.array(hist["time"], dtype=float)
+        return FlowHistory(t, t / self.conditions.convective_time, np.array(hist["cl"]),
+                           np.array(hist["cd"]), np.array(hist["cm"]),
+                           np.array(hist["iterations"], dtype=int))
 
     # -- outputs -----------------------------------------------------------------------------
     def coefficients(self, walls=None) -> dict:

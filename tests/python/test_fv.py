@@ -416,3 +416,35 @@ def test_boundary_velocity_setters_name_their_errors():
         s.set_wall_velocity("wall", (np.nan, 0.0))
     with pytest.raises(ValueError, match="not a velocity inlet"):
         s.set_inlet_velocity("wall", (1.0, 0.0))
+
+
+def test_run_resumes_from_checkpoint_exactly(tmp_path):
+    """A run interrupted after 3 steps and resumed from its checkpoint (a new solver object)
+    ends in the same state as the uninterrupted run, to the last bit (the preconditioner is
+    rebuilt every step in both, so the Newton iterates are the same)."""
+    mesh = fv.cylinder_mesh(1.0, 32, 16, 15.0)
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    bcs = {"wall": "wall", "far_field": "far_field"}
+    dt = 0.1
+
+    def gust(t):
+        return 2.0 * np.sin(2.0 * t)
+
+    def solver():
+        s = dewing.FlowSolver(mesh, cond, bcs)
+        s.solve_steady(tolerance=1e-4)
+        return s
+
+    full = solver()
+    h_full = full.run(6 * dt, dt, alpha_deg=gust, preconditioner_steps=1)
+    ckpt = tmp_path / "flow.npz"
+    first = solver()
+    first.run(3 * dt, dt, alpha_deg=gust, checkpoint=ckpt, checkpoint_every=2,
+              preconditioner_steps=1)
+    resumed = solver()  # a fresh process would start here
+    h = resumed.run(6 * dt, dt, alpha_deg=gust, checkpoint=ckpt, preconditioner_steps=1)
+    assert len(h.cl) == 6 and np.array_equal(h.time, h_full.time)
+    assert np.array_equal(h.cl, h_full.cl)
+    assert np.array_equal(resumed.state, full.state)
+    with pytest.raises(ValueError, match="dt"):
+        solver().run(8 * dt, 2 * dt, checkpoint=ckpt)

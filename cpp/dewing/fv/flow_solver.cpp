@@ -49,6 +49,40 @@ void FlowSolver::set_state(const State& w) {
   w_ = w;
 }
 
+TimeLevels FlowSolver::time_levels() const {
+  TimeLevels t;
+  t.time = time_;
+  t.step = step_;
+  t.dt_prev = dt_prev_;
+  t.w = w_;
+  t.w_prev = w_prev_;
+  t.q_prev = q_prev_;
+  t.swept_prev = swept_prev_;
+  t.nodes = model_.mesh().nodes();
+  return t;
+}
+
+void FlowSolver::set_time_levels(const TimeLevels& t) {
+  const int nc = model_.n_cells();
+  if (t.nodes.rows() != model_.mesh().n_nodes())
+    throw InvalidArgument("flow solver: time levels have the wrong number of mesh nodes");
+  if (t.swept_prev.size() != model_.mesh().n_faces())
+    throw InvalidArgument("flow solver: time levels have the wrong number of faces");
+  if (t.step > 0 && (t.w_prev.rows() != nc || t.q_prev.rows() != nc || !(t.dt_prev > 0)))
+    throw InvalidArgument("flow solver: time levels lack the previous step (w_prev, q_prev, dt_prev)");
+  if (t.step < 0 || !std::isfinite(t.time))
+    throw InvalidArgument("flow solver: time levels have a negative step or a non-finite time");
+  model_.set_nodes(t.nodes);
+  set_state(t.w);
+  time_ = t.time;
+  step_ = t.step;
+  dt_prev_ = t.dt_prev;
+  w_prev_ = t.w_prev;
+  q_prev_ = t.q_prev;
+  swept_prev_ = t.swept_prev;
+  preconditioner_valid_ = false;
+}
+
 State FlowSolver::conservative_times_volume(const State& w) const {
   State q(w.rows(), 4);
   const auto& vol = model_.mesh().volumes();

@@ -68,6 +68,16 @@ struct SolveReport {
          seconds_krylov = 0;
 };
 
+/// The time levels a BDF2 step needs: what a checkpoint stores to resume a run exactly.
+struct TimeLevels {
+  double time = 0;
+  int step = 0;
+  double dt_prev = 0;
+  State w, w_prev, q_prev;       ///< W^n, W^{n-1}, V^{n-1} Q^{n-1}
+  VecX swept_prev;               ///< swept area per face over the previous step
+  Eigen::MatrixX2d nodes;        ///< the mesh at time `time`
+};
+
 class FlowSolver {
 public:
   /// \param model  lent: must outlive the solver, which moves its mesh and sets its grid flux
@@ -82,6 +92,10 @@ public:
   /// `new_nodes`, when non-empty, is the mesh at the end of the step (ALE).
   SolveReport advance(double dt, const PseudoTimeOptions& opt, const Eigen::MatrixX2d& new_nodes);
 
+  /// The time levels now (for checkpoints), and setting them back (sizes are checked; the
+  /// preconditioner is rebuilt at the next step).
+  TimeLevels time_levels() const;
+  void set_time_levels(const TimeLevels& levels);
   const State& state() const { return w_; }
   void set_state(const State& w);
   double time() const { return time_; }
