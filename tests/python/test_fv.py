@@ -97,6 +97,69 @@ def test_uniform_flow_stays_uniform_on_moving_mesh_through_python():
     assert not np.allclose(s.mesh.nodes, x0)
 
 
+def _manufactured_in_time_error(dt, moving):
+    """Max error (scaled by q, V, V^2/c_p) at t = 0.8 of a spatially uniform manufactured
+    solution W(t) driven by the source S = V dQ/dt, with the outer states held at W(t): the
+    fluxes cancel (free-stream preservation, GCL on the moving mesh) and what remains is the
+    time integration of the full discrete system, against the exact W."""
+    mesh = square_mesh(6, distortion=0.3, seed=4)
+    cond = dewing.FlowConditions(reynolds=50, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {g: "free_stream" for g in mesh.groups})
+    w_inf, q, v, t_inf = cond.free_stream_state(), cond.dynamic_pressure, cond.velocity, \
+        cond.static_temperature
+    om = 2 * np.pi / 0.8
+    cp = fv.GAMMA * fv.GAS_CONSTANT / (fv.GAMMA - 1)
+
+    def exact(t):
+        return w_inf + np.array([0.3 * q * np.sin(om * t), 0.2 * v * np.sin(om * t),
+                                 0.1 * v * (np.cos(om * t) - 1), 5 * v * v / cp * np.sin(om * t)])
+
+    def conservative(w):
+        rho = (cond.pressure + w[0]) / (fv.GAS_CONSTANT * w[3])
+        e = cp / fv.GAMMA * w[3] + 0.5 * (w[1] ** 2 + w[2] ** 2)
+        return np.array([rho, rho * w[1], rho * w[2], rho * e])
+
+    x0 = mesh.nodes
+    bump = (x0[:, 0] * (1 - x0[:, 0]) * x0[:, 1] * (1 - x0[:, 1]))[:, None]
+
+    def nodes(t):
+        return x0 + (1.5 * bump * np.array([[np.sin(3 * t), np.cos(2 * t) - 1]])
+                     if moving else 0.0)
+
+    def volumes(x):
+        c = np.array(mesh.cells)
+        px, py = x[c, 0], x[c, 1]
+        return 0.5 * np.sum(px * np.roll(py, -1, 1) - np.roll(px, -1, 1) * py, axis=1)
+
+    s.state = np.tile(exact(0.0), (mesh.n_cells, 1))
+    for k in range(int(round(0.8 / dt))):
+        t1 = (k + 1) * dt
+        h = 1e-5 / om
+        dq = (conservative(exact(t1 + h)) - conservative(exact(t1 - h))) / (2 * h)
+        s._model.set_source(np.outer(volumes(nodes(t1)), dq))
+        for g in mesh.groups:
+            gi = mesh.group_index(g)
+            n_faces = len(s._model.boundary_data(gi))
+            s._model.set_boundary_data(gi, np.tile(exact(t1), (n_faces, 1)))
+        s.advance(dt, nodes=nodes(t1) if moving else None, tolerance=1e-11,
+                  residual_tolerance=1e-14, absolute_tolerance=1e-30)
+    scale = np.array([q, v, v, v * v / cp])
+    return np.max(np.abs(s.state - exact(0.8)) / scale)
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_bdf2_order_against_a_manufactured_solution_in_time(moving):
+    """BDF2 (BDF1 first step) is second order in time against an exact solution, on a fixed
+    and on a moving mesh. Errors at dt = 0.1, 0.05, 0.025 (8 to 32 steps a period); the
+    observed orders are asserted > 1.8 (measured: 1.95, 2.14 fixed; 1.93, 2.12 moving)."""
+    e = [_manufactured_in_time_error(dt, moving) for dt in (0.1, 0.05, 0.025)]
+    orders = np.log2(np.array(e[:-1]) / np.array(e[1:]))
+    print(f"moving={moving}: errors {e}, orders {orders}")
+    assert np.all(orders > 1.8), (e, orders)
+    # 32 steps a period: BDF2's error is a few % of the amplitudes (5 V^2/c_p in T, the largest).
+    assert e[-1] < 0.1
+
+
 def test_divergence_raises_convergence_error_with_step_and_residual():
     mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
     cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
