@@ -33,8 +33,8 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
     bcs["far_field"] = "far_field"
     solver = dewing.FlowSolver(mesh, cond, bcs)
     t0 = time.perf_counter()
-    # The start of the gust; on the finer meshes of the rounded-support geometry the steady
-    # iterations stall near 1e-3 (a weakly unsteady separation), so 1e-2 is asked for.
+    # The start of the gust: a steady state to 1e-2 (the time steps are what is measured; to
+    # 1e-6 the steady solve takes 14 / 32 Newton iterations on the 10k / 20k-cell meshes).
     steady = solver.solve_steady(tolerance=steady_tolerance)
     t_steady = time.perf_counter() - t0
     dt = dt_star * cond.convective_time
