@@ -24,6 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import _core
+from ._progress import StepProgress
 from ._validate import face_ends, finite, integer, positive
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
@@ -591,13 +592,7 @@ class TimeStepper:
             times, defl = list(data["times"]), list(data["deflection"])
             volts, iters = list(data["voltages"]), list(data["iterations"])
         n_steps = int(np.ceil((t_end - self.time) / dt - 1e-9))
-        bar = None
-        if progress:
-            try:
-                from tqdm.auto import tqdm
-                bar = tqdm(total=n_steps, unit="step")
-            except ImportError:
-                bar = None
+        report = StepProgress(n_steps, progress)
         for k in range(n_steps):
             t = self.time + dt
             extra = {name: value(f, t) for name, f in tractions.items()}
@@ -606,11 +601,8 @@ class TimeStepper:
             defl.append(self.state.deflection[idx])
             volts.append(self._core.voltage)
             iters.append(rep.iterations)
-            if bar is not None:
-                bar.update(1)
-            elif progress and n_steps >= 10 and (k + 1) % (n_steps // 10) == 0:
-                print(f"  t = {self.time:.4g} s ({100 * (k + 1) / n_steps:.0f} %), "
-                      f"{np.mean(iters[-(n_steps // 10):]):.1f} Newton its/step", flush=True)
+            report.step_done(k + 1, lambda: f"t = {self.time:.4g} s, "
+                             f"{np.mean(iters[-report.window:]):.1f} Newton its/step")
             if ckpt is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == n_steps):
                 snap = self.save()
                 act = snap.actuation
@@ -620,8 +612,7 @@ class TimeStepper:
                                  upper_shear=act.upper_shear, lower_shear=act.lower_shear,
                                  times=np.array(times), deflection=np.array(defl),
                                  voltages=np.array(volts), iterations=np.array(iters, dtype=int))
-        if bar is not None:
-            bar.close()
+        report.close()
         return TimeHistory(np.array(times), self.model.x[idx], np.array(defl), np.array(volts),
                            np.array(iters, dtype=int), self.model.membrane.chord)
 

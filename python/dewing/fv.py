@@ -33,6 +33,7 @@ import numpy as np
 
 from . import _core
 from . import _membrane_geometry as geometry
+from ._progress import StepProgress
 from ._validate import finite, integer, positive
 
 __all__ = [
@@ -1120,13 +1121,7 @@ class FlowSolver:
             for k in hist:
                 hist[k] = list(data[f"history_{k}"])
         n = max(0, int(round((t_end - self.time) / dt)))
-        bar = None
-        if progress:
-            try:
-                from tqdm.auto import tqdm
-                bar = tqdm(total=n, unit="step")
-            except ImportError:
-                bar = None
+        report = StepProgress(n, progress)
 
         def save():
             self.save_checkpoint(ckpt, run_dt=dt, **{f"history_{k}": np.array(v)
@@ -1140,16 +1135,13 @@ class FlowSolver:
                 hist[key].append(getattr(rep, key))
             if callback is not None:
                 callback(self, rep)
-            if bar is not None:
-                bar.update(1)
-            elif progress and n >= 10 and (k + 1) % (n // 10) == 0:
-                print(f"  t = {self.time:.4g} s (t* = {self.time / self.conditions.convective_time:.3f},"
-                      f" {100 * (k + 1) / n:.0f} %), cl {rep.cl:.4f}, "
-                      f"{np.mean(hist['iterations'][-(n // 10):]):.1f} Newton its/step", flush=True)
+            report.step_done(k + 1, lambda: (
+                f"t = {self.time:.4g} s, t* = {self.time / self.conditions.convective_time:.3f}, "
+                f"cl {rep.cl:.4f}, "
+                f"{np.mean(hist['iterations'][-report.window:]):.1f} Newton its/step"))
             if ckpt is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == n):
                 save()
-        if bar is not None:
-            bar.close()
+        report.close()
         t = np.array(hist["time"], dtype=float)
         return FlowHistory(t, t / self.conditions.convective_time, np.array(hist["cl"]),
                            np.array(hist["cd"]), np.array(hist["cm"]),

@@ -402,21 +402,27 @@ def test_sliding_wall_at_free_stream_speed_keeps_uniform_flow_exact():
         s.set_wall_velocity("bottom", [np.nan, 0.0])
 
 
-def test_one_and_two_threads_give_the_same_flow():
+def _printed_with_1_and_2_threads(code):
+    """What ``code`` prints when run in a fresh interpreter with 1 and with 2 OpenMP threads."""
     import os
     import subprocess
     import sys
 
-    code = ("import dewing;"
-            "m=dewing.fv.cylinder_mesh(1.0,32,16,15.0);"
-            "c=dewing.FlowConditions(reynolds=40,velocity=1.0,chord=1.0,alpha_deg=3.0,mach=0.05);"
-            "s=dewing.FlowSolver(m,c,{'wall':'wall','far_field':'far_field'});"
-            "r=s.solve_steady(tolerance=1e-6);print(repr(r.cd),repr(r.cl),r.iterations)")
     out = []
     for n in ("1", "2"):
         env = dict(os.environ, OMP_NUM_THREADS=n)
         out.append(subprocess.run([sys.executable, "-c", code], env=env, check=True,
                                   capture_output=True, text=True).stdout.split())
+    return out
+
+
+def test_one_and_two_threads_give_the_same_flow():
+    code = ("import dewing;"
+            "m=dewing.fv.cylinder_mesh(1.0,32,16,15.0);"
+            "c=dewing.FlowConditions(reynolds=40,velocity=1.0,chord=1.0,alpha_deg=3.0,mach=0.05);"
+            "s=dewing.FlowSolver(m,c,{'wall':'wall','far_field':'far_field'});"
+            "r=s.solve_steady(tolerance=1e-6);print(repr(r.cd),repr(r.cl),r.iterations)")
+    out = _printed_with_1_and_2_threads(code)
     # Face fluxes are gathered per cell in a fixed order, so the sums do not depend on the
     # thread count: the results agree to the last bit.
     assert out[0] == out[1]
@@ -425,10 +431,6 @@ def test_one_and_two_threads_give_the_same_flow():
 def test_time_steps_are_thread_independent():
     """The multigrid V-cycle of a time step (parallel smoother partitions, parallel products
     above 2000 rows) gives the same flow with 1 and 2 threads, to the last bit."""
-    import os
-    import subprocess
-    import sys
-
     code = ("import dewing;"
             "m=dewing.fv.cylinder_mesh(1.0,64,40,15.0);"
             "c=dewing.FlowConditions(reynolds=100,velocity=1.0,chord=1.0,alpha_deg=3.0,mach=0.05);"
@@ -436,11 +438,7 @@ def test_time_steps_are_thread_independent():
             "s.solve_steady(tolerance=1e-3);"
             "r=[s.advance(0.05) for _ in range(3)];"
             "print(*[repr(x.cl) for x in r], *[x.linear_iterations for x in r])")
-    out = []
-    for n in ("1", "2"):
-        env = dict(os.environ, OMP_NUM_THREADS=n)
-        out.append(subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                                  capture_output=True, text=True).stdout.split())
+    out = _printed_with_1_and_2_threads(code)
     assert out[0] == out[1]
 
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <type_traits>
 
 #include "dewing/common/error.h"
 
@@ -275,28 +277,33 @@ bool BlockIluGmres::factorize(const SpMat& a) {
   return true;
 }
 
-void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
-  y.resize(4 * n);
-#pragma omp parallel for schedule(static) if (n > 2000)
-  for (int i = 0; i < n; ++i) {
-    Eigen::Vector4d s = Eigen::Vector4d::Zero();
-    for (int q = row_start[i]; q < row_start[i + 1]; ++q) s += a[q] * x.segment<4>(4 * col[q]);
-    y.segment<4>(4 * i) = s;
-  }
-}
-
-void BlockIluGmres::Level::multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const {
+// y = A x over block-CSR rows, in the precision of the blocks (the single-precision product
+// flushes denormals, see FlushDenormals).
+template <class Blocks, class Vector>
+void block_csr_multiply(int n, const std::vector<int>& row_start, const std::vector<int>& col,
+                        const Blocks& blocks, const Vector& x, Vector& y) {
+  using Scalar = typename Vector::Scalar;
   y.resize(4 * n);
 #pragma omp parallel if (n > 2000)
   {
-    const FlushDenormals ftz;
+    std::optional<FlushDenormals> ftz;
+    if (std::is_same_v<Scalar, float>) ftz.emplace();
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
-      Eigen::Vector4f s = Eigen::Vector4f::Zero();
-      for (int q = row_start[i]; q < row_start[i + 1]; ++q) s += a_f[q] * x.segment<4>(4 * col[q]);
-      y.segment<4>(4 * i) = s;
+      Eigen::Matrix<Scalar, 4, 1> s = Eigen::Matrix<Scalar, 4, 1>::Zero();
+      for (int q = row_start[i]; q < row_start[i + 1]; ++q)
+        s += blocks[q] * x.template segment<4>(4 * col[q]);
+      y.template segment<4>(4 * i) = s;
     }
   }
+}
+
+void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
+  block_csr_multiply(n, row_start, col, a, x, y);
+}
+
+void BlockIluGmres::Level::multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const {
+  block_csr_multiply(n, row_start, col, a_f, x, y);
 }
 
 void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
