@@ -7,6 +7,8 @@ add_library(dewing STATIC
   dewing/fe/static_solver.cpp
   dewing/fe/time_stepper.cpp
   dewing/time/generalized_alpha.cpp
+  dewing/time/checkpoint.cpp
+  dewing/time/run.cpp
   dewing/fv/mesh.cpp
   dewing/fv/flux.cpp
   dewing/fv/flow_model.cpp

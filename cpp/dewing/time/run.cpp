@@ -1,0 +1,317 @@
+#include "dewing/time/run.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include "dewing/common/error.h"
+
+namespace dewing::time {
+
+// -- Stepper's channel helpers ----------------------------------------------------------------
+void Stepper::set_input(int channel, double) {
+  throw InvalidArgument("this model has no input channel " + std::to_string(channel));
+}
+
+double Stepper::input(int channel) const {
+  throw InvalidArgument("this model has no input channel " + std::to_string(channel));
+}
+
+namespace {
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i];
+  return s.empty() ? "none" : s;
+}
+}  // namespace
+
+int Stepper::input_index(const std::string& name) const {
+  const auto names = input_names();
+  const auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end())
+    throw InvalidArgument("unknown input '" + name + "'; this model has: " + join(names));
+  return int(it - names.begin());
+}
+
+int Stepper::output_size() const {
+  int n = 0;
+  for (const auto& f : output_fields()) n += f.size;
+  return n;
+}
+
+int Stepper::output_index(const std::string& name) const {
+  std::string field = name;
+  int entry = -1;
+  const auto br = name.find('[');
+  if (br != std::string::npos && name.back() == ']') {
+    field = name.substr(0, br);
+    try {
+      entry = std::stoi(name.substr(br + 1, name.size() - br - 2));
+    } catch (...) {
+      throw InvalidArgument("output '" + name + "': the index in brackets is not an integer");
+    }
+  }
+  int offset = 0;
+  std::vector<std::string> names;
+  for (const auto& f : output_fields()) {
+    names.push_back(f.size == 1 ? f.name : f.name + "[0.." + std::to_string(f.size - 1) + "]");
+    if (f.name == field) {
+      if (entry < 0 && f.size == 1) return offset;
+      if (entry >= 0 && entry < f.size) return offset + entry;
+      throw InvalidArgument("output '" + name + "': field '" + f.name + "' has " +
+                            std::to_string(f.size) + " entries; name one as " + f.name + "[i]");
+    }
+    offset += f.size;
+  }
+  throw InvalidArgument("unknown output '" + name + "'; this model has: " + join(names));
+}
+
+// -- Signal -------------------------------------------------------------------------------------
+Signal::Signal(VecX times, VecX values) : t_(std::move(times)), v_(std::move(values)) {
+  if (t_.size() == 0 || t_.size() != v_.size())
+    throw InvalidArgument("signal: times and values must be non-empty and of equal length");
+  if (!t_.allFinite() || !v_.allFinite())
+    throw InvalidArgument("signal: times and values must be finite");
+  for (Eigen::Index i = 1; i < t_.size(); ++i)
+    if (!(t_(i) > t_(i - 1))) throw InvalidArgument("signal: times must be strictly increasing");
+}
+
+double Signal::operator()(double t) const {
+  const Eigen::Index n = t_.size();
+  if (n == 0) return 0.0;
+  if (t <= t_(0)) return v_(0);
+  if (t >= t_(n - 1)) return v_(n - 1);
+  const double* b = t_.data();
+  const Eigen::Index i = Eigen::Index(std::upper_bound(b, b + n, t) - b) - 1;  // t_(i) <= t < t_(i+1)
+  if (t == t_(i)) return v_(i);
+  const double s = (t - t_(i)) / (t_(i + 1) - t_(i));
+  return v_(i) + s * (v_(i + 1) - v_(i));
+}
+
+void SignalInput::start(Stepper& s) {
+  if (channel_ < 0 || channel_ >= int(s.input_names().size()))
+    throw InvalidArgument("signal input: channel " + std::to_string(channel_) +
+                          " out of range for this model (inputs: " + join(s.input_names()) + ")");
+}
+
+void SignalInput::before_step(Stepper& s, long, double t_next) {
+  s.set_input(channel_, signal_(t_next));
+}
+
+// -- ControllerHook -----------------------------------------------------------------------------
+ControllerHook::ControllerHook(Controller& controller, std::vector<int> measured,
+                               std::vector<int> commanded)
+    : controller_(controller), measured_(std::move(measured)), commanded_(std::move(commanded)) {
+  if (int(measured_.size()) != controller_.n_measurements())
+    throw InvalidArgument("controller hook: the controller takes " +
+                          std::to_string(controller_.n_measurements()) + " measurements, " +
+                          std::to_string(measured_.size()) + " outputs given");
+  if (int(commanded_.size()) != controller_.n_commands())
+    throw InvalidArgument("controller hook: the controller gives " +
+                          std::to_string(controller_.n_commands()) + " commands, " +
+                          std::to_string(commanded_.size()) + " inputs given");
+}
+
+void ControllerHook::start(Stepper& s) {
+  const int ny = s.output_size(), nu = int(s.input_names().size());
+  for (int i : measured_)
+    if (i < 0 || i >= ny) throw InvalidArgument("controller hook: output index " + std::to_string(i) + " out of range");
+  for (int i : commanded_)
+    if (i < 0 || i >= nu) throw InvalidArgument("controller hook: input index " + std::to_string(i) + " out of range");
+  // A resumed run already holds the command for the next step (restored with the stepper's
+  // inputs); a fresh run measures the initial state.
+  if (last_u_.size() == 0) command(s);
+}
+
+void ControllerHook::command(Stepper& s) {
+  s.outputs(y_all_);
+  y_.resize(Eigen::Index(measured_.size()));
+  for (size_t i = 0; i < measured_.size(); ++i) y_(Eigen::Index(i)) = y_all_(measured_[i]);
+  u_.resize(Eigen::Index(commanded_.size()));
+  controller_.update(s.time(), y_, u_);
+  if (u_.size() != Eigen::Index(commanded_.size()) || !u_.allFinite())
+    throw Error("controller: its command at t = " + std::to_string(s.time()) +
+                " s is not finite or of the wrong size");
+  for (size_t i = 0; i < commanded_.size(); ++i) s.set_input(commanded_[i], u_(Eigen::Index(i)));
+  last_u_ = u_;
+}
+
+void ControllerHook::after_step(Stepper& s, long, const StepReport&) { command(s); }
+
+void ControllerHook::save_state(Checkpoint& c) const {
+  Checkpoint own;
+  controller_.save_state(own);
+  own.set_vector("last_command", last_u_);
+  c.merge(own, "controller/");
+}
+
+void ControllerHook::load_state(const Checkpoint& c) {
+  const Checkpoint own = c.extract("controller/");
+  controller_.load_state(own);
+  last_u_ = own.vector("last_command", int(commanded_.size()));
+}
+
+// -- Recorder -----------------------------------------------------------------------------------
+void Recorder::start(Stepper& s) {
+  n_out_ = s.output_size();
+  n_in_ = int(s.input_names().size());
+  if (time_.empty()) {
+    sample(s, nullptr);
+    next_ = s.time() + interval_;
+  }
+}
+
+void Recorder::sample(const Stepper& s, const StepReport* r) {
+  time_.push_back(s.time());
+  iterations_.push_back(r ? r->iterations : 0);
+  linear_iterations_.push_back(r ? r->linear_iterations : 0);
+  s.outputs(y_);
+  if (y_.size() != n_out_) throw Error("recorder: the model's outputs changed size");
+  outputs_.insert(outputs_.end(), y_.data(), y_.data() + y_.size());
+  for (int i = 0; i < n_in_; ++i) inputs_.push_back(s.input(i));
+}
+
+void Recorder::after_step(Stepper& s, long, const StepReport& r) {
+  // A sampling time counts as reached within 1e-9 of the interval (steps that land on it in
+  // exact arithmetic may fall short by round-off).
+  if (interval_ <= 0 || s.time() >= next_ - 1e-9 * interval_) {
+    sample(s, &r);
+    if (interval_ > 0)
+      while (next_ <= s.time() + 1e-9 * interval_) next_ += interval_;
+  }
+}
+
+MatX Recorder::outputs() const {
+  const Eigen::Index n = Eigen::Index(time_.size()), m = std::max(n_out_, 0);
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      outputs_.data(), n, m);
+}
+
+MatX Recorder::inputs() const {
+  const Eigen::Index n = Eigen::Index(time_.size()), m = std::max(n_in_, 0);
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      inputs_.data(), n, m);
+}
+
+void Recorder::save_state(Checkpoint& c) const {
+  Checkpoint own;
+  own.set_vector("time", time());
+  own.set_vector("iterations", iterations());
+  own.set_vector("linear_iterations", linear_iterations());
+  own.set("outputs", outputs());
+  own.set("inputs", inputs());
+  own.set_scalar("next", next_);
+  own.set_scalar("interval", interval_);
+  c.merge(own, "recorder/");
+}
+
+void Recorder::load_state(const Checkpoint& c) {
+  const Checkpoint own = c.extract("recorder/");
+  if (own.scalar("interval") != interval_)
+    throw InvalidArgument("checkpoint: it was recorded every " + std::to_string(own.scalar("interval")) +
+                          " s, this run records every " + std::to_string(interval_) + " s");
+  const VecX t = own.vector("time");
+  const MatX out = own.get("outputs", int(t.size()));
+  const MatX in = own.get("inputs", int(t.size()));
+  const VecX it = own.vector("iterations", int(t.size()));
+  const VecX lit = own.vector("linear_iterations", int(t.size()));
+  time_.assign(t.data(), t.data() + t.size());
+  iterations_.assign(it.data(), it.data() + it.size());
+  linear_iterations_.assign(lit.data(), lit.data() + lit.size());
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> o = out, i = in;
+  outputs_.assign(o.data(), o.data() + o.size());
+  inputs_.assign(i.data(), i.data() + i.size());
+  n_out_ = int(out.cols());
+  n_in_ = int(in.cols());
+  next_ = own.scalar("next");
+}
+
+// -- Progress -----------------------------------------------------------------------------------
+void Progress::after_step(Stepper& s, long, const StepReport& r) {
+  ++done_;
+  last_ = r;
+  const auto now = std::chrono::steady_clock::now();
+  if (std::chrono::duration<double>(now - last_call_).count() >= seconds_) {
+    last_call_ = now;
+    callback_(done_, total_, s, r);
+  }
+}
+
+void Progress::finish(Stepper& s) { callback_(done_, total_, s, last_); }
+
+// -- run ----------------------------------------------------------------------------------------
+long steps_to_reach(double t0, double t_end, double dt) {
+  if (!(dt > 0) || !std::isfinite(dt)) throw InvalidArgument("dt must be positive and finite");
+  if (!std::isfinite(t_end) || !std::isfinite(t0)) throw InvalidArgument("t_end must be finite");
+  if (t_end <= t0) return 0;
+  const double n = std::ceil((t_end - t0) / dt - 1e-9);
+  if (n > 1e10) throw InvalidArgument("the run would take more than 1e10 steps (t_end - t = " +
+                                      std::to_string(t_end - t0) + " s, dt = " + std::to_string(dt) + " s)");
+  return long(n);
+}
+
+namespace {
+Checkpoint run_checkpoint(Stepper& s, const std::vector<Observer*>& observers, long k, double dt,
+                          double t_start) {
+  Checkpoint c = s.checkpoint();
+  for (size_t i = 0; i < observers.size(); ++i) {
+    Checkpoint o;
+    observers[i]->save_state(o);
+    c.merge(o, "observer" + std::to_string(i) + "/");
+  }
+  c.set_scalar("run/steps", double(k));
+  c.set_scalar("run/dt", dt);
+  c.set_scalar("run/t_start", t_start);
+  VecX inputs(Eigen::Index(s.input_names().size()));
+  for (Eigen::Index i = 0; i < inputs.size(); ++i) inputs(i) = s.input(int(i));
+  c.set_vector("run/inputs", inputs);
+  return c;
+}
+}  // namespace
+
+RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>& observers,
+              CheckpointWriter* ckpt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RunReport rep;
+  if (ckpt && ckpt->every() < 1) throw InvalidArgument("checkpoint_every must be >= 1");
+  double t_start = s.time();
+  long k = 0;
+  if (ckpt && std::ifstream(ckpt->path()).good()) {
+    const Checkpoint c = read_checkpoint(ckpt->path());
+    const double dt_file = c.scalar("run/dt");
+    if (dt_file != dt)
+      throw InvalidArgument("checkpoint " + ckpt->path() + " was written with dt = " +
+                            std::to_string(dt_file) + " s, this run has dt = " + std::to_string(dt) + " s");
+    const VecX inputs = c.vector("run/inputs", int(s.input_names().size()));
+    // Everything is read and checked before the stepper changes: load_checkpoint validates
+    // its own part first; the observers' parts are checked on copies.
+    s.load_checkpoint(c);
+    for (Eigen::Index i = 0; i < inputs.size(); ++i) s.set_input(int(i), inputs(i));
+    for (size_t i = 0; i < observers.size(); ++i)
+      observers[i]->load_state(c.extract("observer" + std::to_string(i) + "/"));
+    k = long(c.scalar("run/steps"));
+    t_start = c.scalar("run/t_start");
+    rep.resumed = true;
+  }
+  rep.first_step = k;
+  // A resumed run continues the step count of the run it resumes (t_start is kept for the
+  // record), so the same steps are taken as without the interruption.
+  const long total = k + steps_to_reach(s.time(), t_end, dt);
+  for (Observer* o : observers)
+    if (auto* p = dynamic_cast<Progress*>(o)) p->set_total(total - k);
+  for (Observer* o : observers) o->start(s);
+  for (; k < total; ++k) {
+    const double t_next = s.time() + dt;
+    for (Observer* o : observers) o->before_step(s, k, t_next);
+    const StepReport r = s.step(dt);
+    for (Observer* o : observers) o->after_step(s, k, r);
+    ++rep.steps;
+    if (ckpt && ((k + 1) % ckpt->every() == 0 || k + 1 == total))
+      write_checkpoint(ckpt->path(), run_checkpoint(s, observers, k + 1, dt, t_start));
+  }
+  for (Observer* o : observers) o->finish(s);
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace dewing::time
