@@ -44,7 +44,7 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
     for k in range(steps):
         t_star = (k + 1) * dt_star
         alpha = 4.0 + 2.0 * math.sin(2 * math.pi * 0.5 * t_star)
-        rep = solver.advance(dt, alpha_deg=alpha, multigrid_levels=levels)
+        rep = solver.step(dt, alpha_deg=alpha, multigrid_levels=levels)
         iters.append(rep.iterations)
         krylov.append(rep.linear_iterations)
         for key, v in rep.seconds.items():

@@ -103,7 +103,7 @@ def run(a):
     for k in range(n):
         ts = time.perf_counter()
         tk = (k + 1) * a.dt_star
-        rep = solver.advance(a.dt_star, alpha_deg=5.0 if tk <= a.pulse else 0.0)
+        rep = solver.step(a.dt_star, alpha_deg=5.0 if tk <= a.pulse else 0.0)
         wall[k] = time.perf_counter() - ts
         t[k], cl[k], cd[k], its[k] = rep.time, rep.cl, rep.cd, rep.iterations
         if tk >= next_report - 1e-9:

@@ -1,7 +1,5 @@
 // Bindings of dewing::fe (the structural model) and dewing::time (its integrator).
-#include <pybind11/eigen.h>
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
+#include "array.h"
 
 #include "dewing/common/error.h"
 #include "dewing/fe/static_solver.h"
@@ -13,7 +11,7 @@ namespace py = pybind11;
 using namespace dewing;
 using namespace dewing::fe;
 
-void init_fe(py::module_& m) {
+void init_materials(py::module_& m) {
   py::class_<GentMaterial>(m, "GentMaterial")
       .def(py::init<>())
       .def_readwrite("mu", &GentMaterial::mu)
@@ -23,6 +21,9 @@ void init_fe(py::module_& m) {
       .def_readwrite("density", &GentMaterial::density)
       .def("permittivity", &GentMaterial::permittivity)
       .def("cauchy_stress", &GentMaterial::cauchy_stress, py::arg("F"), py::arg("E0"));
+}
+
+void init_fe(py::module_& m) {
 
   py::enum_<PrestretchMode>(m, "PrestretchMode")
       .value("equibiaxial", PrestretchMode::Equibiaxial)
@@ -150,43 +151,18 @@ void init_fe(py::module_& m) {
       .def_readwrite("reuse_tangent", &time::GeneralizedAlphaOptions::reuse_tangent)
       .def_readwrite("reuse_contraction", &time::GeneralizedAlphaOptions::reuse_contraction);
 
-  py::class_<time::StepReport>(m, "StepReport")
-      .def_readonly("iterations", &time::StepReport::iterations)
-      .def_readonly("factorizations", &time::StepReport::factorizations)
-      .def_readonly("residual_norm", &time::StepReport::residual_norm)
-      .def_readonly("history", &time::StepReport::history)
-      .def_readonly("refactored", &time::StepReport::refactored);
-
-  py::class_<TimeStepperSnapshot>(m, "TimeStepperSnapshot")
-      .def(py::init<>())
-      .def_property(
-          "time", [](const TimeStepperSnapshot& s) { return s.state.time; },
-          [](TimeStepperSnapshot& s, double t) { s.state.time = t; })
-      .def_property(
-          "u", [](const TimeStepperSnapshot& s) { return s.state.u; },
-          [](TimeStepperSnapshot& s, const VecX& v) { s.state.u = v; })
-      .def_property(
-          "v", [](const TimeStepperSnapshot& s) { return s.state.v; },
-          [](TimeStepperSnapshot& s, const VecX& v) { s.state.v = v; })
-      .def_property(
-          "a", [](const TimeStepperSnapshot& s) { return s.state.a; },
-          [](TimeStepperSnapshot& s, const VecX& v) { s.state.a = v; })
-      .def_readwrite("actuation", &TimeStepperSnapshot::actuation);
-
-  py::class_<TimeStepper>(m, "TimeStepper")
+  py::class_<TimeStepper, time::Stepper>(m, "TimeStepper")
       .def(py::init<const StructuralModel&, const VecX&, const VecX&, const Actuation&,
                     time::GeneralizedAlphaOptions>(),
            py::arg("model"), py::arg("u"), py::arg("v"), py::arg("actuation"), py::arg("options"),
            py::keep_alive<1, 2>())
-      .def("step", &TimeStepper::step, py::arg("dt"), py::arg("actuation"),
-           py::call_guard<py::gil_scoped_release>())
-      .def("save", &TimeStepper::save)
-      .def("restore", &TimeStepper::restore, py::arg("snapshot"))
-      .def_property_readonly("time", [](const TimeStepper& t) { return t.state().time; })
+      .def("set_actuation", &TimeStepper::set_actuation, py::arg("actuation"))
+      .def("set_reference_deflection", &TimeStepper::set_reference_deflection, py::arg("y"))
       .def_property_readonly("u", [](const TimeStepper& t) { return t.displacement(); })
       .def_property_readonly("v", [](const TimeStepper& t) { return t.state().v; })
       .def_property_readonly("a", [](const TimeStepper& t) { return t.state().a; })
-      .def_property_readonly("voltage", [](const TimeStepper& t) { return t.actuation().voltage; })
+      .def_property_readonly("actuation", [](const TimeStepper& t) { return t.actuation(); })
+      .def_property_readonly("target", [](const TimeStepper& t) { return t.target(); })
       .def_property_readonly("alpha_m", [](const TimeStepper& t) { return t.integrator().alpha_m(); })
       .def_property_readonly("alpha_f", [](const TimeStepper& t) { return t.integrator().alpha_f(); });
 }

@@ -1,9 +1,7 @@
 // Bindings of dewing::fv (the finite-volume flow solver): conversion and forwarding only;
 // defaults, validation messages and documentation for users live in python/dewing/fv.py.
-// States cross as (n_cells, 4) float64 arrays (copied into row-major Eigen matrices).
-#include <pybind11/eigen.h>
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
+// States cross as (n_cells, 4) float64 arrays (copied, see array.h).
+#include "array.h"
 
 #include "dewing/common/error.h"
 #include "dewing/fv/flow_solver.h"
@@ -13,7 +11,7 @@ using namespace dewing;
 using namespace dewing::fv;
 
 void init_fv(py::module_& m) {
-  py::class_<Mesh>(m, "FvMesh")
+  py::class_<Mesh>(m, "Mesh")
       .def(py::init([](const Eigen::MatrixX2d& nodes, std::vector<std::vector<int>> cells,
                        const std::vector<std::array<int, 2>>& edges, const std::vector<int>& group,
                        std::vector<std::string> names, double max_skewness) {
@@ -23,6 +21,7 @@ void init_fv(py::module_& m) {
            }),
            py::arg("nodes"), py::arg("cells"), py::arg("boundary_edges"),
            py::arg("boundary_edge_group"), py::arg("group_names"), py::arg("max_skewness"))
+      .def("group_index", &Mesh::group_index, py::arg("name"))
       .def_property_readonly("n_cells", &Mesh::n_cells)
       .def_property_readonly("n_nodes", &Mesh::n_nodes)
       .def_property_readonly("n_faces", &Mesh::n_faces)
@@ -101,7 +100,8 @@ void init_fv(py::module_& m) {
              fm.boundary(group).data = data;
            })
       .def("boundary_data", [](const FlowModel& fm, int group) { return fm.boundary(group).data; })
-      .def("set_source", &FlowModel::set_source)
+      .def("set_source", &FlowModel::set_source, py::arg("source"))
+      .def_property_readonly("grid_flux", &FlowModel::grid_flux)
       .def("residual",
            [](const FlowModel& fm, const State& w) {
              State r;
@@ -183,28 +183,38 @@ void init_fv(py::module_& m) {
       .def_readonly("seconds_factorization", &SolveReport::seconds_factorization)
       .def_readonly("seconds_krylov", &SolveReport::seconds_krylov);
 
-  py::class_<TimeLevels>(m, "TimeLevels")
+  py::class_<FreeStream>(m, "FreeStream")
       .def(py::init<>())
-      .def_readwrite("time", &TimeLevels::time)
-      .def_readwrite("step", &TimeLevels::step)
-      .def_readwrite("dt_prev", &TimeLevels::dt_prev)
-      .def_readwrite("w", &TimeLevels::w)
-      .def_readwrite("w_prev", &TimeLevels::w_prev)
-      .def_readwrite("q_prev", &TimeLevels::q_prev)
-      .def_readwrite("swept_prev", &TimeLevels::swept_prev)
-      .def_readwrite("nodes", &TimeLevels::nodes);
+      .def_readwrite("speed", &FreeStream::speed)
+      .def_readwrite("alpha_deg", &FreeStream::alpha_deg)
+      .def_readwrite("temperature", &FreeStream::temperature);
 
-  py::class_<FlowSolver>(m, "FlowSolverCore")
+  py::class_<LoadReference>(m, "LoadReference")
+      .def(py::init<>())
+      .def_readwrite("groups", &LoadReference::groups)
+      .def_readwrite("point", &LoadReference::point)
+      .def_readwrite("dynamic_pressure", &LoadReference::dynamic_pressure)
+      .def_readwrite("chord", &LoadReference::chord);
+
+  py::class_<Coefficients>(m, "Coefficients")
+      .def_readonly("cl", &Coefficients::cl)
+      .def_readonly("cd", &Coefficients::cd)
+      .def_readonly("cm", &Coefficients::cm)
+      .def_readonly("cd_pressure", &Coefficients::cd_pressure);
+
+  py::class_<FlowSolver, time::Stepper>(m, "FlowSolver")
       .def(py::init<FlowModel&, const State&, double>(), py::arg("model"), py::arg("initial"),
            py::arg("temperature_ref"), py::keep_alive<1, 2>())
       .def("solve_steady", &FlowSolver::solve_steady, py::arg("options"),
            py::arg("require_convergence") = true, py::call_guard<py::gil_scoped_release>())
-      .def("advance", &FlowSolver::advance, py::arg("dt"), py::arg("options"),
-           py::arg("new_nodes"), py::call_guard<py::gil_scoped_release>())
+      .def("set_step_options", &FlowSolver::set_step_options, py::arg("options"))
+      .def("set_next_nodes", &FlowSolver::set_next_nodes, py::arg("nodes"))
+      .def("last_solve", &FlowSolver::last_solve)
+      .def("set_free_stream", &FlowSolver::set_free_stream, py::arg("free_stream"))
+      .def("free_stream", &FlowSolver::free_stream)
+      .def("set_load_reference", &FlowSolver::set_load_reference, py::arg("reference"))
+      .def("coefficients", &FlowSolver::coefficients, py::arg("groups") = std::vector<int>{})
       .def_property("state", &FlowSolver::state, &FlowSolver::set_state)
-      .def_property_readonly("time", &FlowSolver::time)
-      .def_property_readonly("step", &FlowSolver::step)
-      .def("steady_residual_norm", &FlowSolver::steady_residual_norm)
-      .def("time_levels", &FlowSolver::time_levels)
-      .def("set_time_levels", &FlowSolver::set_time_levels, py::arg("levels"));
+      .def_property_readonly("step_count", &FlowSolver::step_count)
+      .def("steady_residual_norm", &FlowSolver::steady_residual_norm);
 }

@@ -1,11 +1,14 @@
-// dewing._core: thin bindings. Defaults, validation messages and docstrings for users live in
-// python/dewing; this layer converts and forwards (see ../shared/STYLE.md, point 3).
-#include <pybind11/pybind11.h>
+// dewing._core: thin bindings, one submodule per C++ namespace (_core.materials, _core.fe,
+// _core.fv, _core.time) with the C++ names unchanged. Defaults, validation messages and
+// docstrings for users live in python/dewing; this layer converts and forwards.
+#include "array.h"
 
 #include "dewing/common/error.h"
 
 namespace py = pybind11;
 
+void init_time(py::module_& m);
+void init_materials(py::module_& m);
 void init_fe(py::module_& m);
 void init_fv(py::module_& m);
 
@@ -28,6 +31,12 @@ PYBIND11_MODULE(_core, m) {
       PyErr_SetObject(cls.ptr(), py::make_tuple(e.what()).ptr());
     }
   });
-  init_fe(m);
-  init_fv(m);
+  auto time = m.def_submodule("time");
+  init_time(time);
+  auto materials = m.def_submodule("materials");
+  init_materials(materials);
+  auto fe = m.def_submodule("fe");
+  init_fe(fe);
+  auto fv = m.def_submodule("fv");
+  init_fv(fv);
 }

@@ -1,14 +1,16 @@
-"""Progress reporting of long runs (shared by the structural and flow time steppers)."""
+"""Progress reporting of long runs (every run loop's, fed from the C++ loop's throttled
+callback)."""
 
 from typing import Callable
 
 
 class StepProgress:
     """Progress of a run of ``total`` steps: a tqdm bar when tqdm is installed, else a printed
-    line every 10 % (``describe()`` gives its text). Does nothing unless ``enabled``."""
+    line at each 10 % passed (``describe()`` gives its text). Does nothing unless ``enabled``."""
 
     def __init__(self, total: int, enabled: bool):
         self.total, self.enabled, self.bar = total, bool(enabled), None
+        self._printed = 0
         if self.enabled:
             try:
                 from tqdm.auto import tqdm
@@ -17,17 +19,18 @@ class StepProgress:
             except ImportError:
                 self.bar = None
 
-    @property
-    def window(self) -> int:
-        """Steps between printed lines (the recent steps a line may average over)."""
-        return max(1, self.total // 10)
-
-    def step_done(self, done: int, describe: Callable[[], str]):
+    def update(self, done: int, describe: Callable[[], str]):
         """Report that ``done`` of the steps are complete."""
+        if not self.enabled:
+            return
         if self.bar is not None:
-            self.bar.update(1)
-        elif self.enabled and self.total >= 10 and done % self.window == 0:
-            print(f"  {describe()} ({100 * done / self.total:.0f} %)", flush=True)
+            self.bar.update(done - self.bar.n)
+            self.bar.set_postfix_str(describe(), refresh=False)
+        elif self.total >= 10:
+            tenth = (10 * done) // self.total
+            if tenth > self._printed:
+                self._printed = tenth
+                print(f"  {describe()} ({100 * done / self.total:.0f} %)", flush=True)
 
     def close(self):
         if self.bar is not None:

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import _core
-from ._progress import StepProgress
+from . import time as _time_loop
 from ._validate import face_ends, finite, integer, positive
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
@@ -128,11 +128,11 @@ class Membrane:
         return self.chord / self.prestretch
 
     def _to_core(self):
-        p = _core.MembraneParams()
+        p = _core.fe.MembraneParams()
         p.chord, p.thickness, p.prestretch, p.n_chord = self.chord, self.thickness, self.prestretch, self.n_chord
         p.material = self.material._to_core()
-        p.prestretch_mode = getattr(_core.PrestretchMode, self.prestretch_mode)
-        p.supports = getattr(_core.Supports, self.supports)
+        p.prestretch_mode = getattr(_core.fe.PrestretchMode, self.prestretch_mode)
+        p.supports = getattr(_core.fe.Supports, self.supports)
         cov = self._electrode_coverage
         p.electrode = [] if np.all(cov == 1.0) else list(cov)
         return p
@@ -265,7 +265,7 @@ class StructuralModel:
         if not isinstance(membrane, Membrane):
             raise ValueError(f"membrane must be a dewing.Membrane, got {type(membrane).__name__}")
         self.membrane = membrane
-        self._core = _core.StructuralModel(membrane._to_core())
+        self._core = _core.fe.StructuralModel(membrane._to_core())
         n = membrane.n_chord
         self.x = np.arange(n + 1) * membrane.chord / n
         self._rtol = positive(rtol, "rtol")
@@ -288,7 +288,7 @@ class StructuralModel:
         jump = face_ends(pressure_jump, "pressure_jump", x)
         up = face_ends(upper_pressure, "upper_pressure", x) - 0.5 * jump
         lo = face_ends(lower_pressure, "lower_pressure", x) + 0.5 * jump
-        act = _core.Actuation()
+        act = _core.fe.Actuation()
         act.voltage = v
         for name, arr in (("upper_pressure", up), ("lower_pressure", lo),
                           ("upper_shear", face_ends(upper_shear, "upper_shear", x)),
@@ -303,25 +303,25 @@ class StructuralModel:
     SLACK_TENSION_RATIO = 0.01
 
     def _solver(self, check_stability=True, voltage_tolerance=0.5):
-        opt = _core.NewtonOptions()
+        opt = _core.fe.NewtonOptions()
         opt.rtol = self._rtol
         opt.check_stability = bool(check_stability)
         opt.voltage_tolerance = voltage_tolerance
         if self._prestressed is not None:
             opt.slack_tension = self.SLACK_TENSION_RATIO * float(
                 np.median(self._prestressed.tension_element))
-        return _core.StaticSolver(self._core, opt)
+        return _core.fe.StaticSolver(self._core, opt)
 
     @property
     def prestressed(self) -> StaticState:
         """The flat prestressed state: no load, no voltage."""
         if self._prestressed is None:
-            act = _core.Actuation()
+            act = _core.fe.Actuation()
             try:
                 u, rep = self._solver().solve(self._core.prestretched_guess(), act, act)
             except ConvergenceError:
                 # Continuation from the stress-free strip (prestretch fraction 0 -> 1).
-                free = _core.Actuation()
+                free = _core.fe.Actuation()
                 free.prestretch_fraction = 0.0
                 u, rep = self._solver().solve(np.zeros(self._core.n_dofs), free, act)
             self._prestressed = StaticState(self, u, act, rep)
@@ -488,7 +488,7 @@ class TimeStepper:
                  reuse_contraction=0.5):
         self.model = model
         state = model.prestressed if state is None else state
-        opt = _core.GeneralizedAlphaOptions()
+        opt = _core.fe.GeneralizedAlphaOptions()
         r = finite(rho_inf, "rho_inf")
         if not 0.0 <= r <= 1.0:
             raise ValueError(f"rho_inf must lie in [0, 1], got {rho_inf!r}")
@@ -500,24 +500,27 @@ class TimeStepper:
         if not 0.0 < rc < 1.0:
             raise ValueError(f"reuse_contraction must lie in (0, 1), got {reuse_contraction!r}")
         opt.reuse_contraction = rc
-        self._core = _core.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
+        self._core = _core.fe.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
+        self._core.set_reference_deflection(model.prestressed.position[:, 1])
         self.last_report = None
 
     def step(self, dt, pressure_jump=0.0, voltage=0.0, **tractions):
         """Advance by ``dt`` (s) to the given loads and voltage (their values at the end of the
-        step; they vary linearly within it). Returns the C++ step report (iterations,
+        step; they vary linearly within it). Returns the step report (iterations,
         factorizations, residual_norm). Raises ConvergenceError, leaving the state unchanged."""
         dt = positive(dt, "dt")
-        act = self.model.actuation(pressure_jump, voltage, **tractions)
-        self.last_report = self._core.step(dt, act)
+        self._core.set_actuation(self.model.actuation(pressure_jump, voltage, **tractions))
+        self._core.set_input(1, 1.0)  # load_factor
+        self.last_report = self._core.step(dt)
         return self.last_report
 
     def save(self):
-        """A snapshot of the state and actuation to :meth:`restore` later."""
+        """An in-memory snapshot (state, actuation, the next step's inputs and the reusable
+        factorisation) to :meth:`restore` later: a restored step is repeated bitwise."""
         return self._core.save()
 
     def restore(self, snapshot):
-        """Go back to a snapshot from :meth:`save`."""
+        """Go back to a snapshot from :meth:`save` of this model (ValueError for another's)."""
         self._core.restore(snapshot)
 
     @property
@@ -528,7 +531,7 @@ class TimeStepper:
     @property
     def state(self) -> StaticState:
         """The current (instantaneous) state, with the loads and voltage acting on it."""
-        return StaticState(self.model, self._core.u, self._core.save().actuation)
+        return StaticState(self.model, self._core.u, self._core.actuation)
 
     @property
     def velocity(self):
@@ -536,32 +539,34 @@ class TimeStepper:
         return self._core.v
 
     def run(self, t_end, dt, pressure_jump=0.0, voltage=0.0, *, stations=None, checkpoint=None,
-            checkpoint_every=200, progress=False, **tractions) -> "TimeHistory":
-        """Step from the current time to ``t_end`` (s) with steps ``dt`` (s).
+            checkpoint_every=200, progress=False, record_every=None, **tractions) -> "TimeHistory":
+        """Step from the current time to ``t_end`` (s) with steps ``dt`` (s), in the C++ run
+        loop (``dewing.time.run``).
 
         Parameters
         ----------
-        pressure_jump, voltage, tractions
-            Constants or callables of the time t (s), in the forms :meth:`step` takes.
+        pressure_jump, tractions
+            Constants, or callables of the time t (s), in the forms :meth:`step` takes.
+            Callables are evaluated in Python at every step (slower); constants are not.
+        voltage : float, callable or (times, values)
+            The voltage (V): a constant, a callable of t sampled at the step ends before the
+            run, or samples (linear in between). No Python runs in the loop for it.
         stations : array_like of int, optional
-            Station indices whose deflection is recorded (default: all).
+            Station indices whose deflection is returned (default: all).
         checkpoint : str or Path, optional
-            An ``.npz`` file written atomically every ``checkpoint_every`` steps. If it exists
-            when ``run`` starts, the run resumes from it (same model, same ``dt``).
+            A checkpoint file written atomically every ``checkpoint_every`` steps and at the
+            end. If it exists when ``run`` starts, the run resumes from it (same model and
+            ``dt``) and takes the same steps, bitwise, as an uninterrupted run.
         progress : bool
             Report progress (tqdm when installed, else a line every 10 %).
+        record_every : float, optional
+            Sampling interval (s) of the history; default every step.
 
         Returns
         -------
         TimeHistory
         """
-        import os
-        from pathlib import Path
-
-        from .io import atomic_write_npz
-
         t_end, dt = finite(t_end, "t_end"), positive(dt, "dt")
-        checkpoint_every = integer(checkpoint_every, "checkpoint_every", minimum=1)
         n_st = len(self.model.x)
         if stations is None:
             idx = np.arange(n_st)
@@ -572,49 +577,26 @@ class TimeStepper:
             idx = raw.astype(int)
         if idx.min() < 0 or idx.max() >= n_st:
             raise ValueError(f"stations must be indices in [0, {n_st - 1}]")
-        value = (lambda f, t: f(t) if callable(f) else f)
-        times, defl, volts, iters = [self.time], [self.state.deflection[idx]], [self._core.voltage], []
-        ckpt = None if checkpoint is None else Path(checkpoint)
-        if ckpt is not None and ckpt.exists():
-            data = np.load(ckpt)
-            if data["u"].shape != (self.model._core.n_free,) or float(data["dt"]) != dt or \
-                    not np.array_equal(data["stations"], idx):
-                raise ValueError(f"checkpoint {ckpt} does not match this model, dt or stations")
-            snap = _core.TimeStepperSnapshot()
-            snap.u, snap.v, snap.a, snap.time = data["u"], data["v"], data["a"], float(data["time"])
-            act = _core.Actuation()
-            act.voltage = float(data["voltage"])
-            for name in ("upper_pressure", "lower_pressure", "upper_shear", "lower_shear"):
-                if data[name].size:
-                    setattr(act, name, data[name])
-            snap.actuation = act
-            self.restore(snap)
-            times, defl = list(data["times"]), list(data["deflection"])
-            volts, iters = list(data["voltages"]), list(data["iterations"])
-        n_steps = int(np.ceil((t_end - self.time) / dt - 1e-9))
-        report = StepProgress(n_steps, progress)
-        for k in range(n_steps):
-            t = self.time + dt
-            extra = {name: value(f, t) for name, f in tractions.items()}
-            rep = self.step(dt, value(pressure_jump, t), value(voltage, t), **extra)
-            times.append(self.time)
-            defl.append(self.state.deflection[idx])
-            volts.append(self._core.voltage)
-            iters.append(rep.iterations)
-            report.step_done(k + 1, lambda: f"t = {self.time:.4g} s, "
-                             f"{np.mean(iters[-report.window:]):.1f} Newton its/step")
-            if ckpt is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == n_steps):
-                snap = self.save()
-                act = snap.actuation
-                atomic_write_npz(ckpt, u=snap.u, v=snap.v, a=snap.a, time=snap.time, dt=dt,
-                                 voltage=act.voltage, stations=idx,
-                                 upper_pressure=act.upper_pressure, lower_pressure=act.lower_pressure,
-                                 upper_shear=act.upper_shear, lower_shear=act.lower_shear,
-                                 times=np.array(times), deflection=np.array(defl),
-                                 voltages=np.array(volts), iterations=np.array(iters, dtype=int))
-        report.close()
-        return TimeHistory(np.array(times), self.model.x[idx], np.array(defl), np.array(volts),
-                           np.array(iters, dtype=int), self.model.membrane.chord)
+        loads = dict(pressure_jump=pressure_jump, **tractions)
+        before = None
+        if any(callable(v) for v in loads.values()):
+            def before(k, t_next):
+                value = {n: (f(t_next) if callable(f) else f) for n, f in loads.items()}
+                volts = self._core.input(0)
+                self._core.set_actuation(self.model.actuation(voltage=volts, **value))
+        else:
+            volts = self._core.input(0)
+            self._core.set_actuation(self.model.actuation(voltage=volts, **loads))
+        self._core.set_input(1, 1.0)
+        inputs = {"voltage": voltage}
+        res = _time_loop.run(
+            self._core, t_end, dt, inputs=inputs, record_every=record_every,
+            checkpoint=checkpoint, checkpoint_every=checkpoint_every, progress=progress,
+            before_step=before,
+            describe=lambda s, r: f"t = {s.time:.4g} s, {r.iterations} Newton its")
+        return TimeHistory(res.time, self.model.x[idx], res.output("deflection")[:, idx],
+                           res.input("voltage"), res.iterations[1:],
+                           self.model.membrane.chord)
 
 
 @dataclass

@@ -32,8 +32,8 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import _core
+from . import time as _time_loop
 from . import _membrane_geometry as geometry
-from ._progress import StepProgress
 from ._validate import finite, integer, positive
 
 __all__ = [
@@ -189,7 +189,7 @@ class Mesh:
             edges.extend(map(tuple, e.tolist()))
             group.extend([g] * len(e))
         cell_list = [list(map(int, c)) for c in cells]
-        self._core = _core.FvMesh(nodes, cell_list, edges, group, names, float(max_skewness))
+        self._core = _core.fv.Mesh(nodes, cell_list, edges, group, names, float(max_skewness))
         self._names = names
 
     @classmethod
@@ -773,12 +773,12 @@ class SurfaceData:
 
 
 _KIND = {
-    "wall": _core.BoundaryKind.wall,
-    "velocity_inlet": _core.BoundaryKind.velocity_inlet,
-    "pressure_outlet": _core.BoundaryKind.pressure_outlet,
-    "far_field": _core.BoundaryKind.far_field,
-    "free_stream": _core.BoundaryKind.free_stream,
-    "symmetry": _core.BoundaryKind.symmetry,
+    "wall": _core.fv.BoundaryKind.wall,
+    "velocity_inlet": _core.fv.BoundaryKind.velocity_inlet,
+    "pressure_outlet": _core.fv.BoundaryKind.pressure_outlet,
+    "far_field": _core.fv.BoundaryKind.far_field,
+    "free_stream": _core.fv.BoundaryKind.free_stream,
+    "symmetry": _core.fv.BoundaryKind.symmetry,
 }
 
 
@@ -788,7 +788,7 @@ class FlowSolver:
     Parameters
     ----------
     mesh : Mesh
-        The fluid mesh (it is copied; move it with ``advance(..., nodes=...)``).
+        The fluid mesh (it is copied; move it with ``step(..., nodes=...)``).
     conditions : FlowConditions
         Free stream: sets the viscosity, the far-field and inlet states and the references.
     boundaries : dict of str to str
@@ -830,7 +830,7 @@ class FlowSolver:
         self.mesh = mesh
         self.conditions = conditions
         self.boundaries = dict(boundaries)
-        self.alpha_deg = conditions.alpha_deg
+        self._alpha0 = conditions.alpha_deg
         self.load_walls = ([g for g, k in boundaries.items() if k == "wall"]
                            if load_walls is None else list(load_walls))
         for g in self.load_walls:
@@ -838,13 +838,13 @@ class FlowSolver:
         self.reference_point = np.array(
             (0.25 * conditions.chord, 0.0) if reference_point is None else reference_point,
             dtype=float)
-        gas = _core.GasModel()
+        gas = _core.fv.GasModel()
         gas.gas_constant = GAS_CONSTANT
         gas.gamma = GAMMA
         gas.prandtl = PRANDTL
         gas.viscosity = conditions.viscosity
         gas.reference_pressure = conditions.pressure
-        opt = _core.FlowOptions()
+        opt = _core.fv.FlowOptions()
         opt.second_order = bool(second_order)
         opt.limiter = bool(limiter)
         # AUSM+-up cut-off at the free-stream Mach number: the dissipation scales with V.
@@ -856,30 +856,41 @@ class FlowSolver:
         self._bcs = []
         for g in mesh.groups:
             n = len(mesh._core.group_faces(mesh.group_index(g)))
-            self._bcs.append(_core.BoundaryCondition(_KIND[boundaries[g]], self._bc_data(g, n)))
-        self._model = _core.FlowModel(mesh._core, gas, self._bcs, opt)
+            self._bcs.append(_core.fv.BoundaryCondition(_KIND[boundaries[g]], self._bc_data(g, n)))
+        self._model = _core.fv.FlowModel(mesh._core, gas, self._bcs, opt)
         w0 = np.tile(conditions.free_stream_state(), (mesh.n_cells, 1))
-        self._solver = _core.FlowSolverCore(self._model, w0, conditions.static_temperature)
-        self._history = []
+        self._solver = _core.fv.FlowSolver(self._model, w0, conditions.static_temperature)
+        fs = _core.fv.FreeStream()
+        fs.speed, fs.alpha_deg, fs.temperature = (conditions.velocity, conditions.alpha_deg,
+                                                  conditions.static_temperature)
+        self._solver.set_free_stream(fs)
+        self._set_load_reference()
+        self._step_options = None
 
     # -- boundary data ---------------------------------------------------------------------
     def _bc_data(self, group, n):
         kind = self.boundaries[group]
-        w = self.conditions.free_stream_state(self.alpha_deg)
+        w = self.conditions.free_stream_state(self._alpha0)
         if kind == "wall":
             return np.zeros((n, 4))
         return np.tile(w, (n, 1))
 
+    def _set_load_reference(self):
+        ref = _core.fv.LoadReference()
+        ref.groups = [self.mesh.group_index(g) for g in self.load_walls]
+        ref.point = self.reference_point
+        ref.dynamic_pressure = self.conditions.dynamic_pressure
+        ref.chord = self.conditions.chord
+        self._solver.set_load_reference(ref)
+
+    @property
+    def alpha_deg(self) -> float:
+        """The free stream's angle now (degrees): the input channel "alpha_deg"."""
+        return self._solver.input(0)
+
     def set_flow_angle(self, alpha_deg: float):
         """Set the free-stream angle (degrees) on the inlets and far fields (a gust)."""
-        self.alpha_deg = finite(alpha_deg, "alpha_deg")
-        w = self.conditions.free_stream_state(self.alpha_deg)
-        for g, kind in self.boundaries.items():
-            if kind in ("velocity_inlet", "far_field", "free_stream"):
-                gi = self.mesh.group_index(g)
-                d = np.array(self._model.boundary_data(gi))
-                d[:, 1:3] = w[1:3]
-                self._model.set_boundary_data(gi, d)
+        self._solver.set_input(0, finite(alpha_deg, "alpha_deg"))
 
     def _set_boundary_velocity(self, group, kind, what, velocity):
         gi = self.mesh.group_index(group)
@@ -903,7 +914,7 @@ class FlowSolver:
     def set_inlet_velocity(self, group: str, velocity):
         """Prescribe the velocity (m/s) of a velocity inlet: shape (2,) or (n_faces, 2), for a
         profile (faces in the group's order, see ``Mesh.face_geometry``). ``set_flow_angle``
-        and ``advance(alpha_deg=...)`` reset it to the uniform free stream."""
+        and ``step(alpha_deg=...)`` reset it to the uniform free stream."""
         self._set_boundary_velocity(group, "velocity_inlet", "inlet velocity", velocity)
 
     def set_outlet_pressure(self, group: str, pressure):
@@ -947,7 +958,7 @@ class FlowSolver:
                  linear_tolerance, multigrid_levels=1):
         if linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
-        o = _core.PseudoTimeOptions()
+        o = _core.fv.PseudoTimeOptions()
         o.multigrid_levels = integer(multigrid_levels, "multigrid_levels", minimum=1)
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
@@ -970,7 +981,7 @@ class FlowSolver:
         ``linear_tolerance``: 0.01 converges the paper's 48 000-cell membrane mesh in 18 iterations,
         where 0.1 stagnates) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
         ``multigrid_levels`` > 1 adds aggregation coarse levels to the ILU(0) preconditioner
-        (see ``advance``); for steady solves the default is 1, plain ILU(0): at large CFL the
+        (see ``step``); for steady solves the default is 1, plain ILU(0): at large CFL the
         operator is convection-dominated and the piecewise-constant coarse levels cost more
         than they save (quick membrane mesh: 1535 Krylov iterations with ILU(0), 2048 with
         eight levels).
@@ -988,7 +999,7 @@ class FlowSolver:
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
                             rep.converged, rep.linear_iterations)
 
-    def advance(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
+    def step(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
                 cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
                 reuse_preconditioner=True, preconditioner_steps=8, update_norm="rms",
@@ -1025,14 +1036,36 @@ class FlowSolver:
         mesh at the end of the step (ALE). The other options are those of ``solve_steady``.
         """
         dt = positive(dt, "dt")
+        self._prepare_step(alpha_deg, nodes, tolerance, residual_tolerance, max_iterations, cfl,
+                           absolute_tolerance, cfl_max, linear_solver, linear_tolerance,
+                           reuse_preconditioner, preconditioner_steps, update_norm,
+                           multigrid_levels)
+        rep = self._solver.step(dt)
+        if nodes is not None:
+            self.mesh = Mesh._from_core(self._model.mesh)
+        return self._report(rep)
+
+    def advance(self, dt, **options) -> StepReport:
+        """Deprecated name of :meth:`step` (the stepping protocol's name)."""
+        import warnings
+
+        warnings.warn("FlowSolver.advance is now FlowSolver.step", DeprecationWarning, stacklevel=2)
+        return self.step(dt, **options)
+
+    def _prepare_step(self, alpha_deg=None, nodes=None, tolerance=1e-4, residual_tolerance=1e-8,
+                      max_iterations=60, cfl=1e8, absolute_tolerance=1e-13, cfl_max=1e8,
+                      linear_solver="gmres", linear_tolerance=0.1, reuse_preconditioner=True,
+                      preconditioner_steps=8, update_norm="rms", multigrid_levels=8):
+        """Validate a step's options and set them, the flow angle and the next mesh, in the
+        core; nothing is changed if any is invalid."""
         if alpha_deg is not None:
-            self.set_flow_angle(alpha_deg)
+            alpha_deg = finite(alpha_deg, "alpha_deg")
         if nodes is None:
             x = np.zeros((0, 2))
         else:
             x = np.ascontiguousarray(nodes, dtype=float)
             if x.shape != (self.mesh.n_nodes, 2):
-                raise ValueError(f"nodes must have shape ({self.mesh.n_nodes}, 2)")
+                raise ValueError(f"nodes must have shape ({self.mesh.n_nodes}, 2), got {x.shape}")
             if not np.all(np.isfinite(x)):
                 raise ValueError("nodes contain NaN or inf")
         if update_norm not in ("rms", "max"):
@@ -1042,126 +1075,96 @@ class FlowSolver:
         opt.update_tolerance = positive(tolerance, "tolerance")
         opt.update_max_norm = update_norm == "max"
         opt.scaled_linear_residual = True
-        # One preconditioner per step: the Jacobian-free operator keeps Newton's convergence.
         opt.reuse_preconditioner = bool(reuse_preconditioner)
-        opt.preconditioner_steps = int(preconditioner_steps)
-        if opt.preconditioner_steps < 1:
-            raise ValueError("preconditioner_steps must be >= 1")
-        rep = self._solver.advance(dt, opt, x)
-        if nodes is not None:
-            self.mesh = Mesh._from_core(self._model.mesh)
-        c = self.coefficients()
-        out = StepReport(self.time, rep.iterations, rep.initial_residual, rep.final_residual,
-                         c["cl"], c["cd"], c["cm"], rep.linear_iterations,
-                         tuple(rep.update_history),
-                         {"residual": rep.seconds_residual, "jacobian": rep.seconds_jacobian,
-                          "factorization": rep.seconds_factorization,
-                          "krylov": rep.seconds_krylov})
-        self._history.append(out)
-        return out
+        opt.preconditioner_steps = integer(preconditioner_steps, "preconditioner_steps", minimum=1)
+        self._solver.set_step_options(opt)
+        self._solver.set_next_nodes(x)
+        if alpha_deg is not None:
+            self._solver.set_input(0, alpha_deg)
 
-    def save_checkpoint(self, path, **extra):
-        """Write everything a BDF2 run needs to resume exactly (state, previous time level,
-        mesh, flow angle, boundary data) to an ``.npz`` file, atomically; ``extra`` arrays are
-        stored alongside (``run`` keeps its histories there)."""
-        from .io import atomic_write_npz
+    def _report(self, rep) -> StepReport:
+        c = self._solver.coefficients()
+        return StepReport(self.time, rep.iterations, rep.initial_residual, rep.residual_norm,
+                          c.cl, c.cd, c.cm, rep.linear_iterations, tuple(rep.update_history),
+                          {"residual": rep.seconds_residual, "jacobian": rep.seconds_jacobian,
+                           "factorization": rep.seconds_factorization,
+                           "krylov": rep.seconds_krylov})
 
-        lv = self._solver.time_levels()
-        bc = {f"bc_{g}": self._model.boundary_data(self.mesh.group_index(g))
-              for g in self.mesh.groups}
-        atomic_write_npz(path, w=lv.w, w_prev=lv.w_prev, q_prev=lv.q_prev,
-                         swept_prev=lv.swept_prev, nodes=lv.nodes, time=lv.time, step=lv.step,
-                         dt_prev=lv.dt_prev, alpha_deg=self.alpha_deg, n_cells=self.mesh.n_cells,
-                         **bc, **extra)
+    def save(self):
+        """An in-memory snapshot of everything the next step depends on (time levels, mesh
+        geometry, boundary data, grid fluxes, the preconditioner and its reuse state); a step
+        redone after :meth:`restore` is bitwise the same."""
+        return self._solver.save()
 
-    def load_checkpoint(self, path) -> dict:
-        """Resume from a file of :meth:`save_checkpoint` (same mesh topology and conditions);
-        returns its arrays (the ``extra`` ones included). ValueError if it does not fit."""
-        data = dict(np.load(path))
-        if int(data["n_cells"]) != self.mesh.n_cells:
-            raise ValueError(f"checkpoint {path} has {int(data['n_cells'])} cells, the mesh "
-                             f"{self.mesh.n_cells}")
-        lv = _core.TimeLevels()
-        lv.w, lv.w_prev, lv.q_prev = data["w"], data["w_prev"], data["q_prev"]
-        lv.swept_prev, lv.nodes = data["swept_prev"], data["nodes"]
-        lv.time, lv.step, lv.dt_prev = float(data["time"]), int(data["step"]), float(data["dt_prev"])
-        self._solver.set_time_levels(lv)
+    def restore(self, snapshot):
+        """Go back to a snapshot of :meth:`save` (ValueError for another solver's)."""
+        self._solver.restore(snapshot)
         self.mesh = Mesh._from_core(self._model.mesh)
-        self.alpha_deg = float(data["alpha_deg"])
-        for g in self.mesh.groups:
-            self._model.set_boundary_data(self.mesh.group_index(g), data[f"bc_{g}"])
-        return data
 
-    def run(self, t_end, dt, *, alpha_deg: Optional[Callable[[float], float]] = None,
-            nodes: Optional[Callable[[float], np.ndarray]] = None, callback=None,
-            checkpoint=None, checkpoint_every=100, progress=False,
-            **step_options) -> FlowHistory:
-        """Advance to ``t_end`` (s) in steps of ``dt``; returns the coefficient histories.
+    def save_checkpoint(self, path):
+        """Write everything a BDF2 run needs to resume exactly (state, previous time level,
+        mesh, flow angle, boundary data) to a checkpoint file (``dewing.time``'s format),
+        atomically."""
+        _time_loop.write_checkpoint(path, self._solver.checkpoint())
 
-        ``alpha_deg(t)`` and ``nodes(t)`` give the flow angle and the mesh at time t (the end
-        of each step); ``callback(solver, report)`` runs after each step. ``checkpoint``: an
-        ``.npz`` file written atomically every ``checkpoint_every`` steps and at the end; if it
-        exists when ``run`` starts, the run resumes from it (same mesh and ``dt``) and the
-        returned histories include the steps before the restart. ``progress``: a tqdm bar
-        when tqdm is installed, else a line every 10 % (time, c/V, cl, Newton iterations).
-        ``step_options`` go to :meth:`advance`.
+    def load_checkpoint(self, path):
+        """Resume from a file of :meth:`save_checkpoint` or of a run's checkpoint (the same
+        mesh, boundary kinds and conditions); ValueError naming the mismatch, with the solver
+        unchanged, if it does not fit."""
+        self._solver.load_checkpoint(_time_loop.read_checkpoint(path))
+        self.mesh = Mesh._from_core(self._model.mesh)
+
+    def run(self, t_end, dt, *, alpha_deg=None, nodes: Optional[Callable[[float], np.ndarray]] = None,
+            callback=None, checkpoint=None, checkpoint_every=100, progress=False,
+            record_every=None, **step_options) -> FlowHistory:
+        """Advance to ``t_end`` (s) in steps of ``dt`` in the C++ run loop; returns the
+        coefficient histories (one entry per recorded step, the start excluded).
+
+        ``alpha_deg``: the flow angle (degrees), a constant, a callable of t (sampled at the
+        step ends before the run: no Python in the loop) or samples (times, values).
+        ``nodes(t)``: the mesh at time t (the end of each step) and ``callback(solver,
+        report)``, run after each step: both are Python called at every step (slower).
+        ``checkpoint``: a file written atomically every ``checkpoint_every`` steps and at the
+        end; if it exists when ``run`` starts, the run resumes from it (same mesh and ``dt``)
+        and takes the same steps, bitwise, as an uninterrupted run; the returned histories
+        include the steps before the restart. ``progress``: a tqdm bar when tqdm is installed,
+        else a line every 10 % (time, c/V, cl, Newton iterations). ``record_every``: the
+        sampling interval (s), default every step. ``step_options`` are those of :meth:`step`.
         """
-        from pathlib import Path
-
         t_end = positive(t_end, "t_end")
         dt = positive(dt, "dt")
-        checkpoint_every = integer(checkpoint_every, "checkpoint_every", minimum=1)
-        hist = {k: [] for k in ("time", "cl", "cd", "cm", "iterations")}
-        ckpt = None if checkpoint is None else Path(checkpoint)
-        if ckpt is not None and ckpt.exists():
-            data = self.load_checkpoint(ckpt)
-            if float(data["run_dt"]) != dt:
-                raise ValueError(f"checkpoint {ckpt} was written with dt = {float(data['run_dt'])}, "
-                                 f"not {dt}")
-            for k in hist:
-                hist[k] = list(data[f"history_{k}"])
-        n = max(0, int(round((t_end - self.time) / dt)))
-        report = StepProgress(n, progress)
-
-        def save():
-            self.save_checkpoint(ckpt, run_dt=dt, **{f"history_{k}": np.array(v)
-                                                     for k, v in hist.items()})
-
-        for k in range(n):
-            t1 = self.time + dt
-            rep = self.advance(dt, alpha_deg=None if alpha_deg is None else alpha_deg(t1),
-                               nodes=None if nodes is None else nodes(t1), **step_options)
-            for key in hist:
-                hist[key].append(getattr(rep, key))
-            if callback is not None:
-                callback(self, rep)
-            report.step_done(k + 1, lambda: (
-                f"t = {self.time:.4g} s, t* = {self.time / self.conditions.convective_time:.3f}, "
-                f"cl {rep.cl:.4f}, "
-                f"{np.mean(hist['iterations'][-report.window:]):.1f} Newton its/step"))
-            if ckpt is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == n):
-                save()
-        report.close()
-        t = np.array(hist["time"], dtype=float)
-        return FlowHistory(t, t / self.conditions.convective_time, np.array(hist["cl"]),
-                           np.array(hist["cd"]), np.array(hist["cm"]),
-                           np.array(hist["iterations"], dtype=int))
+        self._prepare_step(None, None, **step_options)
+        before = after = None
+        if nodes is not None:
+            def before(k, t_next):
+                x = np.ascontiguousarray(nodes(t_next), dtype=float)
+                if x.shape != (self.mesh.n_nodes, 2) or not np.all(np.isfinite(x)):
+                    raise ValueError(f"nodes({t_next:g}) must be a finite array of shape "
+                                     f"({self.mesh.n_nodes}, 2)")
+                self._solver.set_next_nodes(x)
+        if callback is not None:
+            def after(k, rep):
+                callback(self, self._report(rep))
+        tc = self.conditions.convective_time
+        res = _time_loop.run(
+            self._solver, t_end, dt,
+            inputs={} if alpha_deg is None else {"alpha_deg": alpha_deg},
+            record_every=record_every, checkpoint=checkpoint, checkpoint_every=checkpoint_every,
+            progress=progress, before_step=before, after_step=after,
+            describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
+                                  f"{r.iterations} Newton its")
+        self.mesh = Mesh._from_core(self._model.mesh)
+        t = res.time[1:]
+        return FlowHistory(t, t / tc, res.output("cl")[1:], res.output("cd")[1:],
+                           res.output("cm")[1:], res.iterations[1:])
 
     # -- outputs -----------------------------------------------------------------------------
     def coefficients(self, walls=None) -> dict:
-        """cl, cd, cm on ``walls`` (default ``load_walls``), by the current flow angle."""
-        walls = self.load_walls if walls is None else list(walls)
-        idx = [self.mesh.group_index(g) for g in walls]
-        loads = self._model.wall_loads(self._solver.state, idx, 0.0, self.reference_point)
-        f = np.asarray(loads.pressure_force) + np.asarray(loads.viscous_force)
-        a = math.radians(self.alpha_deg)
-        q = self.conditions.dynamic_pressure
-        c = self.conditions.chord
-        drag = f[0] * math.cos(a) + f[1] * math.sin(a)
-        lift = -f[0] * math.sin(a) + f[1] * math.cos(a)
-        return {"cl": lift / (q * c), "cd": drag / (q * c), "cm": -loads.moment / (q * c * c),
-                "cd_pressure": (np.asarray(loads.pressure_force) @ [math.cos(a), math.sin(a)])
-                / (q * c)}
+        """cl, cd, cm (and the pressure part of cd) on ``walls`` (default ``load_walls``), in
+        the wind axes of the current flow angle."""
+        idx = [] if walls is None else [self.mesh.group_index(g) for g in walls]
+        c = self._solver.coefficients(idx)
+        return {"cl": c.cl, "cd": c.cd, "cm": c.cm, "cd_pressure": c.cd_pressure}
 
     def surface(self, group: str) -> SurfaceData:
         """Pressure and wall shear on every face of a group."""

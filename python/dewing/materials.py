@@ -51,7 +51,7 @@ class GentMaterial:
         return self.eps_r * VACUUM_PERMITTIVITY
 
     def _to_core(self):
-        m = _core.GentMaterial()
+        m = _core.materials.GentMaterial()
         m.mu, m.jm, m.bulk, m.eps_r, m.density = (
             self.mu, self.jm, self.bulk, self.eps_r, self.density)
         return m

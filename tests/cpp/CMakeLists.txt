@@ -1,14 +1,7 @@
 find_package(GTest REQUIRED)
-# The structural tests are written on the main branch; build those that are present.
-set(DEWING_FE_TESTS test_materials.cpp test_fe_hex8.cpp test_fe_structural_model.cpp)
-set(DEWING_PRESENT_FE_TESTS "")
-foreach(t IN LISTS DEWING_FE_TESTS)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t})
-    list(APPEND DEWING_PRESENT_FE_TESTS ${t})
-  endif()
-endforeach()
-file(GLOB DEWING_FV_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_fv_*.cpp)
-add_executable(dewing_tests ${DEWING_PRESENT_FE_TESTS} ${DEWING_FV_TESTS})
+# One test file per concept: test_<module>_*.cpp.
+file(GLOB DEWING_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(dewing_tests ${DEWING_TESTS})
 target_link_libraries(dewing_tests PRIVATE dewing dewing_warnings GTest::gtest_main)
 include(GoogleTest)
 gtest_discover_tests(dewing_tests DISCOVERY_TIMEOUT 60)

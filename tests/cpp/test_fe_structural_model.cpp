@@ -300,12 +300,26 @@ TEST(TimeStepper, RestoreRepeatsAStepExactly) {
   Actuation act;
   act.loads.lower_pressure = SurfaceLoads::from_stations(VecX::Constant(21, 0.3));
   ts.step(1e-4, act);
-  const TimeStepperSnapshot snap = ts.save();
+  const auto snap = ts.save();
+  const double t_snap = ts.time();
   ts.step(1e-4, act);
   const VecX first = ts.state().u;
-  ts.restore(snap);
-  EXPECT_EQ(ts.state().time, snap.state.time);
+  ts.restore(*snap);
+  EXPECT_EQ(ts.time(), t_snap);
   ts.step(1e-4, act);
-  // The cached factorisation may differ between the two tries; both converge to rtol.
-  EXPECT_LT((ts.state().u - first).norm(), 1e-10 * first.norm());
+  // The snapshot holds the factorisation it had (copy on write): the redo is bitwise equal.
+  EXPECT_EQ((ts.state().u - first).norm(), 0.0);
+}
+
+TEST(TimeStepper, RefusesAnotherModelsSnapshotAndCheckpoint) {
+  StructuralModel a(small_membrane(20)), b(small_membrane(20));
+  MembraneParams p = small_membrane(20);
+  p.thickness *= 1.5;
+  StructuralModel c(p);
+  TimeStepper ta(a, prestressed(a), VecX(), Actuation{});
+  TimeStepper tb(b, prestressed(b), VecX(), Actuation{});
+  TimeStepper tc(c, prestressed(c), VecX(), Actuation{});
+  tb.restore(*ta.save());  // same parameters: the same model
+  EXPECT_THROW(tc.restore(*ta.save()), InvalidArgument);
+  EXPECT_THROW(tc.load_checkpoint(ta.checkpoint()), InvalidArgument);
 }

@@ -154,7 +154,9 @@ TEST(FvFlow, GeometricConservationLawOnMovingMesh) {
       x(i, 0) += 3.0 * bump * std::sin(40 * t + 3 * iy);
       x(i, 1) += 2.0 * bump * std::cos(55 * t + 2 * ix);
     }
-    solver.advance(dt, opt, x);
+    solver.set_step_options(opt);
+    solver.set_next_nodes(x);
+    solver.step(dt);
     const State& ws = solver.state();
     double dev = 0;
     for (int c = 0; c < ws.rows(); ++c) {

@@ -256,5 +256,5 @@ def test_negative_eigenvalue_count_is_the_inertia():
 
     D = sp.diags([3.0, -1.0, 2.0, -0.5, 4.0]).tocsc()
     Q = sp.csc_matrix(np.linalg.qr(np.random.default_rng(1).standard_normal((5, 5)))[0])
-    assert _core.negative_eigenvalue_count(sp.csc_matrix(Q @ D @ Q.T)) == 2
-    assert _core.negative_eigenvalue_count(sp.identity(5, format="csc")) == 0
+    assert _core.fe.negative_eigenvalue_count(sp.csc_matrix(Q @ D @ Q.T)) == 2
+    assert _core.fe.negative_eigenvalue_count(sp.identity(5, format="csc")) == 0

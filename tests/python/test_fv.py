@@ -141,7 +141,7 @@ def _manufactured_in_time_error(dt, moving):
             gi = mesh.group_index(g)
             n_faces = len(s._model.boundary_data(gi))
             s._model.set_boundary_data(gi, np.tile(exact(t1), (n_faces, 1)))
-        s.advance(dt, nodes=nodes(t1) if moving else None, tolerance=1e-11,
+        s.step(dt, nodes=nodes(t1) if moving else None, tolerance=1e-11,
                   residual_tolerance=1e-14, absolute_tolerance=1e-30)
     scale = np.array([q, v, v, v * v / cp])
     return np.max(np.abs(s.state - exact(0.8)) / scale)
@@ -436,7 +436,7 @@ def test_time_steps_are_thread_independent():
             "c=dewing.FlowConditions(reynolds=100,velocity=1.0,chord=1.0,alpha_deg=3.0,mach=0.05);"
             "s=dewing.FlowSolver(m,c,{'wall':'wall','far_field':'far_field'});"
             "s.solve_steady(tolerance=1e-3);"
-            "r=[s.advance(0.05) for _ in range(3)];"
+            "r=[s.step(0.05) for _ in range(3)];"
             "print(*[repr(x.cl) for x in r], *[x.linear_iterations for x in r])")
     out = _printed_with_1_and_2_threads(code)
     assert out[0] == out[1]
@@ -458,11 +458,11 @@ def test_failed_step_leaves_solver_unchanged():
     s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
     w0, x0 = s.state, s.mesh.nodes
     with pytest.raises(dewing.ConvergenceError, match="step 0"):
-        s.advance(0.1, nodes=1.01 * x0, max_iterations=1, tolerance=1e-12)
+        s.step(0.1, nodes=1.01 * x0, max_iterations=1, tolerance=1e-12)
     assert np.array_equal(s.state, w0)
     assert np.array_equal(np.asarray(s._model.mesh.nodes), x0)  # the C++ mesh, not a copy
     assert s.time == 0.0
-    s.advance(0.1, nodes=1.01 * x0)  # the retry works
+    s.step(0.1, nodes=1.01 * x0)  # the retry works
     assert s.time == pytest.approx(0.1)
 
 

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "dewing/common/error.h"
+#include "dewing/common/fingerprint.h"
 
 namespace dewing::fe {
 
@@ -365,6 +366,30 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
   if (energy) *energy = total_energy;
   if (external) *external = restrict_free(ext);
   return r.allFinite();
+}
+
+VecX StructuralModel::mid_surface_y(const VecX& v, bool positions) const {
+  if (v.size() != n_dofs())
+    throw InvalidArgument("mid_surface_y: the vector must have " + std::to_string(n_dofs()) +
+                          " entries, got " + std::to_string(v.size()));
+  const int n = params_.n_chord;
+  VecX y(n + 1);
+  for (int i = 0; i <= n; ++i) {
+    const int lo = 2 * (2 * i) + 1, up = 2 * (2 * i + 1) + 1;
+    y(i) = positions ? 0.5 * (X_(lo) + v(lo) + X_(up) + v(up)) : 0.5 * (v(lo) + v(up));
+  }
+  return y;
+}
+
+std::string StructuralModel::fingerprint() const {
+  const auto& p = params_;
+  const auto& m = p.material;
+  FingerprintBuilder f;
+  f.add("fe.StructuralModel").add(p.chord).add(p.thickness).add(p.prestretch).add(double(p.n_chord));
+  f.add(m.mu).add(m.jm).add(m.bulk).add(m.eps_r).add(m.density);
+  f.add(double(int(p.prestretch_mode))).add(double(int(p.supports)));
+  f.add(Eigen::Map<const VecX>(p.electrode.data(), Eigen::Index(p.electrode.size())));
+  return f.hash();
 }
 
 StructuralOutput StructuralModel::output(const VecX& u, double voltage) const {

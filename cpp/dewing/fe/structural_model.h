@@ -15,6 +15,7 @@
 /// Sections are numbered s = 2 i + j (i = 0..n_chord along the chord, j = 0 lower, 1 upper);
 /// degree of freedom 2 s + d has d = 0 for x and 1 for y. "Full" vectors hold every degree of
 /// freedom (the pinned ones carry their prescribed value); "free" vectors only the unknown ones.
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -138,6 +139,11 @@ public:
   double force_scale() const { return params_.material.mu * params_.thickness; }
 
   StructuralOutput output(const VecX& u_full, double voltage) const;
+  /// Mid-surface y of each station (n_chord + 1) of a full vector: of the positions when
+  /// `positions` (X + u), else of the vector itself (a velocity or an acceleration).
+  VecX mid_surface_y(const VecX& full, bool positions) const;
+  /// Identifies the model (every parameter, hashed): see common/fingerprint.h.
+  std::string fingerprint() const;
 
 private:
   void build_mesh();

@@ -1,8 +1,53 @@
 #include "dewing/fe/time_stepper.h"
 
+#include <cmath>
+
 #include "dewing/common/error.h"
+#include "dewing/common/fingerprint.h"
 
 namespace dewing::fe {
+namespace {
+SurfaceLoads scaled(const SurfaceLoads& l, double s) {
+  if (s == 1.0) return l;
+  SurfaceLoads o;
+  o.upper_pressure = s * l.upper_pressure;
+  o.lower_pressure = s * l.lower_pressure;
+  o.upper_shear = s * l.upper_shear;
+  o.lower_shear = s * l.lower_shear;
+  return o;
+}
+
+const char* kLoadNames[4] = {"upper_pressure", "lower_pressure", "upper_shear", "lower_shear"};
+SurfaceLoads::FaceValues& load(SurfaceLoads& l, int k) {
+  return k == 0 ? l.upper_pressure : k == 1 ? l.lower_pressure : k == 2 ? l.upper_shear : l.lower_shear;
+}
+const SurfaceLoads::FaceValues& load(const SurfaceLoads& l, int k) {
+  return load(const_cast<SurfaceLoads&>(l), k);
+}
+
+void put_actuation(time::Checkpoint& c, const std::string& prefix, const Actuation& a) {
+  for (int k = 0; k < 4; ++k) c.set(prefix + kLoadNames[k], load(a.loads, k));
+  c.set_scalar(prefix + "voltage", a.voltage);
+  c.set_scalar(prefix + "prestretch_fraction", a.prestretch_fraction);
+  c.set_scalar(prefix + "bulk_fraction", a.bulk_fraction);
+}
+
+Actuation get_actuation(const time::Checkpoint& c, const std::string& prefix, int n) {
+  Actuation a;
+  for (int k = 0; k < 4; ++k) {
+    const MatX& m = c.get(prefix + kLoadNames[k]);
+    if (m.size() != 0 && (m.rows() != n || m.cols() != 2))
+      throw InvalidArgument("checkpoint: '" + prefix + kLoadNames[k] + "' must be empty or (" +
+                            std::to_string(n) + ", 2)");
+    load(a.loads, k) = m;
+  }
+  a.voltage = c.scalar(prefix + "voltage");
+  a.prestretch_fraction = c.scalar(prefix + "prestretch_fraction");
+  a.bulk_fraction = c.scalar(prefix + "bulk_fraction");
+  if (a.voltage < 0) throw InvalidArgument("checkpoint: '" + prefix + "voltage' is negative");
+  return a;
+}
+}  // namespace
 
 class TimeStepper::System : public time::SecondOrderSystem {
 public:
@@ -25,7 +70,7 @@ private:
 
 TimeStepper::TimeStepper(const StructuralModel& model, const VecX& u_full, const VecX& v_free,
                          const Actuation& actuation, time::GeneralizedAlphaOptions options)
-    : model_(model), integrator_(options), actuation_(actuation) {
+    : model_(model), integrator_(options), actuation_(actuation), target_(actuation) {
   if (u_full.size() != model.n_dofs())
     throw InvalidArgument("u must have " + std::to_string(model.n_dofs()) + " entries");
   actuation.loads.validate(model.n_elements());
@@ -33,30 +78,163 @@ TimeStepper::TimeStepper(const StructuralModel& model, const VecX& u_full, const
   state_.v = v_free.size() ? v_free : VecX::Zero(model.n_free());
   if (state_.v.size() != model.n_free())
     throw InvalidArgument("velocity must have " + std::to_string(model.n_free()) + " entries");
+  reference_y_ = VecX::Zero(model.n_elements() + 1);
   System sys(model_, actuation_, actuation_);
   integrator_.initialize(sys, state_);
 }
 
-time::StepReport TimeStepper::step(double dt, const Actuation& actuation) {
-  actuation.loads.validate(model_.n_elements());
-  if (!std::isfinite(actuation.voltage)) throw InvalidArgument("voltage must be finite");
-  System sys(model_, actuation_, actuation);
+void TimeStepper::set_actuation(const Actuation& a) {
+  a.loads.validate(model_.n_elements());
+  if (!std::isfinite(a.voltage) || a.voltage < 0)
+    throw InvalidArgument("voltage must be finite and >= 0, got " + std::to_string(a.voltage));
+  target_ = a;
+}
+
+void TimeStepper::set_reference_deflection(const VecX& y) {
+  if (y.size() != model_.n_elements() + 1 || !y.allFinite())
+    throw InvalidArgument("reference deflection needs n_chord + 1 finite values");
+  reference_y_ = y;
+}
+
+void TimeStepper::set_input(int channel, double value) {
+  if (!std::isfinite(value)) throw InvalidArgument("input " + std::to_string(channel) + " must be finite");
+  if (channel == 0) {
+    if (value < 0) throw InvalidArgument("voltage must be >= 0, got " + std::to_string(value));
+    target_.voltage = value;
+  } else if (channel == 1) {
+    load_factor_ = value;
+  } else {
+    Stepper::set_input(channel, value);
+  }
+}
+
+double TimeStepper::input(int channel) const {
+  if (channel == 0) return target_.voltage;
+  if (channel == 1) return load_factor_;
+  return Stepper::input(channel);
+}
+
+Actuation TimeStepper::applied_target() const {
+  Actuation a = target_;
+  a.loads = scaled(target_.loads, load_factor_);
+  return a;
+}
+
+time::StepReport TimeStepper::step(double dt) {
+  const Actuation next = applied_target();
+  System sys(model_, actuation_, next);
   time::DynamicState s = state_;
   const time::StepReport rep = integrator_.step(sys, s, dt);
   state_ = std::move(s);
-  actuation_ = actuation;
+  actuation_ = next;
   return rep;
 }
 
-void TimeStepper::restore(const TimeStepperSnapshot& snap) {
+time::StepReport TimeStepper::step(double dt, const Actuation& actuation) {
+  set_actuation(actuation);
+  load_factor_ = 1.0;
+  return step(dt);
+}
+
+std::string TimeStepper::fingerprint() const {
+  const auto& o = integrator_.options();
+  FingerprintBuilder f;
+  f.add(model_.fingerprint()).add(o.rho_inf).add(o.rtol).add(double(o.max_iterations));
+  f.add(double(o.reuse_tangent)).add(o.reuse_contraction);
+  return f.hash();
+}
+
+TimeStepperSnapshot TimeStepper::snapshot() const {
+  TimeStepperSnapshot s;
+  s.state = state_;
+  s.actuation = actuation_;
+  s.target = target_;
+  s.load_factor = load_factor_;
+  s.cache = integrator_.cache();
+  s.fingerprint = model_.fingerprint();
+  return s;
+}
+
+std::unique_ptr<time::Snapshot> TimeStepper::save() const {
+  return std::make_unique<TimeStepperSnapshot>(snapshot());
+}
+
+void TimeStepper::restore(const time::Snapshot& base) {
+  const auto* snap = dynamic_cast<const TimeStepperSnapshot*>(&base);
+  if (!snap) throw InvalidArgument("restore: the snapshot is not a structural time stepper's");
+  if (snap->fingerprint != model_.fingerprint())
+    throw InvalidArgument("restore: the snapshot belongs to another structural model");
   const int n = model_.n_free();
-  if (snap.state.u.size() != n || snap.state.v.size() != n || snap.state.a.size() != n)
-    throw InvalidArgument("snapshot does not belong to this model (wrong size)");
-  if (!snap.state.u.allFinite() || !snap.state.v.allFinite() || !snap.state.a.allFinite())
-    throw InvalidArgument("snapshot contains NaN or inf");
-  snap.actuation.loads.validate(model_.n_elements());
-  state_ = snap.state;
-  actuation_ = snap.actuation;
+  if (snap->state.u.size() != n || snap->state.v.size() != n || snap->state.a.size() != n)
+    throw InvalidArgument("restore: the snapshot does not belong to this model (wrong size)");
+  if (!snap->state.u.allFinite() || !snap->state.v.allFinite() || !snap->state.a.allFinite() ||
+      !std::isfinite(snap->state.time))
+    throw InvalidArgument("restore: the snapshot contains NaN or inf");
+  snap->actuation.loads.validate(model_.n_elements());
+  snap->target.loads.validate(model_.n_elements());
+  state_ = snap->state;
+  actuation_ = snap->actuation;
+  target_ = snap->target;
+  load_factor_ = snap->load_factor;
+  integrator_.set_cache(snap->cache);
+}
+
+time::Checkpoint TimeStepper::checkpoint() {
+  // The file cannot hold the factorisation: drop it here too, so that this run and one
+  // resumed from the file refactorise at the same step.
+  integrator_.invalidate();
+  time::Checkpoint c;
+  c.set_string("kind", kind());
+  c.set_string("fingerprint", fingerprint());
+  c.set_vector("u", state_.u);
+  c.set_vector("v", state_.v);
+  c.set_vector("a", state_.a);
+  c.set_scalar("time", state_.time);
+  put_actuation(c, "actuation/", actuation_);
+  put_actuation(c, "target/", target_);
+  c.set_scalar("load_factor", load_factor_);
+  const auto& k = integrator_.cache();
+  c.set_scalar("refactored_last_step", k.refactored_last_step ? 1.0 : 0.0);
+  return c;
+}
+
+void TimeStepper::load_checkpoint(const time::Checkpoint& c) {
+  c.check_identity(kind(), fingerprint());
+  const int n = model_.n_free();
+  time::DynamicState s;
+  s.u = c.vector("u", n);
+  s.v = c.vector("v", n);
+  s.a = c.vector("a", n);
+  s.time = c.scalar("time");
+  const Actuation act = get_actuation(c, "actuation/", model_.n_elements());
+  const Actuation tgt = get_actuation(c, "target/", model_.n_elements());
+  const double lf = c.scalar("load_factor");
+  const bool latched = c.scalar("refactored_last_step") != 0.0;
+  // Everything read and checked: now change the stepper.
+  state_ = s;
+  actuation_ = act;
+  target_ = tgt;
+  load_factor_ = lf;
+  time::GeneralizedAlpha::Cache cache;
+  cache.refactored_last_step = latched;
+  integrator_.set_cache(cache);
+}
+
+std::vector<time::OutputField> TimeStepper::output_fields() const {
+  const int ns = model_.n_elements() + 1;
+  return {{"deflection", ns}, {"velocity", ns}, {"acceleration", ns}};
+}
+
+void TimeStepper::outputs(VecX& y) const {
+  const int ns = model_.n_elements() + 1;
+  y.resize(3 * ns);
+  y.segment(0, ns) = model_.mid_surface_y(model_.expand(state_.u), true) - reference_y_;
+  VecX full = VecX::Zero(model_.n_dofs());
+  const auto& free = model_.free_dofs();
+  for (int i = 0; i < model_.n_free(); ++i) full(free[i]) = state_.v(i);
+  y.segment(ns, ns) = model_.mid_surface_y(full, false);
+  for (int i = 0; i < model_.n_free(); ++i) full(free[i]) = state_.a(i);
+  y.segment(2 * ns, ns) = model_.mid_surface_y(full, false);
 }
 
 }  // namespace dewing::fe

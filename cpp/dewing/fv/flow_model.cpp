@@ -93,8 +93,40 @@ void FlowModel::set_grid_flux(const VecX& grid_flux) {
 }
 
 void FlowModel::set_nodes(const Eigen::MatrixX2d& nodes) {
+  const Geometry old = geometry();
   mesh_.set_nodes(nodes);
-  build_gradient_operator();
+  try {
+    build_gradient_operator();
+  } catch (...) {
+    set_geometry(old);
+    throw;
+  }
+  geometry_version_ = ++geometry_counter_;
+}
+
+void FlowModel::set_geometry(const Geometry& g) {
+  if (g.lsq_inverse.size() != lsq_inverse_.size())
+    throw InvalidArgument("flow model: the geometry belongs to another mesh");
+  mesh_.set_geometry(g.mesh);
+  lsq_inverse_ = g.lsq_inverse;
+  geometry_version_ = g.version;
+}
+
+std::vector<State> FlowModel::boundary_data() const {
+  std::vector<State> d;
+  for (const auto& b : bcs_) d.push_back(b.data);
+  return d;
+}
+
+void FlowModel::set_boundary_data(const std::vector<State>& data) {
+  if (data.size() != bcs_.size())
+    throw InvalidArgument("flow model: boundary data for " + std::to_string(bcs_.size()) +
+                          " groups is needed, got " + std::to_string(data.size()));
+  for (size_t g = 0; g < bcs_.size(); ++g)
+    if (data[g].rows() != bcs_[g].data.rows() || !data[g].allFinite())
+      throw InvalidArgument("flow model: boundary data of group '" + mesh_.group_names()[g] +
+                            "' needs " + std::to_string(bcs_[g].data.rows()) + " finite rows");
+  for (size_t g = 0; g < bcs_.size(); ++g) bcs_[g].data = data[g];
 }
 
 Vec4 FlowModel::boundary_state(int face, const Vec4& wi) const {

@@ -50,7 +50,8 @@ struct FlowOptions {
 
 /// Forces on a set of wall faces, per unit span, by the fluid on the body.
 struct WallLoads {
-  Eigen::Vector2d pressure_force{0, 0};  ///< integral of (p - p_inf) n_body (N/m)
+  /// -integral of (p - p_inf) n_body over the faces, n_body the body's outward normal (N/m)
+  Eigen::Vector2d pressure_force{0, 0};
   Eigen::Vector2d viscous_force{0, 0};   ///< integral of shear traction (N/m)
   double moment = 0;  ///< z-moment about the reference point, counter-clockwise (N m / m)
 };
@@ -75,8 +76,23 @@ public:
   /// Grid flux (v_g . n) * length per face (m^2/s), from a GCL-consistent integrator.
   void set_grid_flux(const VecX& grid_flux);
   const VecX& grid_flux() const { return grid_flux_; }
-  /// Move the mesh nodes (topology unchanged).
+  /// Move the mesh nodes (topology unchanged); on an inverted cell it throws and changes
+  /// nothing.
   void set_nodes(const Eigen::MatrixX2d& nodes);
+  /// The node-dependent geometry (mesh and gradient operator), to put back without
+  /// recomputing it; `geometry_version()` changes whenever the nodes do.
+  struct Geometry {
+    Mesh::Geometry mesh;
+    std::vector<Eigen::Matrix2d> lsq_inverse;
+    long version = 0;
+  };
+  Geometry geometry() const { return {mesh_.geometry(), lsq_inverse_, geometry_version_}; }
+  void set_geometry(const Geometry& g);
+  long geometry_version() const { return geometry_version_; }
+  /// Every boundary condition's data, in group order (snapshots and checkpoints).
+  std::vector<State> boundary_data() const;
+  void set_boundary_data(const std::vector<State>& data);
+  const State& source() const { return source_; }
 
   /// R(W): net outflow of (inviscid - viscous) flux from each cell, minus the source.
   void residual(const State& w, State& r) const;
@@ -138,6 +154,8 @@ private:
   FlowOptions opt_;
   State source_;
   VecX grid_flux_;
+  long geometry_version_ = 0;
+  long geometry_counter_ = 0;  // never decreases: a version names one geometry
   std::vector<int> face_bc_row_;  // position of a boundary face within its group
   std::vector<Eigen::Matrix2d> lsq_inverse_;
   // Jacobian block offsets: for each face, blocks (owner,owner), (owner,nb), (nb,owner),

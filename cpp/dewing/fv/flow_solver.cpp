@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "dewing/common/error.h"
+#include "dewing/common/fingerprint.h"
 
 namespace dewing::fv {
 namespace {
@@ -35,6 +36,7 @@ FlowSolver::FlowSolver(FlowModel& model, const State& initial, double temperatur
   set_state(initial);
   jac_ = model_.jacobian_pattern();
   swept_prev_ = VecX::Zero(model_.mesh().n_faces());
+  next_nodes_.resize(0, 2);
 }
 
 void FlowSolver::set_state(const State& w) {
@@ -47,40 +49,6 @@ void FlowSolver::set_state(const State& w) {
       throw InvalidArgument("flow solver: non-positive temperature or pressure in cell " +
                             std::to_string(c));
   w_ = w;
-}
-
-TimeLevels FlowSolver::time_levels() const {
-  TimeLevels t;
-  t.time = time_;
-  t.step = step_;
-  t.dt_prev = dt_prev_;
-  t.w = w_;
-  t.w_prev = w_prev_;
-  t.q_prev = q_prev_;
-  t.swept_prev = swept_prev_;
-  t.nodes = model_.mesh().nodes();
-  return t;
-}
-
-void FlowSolver::set_time_levels(const TimeLevels& t) {
-  const int nc = model_.n_cells();
-  if (t.nodes.rows() != model_.mesh().n_nodes())
-    throw InvalidArgument("flow solver: time levels have the wrong number of mesh nodes");
-  if (t.swept_prev.size() != model_.mesh().n_faces())
-    throw InvalidArgument("flow solver: time levels have the wrong number of faces");
-  if (t.step > 0 && (t.w_prev.rows() != nc || t.q_prev.rows() != nc || !(t.dt_prev > 0)))
-    throw InvalidArgument("flow solver: time levels lack the previous step (w_prev, q_prev, dt_prev)");
-  if (t.step < 0 || !std::isfinite(t.time))
-    throw InvalidArgument("flow solver: time levels have a negative step or a non-finite time");
-  model_.set_nodes(t.nodes);
-  set_state(t.w);
-  time_ = t.time;
-  step_ = t.step;
-  dt_prev_ = t.dt_prev;
-  w_prev_ = t.w_prev;
-  q_prev_ = t.q_prev;
-  swept_prev_ = t.swept_prev;
-  preconditioner_valid_ = false;
 }
 
 State FlowSolver::conservative_times_volume(const State& w) const {
@@ -137,9 +105,8 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
   int failures = 0;
   // Reuse across solves only for physical steps with the same BDF coefficient (a steady
   // solve's or a BDF1 step's factorisation is of a different operator).
-  bool preconditioner_ready = opt.reuse_preconditioner && preconditioner_valid_ &&
-                              phys.active && phys.coef0 == preconditioner_coef0_ &&
-                              preconditioner_age_ < opt.preconditioner_steps;
+  bool preconditioner_ready = opt.reuse_preconditioner && pc_.valid && phys.active &&
+                              phys.coef0 == pc_.coef0 && pc_.age < opt.preconditioner_steps;
   for (int it = 0; it < opt.max_iterations; ++it) {
     if (res <= opt.absolute_tolerance || res <= opt.relative_tolerance * rep.initial_residual) {
       rep.converged = true;
@@ -177,30 +144,35 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     } else {
       bool fresh = false;
       const auto& mg = opt.multigrid;
-      if (!gmres_ || gmres_multigrid_.levels != mg.levels ||
-          gmres_multigrid_.coarsest_rows != mg.coarsest_rows ||
-          gmres_multigrid_.pre_smoothing != mg.pre_smoothing ||
-          gmres_multigrid_.smoother_partitions != mg.smoother_partitions) {
-        gmres_ = std::make_unique<BlockIluGmres>(jac_, mg);
-        gmres_multigrid_ = mg;
+      // A preconditioner that a snapshot still holds is not refactorised in place (copy on
+      // write): restoring the snapshot must bring back the one it had.
+      if (!pc_.gmres || pc_.multigrid.levels != mg.levels ||
+          pc_.multigrid.coarsest_rows != mg.coarsest_rows ||
+          pc_.multigrid.pre_smoothing != mg.pre_smoothing ||
+          pc_.multigrid.smoother_partitions != mg.smoother_partitions ||
+          (rebuild && pc_.gmres.use_count() > 1)) {
+        pc_.gmres = std::make_shared<BlockIluGmres>(jac_, mg);
+        pc_.multigrid = mg;
         fresh = true;
       }
+      BlockIluGmres* gmres = pc_.gmres.get();
       if (opt.scaled_linear_residual) {
         const auto& o = model_.options();
         const double u = o.reference_velocity;
-        gmres_->set_unknown_scales({o.reference_density * u * u, u, u, u * u / model_.gas().cp()});
+        gmres->set_unknown_scales({o.reference_density * u * u, u, u, u * u / model_.gas().cp()});
       } else {
-        gmres_->clear_unknown_scales();
+        gmres->clear_unknown_scales();
       }
       t0 = std::chrono::steady_clock::now();
       // jac_ holds the last assembled matrix when this iteration reuses the preconditioner.
-      ok = rebuild || fresh ? gmres_->factorize(jac_) : true;
+      ok = rebuild || fresh ? gmres->factorize(jac_) : true;
       rep.seconds_factorization += seconds_since(t0);
+      if (rebuild || fresh) ++rep.factorizations;
       preconditioner_ready = ok;
-      preconditioner_valid_ = ok;
+      pc_.valid = ok;
       if (rebuild) {
-        preconditioner_age_ = 0;
-        preconditioner_coef0_ = phys.active ? phys.coef0 : -1.0;
+        pc_.age = 0;
+        pc_.coef0 = phys.active ? phys.coef0 : -1.0;
       }
       double lin_res = 0;
       BlockIluGmres::Operator op = nullptr;
@@ -237,7 +209,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
         };
       }
       t0 = std::chrono::steady_clock::now();
-      if (ok) rep.linear_iterations += gmres_->solve(rhs, dw, opt.gmres, lin_res, op);
+      if (ok) rep.linear_iterations += gmres->solve(rhs, dw, opt.gmres, lin_res, op);
       rep.seconds_krylov += seconds_since(t0);
       ok = ok && std::isfinite(lin_res) && lin_res < 1.0;
     }
@@ -318,24 +290,32 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
 }
 
 SolveReport FlowSolver::solve_steady(const PseudoTimeOptions& opt, bool require_convergence) {
+  // A steady solve is of the mesh at rest: no grid speeds from an earlier moving step.
+  model_.set_grid_flux(VecX::Zero(model_.mesh().n_faces()));
   return pseudo_iterate(opt, Physical{}, require_convergence, "steady solve");
 }
 
-SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
-                                const Eigen::MatrixX2d& new_nodes) {
+void FlowSolver::set_next_nodes(const Eigen::MatrixX2d& nodes) {
+  if (nodes.rows() != 0 && nodes.rows() != model_.mesh().n_nodes())
+    throw InvalidArgument("flow solver: the next nodes need one row per mesh node (" +
+                          std::to_string(model_.mesh().n_nodes()) + ")");
+  if (!nodes.allFinite()) throw InvalidArgument("flow solver: the next nodes contain NaN or inf");
+  next_nodes_ = nodes;
+}
+
+time::StepReport FlowSolver::step(double dt) {
   if (!(dt > 0) || !std::isfinite(dt))
     throw InvalidArgument("flow solver: dt must be positive and finite");
+  const PseudoTimeOptions& opt = step_options_;
   const Mesh& mesh = model_.mesh();
   const State q_now = conservative_times_volume(w_);
   VecX swept = VecX::Zero(mesh.n_faces());
-  const Eigen::MatrixX2d old_nodes = mesh.nodes();
+  const bool moving = next_nodes_.rows() > 0;
+  const FlowModel::Geometry old_geometry = moving ? model_.geometry() : FlowModel::Geometry{};
   const VecX old_grid_flux = model_.grid_flux();
-  const bool moving = new_nodes.rows() > 0;
   if (moving) {
-    if (new_nodes.rows() != mesh.n_nodes())
-      throw InvalidArgument("flow solver: new_nodes needs one row per mesh node");
-    swept = swept_areas(mesh, old_nodes, new_nodes);
-    model_.set_nodes(new_nodes);
+    swept = swept_areas(mesh, mesh.nodes(), next_nodes_);
+    model_.set_nodes(next_nodes_);  // throws on an inverted cell, changing nothing
   }
   Physical phys;
   phys.active = true;
@@ -371,26 +351,251 @@ SolveReport FlowSolver::advance(double dt, const PseudoTimeOptions& opt,
   } catch (...) {
     // Leave the solver as before the step, so the caller can retry (e.g. with a smaller dt).
     w_ = w_save;
-    preconditioner_valid_ = false;
-    if (moving) model_.set_nodes(old_nodes);
+    pc_.valid = false;
+    if (moving) model_.set_geometry(old_geometry);
     model_.set_grid_flux(old_grid_flux);
     throw;
   }
-  ++preconditioner_age_;
+  ++pc_.age;
   // A kept preconditioner is rebuilt early once it costs clearly more Krylov iterations per
   // Newton iteration than it did when it was new (the flow or the mesh has moved on).
   const double krylov = double(rep.linear_iterations) / std::max(1, rep.iterations);
-  if (preconditioner_age_ == 1)
-    preconditioner_krylov_ = krylov;
-  else if (krylov > 1.5 * preconditioner_krylov_ + 1.0)
-    preconditioner_valid_ = false;
+  if (pc_.age == 1)
+    pc_.krylov = krylov;
+  else if (krylov > 1.5 * pc_.krylov + 1.0)
+    pc_.valid = false;
   q_prev_ = q_now;
   w_prev_ = w_save;
   swept_prev_ = swept;
   dt_prev_ = dt;
   time_ += dt;
   ++step_;
-  return rep;
+  next_nodes_.resize(0, 2);
+  last_solve_ = rep;
+  time::StepReport out;
+  out.iterations = rep.iterations;
+  out.linear_iterations = rep.linear_iterations;
+  out.factorizations = rep.factorizations;
+  out.initial_residual = rep.initial_residual;
+  out.residual_norm = rep.final_residual;
+  out.update_norm = rep.final_update;
+  out.converged = rep.converged;
+  out.history = rep.history;
+  out.update_history = rep.update_history;
+  out.seconds_residual = rep.seconds_residual;
+  out.seconds_jacobian = rep.seconds_jacobian;
+  out.seconds_factorization = rep.seconds_factorization;
+  out.seconds_krylov = rep.seconds_krylov;
+  return out;
+}
+
+// -- inputs and outputs ---------------------------------------------------------------------
+void FlowSolver::set_free_stream(const FreeStream& fs) {
+  if (!(fs.speed >= 0) || !std::isfinite(fs.speed) || !std::isfinite(fs.alpha_deg) ||
+      !(fs.temperature > 0) || !std::isfinite(fs.temperature))
+    throw InvalidArgument("flow solver: the free stream needs a finite speed >= 0, a finite angle "
+                          "and a positive temperature");
+  free_stream_ = fs;
+  apply_free_stream();
+}
+
+void FlowSolver::apply_free_stream() {
+  // The same arithmetic as the state of FlowConditions.free_stream_state (radians as
+  // alpha * (pi / 180)), so both give the same bits.
+  const double a = free_stream_.alpha_deg * (M_PI / 180.0);
+  const double u = free_stream_.speed * std::cos(a), v = free_stream_.speed * std::sin(a);
+  for (int g = 0; g < int(model_.mesh().group_names().size()); ++g) {
+    BoundaryCondition& bc = model_.boundary(g);
+    if (bc.kind == BoundaryKind::VelocityInlet || bc.kind == BoundaryKind::FarField ||
+        bc.kind == BoundaryKind::FreeStream) {
+      bc.data.col(1).setConstant(u);
+      bc.data.col(2).setConstant(v);
+    }
+  }
+}
+
+void FlowSolver::set_input(int channel, double value) {
+  if (channel != 0) return Stepper::set_input(channel, value);
+  if (!std::isfinite(value)) throw InvalidArgument("alpha_deg must be finite");
+  free_stream_.alpha_deg = value;
+  apply_free_stream();
+}
+
+double FlowSolver::input(int channel) const {
+  if (channel != 0) return Stepper::input(channel);
+  return free_stream_.alpha_deg;
+}
+
+void FlowSolver::set_load_reference(const LoadReference& ref) {
+  const int ng = int(model_.mesh().group_names().size());
+  for (int g : ref.groups)
+    if (g < 0 || g >= ng) throw InvalidArgument("load reference: group index out of range");
+  if (!ref.point.allFinite()) throw InvalidArgument("load reference: the point must be finite");
+  if (!(ref.dynamic_pressure > 0) || !(ref.chord > 0) || !std::isfinite(ref.dynamic_pressure) ||
+      !std::isfinite(ref.chord))
+    throw InvalidArgument("load reference: dynamic pressure and chord must be positive");
+  load_reference_ = ref;
+}
+
+Coefficients FlowSolver::coefficients(const std::vector<int>& groups) const {
+  const auto& ref = load_reference_;
+  const WallLoads loads =
+      model_.wall_loads(w_, groups.empty() ? ref.groups : groups, 0.0, ref.point);
+  const Eigen::Vector2d f = loads.pressure_force + loads.viscous_force;
+  const double a = free_stream_.alpha_deg * (M_PI / 180.0);
+  const double q = ref.dynamic_pressure, c = ref.chord;
+  Coefficients out;
+  out.cd = (f(0) * std::cos(a) + f(1) * std::sin(a)) / (q * c);
+  out.cl = (-f(0) * std::sin(a) + f(1) * std::cos(a)) / (q * c);
+  out.cm = -loads.moment / (q * c * c);
+  out.cd_pressure =
+      (loads.pressure_force(0) * std::cos(a) + loads.pressure_force(1) * std::sin(a)) / (q * c);
+  return out;
+}
+
+void FlowSolver::outputs(VecX& y) const {
+  const Coefficients c = coefficients();
+  y.resize(3);
+  y << c.cl, c.cd, c.cm;
+}
+
+// -- snapshots and checkpoints --------------------------------------------------------------
+std::string FlowSolver::fingerprint() const {
+  const Mesh& m = model_.mesh();
+  FingerprintBuilder f;
+  f.add("fv.FlowSolver").add(double(m.n_cells())).add(double(m.n_nodes())).add(double(m.n_faces()));
+  std::string topo;
+  for (const auto& cell : m.cells())
+    for (int n : cell) topo += std::to_string(n) + ",";
+  f.add(fingerprint_hash(topo));
+  for (size_t g = 0; g < m.group_names().size(); ++g) {
+    f.add(m.group_names()[g]).add(double(int(model_.boundary(int(g)).kind)));
+    std::string faces;
+    for (int i : m.group_faces(int(g))) faces += std::to_string(m.faces()[i].n0) + "," + std::to_string(m.faces()[i].n1) + ";";
+    f.add(fingerprint_hash(faces));
+  }
+  const GasModel& gas = model_.gas();
+  f.add(gas.gas_constant).add(gas.gamma).add(gas.prandtl).add(gas.viscosity).add(gas.reference_pressure);
+  const FlowOptions& o = model_.options();
+  f.add(double(o.second_order)).add(double(o.limiter)).add(o.limiter_k).add(o.ausm.cutoff_mach);
+  f.add(o.reference_velocity).add(o.reference_length).add(o.reference_density).add(temperature_ref_);
+  return f.hash();
+}
+
+std::unique_ptr<time::Snapshot> FlowSolver::save() const {
+  auto s = std::make_unique<FlowSnapshot>();
+  s->time = time_;
+  s->dt_prev = dt_prev_;
+  s->step = step_;
+  s->w = w_;
+  s->w_prev = w_prev_;
+  s->q_prev = q_prev_;
+  s->swept_prev = swept_prev_;
+  s->grid_flux = model_.grid_flux();
+  s->boundary_data = model_.boundary_data();
+  s->free_stream = free_stream_;
+  s->geometry = std::make_shared<const FlowModel::Geometry>(model_.geometry());
+  s->next_nodes = next_nodes_;
+  s->preconditioner = pc_;
+  s->fingerprint = fingerprint();
+  return s;
+}
+
+void FlowSolver::restore(const time::Snapshot& base) {
+  const auto* s = dynamic_cast<const FlowSnapshot*>(&base);
+  if (!s) throw InvalidArgument("restore: the snapshot is not a flow solver's");
+  if (s->fingerprint != fingerprint())
+    throw InvalidArgument("restore: the snapshot belongs to another flow solver (mesh or conditions differ)");
+  // The geometry is put back only if the mesh moved since the snapshot (no recomputation).
+  if (s->geometry->version != model_.geometry_version()) model_.set_geometry(*s->geometry);
+  model_.set_boundary_data(s->boundary_data);
+  model_.set_grid_flux(s->grid_flux);
+  time_ = s->time;
+  dt_prev_ = s->dt_prev;
+  step_ = s->step;
+  w_ = s->w;
+  w_prev_ = s->w_prev;
+  q_prev_ = s->q_prev;
+  swept_prev_ = s->swept_prev;
+  free_stream_ = s->free_stream;
+  next_nodes_ = s->next_nodes;
+  pc_ = s->preconditioner;
+}
+
+time::Checkpoint FlowSolver::checkpoint() {
+  // The file cannot hold the preconditioner: drop it here too, so that this run and one
+  // resumed from the file rebuild it at the same step.
+  pc_.valid = false;
+  time::Checkpoint c;
+  c.set_string("kind", kind());
+  c.set_string("fingerprint", fingerprint());
+  c.set_scalar("time", time_);
+  c.set_scalar("step", step_);
+  c.set_scalar("dt_prev", dt_prev_);
+  c.set("w", w_);
+  c.set("w_prev", w_prev_);
+  c.set("q_prev", q_prev_);
+  c.set_vector("swept_prev", swept_prev_);
+  c.set_vector("grid_flux", model_.grid_flux());
+  c.set("nodes", model_.mesh().nodes());
+  c.set_scalar("alpha_deg", free_stream_.alpha_deg);
+  c.set_scalar("free_stream_speed", free_stream_.speed);
+  c.set_scalar("free_stream_temperature", free_stream_.temperature);
+  const auto bd = model_.boundary_data();
+  for (size_t g = 0; g < bd.size(); ++g)
+    c.set("boundary/" + model_.mesh().group_names()[g], bd[g]);
+  c.set("source", model_.source());
+  return c;
+}
+
+void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
+  c.check_identity(kind(), fingerprint());
+  const Mesh& m = model_.mesh();
+  const int nc = m.n_cells(), nf = m.n_faces();
+  const double t = c.scalar("time"), dtp = c.scalar("dt_prev"), stepf = c.scalar("step");
+  if (stepf < 0 || stepf != std::floor(stepf) || stepf > 2e9)
+    throw InvalidArgument("checkpoint: 'step' must be a non-negative integer");
+  const int step = int(stepf);
+  const State w = c.get("w", nc, 4);
+  State w_prev, q_prev;
+  if (step > 0) {
+    if (!(dtp > 0)) throw InvalidArgument("checkpoint: 'dt_prev' must be positive after a step");
+    w_prev = c.get("w_prev", nc, 4);
+    q_prev = c.get("q_prev", nc, 4);
+  }
+  const VecX swept = c.vector("swept_prev", nf);
+  const VecX gf = c.vector("grid_flux", nf);
+  const Eigen::MatrixX2d nodes = c.get("nodes", m.n_nodes(), 2);
+  FreeStream fs{c.scalar("free_stream_speed"), c.scalar("alpha_deg"), c.scalar("free_stream_temperature")};
+  std::vector<State> bd;
+  for (size_t g = 0; g < m.group_names().size(); ++g)
+    bd.push_back(c.get("boundary/" + m.group_names()[g], int(m.group_faces(int(g)).size()), 4));
+  const State source = c.get("source", nc, 4);
+  for (int i = 0; i < nc; ++i)
+    if (!(w(i, 3) > 0) || !(model_.gas().pressure(w.row(i).transpose()) > 0))
+      throw InvalidArgument("checkpoint: non-positive temperature or pressure in cell " + std::to_string(i));
+  // Everything read and checked; the nodes last among the checks (set_nodes throws on an
+  // inverted cell and then changes nothing).
+  const FlowModel::Geometry old = model_.geometry();
+  model_.set_nodes(nodes);
+  try {
+    model_.set_boundary_data(bd);
+  } catch (...) {
+    model_.set_geometry(old);
+    throw;
+  }
+  model_.set_grid_flux(gf);
+  model_.set_source(source);
+  free_stream_ = fs;
+  time_ = t;
+  step_ = step;
+  dt_prev_ = dtp;
+  w_ = w;
+  w_prev_ = w_prev;
+  q_prev_ = q_prev;
+  swept_prev_ = swept;
+  next_nodes_.resize(0, 2);
+  pc_.valid = false;
 }
 
 }  // namespace dewing::fv

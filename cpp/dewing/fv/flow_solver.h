@@ -1,9 +1,9 @@
 #pragma once
 /// \file flow_solver.h
 /// Time integration of a FlowModel: implicit pseudo-time iterations (backward Euler in pseudo
-/// time with the Weiss-Smith preconditioner and the approximate Jacobian, one sparse LU solve
-/// per iteration, CFL ramped on residual decrease), used alone for steady flows and inside
-/// each BDF2 physical step (dual time stepping). Moving meshes enter through face grid fluxes
+/// time with the Weiss-Smith preconditioner; Newton-Krylov with a multigrid-preconditioned
+/// GMRES, or a sparse LU on small meshes; CFL ramped on residual decrease), used alone for
+/// steady flows and inside each BDF2 physical step (dual time stepping). Moving meshes enter through face grid fluxes
 /// built from swept areas, which satisfy the discrete geometric conservation law of BDF2.
 #include <memory>
 #include <vector>
@@ -12,6 +12,7 @@
 
 #include "dewing/fv/flow_model.h"
 #include "dewing/fv/linear_solver.h"
+#include "dewing/time/stepper.h"
 
 namespace dewing::fv {
 
@@ -53,6 +54,7 @@ struct PseudoTimeOptions {
 /// What one solve (steady, or one physical step) did.
 struct SolveReport {
   int iterations = 0;
+  int factorizations = 0;     ///< preconditioner (re)builds
   int linear_iterations = 0;  ///< GMRES iterations summed over the pseudo-iterations
   double initial_residual = 0;  ///< the residual the relative tolerance refers to
   double final_residual = 0;
@@ -68,40 +70,108 @@ struct SolveReport {
          seconds_krylov = 0;
 };
 
-/// The time levels a BDF2 step needs: what a checkpoint stores to resume a run exactly.
-struct TimeLevels {
-  double time = 0;
-  int step = 0;
-  double dt_prev = 0;
-  State w, w_prev, q_prev;       ///< W^n, W^{n-1}, V^{n-1} Q^{n-1}
-  VecX swept_prev;               ///< swept area per face over the previous step
-  Eigen::MatrixX2d nodes;        ///< the mesh at time `time`
+/// The free stream that inlets, far fields and free-stream boundaries impose, and that the
+/// input channel "alpha_deg" turns (a gust, or an angle-of-attack change).
+struct FreeStream {
+  double speed = 1.0;         ///< V (m/s)
+  double alpha_deg = 0.0;     ///< flow angle to the x axis (degrees)
+  double temperature = 288.15;  ///< K
 };
 
-class FlowSolver {
+/// What the coefficient outputs refer to.
+struct LoadReference {
+  std::vector<int> groups;          ///< wall groups whose loads count
+  Eigen::Vector2d point{0.0, 0.0};  ///< moment reference (m)
+  double dynamic_pressure = 1.0;    ///< q (Pa)
+  double chord = 1.0;               ///< c (m)
+};
+
+/// Force and moment coefficients in the wind axes of the current flow angle; cm positive
+/// nose up.
+struct Coefficients {
+  double cl = 0, cd = 0, cm = 0, cd_pressure = 0;
+};
+
+/// The preconditioner and its reuse state. A snapshot shares the factorised preconditioner;
+/// one rebuilt while a snapshot holds it goes into a new object (copy on write).
+struct PreconditionerState {
+  std::shared_ptr<BlockIluGmres> gmres;
+  MultigridOptions multigrid;  ///< what gmres was built with
+  bool valid = false;          ///< may be reused (see reuse_preconditioner)
+  int age = 0;                 ///< physical steps since it was built
+  double krylov = 0;           ///< Krylov per Newton iteration in its first step
+  double coef0 = -1;           ///< BDF coefficient it was built with (-1: steady)
+};
+
+/// Everything a redo of a step needs (FlowSolver::save).
+struct FlowSnapshot : time::Snapshot {
+  double time = 0, dt_prev = 0;
+  int step = 0;
+  State w, w_prev, q_prev;  ///< W^n, W^{n-1}, V^{n-1} Q^{n-1}
+  VecX swept_prev;          ///< swept area per face over the previous step
+  VecX grid_flux;
+  std::vector<State> boundary_data;
+  FreeStream free_stream;
+  std::shared_ptr<const FlowModel::Geometry> geometry;
+  Eigen::MatrixX2d next_nodes;
+  PreconditionerState preconditioner;
+  std::string fingerprint;
+};
+
+/// Dual-time BDF2 integration of a FlowModel behind the stepping protocol (time/stepper.h).
+/// Inputs: "alpha_deg" (the free stream's angle). Outputs: "cl", "cd", "cm" on the load
+/// reference's walls. The step's options (set_step_options) and the mesh at the end of the
+/// next step (set_next_nodes, ALE; consumed by the step) are set before step().
+class FlowSolver : public time::Stepper {
 public:
   /// \param model  lent: must outlive the solver, which moves its mesh and sets its grid flux
   FlowSolver(FlowModel& model, const State& initial, double temperature_ref);
   FlowSolver(const FlowSolver&) = delete;
   FlowSolver& operator=(const FlowSolver&) = delete;
 
-  /// Pseudo-time iterations to the steady state. Throws ConvergenceError on divergence or when
-  /// max_iterations pass without meeting the tolerance and `require_convergence`.
+  /// Pseudo-time iterations to the steady state (on the current mesh, at rest). Throws
+  /// ConvergenceError on divergence or when max_iterations pass without meeting the tolerance
+  /// and `require_convergence`; the state is then the last iterate.
   SolveReport solve_steady(const PseudoTimeOptions& opt, bool require_convergence = true);
-  /// One physical step of length dt (BDF1 for the first step, variable-step BDF2 after).
-  /// `new_nodes`, when non-empty, is the mesh at the end of the step (ALE).
-  SolveReport advance(double dt, const PseudoTimeOptions& opt, const Eigen::MatrixX2d& new_nodes);
 
-  /// The time levels now (for checkpoints), and setting them back (sizes are checked; the
-  /// preconditioner is rebuilt at the next step).
-  TimeLevels time_levels() const;
-  void set_time_levels(const TimeLevels& levels);
+  // -- the stepping protocol ------------------------------------------------------------------
+  double time() const override { return time_; }
+  /// One physical step of length dt (BDF1 for the first step, variable-step BDF2 after), with
+  /// the step options and the next nodes set. On failure the solver is left as before.
+  time::StepReport step(double dt) override;
+  std::unique_ptr<time::Snapshot> save() const override;
+  void restore(const time::Snapshot& snapshot) override;
+  time::Checkpoint checkpoint() override;
+  void load_checkpoint(const time::Checkpoint& checkpoint) override;
+  std::string fingerprint() const override;
+  std::vector<std::string> input_names() const override { return {"alpha_deg"}; }
+  void set_input(int channel, double value) override;
+  double input(int channel) const override;
+  std::vector<time::OutputField> output_fields() const override {
+    return {{"cl", 1}, {"cd", 1}, {"cm", 1}};
+  }
+  void outputs(VecX& y) const override;
+
+  void set_step_options(const PseudoTimeOptions& opt) { step_options_ = opt; }
+  const PseudoTimeOptions& step_options() const { return step_options_; }
+  /// The mesh at the end of the next step (ALE); empty: the mesh stays.
+  void set_next_nodes(const Eigen::MatrixX2d& nodes);
+  /// The pseudo-time report of the last step (Newton residual and update histories).
+  const SolveReport& last_solve() const { return last_solve_; }
+
+  /// Sets the free stream on every inlet, far-field and free-stream boundary.
+  void set_free_stream(const FreeStream& fs);
+  const FreeStream& free_stream() const { return free_stream_; }
+  void set_load_reference(const LoadReference& ref);
+  /// Coefficients on `groups` (empty: the load reference's).
+  Coefficients coefficients(const std::vector<int>& groups = {}) const;
+
   const State& state() const { return w_; }
   void set_state(const State& w);
-  double time() const { return time_; }
-  int step() const { return step_; }
+  int step_count() const { return step_; }
   /// Normalised residual norm (max over the equations) of the steady residual of a state.
   double steady_residual_norm(const State& w) const;
+  static constexpr const char* kind() { return "fv.FlowSolver"; }
 
 private:
   struct Physical {  // BDF terms: coef0 * V Q(W) + history (zero for steady solves)
@@ -115,6 +185,7 @@ private:
   void unsteady_residual(const State& w, const Physical& phys, State& r) const;
   double norm(const State& r) const;
   State conservative_times_volume(const State& w) const;
+  void apply_free_stream();
 
   FlowModel& model_;
   State w_;
@@ -122,12 +193,12 @@ private:
   SpMat jac_;
   Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
   bool analysed_ = false;
-  std::unique_ptr<BlockIluGmres> gmres_;
-  MultigridOptions gmres_multigrid_;  // what gmres_ was built with
-  bool preconditioner_valid_ = false;  // the ILU(0) may be reused (see reuse_preconditioner)
-  int preconditioner_age_ = 0;         // physical steps since it was built
-  double preconditioner_krylov_ = 0;   // Krylov per Newton iteration in its first step
-  double preconditioner_coef0_ = -1;   // BDF coefficient it was built with (-1: steady)
+  PreconditionerState pc_;
+  PseudoTimeOptions step_options_;
+  Eigen::MatrixX2d next_nodes_;
+  SolveReport last_solve_;
+  FreeStream free_stream_;
+  LoadReference load_reference_;
   // Time history for BDF2.
   double time_ = 0;
   int step_ = 0;

@@ -121,9 +121,50 @@ void Mesh::set_nodes(const Eigen::MatrixX2d& nodes) {
   if (nodes.rows() != nodes_.rows())
     throw InvalidArgument("mesh: set_nodes needs " + std::to_string(nodes_.rows()) + " nodes");
   if (!nodes.allFinite()) throw InvalidArgument("mesh: node coordinates contain NaN or inf");
+  const Geometry old = geometry();
   nodes_ = nodes;
   compute_geometry();
-  check_quality();
+  try {
+    check_quality();
+  } catch (...) {
+    set_geometry(old);
+    throw;
+  }
+}
+
+Mesh::Geometry Mesh::geometry() const {
+  Geometry g;
+  g.nodes = nodes_;
+  g.volumes = volumes_;
+  g.skewness = skewness_;
+  g.centroids = centroids_;
+  const size_t nf = faces_.size();
+  g.face_area.resize(nf);
+  g.face_normal.resize(nf);
+  g.face_centre.resize(nf);
+  for (size_t i = 0; i < nf; ++i) {
+    g.face_area[i] = faces_[i].area;
+    g.face_normal[i] = faces_[i].normal;
+    g.face_centre[i] = faces_[i].centre;
+  }
+  return g;
+}
+
+void Mesh::set_geometry(const Geometry& g) {
+  if (g.nodes.rows() != nodes_.rows() || g.volumes.size() != volumes_.size() ||
+      g.face_area.size() != faces_.size() || g.face_normal.size() != faces_.size() ||
+      g.face_centre.size() != faces_.size() || g.centroids.size() != centroids_.size() ||
+      g.skewness.size() != skewness_.size())
+    throw InvalidArgument("mesh: the geometry belongs to another mesh (sizes differ)");
+  nodes_ = g.nodes;
+  volumes_ = g.volumes;
+  skewness_ = g.skewness;
+  centroids_ = g.centroids;
+  for (size_t i = 0; i < faces_.size(); ++i) {
+    faces_[i].area = g.face_area[i];
+    faces_[i].normal = g.face_normal[i];
+    faces_[i].centre = g.face_centre[i];
+  }
 }
 
 void Mesh::compute_geometry() {

@@ -67,8 +67,20 @@ public:
   const std::vector<double>& skewness() const { return skewness_; }
 
   /// Move the nodes (ALE); topology is unchanged. Recomputes the geometry and checks
-  /// the volumes (throws InvalidArgument on an inverted cell).
+  /// the volumes; on an inverted cell it throws InvalidArgument naming the cell and leaves the
+  /// mesh as it was.
   void set_nodes(const Eigen::MatrixX2d& nodes);
+
+  /// The node-dependent part of the mesh, to put back without recomputing it (snapshots).
+  struct Geometry {
+    Eigen::MatrixX2d nodes;
+    std::vector<double> volumes, skewness, face_area;
+    std::vector<Vec2> centroids, face_normal, face_centre;
+  };
+  Geometry geometry() const;
+  /// Put back a geometry of this mesh (sizes checked; no quality check: it was checked when
+  /// it was computed).
+  void set_geometry(const Geometry& g);
 
 private:
   void compute_geometry();

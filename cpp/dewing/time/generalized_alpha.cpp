@@ -52,8 +52,8 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
   double prev = 0.0;
   // A tangent that had to be rebuilt during the last step is likely stale again: rebuild it at
   // the predictor, which saves the iterations a stale matrix would waste.
-  bool need_factor = !have_factor_ || !opt_.reuse_tangent || refactored_last_step_ ||
-                     std::abs(dt - factor_dt_) > 1e-12 * dt;
+  bool need_factor = !cache_.have_factor || !opt_.reuse_tangent || cache_.refactored_last_step ||
+                     std::abs(dt - cache_.factor_dt) > 1e-12 * dt;
   for (int it = 0; it <= opt_.max_iterations; ++it) {
     const VecX a1 = accel(u);
     const VecX uf = cf * u + af_ * un;
@@ -94,7 +94,7 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
       // with the membrane), and latching only mid-step rebuilds measured slower (3.9 against
       // 3.1 ms per step, benchmarks/README.md). A system whose tangent stays good is never
       // latched and reuses one factorisation across steps.
-      refactored_last_step_ = rep.factorizations > 0;
+      cache_.refactored_last_step = rep.factorizations > 0;
       // un, vn, an alias the state: update v before a.
       state.v = vn + dt * ((1.0 - gamma_) * an + gamma_ * a1);
       state.a = a1;
@@ -112,24 +112,26 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     }
     if (need_factor) {
       const SpMat J = cm * M + cf * K;
+      if (!cache_.solver || cache_.solver.use_count() > 1)
+        cache_.solver = std::make_shared<DirectSolver>();
       try {
-        solver_.factorize(J);
+        cache_.solver->factorize(J);
       } catch (const Error&) {
-        have_factor_ = false;
+        cache_.have_factor = false;
         throw ConvergenceError("generalized-alpha: singular effective matrix at t = " +
                                std::to_string(state.time + dt));
       }
-      have_factor_ = true;
-      factor_dt_ = dt;
+      cache_.have_factor = true;
+      cache_.factor_dt = dt;
       rep.factorizations += 1;
       rep.refactored.push_back(it);
       need_factor = false;
     }
-    last_update = solver_.solve(R);
+    last_update = cache_.solver->solve(R);
     u -= last_update;
     prev = rn;
   }
-  have_factor_ = false;
+  cache_.have_factor = false;
   std::ostringstream msg;
   msg << "generalized-alpha: Newton did not converge at t = " << state.time + dt << " s (dt = "
       << dt << " s): residual " << rep.residual_norm << " N after " << opt_.max_iterations

@@ -14,6 +14,7 @@
 
 #include "dewing/common/direct_solver.h"
 #include "dewing/common/types.h"
+#include "dewing/time/stepper.h"
 
 namespace dewing::time {
 
@@ -45,13 +46,6 @@ struct DynamicState {
   double time = 0.0;
 };
 
-struct StepReport {
-  int iterations = 0;       ///< Newton iterations in this step
-  int factorizations = 0;   ///< tangent factorisations in this step
-  double residual_norm = 0.0;
-  std::vector<double> history;  ///< |R| at every residual evaluation (N)
-  std::vector<int> refactored;  ///< iterations at which the tangent was refactorised
-};
 
 class GeneralizedAlpha {
 public:
@@ -69,15 +63,25 @@ public:
   StepReport step(SecondOrderSystem& system, DynamicState& state, double dt);
 
   /// Drops the cached factorisation (call after the system changes structurally).
-  void invalidate() { have_factor_ = false; }
+  void invalidate() { cache_.have_factor = false; }
+
+  /// The factorisation reused across steps, and when to rebuild it. A snapshot holds a copy:
+  /// the factorisation is shared, and a step that refactorises while a copy is held does so
+  /// into a new solver (copy on write), so that restoring the copy redoes a step bitwise.
+  struct Cache {
+    std::shared_ptr<DirectSolver> solver;
+    bool have_factor = false;
+    bool refactored_last_step = false;  ///< then refactorise at the next predictor
+    double factor_dt = 0.0;
+  };
+  const Cache& cache() const { return cache_; }
+  void set_cache(const Cache& cache) { cache_ = cache; }
+  const GeneralizedAlphaOptions& options() const { return opt_; }
 
 private:
   GeneralizedAlphaOptions opt_;
   double am_, af_, beta_, gamma_;
-  DirectSolver solver_;
-  bool have_factor_ = false;
-  bool refactored_last_step_ = false;  // then refactorise at the predictor of the next one
-  double factor_dt_ = 0.0;
+  Cache cache_;
 };
 
 }  // namespace dewing::time
