@@ -123,7 +123,10 @@ def test_run_records_history_and_resumes_from_checkpoint(tmp_path):
     model = dewing.StructuralModel(dewing.Membrane(n_chord=40))
     dt, t_end = 2e-4, 40 * 2e-4
     forcing = dict(pressure_jump=lambda t: 0.3 * min(1.0, t / 2e-3), voltage=lambda t: 100.0)
-    straight = model.time_stepper().run(t_end, dt, stations=[10, 20], **forcing)
+    # The uninterrupted run checkpoints as often: a checkpoint drops the cached factorisation
+    # (the file cannot hold it), so both runs refactorise at the same steps.
+    straight = model.time_stepper().run(t_end, dt, stations=[10, 20], checkpoint=tmp_path / "full",
+                                        checkpoint_every=5, **forcing)
     assert straight.time.shape == (41,) and straight.deflection.shape == (41, 2)
     assert straight.iterations.shape == (40,) and straight.voltage[-1] == 100.0
 
@@ -131,10 +134,11 @@ def test_run_records_history_and_resumes_from_checkpoint(tmp_path):
     ckpt = tmp_path / "run.npz"
     model.time_stepper().run(25 * dt, dt, stations=[10, 20], checkpoint=ckpt, checkpoint_every=5,
                              **forcing)
-    resumed = model.time_stepper().run(t_end, dt, stations=[10, 20], checkpoint=ckpt, **forcing)
-    np.testing.assert_allclose(resumed.time, straight.time, rtol=1e-12)
-    # the tangent cache differs after a restart; both runs converge every step to 1e-8 mu h0
-    np.testing.assert_allclose(resumed.deflection, straight.deflection, rtol=1e-6, atol=1e-12)
+    resumed = model.time_stepper().run(t_end, dt, stations=[10, 20], checkpoint=ckpt,
+                                       checkpoint_every=5, **forcing)
+    np.testing.assert_array_equal(resumed.time, straight.time)
+    np.testing.assert_array_equal(resumed.deflection, straight.deflection)
+    np.testing.assert_array_equal(resumed.iterations, straight.iterations)
     with pytest.raises(ValueError, match="checkpoint"):
         model.time_stepper().run(t_end, 2 * dt, stations=[10, 20], checkpoint=ckpt)
     with pytest.raises(ValueError, match="stations"):

@@ -220,7 +220,13 @@ def test_save_restore_redoes_a_step_exactly(reference_model):
     ts.restore(snap)
     assert ts.time == pytest.approx(1e-4)
     ts.step(1e-4, pressure_jump=0.3, voltage=200.0)
-    np.testing.assert_allclose(ts.state.u, first, rtol=0, atol=1e-12)
+    # the snapshot keeps the factorisation it had (copy on write): the redo is bitwise
+    np.testing.assert_array_equal(ts.state.u, first)
+    # a snapshot of another model is refused, even of the same size
+    other = dewing.StructuralModel(dewing.Membrane(n_chord=reference_model.membrane.n_chord,
+                                                   thickness=0.06e-3)).time_stepper()
+    with pytest.raises(ValueError, match="another structural model"):
+        other.restore(snap)
 
 
 def test_shear_tractions_change_the_tension_by_equilibrium():

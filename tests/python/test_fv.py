@@ -481,8 +481,8 @@ def test_boundary_velocity_setters_name_their_errors():
 
 def test_run_resumes_from_checkpoint_exactly(tmp_path):
     """A run interrupted after 3 steps and resumed from its checkpoint (a new solver object)
-    ends in the same state as the uninterrupted run, to the last bit (the preconditioner is
-    rebuilt every step in both, so the Newton iterates are the same)."""
+    ends in the same state as the uninterrupted run with the same checkpoints, to the last bit:
+    a checkpoint drops the kept preconditioner in both (the file cannot hold it)."""
     mesh = fv.cylinder_mesh(1.0, 32, 16, 15.0)
     cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
     bcs = {"wall": "wall", "far_field": "far_field"}
@@ -497,15 +497,52 @@ def test_run_resumes_from_checkpoint_exactly(tmp_path):
         return s
 
     full = solver()
-    h_full = full.run(6 * dt, dt, alpha_deg=gust, preconditioner_steps=1)
-    ckpt = tmp_path / "flow.npz"
+    h_full = full.run(6 * dt, dt, alpha_deg=gust, checkpoint=tmp_path / "full", checkpoint_every=3)
+    ckpt = tmp_path / "flow.ckpt"
     first = solver()
-    first.run(3 * dt, dt, alpha_deg=gust, checkpoint=ckpt, checkpoint_every=2,
-              preconditioner_steps=1)
+    first.run(3 * dt, dt, alpha_deg=gust, checkpoint=ckpt, checkpoint_every=3)
     resumed = solver()  # a fresh process would start here
-    h = resumed.run(6 * dt, dt, alpha_deg=gust, checkpoint=ckpt, preconditioner_steps=1)
+    h = resumed.run(6 * dt, dt, alpha_deg=gust, checkpoint=ckpt, checkpoint_every=3)
     assert len(h.cl) == 6 and np.array_equal(h.time, h_full.time)
     assert np.array_equal(h.cl, h_full.cl)
     assert np.array_equal(resumed.state, full.state)
     with pytest.raises(ValueError, match="dt"):
         solver().run(8 * dt, 2 * dt, checkpoint=ckpt)
+
+
+def test_save_restore_redoes_a_moving_step_bitwise():
+    """A step on a moving mesh, redone after restore, is the same to the last bit: the snapshot
+    holds the geometry, the boundary data, the grid fluxes and the kept preconditioner (a
+    rebuild while a snapshot holds it goes into a new object)."""
+    mesh = fv.cylinder_mesh(1.0, 32, 12, 15.0)
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    s.solve_steady(tolerance=1e-4)
+    x0 = s.mesh.nodes
+    r = np.hypot(x0[:, 0], x0[:, 1])
+    bump = np.exp(-((r - 0.5) / 0.5) ** 2)[:, None]
+
+    def nodes(t):
+        return x0 + bump * np.array([0.0, 0.01 * np.sin(5.0 * t)])
+
+    for k in range(1, 4):  # a few steps, so that a preconditioner is kept
+        s.step(0.05, nodes=nodes(0.05 * k), alpha_deg=0.5 * k)
+    for rebuild in (False, True):
+        snap = s.save()
+        steps = 8 if rebuild else 1  # 8: the kept preconditioner expires inside the redo
+        first = [s.step(0.05, nodes=nodes(0.2 + 0.05 * j), alpha_deg=2.0) for j in range(steps)]
+        w1, x1 = s.state, s.mesh.nodes
+        s.restore(snap)
+        assert s.alpha_deg == 1.5
+        np.testing.assert_array_equal(s.mesh.nodes, nodes(0.05 * 3))
+        again = [s.step(0.05, nodes=nodes(0.2 + 0.05 * j), alpha_deg=2.0) for j in range(steps)]
+        np.testing.assert_array_equal(s.state, w1)
+        np.testing.assert_array_equal(s.mesh.nodes, x1)
+        assert [a.cl for a in again] == [f.cl for f in first]
+        assert [a.iterations for a in again] == [f.iterations for f in first]
+        s.restore(snap)
+    other = dewing.FlowSolver(fv.cylinder_mesh(1.0, 32, 12, 20.0), cond,
+                              {"wall": "wall", "far_field": "far_field"})
+    other.step(0.05)
+    with pytest.raises(ValueError, match="another flow solver"):
+        other.restore(snap)

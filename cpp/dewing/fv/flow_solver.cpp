@@ -37,6 +37,7 @@ FlowSolver::FlowSolver(FlowModel& model, const State& initial, double temperatur
   jac_ = model_.jacobian_pattern();
   swept_prev_ = VecX::Zero(model_.mesh().n_faces());
   next_nodes_.resize(0, 2);
+  fingerprint_ = compute_fingerprint();
 }
 
 void FlowSolver::set_state(const State& w) {
@@ -460,9 +461,14 @@ void FlowSolver::outputs(VecX& y) const {
 }
 
 // -- snapshots and checkpoints --------------------------------------------------------------
-std::string FlowSolver::fingerprint() const {
+std::string FlowSolver::fingerprint() const { return fingerprint_; }
+
+std::string FlowSolver::compute_fingerprint() const {
+  // Of the mesh as built (its nodes included: the mesh moves, the fingerprint stays).
   const Mesh& m = model_.mesh();
   FingerprintBuilder f;
+  f.add(fingerprint_hash(std::string(reinterpret_cast<const char*>(m.nodes().data()),
+                                     sizeof(double) * size_t(m.nodes().size()))));
   f.add("fv.FlowSolver").add(double(m.n_cells())).add(double(m.n_nodes())).add(double(m.n_faces()));
   std::string topo;
   for (const auto& cell : m.cells())

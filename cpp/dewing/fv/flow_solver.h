@@ -186,6 +186,7 @@ private:
   double norm(const State& r) const;
   State conservative_times_volume(const State& w) const;
   void apply_free_stream();
+  std::string compute_fingerprint() const;
 
   FlowModel& model_;
   State w_;
@@ -199,6 +200,7 @@ private:
   SolveReport last_solve_;
   FreeStream free_stream_;
   LoadReference load_reference_;
+  std::string fingerprint_;
   // Time history for BDF2.
   double time_ = 0;
   int step_ = 0;
