@@ -13,7 +13,6 @@ Single core: the structural kernels do not use threads (OMP_NUM_THREADS=1 is set
 """
 
 import argparse
-import json
 import os
 import resource
 import statistics
@@ -22,7 +21,6 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # idle BLAS threads would spin on the 2nd core
 
-import numpy as np  # noqa: E402
 
 import dewing  # noqa: E402
 

@@ -22,7 +22,6 @@ Prints progress every ``--progress`` convective times and the results; ``--json`
 
 import argparse
 import json
-import math
 import os
 import tempfile
 import time

@@ -54,7 +54,12 @@ void init_fv(py::module_& m) {
       .def_readwrite("gamma", &GasModel::gamma)
       .def_readwrite("prandtl", &GasModel::prandtl)
       .def_readwrite("viscosity", &GasModel::viscosity)
-      .def_readwrite("reference_pressure", &GasModel::reference_pressure);
+      .def_readwrite("reference_pressure", &GasModel::reference_pressure)
+      .def("cp", &GasModel::cp)
+      .def("conservative", &GasModel::conservative, py::arg("w"))
+      .def("sound_speed", &GasModel::sound_speed, py::arg("temperature"))
+      .def("temperature_of_sound_speed", &GasModel::temperature_of_sound_speed, py::arg("a"))
+      .def("pressure_of", &GasModel::pressure_of, py::arg("density"), py::arg("temperature"));
 
   py::enum_<BoundaryKind>(m, "BoundaryKind")
       .value("wall", BoundaryKind::Wall)
@@ -109,6 +114,12 @@ void init_fv(py::module_& m) {
              return r;
            })
       .def("residual_norms", &FlowModel::residual_norms)
+      .def("derived_fields",
+           [](const FlowModel& fm, const State& w) {
+             VecX rho, mach;
+             fm.derived_fields(w, rho, mach);
+             return py::make_tuple(rho, mach);
+           })
       .def("jacobian",
            [](const FlowModel& fm, const State& w) {
              SpMat j = fm.jacobian_pattern();

@@ -16,11 +16,15 @@ from .fv import FlowConditions, FlowSolver
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
-from . import io, plots
+from . import io, plots, time
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "fv",
+    "io",
+    "plots",
+    "time",
     "ConvergenceError",
     "DewingError",
     "FlowConditions",

@@ -17,7 +17,7 @@ Conventions (see ``docs/structure.md``):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 import scipy.sparse as sp

@@ -1,6 +1,5 @@
 """Shared fixtures: expensive models are built once per session (STYLE.md, point 12)."""
 
-import numpy as np
 import pytest
 from scipy.optimize import brentq
 

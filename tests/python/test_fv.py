@@ -105,19 +105,15 @@ def _manufactured_in_time_error(dt, moving):
     mesh = square_mesh(6, distortion=0.3, seed=4)
     cond = dewing.FlowConditions(reynolds=50, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
     s = dewing.FlowSolver(mesh, cond, {g: "free_stream" for g in mesh.groups})
-    w_inf, q, v, t_inf = cond.free_stream_state(), cond.dynamic_pressure, cond.velocity, \
-        cond.static_temperature
+    w_inf, q, v = cond.free_stream_state(), cond.dynamic_pressure, cond.velocity
     om = 2 * np.pi / 0.8
-    cp = fv.GAMMA * fv.GAS_CONSTANT / (fv.GAMMA - 1)
+    cp = s.gas.cp()
 
     def exact(t):
         return w_inf + np.array([0.3 * q * np.sin(om * t), 0.2 * v * np.sin(om * t),
                                  0.1 * v * (np.cos(om * t) - 1), 5 * v * v / cp * np.sin(om * t)])
 
-    def conservative(w):
-        rho = (cond.pressure + w[0]) / (fv.GAS_CONSTANT * w[3])
-        e = cp / fv.GAMMA * w[3] + 0.5 * (w[1] ** 2 + w[2] ** 2)
-        return np.array([rho, rho * w[1], rho * w[2], rho * e])
+    conservative = s.gas.conservative
 
     x0 = mesh.nodes
     bump = (x0[:, 0] * (1 - x0[:, 0]) * x0[:, 1] * (1 - x0[:, 1]))[:, None]
@@ -136,11 +132,9 @@ def _manufactured_in_time_error(dt, moving):
         t1 = (k + 1) * dt
         h = 1e-5 / om
         dq = (conservative(exact(t1 + h)) - conservative(exact(t1 - h))) / (2 * h)
-        s._model.set_source(np.outer(volumes(nodes(t1)), dq))
+        s.set_source(np.outer(volumes(nodes(t1)), dq))
         for g in mesh.groups:
-            gi = mesh.group_index(g)
-            n_faces = len(s._model.boundary_data(gi))
-            s._model.set_boundary_data(gi, np.tile(exact(t1), (n_faces, 1)))
+            s.set_boundary_state(g, exact(t1))
         s.step(dt, nodes=nodes(t1) if moving else None, tolerance=1e-11,
                   residual_tolerance=1e-14, absolute_tolerance=1e-30)
     scale = np.array([q, v, v, v * v / cp])
@@ -378,11 +372,31 @@ def test_channel_inlet_outlet_symmetry_gives_uniform_flow_and_vtk(tmp_path):
     s = dewing.FlowSolver(mesh, cond, {"left": "velocity_inlet", "right": "pressure_outlet",
                                        "bottom": "symmetry", "top": "symmetry"})
     assert s.residual_norm() < 1e-13
-    path = tmp_path / "flow.vtk"
-    s.write_vtk(str(path))
-    text = path.read_text()
-    assert f"CELLS {mesh.n_cells} {5 * mesh.n_cells}" in text
-    assert "VECTORS velocity double" in text
+    # Written and read back (meshio): the nodes, the cells and every field, per cell.
+    import meshio
+
+    w = s.state
+    for suffix in (".vtk", ".vtu"):
+        path = tmp_path / f"flow{suffix}"
+        s.write_vtk(path)
+        back = meshio.read(path)
+        np.testing.assert_array_equal(back.points[:, :2], mesh.nodes)
+        order = np.concatenate(back.cell_data["cell_index"]).astype(int)
+        np.testing.assert_array_equal(np.sort(order), np.arange(mesh.n_cells))
+        cells = np.concatenate([b.data for b in back.cells])
+        np.testing.assert_array_equal(cells, np.array(mesh.cells)[order])
+        field = {k: np.concatenate(v) for k, v in back.cell_data.items()}
+        np.testing.assert_array_equal(field["pressure_gauge"], w[order, 0])
+        np.testing.assert_array_equal(field["velocity"][:, :2], w[order, 1:3])
+        np.testing.assert_array_equal(field["temperature"], w[order, 3])
+        rho = (cond.pressure + w[order, 0]) / (fv.GAS_CONSTANT * w[order, 3])
+        np.testing.assert_allclose(field["density"], rho, rtol=1e-14)
+        np.testing.assert_allclose(field["mach"], 2.0 / cond.speed_of_sound, rtol=1e-12)
+    # A failed write leaves the earlier file in place.
+    good = path.read_bytes()
+    with pytest.raises(ValueError, match="suffix|vtk"):
+        s.write_vtk(tmp_path / "flow.txt")
+    assert path.read_bytes() == good
 
 
 def test_sliding_wall_at_free_stream_speed_keeps_uniform_flow_exact():
@@ -546,3 +560,25 @@ def test_save_restore_redoes_a_moving_step_bitwise():
     other.step(0.05)
     with pytest.raises(ValueError, match="another flow solver"):
         other.restore(snap)
+
+
+def test_write_vtk_that_fails_midway_leaves_the_earlier_file(tmp_path, monkeypatch):
+    import meshio
+
+    mesh = square_mesh(4, distortion=0.1, seed=1)
+    cond = dewing.FlowConditions(reynolds=100, velocity=2.0, chord=1.0, alpha_deg=0.0, mach=0.02)
+    s = dewing.FlowSolver(mesh, cond, {g: "free_stream" for g in mesh.groups})
+    path = tmp_path / "flow.vtu"
+    s.write_vtk(path)
+    good = path.read_bytes()
+
+    def disk_full(tmp, *args, **kwargs):
+        with open(tmp, "wb") as f:
+            f.write(good[: len(good) // 3])
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(meshio, "write", disk_full)
+    with pytest.raises(OSError, match="space"):
+        s.write_vtk(path)
+    assert path.read_bytes() == good
+    assert [p.name for p in tmp_path.iterdir()] == ["flow.vtu"]  # no temporary left behind

@@ -1,7 +1,6 @@
 """Examples are tests (STYLE.md, point 11): every notebook and the demo run on a small case."""
 
 import json
-import os
 from pathlib import Path
 
 import pytest

@@ -1,7 +1,6 @@
 """The C++ run loop from Python: a run killed with SIGKILL mid-way and started again resumes
 from its checkpoint and gives the same history, bitwise, as an uninterrupted run."""
 
-import os
 import signal
 import subprocess
 import sys

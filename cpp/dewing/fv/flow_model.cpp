@@ -556,6 +556,17 @@ WallLoads FlowModel::wall_loads(const State& w, const std::vector<int>& groups, 
   return out;
 }
 
+void FlowModel::derived_fields(const State& w, VecX& density, VecX& mach) const {
+  const Eigen::Index n = w.rows();
+  density.resize(n);
+  mach.resize(n);
+  for (Eigen::Index c = 0; c < n; ++c) {
+    const Vec4 wc = w.row(c).transpose();
+    density(c) = gas_.density(wc);
+    mach(c) = std::hypot(wc(1), wc(2)) / gas_.sound_speed(wc(3));
+  }
+}
+
 Vec4 FlowModel::residual_norms(const State& r, double temperature_ref) const {
   const double rho = opt_.reference_density, u = opt_.reference_velocity,
                l = opt_.reference_length;

@@ -125,6 +125,8 @@ public:
                        const Eigen::Vector2d& ref_point) const;
   /// Least-squares gradients of W (n_cells rows of [dW/dx (4), dW/dy (4)]).
   void gradients(const State& w, Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g) const;
+  /// Per cell: density (kg/m^3) and Mach number (-) of a state.
+  void derived_fields(const State& w, VecX& density, VecX& mach) const;
   /// RMS over cells of each equation's residual, normalised by rho U L (mass), rho U^2 L
   /// (momentum) and rho U c_p T L (energy), with the reference density, velocity and length
   /// of the options and the temperature given.

@@ -4,6 +4,8 @@
 /// solver stores, W = (p - p_ref, u, v, T), and the conserved ones, Q = (rho, rho u, rho v, rho E).
 /// Storing the gauge pressure p - p_ref keeps the O(M^2) pressure variations of low-Mach flows
 /// well above round-off.
+#include <cmath>
+
 #include <Eigen/Dense>
 
 namespace dewing::fv {
@@ -27,6 +29,10 @@ struct GasModel {
   double sound_speed(double temperature) const {
     return std::sqrt(gamma * gas_constant * temperature);
   }
+  /// The temperature at which the speed of sound is `a` (K).
+  double temperature_of_sound_speed(double a) const { return a * a / (gamma * gas_constant); }
+  /// p = rho R T (Pa).
+  double pressure_of(double rho, double temperature) const { return rho * gas_constant * temperature; }
   /// Q = (rho, rho u, rho v, rho E).
   Vec4 conservative(const Vec4& w) const {
     const double rho = density(w);

@@ -1,0 +1,70 @@
+"""Results of the flow solver: computed apart from plotting (``.plot()`` delegates to
+``dewing.plots``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SteadyResult", "StepReport", "FlowHistory", "SurfaceData"]
+
+
+@dataclass
+class SteadyResult:
+    """A converged steady flow: coefficients on the load walls and the convergence record."""
+
+    cl: float
+    cd: float
+    cm: float
+    iterations: int
+    residual_history: np.ndarray
+    converged: bool
+    linear_iterations: int = 0
+
+
+@dataclass
+class StepReport:
+    """One physical time step."""
+
+    time: float
+    iterations: int
+    initial_residual: float
+    final_residual: float
+    cl: float
+    cd: float
+    cm: float
+    #: GMRES iterations summed over the step's Newton iterations.
+    linear_iterations: int = 0
+    #: Scaled size of each Newton update (the measure ``tolerance`` applies to).
+    updates: tuple = ()
+    #: Wall time (s) of the step's phases: residuals, Jacobian assembly, preconditioner
+    #: factorisation, Krylov solves.
+    seconds: dict = None
+
+
+@dataclass
+class FlowHistory:
+    """Coefficient histories of a run (one entry per step), time in s and in c/V units."""
+
+    time: np.ndarray
+    time_convective: np.ndarray
+    cl: np.ndarray
+    cd: np.ndarray
+    cm: np.ndarray
+    iterations: np.ndarray
+
+
+@dataclass
+class SurfaceData:
+    """Wall distributions of one group, per face, in the group's face order."""
+
+    centre: np.ndarray     # (n, 2) m
+    normal: np.ndarray     # (n, 2) unit, out of the fluid into the body
+    length: np.ndarray     # (n,) m
+    pressure: np.ndarray   # (n,) p - p_inf (Pa)
+    cp: np.ndarray         # (n,) (p - p_inf) / q
+    shear: np.ndarray      # (n, 2) viscous traction on the body (Pa)
+    cf: np.ndarray         # (n,) tangential skin friction / q, along the free stream's sense
+
+

@@ -1,0 +1,464 @@
+"""The flow solver (the paper's section II.B) behind the stepping protocol."""
+
+from __future__ import annotations
+
+from typing import Callable, Optional
+
+import numpy as np
+
+from .. import _core
+from .. import time as _time_loop
+from .._validate import finite, integer, positive
+from .conditions import FlowConditions, gas_model
+from .mesh import Mesh
+from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
+
+__all__ = ["FlowSolver", "BOUNDARY_KINDS", "LINEAR_SOLVERS"]
+
+LINEAR_SOLVERS = ("gmres", "direct")
+BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "free_stream",
+                  "symmetry")
+
+
+_KIND = {
+    "wall": _core.fv.BoundaryKind.wall,
+    "velocity_inlet": _core.fv.BoundaryKind.velocity_inlet,
+    "pressure_outlet": _core.fv.BoundaryKind.pressure_outlet,
+    "far_field": _core.fv.BoundaryKind.far_field,
+    "free_stream": _core.fv.BoundaryKind.free_stream,
+    "symmetry": _core.fv.BoundaryKind.symmetry,
+}
+
+
+class FlowSolver:
+    """Laminar compressible Navier-Stokes on a 2D mesh (the paper's section II.B).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The fluid mesh (it is copied; move it with ``step(..., nodes=...)``).
+    conditions : FlowConditions
+        Free stream: sets the viscosity, the far-field and inlet states and the references.
+    boundaries : dict of str to str
+        For every boundary group of the mesh, one of ``BOUNDARY_KINDS``:
+        "wall" (no-slip, adiabatic; wall velocity zero until ``set_wall_velocity``),
+        "velocity_inlet" (free-stream velocity at the current flow angle, free-stream
+        temperature), "pressure_outlet" (free-stream static pressure), "far_field"
+        (characteristic far field: locally 1D waves normal to each face, linearised about
+        the free stream at the current flow angle; the outgoing ones are taken from the
+        interior, the incoming ones from the free stream, using the wave speeds of the
+        low-Mach preconditioned system, see docs/fluid.md), "free_stream" (the free-stream
+        state as the outer state of the upwind flux: the earlier "far_field"), "symmetry".
+    load_walls : list of str, optional
+        Groups whose loads give cl, cd and cm. Default: every "wall" group.
+    reference_point : (float, float), optional
+        Moment reference (m). Default (chord / 4, 0).
+    second_order, limiter : bool
+        Linear reconstruction (default True) and the Venkatakrishnan limiter (default False:
+        the flows here are smooth).
+    """
+
+    def __init__(self, mesh: Mesh, conditions: FlowConditions, boundaries: dict, *,
+                 load_walls=None, reference_point=None, second_order=True, limiter=False):
+        if not isinstance(mesh, Mesh):
+            raise ValueError("mesh must be a dewing.fv.Mesh")
+        if not isinstance(conditions, FlowConditions):
+            raise ValueError("conditions must be a dewing.FlowConditions")
+        if not isinstance(boundaries, dict):
+            raise ValueError("boundaries must be a dict of group name -> boundary kind")
+        for name, kind in boundaries.items():
+            if name not in mesh.groups:
+                raise ValueError(f"unknown boundary name {name!r}; the mesh has {mesh.groups}")
+            if kind not in _KIND:
+                raise ValueError(f"boundary {name!r}: unknown kind {kind!r}; "
+                                 f"choose one of {BOUNDARY_KINDS}")
+        missing = [g for g in mesh.groups if g not in boundaries]
+        if missing:
+            raise ValueError(f"no boundary condition for the mesh groups {missing}")
+        self.mesh = mesh
+        self.conditions = conditions
+        self.boundaries = dict(boundaries)
+        self._alpha0 = conditions.alpha_deg
+        self.load_walls = ([g for g, k in boundaries.items() if k == "wall"]
+                           if load_walls is None else list(load_walls))
+        for g in self.load_walls:
+            mesh.group_index(g)
+        self.reference_point = np.array(
+            (0.25 * conditions.chord, 0.0) if reference_point is None else reference_point,
+            dtype=float)
+        gas = gas_model(conditions.viscosity, conditions.pressure)
+        opt = _core.fv.FlowOptions()
+        opt.second_order = bool(second_order)
+        opt.limiter = bool(limiter)
+        # AUSM+-up cut-off at the free-stream Mach number: the dissipation scales with V.
+        opt.cutoff_mach = min(conditions.mach_number, 1.0)
+        opt.reference_velocity = conditions.velocity
+        opt.reference_length = conditions.chord
+        opt.reference_density = conditions.density
+        self._gas = gas
+        self._bcs = []
+        for g in mesh.groups:
+            n = len(mesh._core.group_faces(mesh.group_index(g)))
+            self._bcs.append(_core.fv.BoundaryCondition(_KIND[boundaries[g]], self._bc_data(g, n)))
+        self._model = _core.fv.FlowModel(mesh._core, gas, self._bcs, opt)
+        w0 = np.tile(conditions.free_stream_state(), (mesh.n_cells, 1))
+        self._solver = _core.fv.FlowSolver(self._model, w0, conditions.static_temperature)
+        fs = _core.fv.FreeStream()
+        fs.speed, fs.alpha_deg, fs.temperature = (conditions.velocity, conditions.alpha_deg,
+                                                  conditions.static_temperature)
+        self._solver.set_free_stream(fs)
+        self._set_load_reference()
+        self._step_options = None
+
+    # -- boundary data ---------------------------------------------------------------------
+    def _bc_data(self, group, n):
+        kind = self.boundaries[group]
+        w = self.conditions.free_stream_state(self._alpha0)
+        if kind == "wall":
+            return np.zeros((n, 4))
+        return np.tile(w, (n, 1))
+
+    def _set_load_reference(self):
+        ref = _core.fv.LoadReference()
+        ref.groups = [self.mesh.group_index(g) for g in self.load_walls]
+        ref.point = self.reference_point
+        ref.dynamic_pressure = self.conditions.dynamic_pressure
+        ref.chord = self.conditions.chord
+        self._solver.set_load_reference(ref)
+
+    @property
+    def alpha_deg(self) -> float:
+        """The free stream's angle now (degrees): the input channel "alpha_deg"."""
+        return self._solver.input(0)
+
+    def set_flow_angle(self, alpha_deg: float):
+        """Set the free-stream angle (degrees) on the inlets and far fields (a gust)."""
+        self._solver.set_input(0, finite(alpha_deg, "alpha_deg"))
+
+    def _set_boundary_velocity(self, group, kind, what, velocity):
+        gi = self.mesh.group_index(group)
+        if self.boundaries[group] != kind:
+            raise ValueError(f"boundary {group!r} is not a {kind.replace('_', ' ')}")
+        d = np.array(self._model.boundary_data(gi))
+        try:
+            v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
+        except ValueError:
+            raise ValueError(f"{what} of {group!r} must have shape (2,) or ({d.shape[0]}, 2), "
+                             f"got {np.shape(velocity)}") from None
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{what} of {group!r} contains NaN or inf")
+        d[:, 1:3] = v
+        self._model.set_boundary_data(gi, d)
+
+    def set_wall_velocity(self, group: str, velocity):
+        """Prescribe the wall velocity (m/s) of a wall group: shape (2,) or (n_faces, 2)."""
+        self._set_boundary_velocity(group, "wall", "wall velocity", velocity)
+
+    def set_inlet_velocity(self, group: str, velocity):
+        """Prescribe the velocity (m/s) of a velocity inlet: shape (2,) or (n_faces, 2), for a
+        profile (faces in the group's order, see ``Mesh.face_geometry``). ``set_flow_angle``
+        and ``step(alpha_deg=...)`` reset it to the uniform free stream."""
+        self._set_boundary_velocity(group, "velocity_inlet", "inlet velocity", velocity)
+
+    def set_outlet_pressure(self, group: str, pressure):
+        """Static pressure (Pa, gauge: p - p_inf) at a pressure outlet, scalar or per face."""
+        gi = self.mesh.group_index(group)
+        if self.boundaries[group] != "pressure_outlet":
+            raise ValueError(f"boundary {group!r} is not a pressure outlet")
+        d = np.array(self._model.boundary_data(gi))
+        p = np.broadcast_to(np.asarray(pressure, dtype=float), (d.shape[0],))
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"outlet pressure of {group!r} contains NaN or inf")
+        d[:, 0] = p
+        self._model.set_boundary_data(gi, d)
+
+    def set_boundary_state(self, group: str, state):
+        """Prescribe the whole boundary data (p - p_inf, u, v, T) of a group, shape (4,) or
+        (n_faces, 4): the outer state of "free_stream" and "far_field" boundaries (for
+        manufactured solutions and prescribed inflows). ``set_flow_angle`` resets the velocity
+        columns of inlets and far fields to the free stream."""
+        gi = self.mesh.group_index(group)
+        n = np.asarray(self._model.boundary_data(gi)).shape[0]
+        try:
+            d = np.ascontiguousarray(np.broadcast_to(np.asarray(state, dtype=float), (n, 4)))
+        except ValueError:
+            raise ValueError(f"state of {group!r} must have shape (4,) or ({n}, 4), got "
+                             f"{np.shape(state)}") from None
+        if not np.all(np.isfinite(d)):
+            raise ValueError(f"state of {group!r} contains NaN or inf")
+        self._model.set_boundary_data(gi, d)
+
+    def set_source(self, source):
+        """A volume source (n_cells, 4), integrated over each cell, added to the equations
+        (mass, x and y momentum, energy per unit time: kg/s, N, N, W per metre of span); for
+        manufactured solutions."""
+        src = np.ascontiguousarray(source, dtype=float)
+        if src.shape != (self.mesh.n_cells, 4):
+            raise ValueError(f"source must have shape ({self.mesh.n_cells}, 4), got {src.shape}")
+        if not np.all(np.isfinite(src)):
+            raise ValueError("source contains NaN or inf")
+        self._model.set_source(src)
+
+    @property
+    def gas(self):
+        """The gas model (C++): ``cp()``, ``sound_speed(T)``, ``conservative(w)``, ..."""
+        return self._gas
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """Cell states (n_cells, 4): p - p_inf (Pa), u, v (m/s), T (K)."""
+        return np.array(self._solver.state)
+
+    @state.setter
+    def state(self, w):
+        w = np.ascontiguousarray(w, dtype=float)
+        if w.shape != (self.mesh.n_cells, 4):
+            raise ValueError(f"state must have shape ({self.mesh.n_cells}, 4), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("state contains NaN or inf")
+        self._solver.state = w
+
+    @property
+    def time(self) -> float:
+        return self._solver.time
+
+    def residual_norm(self) -> float:
+        """Normalised steady residual of the current state (see ``solve_steady``)."""
+        return self._solver.steady_residual_norm(self._solver.state)
+
+    # -- solves ------------------------------------------------------------------------------
+    @staticmethod
+    def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
+                 linear_tolerance, multigrid_levels=1):
+        if linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
+        o = _core.fv.PseudoTimeOptions()
+        o.multigrid_levels = integer(multigrid_levels, "multigrid_levels", minimum=1)
+        o.relative_tolerance = positive(tolerance, "tolerance")
+        o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
+        o.max_iterations = int(max_iterations)
+        o.cfl_initial = positive(cfl, "cfl")
+        o.cfl_max = positive(cfl_max, "cfl_max")
+        o.direct_solver = linear_solver == "direct"
+        o.linear_tolerance = positive(linear_tolerance, "linear_tolerance")
+        return o
+
+    def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
+                     absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
+                     linear_tolerance=0.01, multigrid_levels=1) -> SteadyResult:
+        """Converge to the steady state by implicit pseudo-time iterations.
+
+        Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
+        preconditioner Gamma and a local pseudo-time step at CFL number ``cfl``, which grows
+        2x per iteration that lowers the residual (up to ``cfl_max``; 1e8 is in effect Newton's
+        method). ``linear_solver``: "gmres" (default: block-ILU(0) GMRES to the relative
+        ``linear_tolerance``: 0.01 converges the paper's 48 000-cell membrane mesh in 18 iterations,
+        where 0.1 stagnates) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
+        ``multigrid_levels`` > 1 adds aggregation coarse levels to the ILU(0) preconditioner
+        (see ``step``); for steady solves the default is 1, plain ILU(0): at large CFL the
+        operator is convection-dominated and the piecewise-constant coarse levels cost more
+        than they save (quick membrane mesh: 1535 Krylov iterations with ILU(0), 2048 with
+        eight levels).
+
+        Converged when the normalised residual (RMS over cells of each equation's residual,
+        divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
+        ``tolerance`` or is below ``absolute_tolerance``. Raises ConvergenceError otherwise,
+        giving the iteration and the residual.
+        """
+        opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
+                            linear_solver, linear_tolerance, multigrid_levels)
+        opt.scaled_linear_residual = False
+        rep = self._solver.solve_steady(opt)
+        c = self.coefficients()
+        return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
+                            rep.converged, rep.linear_iterations)
+
+    def step(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
+                residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
+                cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
+                reuse_preconditioner=True, preconditioner_steps=8, update_norm="rms",
+                multigrid_levels=8) -> StepReport:
+        """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
+
+        Each step is converged by Newton-Krylov pseudo-time iterations until the Newton update
+        (from the second on) is below ``tolerance``, each variable relative to q_inf
+        (pressure), V (velocity) and V^2 / c_p (temperature), measured over the cells as
+        ``update_norm``: "rms" (default) or "max" (the largest cell; a few tiny cells at a sharp
+        edge then set the cost of every step); or until the step's residual has fallen by
+        ``residual_tolerance`` from that of the previous state (or is below
+        ``absolute_tolerance``). The update measure is the one that does not degrade at low
+        Mach, where a small mass residual can hide a large pressure error. Measured on the
+        quick membrane mesh through a gust (dt* = 0.01): the default 1e-4 keeps cl within 1e-4
+        and cd within 1e-5 of a tightly converged run (1e-7), at 2.8 Newton iterations a step.
+
+        The pseudo-time CFL number starts at ``cfl`` = 1e8 (Newton's method: the physical-time
+        term already makes the system diagonally dominant) and is cut tenfold after any
+        rejected update. Each Newton step runs GMRES to ``linear_tolerance`` on the
+        Jacobian-free operator, its residual measured as the block-Jacobi correction it would
+        cause (in the same scaled units), preconditioned by an aggregation multigrid V-cycle
+        (``multigrid_levels``; 1 is plain ILU(0)) smoothed by block ILU(0) of the first-order
+        Jacobian: the coarse levels carry the globally coupled acoustic pressure error of a
+        low-Mach time step, which ILU(0) alone damps slowly (quick mesh: ~15 instead of ~100
+        Krylov iterations a step).
+        ``reuse_preconditioner`` keeps the preconditioner of the step's first iteration for the
+        others, and for up to ``preconditioner_steps - 1`` further steps: rebuilt after any
+        failure or change of the time step, and as soon as a step needs 1.5x the Krylov
+        iterations per Newton iteration of the preconditioner's first step. Through the gust on
+        the 20 000-cell membrane mesh, 1, 4 and 8 steps give the same Krylov counts.
+
+        ``alpha_deg`` sets the flow angle for this step (gusts); ``nodes`` (n_nodes, 2) is the
+        mesh at the end of the step (ALE). The other options are those of ``solve_steady``.
+        """
+        dt = positive(dt, "dt")
+        self._prepare_step(alpha_deg, nodes, tolerance, residual_tolerance, max_iterations, cfl,
+                           absolute_tolerance, cfl_max, linear_solver, linear_tolerance,
+                           reuse_preconditioner, preconditioner_steps, update_norm,
+                           multigrid_levels)
+        rep = self._solver.step(dt)
+        if nodes is not None:
+            self.mesh = Mesh._from_core(self._model.mesh)
+        return self._report(rep)
+
+    def advance(self, dt, **options) -> StepReport:
+        """Deprecated name of :meth:`step` (the stepping protocol's name)."""
+        import warnings
+
+        warnings.warn("FlowSolver.advance is now FlowSolver.step", DeprecationWarning, stacklevel=2)
+        return self.step(dt, **options)
+
+    def _prepare_step(self, alpha_deg=None, nodes=None, tolerance=1e-4, residual_tolerance=1e-8,
+                      max_iterations=60, cfl=1e8, absolute_tolerance=1e-13, cfl_max=1e8,
+                      linear_solver="gmres", linear_tolerance=0.1, reuse_preconditioner=True,
+                      preconditioner_steps=8, update_norm="rms", multigrid_levels=8):
+        """Validate a step's options and set them, the flow angle and the next mesh, in the
+        core; nothing is changed if any is invalid."""
+        if alpha_deg is not None:
+            alpha_deg = finite(alpha_deg, "alpha_deg")
+        if nodes is None:
+            x = np.zeros((0, 2))
+        else:
+            x = np.ascontiguousarray(nodes, dtype=float)
+            if x.shape != (self.mesh.n_nodes, 2):
+                raise ValueError(f"nodes must have shape ({self.mesh.n_nodes}, 2), got {x.shape}")
+            if not np.all(np.isfinite(x)):
+                raise ValueError("nodes contain NaN or inf")
+        if update_norm not in ("rms", "max"):
+            raise ValueError(f"update_norm must be 'rms' or 'max', got {update_norm!r}")
+        opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
+                            cfl_max, linear_solver, linear_tolerance, multigrid_levels)
+        opt.update_tolerance = positive(tolerance, "tolerance")
+        opt.update_max_norm = update_norm == "max"
+        opt.scaled_linear_residual = True
+        opt.reuse_preconditioner = bool(reuse_preconditioner)
+        opt.preconditioner_steps = integer(preconditioner_steps, "preconditioner_steps", minimum=1)
+        self._solver.set_step_options(opt)
+        self._solver.set_next_nodes(x)
+        if alpha_deg is not None:
+            self._solver.set_input(0, alpha_deg)
+
+    def _report(self, rep) -> StepReport:
+        c = self._solver.coefficients()
+        return StepReport(self.time, rep.iterations, rep.initial_residual, rep.residual_norm,
+                          c.cl, c.cd, c.cm, rep.linear_iterations, tuple(rep.update_history),
+                          {"residual": rep.seconds_residual, "jacobian": rep.seconds_jacobian,
+                           "factorization": rep.seconds_factorization,
+                           "krylov": rep.seconds_krylov})
+
+    def save(self):
+        """An in-memory snapshot of everything the next step depends on (time levels, mesh
+        geometry, boundary data, grid fluxes, the preconditioner and its reuse state); a step
+        redone after :meth:`restore` is bitwise the same."""
+        return self._solver.save()
+
+    def restore(self, snapshot):
+        """Go back to a snapshot of :meth:`save` (ValueError for another solver's)."""
+        self._solver.restore(snapshot)
+        self.mesh = Mesh._from_core(self._model.mesh)
+
+    def save_checkpoint(self, path):
+        """Write everything a BDF2 run needs to resume exactly (state, previous time level,
+        mesh, flow angle, boundary data) to a checkpoint file (``dewing.time``'s format),
+        atomically."""
+        _time_loop.write_checkpoint(path, self._solver.checkpoint())
+
+    def load_checkpoint(self, path):
+        """Resume from a file of :meth:`save_checkpoint` or of a run's checkpoint (the same
+        mesh, boundary kinds and conditions); ValueError naming the mismatch, with the solver
+        unchanged, if it does not fit."""
+        self._solver.load_checkpoint(_time_loop.read_checkpoint(path))
+        self.mesh = Mesh._from_core(self._model.mesh)
+
+    def run(self, t_end, dt, *, alpha_deg=None, nodes: Optional[Callable[[float], np.ndarray]] = None,
+            callback=None, checkpoint=None, checkpoint_every=100, progress=False,
+            record_every=None, **step_options) -> FlowHistory:
+        """Advance to ``t_end`` (s) in steps of ``dt`` in the C++ run loop; returns the
+        coefficient histories (one entry per recorded step, the start excluded).
+
+        ``alpha_deg``: the flow angle (degrees), a constant, a callable of t (sampled at the
+        step ends before the run: no Python in the loop) or samples (times, values).
+        ``nodes(t)``: the mesh at time t (the end of each step) and ``callback(solver,
+        report)``, run after each step: both are Python called at every step (slower).
+        ``checkpoint``: a file written atomically every ``checkpoint_every`` steps and at the
+        end; if it exists when ``run`` starts, the run resumes from it (same mesh and ``dt``)
+        and takes the same steps, bitwise, as an uninterrupted run; the returned histories
+        include the steps before the restart. ``progress``: a tqdm bar when tqdm is installed,
+        else a line every 10 % (time, c/V, cl, Newton iterations). ``record_every``: the
+        sampling interval (s), default every step. ``step_options`` are those of :meth:`step`.
+        """
+        t_end = positive(t_end, "t_end")
+        dt = positive(dt, "dt")
+        self._prepare_step(None, None, **step_options)
+        before = after = None
+        if nodes is not None:
+            def before(k, t_next):
+                x = np.ascontiguousarray(nodes(t_next), dtype=float)
+                if x.shape != (self.mesh.n_nodes, 2) or not np.all(np.isfinite(x)):
+                    raise ValueError(f"nodes({t_next:g}) must be a finite array of shape "
+                                     f"({self.mesh.n_nodes}, 2)")
+                self._solver.set_next_nodes(x)
+        if callback is not None:
+            def after(k, rep):
+                callback(self, self._report(rep))
+        tc = self.conditions.convective_time
+        res = _time_loop.run(
+            self._solver, t_end, dt,
+            inputs={} if alpha_deg is None else {"alpha_deg": alpha_deg},
+            record_every=record_every, checkpoint=checkpoint, checkpoint_every=checkpoint_every,
+            progress=progress, before_step=before, after_step=after,
+            describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
+                                  f"{r.iterations} Newton its")
+        self.mesh = Mesh._from_core(self._model.mesh)
+        t = res.time[1:]
+        return FlowHistory(t, t / tc, res.output("cl")[1:], res.output("cd")[1:],
+                           res.output("cm")[1:], res.iterations[1:])
+
+    # -- outputs -----------------------------------------------------------------------------
+    def coefficients(self, walls=None) -> dict:
+        """cl, cd, cm (and the pressure part of cd) on ``walls`` (default ``load_walls``), in
+        the wind axes of the current flow angle."""
+        idx = [] if walls is None else [self.mesh.group_index(g) for g in walls]
+        c = self._solver.coefficients(idx)
+        return {"cl": c.cl, "cd": c.cd, "cm": c.cm, "cd_pressure": c.cd_pressure}
+
+    def surface(self, group: str) -> SurfaceData:
+        """Pressure and wall shear on every face of a group."""
+        gi = self.mesh.group_index(group)
+        p, t = self._model.wall_distribution(self._solver.state, gi, 0.0)
+        geo = self.mesh.face_geometry(group)
+        q = self.conditions.dynamic_pressure
+        n = geo["normal"]
+        tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
+        # Orient tangents along the free stream's x sense.
+        tang *= np.where(tang[:, 0] < 0, -1.0, 1.0)[:, None]
+        cf = np.einsum("ij,ij->i", np.asarray(t), tang) / q
+        return SurfaceData(geo["centre"], n, geo["length"], np.asarray(p), np.asarray(p) / q,
+                           np.asarray(t), cf)
+
+    def write_vtk(self, path):
+        """Write the mesh and the cell fields to a legacy ASCII VTK file (ParaView), atomically
+        (see :func:`dewing.fv.io.write_vtk`)."""
+        from .io import write_vtk
+
+        return write_vtk(self, path)
+
