@@ -26,28 +26,45 @@ from dewing import _core  # noqa: E402
 
 
 def loop_overhead(n_chord, steps, repeats):
+    """Per-step wall time of a bare loop of ``step`` calls (the voltage set before each), of
+    the C++ run loop with the same voltage as a signal (the driver itself), and of the run loop
+    with a recorder of every output at every step and a progress observer; the three in turn,
+    ``repeats`` times, medians and ratios to the bare loop."""
     model = dewing.StructuralModel(dewing.Membrane(n_chord=n_chord))
     dt = 1e-4
     volts = lambda t: 200.0 * np.sin(300.0 * t) ** 2  # noqa: E731
-    bare, loop = [], []
-    for _ in range(repeats):
+    sig = dewing.time.signal(volts, 0.0, steps * dt, dt, "voltage")
+    times = {"bare": [], "driver": [], "recorded": []}
+
+    def fresh():
         ts = model.time_stepper()
         ts._core.set_actuation(model.actuation(pressure_jump=0.6))
+        return ts._core
+
+    for _ in range(repeats):
+        core = fresh()
         t0 = time.perf_counter()
         for k in range(steps):
-            ts._core.set_input(0, volts((k + 1) * dt))
-            ts._core.step(dt)
-        bare.append((time.perf_counter() - t0) / steps)
-        ts = model.time_stepper()
-        ts._core.set_actuation(model.actuation(pressure_jump=0.6))
-        sig = dewing.time.signal(volts, 0.0, steps * dt, dt, "voltage")
+            core.set_input(0, sig((k + 1) * dt))
+            core.step(dt)
+        times["bare"].append((time.perf_counter() - t0) / steps)
+        core = fresh()
+        t0 = time.perf_counter()
+        _core.time.run(core, steps * dt, dt, [_core.time.SignalInput(0, sig)])
+        times["driver"].append((time.perf_counter() - t0) / steps)
+        core = fresh()
         obs = [_core.time.SignalInput(0, sig), _core.time.Recorder(0.0),
                _core.time.Progress(lambda *a: None, 0.2)]
         t0 = time.perf_counter()
-        _core.time.run(ts._core, steps * dt, dt, obs)
-        loop.append((time.perf_counter() - t0) / steps)
-    b, lo = statistics.median(bare), statistics.median(loop)
-    return {"bare_step_ms": 1e3 * b, "run_loop_step_ms": 1e3 * lo, "overhead_ratio": lo / b - 1.0}
+        _core.time.run(core, steps * dt, dt, obs)
+        times["recorded"].append((time.perf_counter() - t0) / steps)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    return {"bare_step_ms": 1e3 * med["bare"], "run_loop_step_ms": 1e3 * med["driver"],
+            "recorded_step_ms": 1e3 * med["recorded"],
+            "driver_overhead": med["driver"] / med["bare"] - 1.0,
+            "recorder_overhead": med["recorded"] / med["bare"] - 1.0,
+            "pairwise_driver_overhead": statistics.median(
+                d / b - 1.0 for d, b in zip(times["driver"], times["bare"]))}
 
 
 def median_seconds(fn, repeats):
@@ -115,8 +132,10 @@ def main(argv=None):
     lo = res["loop"]
     print(f"bench_time: median of {a.repeats}")
     print(f"  structural step ({a.n_chord} elements): bare loop {lo['bare_step_ms']:.3f} ms, "
-          f"C++ run loop with signal + recorder + progress {lo['run_loop_step_ms']:.3f} ms "
-          f"(overhead {100 * lo['overhead_ratio']:+.2f} %)")
+          f"C++ run loop with a signal {lo['run_loop_step_ms']:.3f} ms "
+          f"(driver overhead {100 * lo['driver_overhead']:+.2f} %, pairwise "
+          f"{100 * lo['pairwise_driver_overhead']:+.2f} %), with a recorder of every output "
+          f"and progress {lo['recorded_step_ms']:.3f} ms ({100 * lo['recorder_overhead']:+.2f} %)")
     for k, v in res["restore"].items():
         print(f"  {k:12s} step {v['step_ms']:8.2f} ms, save {v['save_ms']:.3f} ms, restore "
               f"{v['restore_ms']:.3f} ms ({100 * v['restore_over_step']:.2f} % of a step)")
