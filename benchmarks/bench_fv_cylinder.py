@@ -28,44 +28,27 @@ import time
 
 import numpy as np
 
+from dewing.analysis import periodic_statistics
+
 
 def shedding_statistics(t, cl, cd):
-    """St (zero crossings and FFT), mean cd and cl amplitude of periodic histories.
+    """St, mean cd and cl amplitude of periodic histories (``dewing.analysis``).
 
     t : convective times (t V / D) of the samples, uniformly spaced; cl, cd : coefficients.
     """
-    c = cl - cl.mean()
-    up = np.where((c[:-1] < 0) & (c[1:] >= 0))[0]
-    if len(up) < 3:
-        raise RuntimeError(f"only {len(up)} upward zero crossings of cl: no periodic shedding "
-                           "in the measuring window (longer --t-end?)")
-    tc = t[up] - c[up] * (t[up + 1] - t[up]) / (c[up + 1] - c[up])
-    periods = np.diff(tc)
-    st_crossings = 1.0 / periods.mean()
-    # Whole periods only, so the mean is not biased by a partial cycle.
-    sel = (t >= tc[0]) & (t < tc[-1])
-    cd_mean = float(cd[sel].mean())
-    amps = [0.5 * np.ptp(cl[(t >= a) & (t < b)]) for a, b in zip(tc[:-1], tc[1:])]
-    dt = t[1] - t[0]
-    win = np.hanning(len(c))
-    spec = np.abs(np.fft.rfft(c * win))
-    freq = np.fft.rfftfreq(len(c), dt)
-    k = int(np.argmax(spec[1:])) + 1
-    if 1 <= k < len(spec) - 1:
-        a, b, g = spec[k - 1], spec[k], spec[k + 1]
-        shift = 0.5 * (a - g) / (a - 2 * b + g)
-    else:
-        shift = 0.0
-    st_fft = (k + shift) * (freq[1] - freq[0])
+    try:
+        s = periodic_statistics(t, cl, cd)
+    except ValueError as e:
+        raise RuntimeError(f"{e} (longer --t-end?)") from None
     return {
-        "strouhal": float(st_crossings),
-        "strouhal_fft": float(st_fft),
-        "strouhal_period_spread": float(periods.std() / periods.mean()),
-        "periods_measured": int(len(periods)),
-        "cd_mean": cd_mean,
-        "cd_amplitude": float(0.5 * np.ptp(cd[sel])),
-        "cl_amplitude": float(np.mean(amps)),
-        "cl_mean": float(cl[sel].mean()),
+        "strouhal": s["frequency"],
+        "strouhal_fft": s["frequency_fft"],
+        "strouhal_period_spread": s["period_spread"],
+        "periods_measured": s["periods"],
+        "cd_mean": s["other_mean"],
+        "cd_amplitude": s["other_amplitude"],
+        "cl_amplitude": s["amplitude"],
+        "cl_mean": s["mean"],
     }
 
 

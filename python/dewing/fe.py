@@ -228,20 +228,11 @@ class Modes:
     state: StaticState
 
     def plot(self, ax=None):
-        """The mode shapes against x / c, labelled with their frequencies."""
-        from .plots import _pyplot
+        """The mode shapes against x / c, labelled with their frequencies
+        (:func:`dewing.plots.modes_plot`)."""
+        from .plots import modes_plot
 
-        plt = _pyplot()
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3))
-        c = self.state.model.membrane.chord
-        for k, f in enumerate(self.frequencies):
-            ax.plot(self.x / c, self.shapes[k], label=f"mode {k + 1}: {f:.2f} Hz")
-        ax.set_xlabel("x / c")
-        ax.set_ylabel("out-of-plane shape")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        return ax
+        return modes_plot(self, ax=ax)
 
     def strouhal(self, velocity, chord=None):
         """Reduced frequencies St = f c / V (-) for free-stream speed ``velocity`` (m/s)."""
@@ -627,15 +618,8 @@ class TimeHistory:
     chord: float
 
     def plot(self, station=None, ax=None):
-        """Deflection / c at one station (default: the one nearest mid-chord) against t."""
-        from .plots import _pyplot
+        """Deflection / c at one station (default: the one nearest mid-chord) against t
+        (:func:`dewing.plots.time_history_plot`)."""
+        from .plots import time_history_plot
 
-        plt = _pyplot()
-        if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3))
-        j = int(np.argmin(np.abs(self.x - 0.5 * self.chord))) if station is None else station
-        ax.plot(self.time, self.deflection[:, j] / self.chord)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(f"deflection / c at x/c = {self.x[j] / self.chord:.2f}")
-        ax.grid(True, alpha=0.3)
-        return ax
+        return time_history_plot(self, station=station, ax=ax)

@@ -1,8 +1,10 @@
-"""Plots of structural results. Compute apart from plotting: these only draw result objects."""
+"""Plots of results. Compute apart from plotting: these only draw result objects, which
+delegate their ``.plot()`` methods here (python-control style)."""
 
 import numpy as np
 
-__all__ = ["static_shapes_plot", "frequencies_plot"]
+__all__ = ["static_shapes_plot", "frequencies_plot", "modes_plot", "time_history_plot",
+           "flow_history_plot", "surface_plot"]
 
 
 def _pyplot():
@@ -55,4 +57,67 @@ def frequencies_plot(voltages, frequencies, ax=None, velocity=None, chord=None):
         sec = ax.secondary_yaxis("right", functions=(lambda x: x * chord / velocity,
                                                       lambda s: s * velocity / chord))
         sec.set_ylabel("St = f c / V∞")
+    return ax
+
+
+def modes_plot(modes, ax=None):
+    """The mode shapes of a :class:`dewing.Modes` against x / c, labelled with their frequencies."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3))
+    c = modes.state.model.membrane.chord
+    for k, f in enumerate(modes.frequencies):
+        ax.plot(modes.x / c, modes.shapes[k], label=f"mode {k + 1}: {f:.2f} Hz")
+    ax.set_xlabel("x / c")
+    ax.set_ylabel("out-of-plane shape")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return ax
+
+
+def time_history_plot(history, station=None, ax=None):
+    """Deflection / c of a :class:`dewing.TimeHistory` at one station (default: the one nearest
+    mid-chord) against t (s)."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3))
+    j = int(np.argmin(np.abs(history.x - 0.5 * history.chord))) if station is None else station
+    ax.plot(history.time, history.deflection[:, j] / history.chord)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(f"deflection / c at x/c = {history.x[j] / history.chord:.2f}")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def flow_history_plot(history, ax=None, coefficients=("cl", "cd")):
+    """Coefficients of a :class:`dewing.fv.FlowHistory` against t* = t V / c."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3))
+    for name in coefficients:
+        ax.plot(history.time_convective, getattr(history, name), label=name)
+    ax.set_xlabel("t* = t V / c")
+    ax.set_ylabel("coefficient")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return ax
+
+
+def surface_plot(surface, chord, ax=None, quantity="cp"):
+    """A wall distribution of a :class:`dewing.fv.SurfaceData` (``quantity`` "cp" or "cf")
+    against x / c; cp is drawn with the suction side up (-cp)."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3))
+    x = surface.centre[:, 0] / chord
+    if quantity == "cp":
+        ax.plot(x, -surface.cp, ".-", ms=2)
+        ax.set_ylabel("-cp")
+    elif quantity == "cf":
+        ax.plot(x, surface.cf, ".-", ms=2)
+        ax.set_ylabel("cf")
+    else:
+        raise ValueError(f"quantity must be 'cp' or 'cf', got {quantity!r}")
+    ax.set_xlabel("x / c")
+    ax.grid(True, alpha=0.3)
     return ax

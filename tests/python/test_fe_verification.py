@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import dewing
+from dewing.analysis import zero_crossings
 from dewing import InstabilityError
 
 
@@ -204,7 +205,7 @@ def test_free_vibration_period_matches_first_mode():
         t.append(ts.time)
         w.append(ts.state.deflection[mid])
     t, w = np.array(t), np.array(w)
-    crossings = t[1:][np.diff(np.sign(w)) != 0]
+    crossings = zero_crossings(t, w, "both")
     period = 2 * np.mean(np.diff(crossings))
     assert 1.0 / period == pytest.approx(f1, rel=1e-2)
     # little numerical damping of the first mode: the amplitude is kept within 2 %

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import dewing
+from dewing.analysis import periodic_statistics
 from dewing import fv
 
 
@@ -145,17 +146,13 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     # A brief incidence pulse breaks the symmetry so shedding starts early.
     h = s.run(200.0, dt, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0)
     keep = h.time_convective > 120.0
-    t, cl, cd = h.time_convective[keep], h.cl[keep], h.cd[keep]
-    c = cl - cl.mean()
-    up = np.where((c[:-1] < 0) & (c[1:] >= 0))[0]
-    # Linear interpolation of the upward zero crossings.
-    tc = t[up] - c[up] * (t[up + 1] - t[up]) / (c[up + 1] - c[up])
-    st = 1.0 / np.mean(np.diff(tc))
-    print(f"Re=100: St {st:.4f}, mean cd {cd.mean():.4f}, cl amplitude {np.ptp(cl) / 2:.3f}, "
+    stats = periodic_statistics(h.time_convective[keep], h.cl[keep], h.cd[keep])
+    st, cd_mean, amp = stats["frequency"], stats["other_mean"], stats["amplitude"]
+    print(f"Re=100: St {st:.4f}, mean cd {cd_mean:.4f}, cl amplitude {amp:.3f}, "
           f"iterations/step {np.mean(h.iterations[keep]):.1f}")
     assert 0.155 < st < 0.175
-    assert 1.28 < cd.mean() < 1.42
-    assert np.ptp(cl) / 2 > 0.25  # shedding developed (amplitude 0.33 published)
+    assert 1.28 < cd_mean < 1.42
+    assert amp > 0.25  # shedding developed (amplitude 0.33 published)
 
 
 def _rigid_membrane(preset, **mesh_options):

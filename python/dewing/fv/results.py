@@ -54,6 +54,12 @@ class FlowHistory:
     cm: np.ndarray
     iterations: np.ndarray
 
+    def plot(self, ax=None, coefficients=("cl", "cd")):
+        """The coefficients against t* (:func:`dewing.plots.flow_history_plot`)."""
+        from ..plots import flow_history_plot
+
+        return flow_history_plot(self, ax=ax, coefficients=coefficients)
+
 
 @dataclass
 class SurfaceData:
@@ -66,5 +72,11 @@ class SurfaceData:
     cp: np.ndarray         # (n,) (p - p_inf) / q
     shear: np.ndarray      # (n, 2) viscous traction on the body (Pa)
     cf: np.ndarray         # (n,) tangential skin friction / q, along the free stream's sense
+
+    def plot(self, chord, ax=None, quantity="cp"):
+        """-cp (or cf) against x / c (:func:`dewing.plots.surface_plot`)."""
+        from ..plots import surface_plot
+
+        return surface_plot(self, chord, ax=ax, quantity=quantity)
 
 
