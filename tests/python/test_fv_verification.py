@@ -167,17 +167,17 @@ def _rigid_membrane(preset, **mesh_options):
 def test_rigid_membrane_re2500_alpha4_coarse():
     _, r = _rigid_membrane("coarse")
     # Thin-aerofoil theory gives 2 pi sin(4 deg) = 0.44; viscous decambering at Re = 2500
-    # lowers it (0.425 measured here, 0.39-0.41 on the finer meshes, see
-    # test_rigid_membrane_mesh_convergence). The paper's cl = 0.47 is the deformed membrane's.
+    # lowers it (the measured values on each preset are in docs/fluid.md). The paper's
+    # cl = 0.47 is the deformed membrane's.
     assert 0.35 < r.cl < 0.44
     assert 0.05 < r.cd < 0.08
     assert r.iterations < 40
 
 
 def test_rigid_membrane_o_and_c_grids_agree():
-    """The O-grid and the C-grid (wake cut) of the quick preset give the same flow: measured
-    cl 0.412 and 0.400 (3 %), cd 0.0635 and 0.0624 (2 %); on the coarse preset the gap in cl
-    is 10 % (0.425 and 0.385), so it closes with the resolution (about 20 s)."""
+    """The O-grid and the C-grid (wake cut) of the quick preset give the same flow to 5 % in cl
+    and 3 % in cd; the gap closes with the resolution (the measured values are in
+    docs/fluid.md; about 20 s)."""
     res = {}
     for topology in ("o", "c"):
         mesh, r = _rigid_membrane("quick", topology=topology)
@@ -192,14 +192,9 @@ def test_rigid_membrane_o_and_c_grids_agree():
 @pytest.mark.slow
 def test_rigid_membrane_mesh_convergence():
     """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three O-grid presets
-    (about 1 min on an idle machine). Measured with the characteristic far field
-    (docs/fluid.md): cl 0.4190, 0.4081, 0.3930 and cd 0.06325, 0.06359, 0.06370 on coarse,
-    quick and paper (with the `free_stream` outer boundary: cl 0.4249, 0.4123, 0.3940). The
-    drag is converged to 0.2 %; the lift is not yet in the asymptotic range (it falls by 2.6 %
-    and then 3.7 %; the far-field distance, 20, 30 and 100 chords, accounts for < 1 % of that),
-    so only its trend is asserted. The
-    C-grid at the paper's resolution (n_wake = 200, 96 000 cells, 18 min loaded) gives cl 0.3926,
-    cd 0.06354: within 0.4 % of the paper O-grid, so both approach cl ~ 0.39."""
+    (about 1 min on an idle machine; the measured values, with both far-field kinds and the
+    paper-resolution C-grid, are in docs/fluid.md). The drag is converged to 0.2 %; the lift is
+    not yet in the asymptotic range, so only its trend is asserted."""
     res = {}
     for preset in ("coarse", "quick", "paper"):
         mesh, r = _rigid_membrane(preset)
@@ -208,7 +203,7 @@ def test_rigid_membrane_mesh_convergence():
               f"cm {r.cm:.5f}, {r.iterations} iterations")
     cl = np.array([v[1] for v in res.values()])
     cd = np.array([v[2] for v in res.values()])
-    assert np.all(np.diff(cl) < 0)  # falling towards the paper C-grid's 0.393
+    assert np.all(np.diff(cl) < 0)  # falling with the resolution
     assert abs(cl[1] - cl[2]) / cl[2] < 0.06
     assert abs(cd[1] - cd[2]) / cd[2] < 0.01
 

@@ -185,11 +185,11 @@ bool hex8_mixed_plane(const GentMaterial& material, const Hex8Reference& ref, co
       for (int b = 0; b < 4; ++b)
         for (int i = 0; i < 2; ++i)
           for (int j = 0; j < 2; ++j) {
-            double k = 0.0;
+            double kab = 0.0;
             for (int K = 0; K < 2; ++K)
-              for (int L = 0; L < 2; ++L) k += A(3 * i + K, 3 * j + L) * G(a, K) * G(b, L);
-            k = w * k + cgeo * (gs(a, i) * gs(b, j) - gs(b, i) * gs(a, j));
-            out.stiffness(2 * a + i, 2 * b + j) += k;
+              for (int L = 0; L < 2; ++L) kab += A(3 * i + K, 3 * j + L) * G(a, K) * G(b, L);
+            kab = w * kab + cgeo * (gs(a, i) * gs(b, j) - gs(b, i) * gs(a, j));
+            out.stiffness(2 * a + i, 2 * b + j) += kab;
           }
   }
   if (with_tangent)

@@ -14,7 +14,8 @@
 /// When that does not converge within `quick_iterations`, the solve restarts with a softened
 /// volumetric penalty (bulk modulus `soft_bulk_ratio` mu, which converges in a few iterations
 /// because a linearised rotation then costs little volumetric energy) and continues from its
-/// solution with the true one: ~20 iterations where the trust region alone takes ~100.
+/// solution with the true one: a few times fewer iterations than the trust region alone
+/// (measured in docs/structure.md).
 /// After each converged step the state is tested: the (symmetrised) tangent must be positive
 /// definite (no negative LDL^T pivot) and the chordwise tension above NewtonOptions::slack_tension
 /// everywhere. A failed test means the membrane went unstable or slack; the critical voltage is

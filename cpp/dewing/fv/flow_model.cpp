@@ -467,7 +467,7 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
 Mat4 FlowModel::preconditioner(const Vec4& w, int cell) const {
   const double c = gas_.sound_speed(w(3));
   const double rho = gas_.density(w);
-  const double h = mesh_.volumes()[cell] / std::sqrt(mesh_.volumes()[cell]);
+  const double h = std::sqrt(mesh_.volumes()[cell]);
   const double speed = std::hypot(w(1), w(2));
   double ur = std::max({speed, opt_.reference_velocity, gas_.viscosity / (rho * h)});
   ur = std::min(ur, c);

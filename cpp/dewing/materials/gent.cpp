@@ -94,7 +94,7 @@ Mat9 GentMaterial::deviatoric_tangent(const Kinematics& k, int dim) const {
     for (int K = 0; K < dim; ++K)
       for (int j = 0; j < dim; ++j)
         for (int L = 0; L < dim; ++L) {
-          // Second derivative of I1bar (see docs/theory.md, "Gent tangent").
+          // Second derivative of I1bar = J^(-2/3) F:F with respect to F_iK and F_jL.
           double H = -(4.0 / 3.0) * Jm23 * (F(i, K) * FinvT(j, L) + FinvT(i, K) * F(j, L)) +
                      (4.0 / 9.0) * Jm23 * I1 * FinvT(i, K) * FinvT(j, L) +
                      (2.0 / 3.0) * Jm23 * I1 * FinvT(i, L) * FinvT(j, K);

@@ -237,7 +237,7 @@ class FlowSolver:
         o.multigrid_levels = integer(multigrid_levels, "multigrid_levels", minimum=1)
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
-        o.max_iterations = int(max_iterations)
+        o.max_iterations = integer(max_iterations, "max_iterations", minimum=1, maximum=10**6)
         o.cfl_initial = positive(cfl, "cfl")
         o.cfl_max = positive(cfl_max, "cfl_max")
         o.direct_solver = linear_solver == "direct"
