@@ -9,6 +9,7 @@ add_library(dewing STATIC
   dewing/time/generalized_alpha.cpp
   dewing/time/checkpoint.cpp
   dewing/time/run.cpp
+  dewing/time/first_order.cpp
   dewing/fv/mesh.cpp
   dewing/fv/flux.cpp
   dewing/fv/flow_model.cpp
@@ -18,7 +19,8 @@ add_library(dewing STATIC
 target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dewing
   PUBLIC Eigen3::Eigen SUNDIALS::nvecserial_shared SUNDIALS::sunlinsolband_shared
-         SUNDIALS::sunmatrixband_shared
+         SUNDIALS::sunmatrixband_shared SUNDIALS::cvode_shared SUNDIALS::sunlinsoldense_shared
+         SUNDIALS::sunmatrixdense_shared
   PRIVATE dewing_warnings)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(dewing PUBLIC OpenMP::OpenMP_CXX)
