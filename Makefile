@@ -32,8 +32,15 @@ asan-test: setup
 py-test: install
 	$(PYTHON) -m pytest -q -ra tests/python
 
-# Every test: C++ (Release, warnings as errors), C++ under the sanitizers, then Python.
-test: cpp-test asan-test py-test
+# Style: ruff on the Python (pyproject.toml [tool.ruff]), clang-format on the C++ (.clang-format).
+CXX_SOURCES = $(shell git ls-files 'cpp/*.h' 'cpp/*.cpp' 'bindings/*.h' 'bindings/*.cpp' 'tests/cpp/*.h' 'tests/cpp/*.cpp' 2>/dev/null)
+lint: setup
+	$(PYTHON) -m ruff check python tests benchmarks
+	clang-format --dry-run --Werror $(CXX_SOURCES)
+
+# Every test: the style checks, C++ (Release, warnings as errors), C++ under the sanitizers,
+# then Python.
+test: lint cpp-test asan-test py-test
 
 demo: install
 	$(PYTHON) -m dewing.demo --output $(OUT)

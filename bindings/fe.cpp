@@ -12,6 +12,7 @@ using namespace dewing;
 using namespace dewing::fe;
 
 void init_materials(py::module_& m) {
+  m.attr("VACUUM_PERMITTIVITY") = kVacuumPermittivity;
   py::class_<GentMaterial>(m, "GentMaterial")
       .def(py::init<>())
       .def_readwrite("mu", &GentMaterial::mu)
@@ -59,6 +60,9 @@ void init_fe(py::module_& m) {
       .def_property(
           "lower_shear", [](const Actuation& a) { return a.loads.lower_shear; },
           [](Actuation& a, const SurfaceLoads::FaceValues& v) { a.loads.lower_shear = v; })
+      .def_property(
+          "nodal", [](const Actuation& a) { return a.loads.nodal; },
+          [](Actuation& a, const VecX& v) { a.loads.nodal = v; })
       .def_readwrite("voltage", &Actuation::voltage)
       .def_readwrite("prestretch_fraction", &Actuation::prestretch_fraction)
       .def_readwrite("bulk_fraction", &Actuation::bulk_fraction);
@@ -75,39 +79,30 @@ void init_fe(py::module_& m) {
       .def("expand", &StructuralModel::expand)
       .def("restrict_free", &StructuralModel::restrict_free)
       .def("mass", &StructuralModel::mass)
-      .def(
-          "residual",
-          [](const StructuralModel& model, const VecX& u, const Actuation& act, bool tangent) {
-            VecX r;
-            SpMat K;
-            bool ok;
-            double energy = 0.0;
-            {
-              py::gil_scoped_release release;
-              act.loads.validate(model.n_elements());
-              ok = model.residual(u, act, r, tangent ? &K : nullptr, &energy);
-            }
-            if (!ok) throw dewing::Error("residual: the displacement is inadmissible");
-            py::object Kobj = tangent ? py::cast(K) : py::none();
-            return py::make_tuple(r, Kobj, energy);
-          },
-          py::arg("u"), py::arg("actuation"), py::arg("tangent") = false)
-      .def("output", [](const StructuralModel& model, const VecX& u, double voltage) {
-        StructuralOutput o = model.output(u, voltage);
-        py::dict d;
-        d["x"] = o.x;
-        d["position"] = o.position;
-        d["camber"] = o.camber;
-        d["tension"] = o.tension;
-        d["tension_element"] = o.tension_element;
-        d["thickness_element"] = o.thickness_element;
-        d["pressure_element"] = o.pressure_element;
-        return d;
-      });
+      .def("evaluate", &StructuralModel::evaluate, py::arg("u"), py::arg("actuation"),
+           py::arg("tangent") = false, py::call_guard<py::gil_scoped_release>())
+      .def("output", &StructuralModel::output, py::arg("u"), py::arg("voltage"))
+      .def("mid_surface_y", &StructuralModel::mid_surface_y, py::arg("full"), py::arg("positions"))
+      .def("fingerprint", &StructuralModel::fingerprint);
+
+  py::class_<StructuralModel::Evaluation>(m, "Evaluation")
+      .def_readonly("residual", &StructuralModel::Evaluation::residual)
+      .def_readonly("tangent", &StructuralModel::Evaluation::tangent)
+      .def_readonly("energy", &StructuralModel::Evaluation::energy)
+      .def_readonly("external", &StructuralModel::Evaluation::external);
+
+  py::class_<StructuralOutput>(m, "StructuralOutput")
+      .def_readonly("x", &StructuralOutput::x)
+      .def_readonly("position", &StructuralOutput::position)
+      .def_readonly("camber", &StructuralOutput::camber)
+      .def_readonly("tension", &StructuralOutput::tension)
+      .def_readonly("tension_element", &StructuralOutput::tension_element)
+      .def_readonly("thickness_element", &StructuralOutput::thickness_element)
+      .def_readonly("pressure_element", &StructuralOutput::pressure_element);
 
   py::class_<NewtonOptions>(m, "NewtonOptions")
       .def(py::init<>())
-      .def_readwrite("rtol", &NewtonOptions::rtol)
+      .def_readwrite("relative_tolerance", &NewtonOptions::relative_tolerance)
       .def_readwrite("max_iterations", &NewtonOptions::max_iterations)
       .def_readwrite("line_search", &NewtonOptions::line_search)
       .def_readwrite("max_load_steps", &NewtonOptions::max_load_steps)
@@ -146,7 +141,7 @@ void init_fe(py::module_& m) {
   py::class_<time::GeneralizedAlphaOptions>(m, "GeneralizedAlphaOptions")
       .def(py::init<>())
       .def_readwrite("rho_inf", &time::GeneralizedAlphaOptions::rho_inf)
-      .def_readwrite("rtol", &time::GeneralizedAlphaOptions::rtol)
+      .def_readwrite("relative_tolerance", &time::GeneralizedAlphaOptions::relative_tolerance)
       .def_readwrite("max_iterations", &time::GeneralizedAlphaOptions::max_iterations)
       .def_readwrite("reuse_tangent", &time::GeneralizedAlphaOptions::reuse_tangent)
       .def_readwrite("reuse_contraction", &time::GeneralizedAlphaOptions::reuse_contraction);
@@ -157,6 +152,8 @@ void init_fe(py::module_& m) {
            py::arg("model"), py::arg("u"), py::arg("v"), py::arg("actuation"), py::arg("options"),
            py::keep_alive<1, 2>())
       .def("set_actuation", &TimeStepper::set_actuation, py::arg("actuation"))
+      .def("reset_actuation", &TimeStepper::reset_actuation, py::arg("actuation"))
+      .def("reset_state", &TimeStepper::reset_state, py::arg("u"), py::arg("actuation"))
       .def("set_reference_deflection", &TimeStepper::set_reference_deflection, py::arg("y"))
       .def_property_readonly("u", [](const TimeStepper& t) { return t.displacement(); })
       .def_property_readonly("v", [](const TimeStepper& t) { return t.state().v; })

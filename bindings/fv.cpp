@@ -22,6 +22,12 @@ void init_fv(py::module_& m) {
            py::arg("nodes"), py::arg("cells"), py::arg("boundary_edges"),
            py::arg("boundary_edge_group"), py::arg("group_names"), py::arg("max_skewness"))
       .def("group_index", &Mesh::group_index, py::arg("name"))
+      .def("face_nodes",
+           [](const Mesh& me, const std::vector<int>& faces) {
+             std::vector<std::array<int, 2>> out;
+             for (int f : faces) out.push_back({me.faces().at(f).n0, me.faces().at(f).n1});
+             return out;
+           })
       .def_property_readonly("n_cells", &Mesh::n_cells)
       .def_property_readonly("n_nodes", &Mesh::n_nodes)
       .def_property_readonly("n_faces", &Mesh::n_faces)
@@ -99,12 +105,10 @@ void init_fv(py::module_& m) {
            py::arg("mesh"), py::arg("gas"), py::arg("boundaries"), py::arg("options"))
       .def_property_readonly("mesh", &FlowModel::mesh, py::return_value_policy::reference_internal)
       .def("set_boundary_data",
-           [](FlowModel& fm, int group, const State& data) {
-             if (data.rows() != fm.boundary(group).data.rows())
-               throw InvalidArgument("boundary data has the wrong number of rows");
-             fm.boundary(group).data = data;
-           })
-      .def("boundary_data", [](const FlowModel& fm, int group) { return fm.boundary(group).data; })
+           py::overload_cast<int, const State&>(&FlowModel::set_boundary_data), py::arg("group"),
+           py::arg("data"))
+      .def("boundary_data", py::overload_cast<int>(&FlowModel::boundary_data, py::const_),
+           py::arg("group"))
       .def("set_source", &FlowModel::set_source, py::arg("source"))
       .def_property_readonly("grid_flux", &FlowModel::grid_flux)
       .def("residual",
@@ -125,9 +129,7 @@ void init_fv(py::module_& m) {
              SpMat j = fm.jacobian_pattern();
              fm.jacobian(w, j);
              return j;
-           },
-           "The approximate Jacobian dR/dW (first-neighbour stencil), unknowns ordered "
-           "(cell, variable) with the variable fastest.")
+           })
       .def("wall_distribution",
            [](const FlowModel& fm, const State& w, int group, double p_inf) {
              VecX p;
@@ -153,30 +155,21 @@ void init_fv(py::module_& m) {
       .def_readwrite("jacobian_free", &PseudoTimeOptions::jacobian_free)
       .def_readwrite("reuse_preconditioner", &PseudoTimeOptions::reuse_preconditioner)
       .def_readwrite("preconditioner_steps", &PseudoTimeOptions::preconditioner_steps)
-      .def_property(
-          "linear_tolerance", [](const PseudoTimeOptions& o) { return o.gmres.relative_tolerance; },
-          [](PseudoTimeOptions& o, double v) { o.gmres.relative_tolerance = v; })
-      .def_property(
-          "multigrid_levels", [](const PseudoTimeOptions& o) { return o.multigrid.levels; },
-          [](PseudoTimeOptions& o, int v) { o.multigrid.levels = v; })
-      .def_property(
-          "multigrid_coarsest_rows",
-          [](const PseudoTimeOptions& o) { return o.multigrid.coarsest_rows; },
-          [](PseudoTimeOptions& o, int v) { o.multigrid.coarsest_rows = v; })
-      .def_property(
-          "smoother_partitions",
-          [](const PseudoTimeOptions& o) { return o.multigrid.smoother_partitions; },
-          [](PseudoTimeOptions& o, int v) { o.multigrid.smoother_partitions = v; })
-      .def_property(
-          "multigrid_pre_smoothing",
-          [](const PseudoTimeOptions& o) { return o.multigrid.pre_smoothing; },
-          [](PseudoTimeOptions& o, bool v) { o.multigrid.pre_smoothing = v; })
-      .def_property(
-          "gmres_restart", [](const PseudoTimeOptions& o) { return o.gmres.restart; },
-          [](PseudoTimeOptions& o, int v) { o.gmres.restart = v; })
-      .def_property(
-          "linear_max_iterations", [](const PseudoTimeOptions& o) { return o.gmres.max_iterations; },
-          [](PseudoTimeOptions& o, int v) { o.gmres.max_iterations = v; });
+      .def_readwrite("gmres", &PseudoTimeOptions::gmres)
+      .def_readwrite("multigrid", &PseudoTimeOptions::multigrid);
+
+  py::class_<GmresOptions>(m, "GmresOptions")
+      .def(py::init<>())
+      .def_readwrite("relative_tolerance", &GmresOptions::relative_tolerance)
+      .def_readwrite("restart", &GmresOptions::restart)
+      .def_readwrite("max_iterations", &GmresOptions::max_iterations);
+
+  py::class_<MultigridOptions>(m, "MultigridOptions")
+      .def(py::init<>())
+      .def_readwrite("levels", &MultigridOptions::levels)
+      .def_readwrite("coarsest_rows", &MultigridOptions::coarsest_rows)
+      .def_readwrite("pre_smoothing", &MultigridOptions::pre_smoothing)
+      .def_readwrite("smoother_partitions", &MultigridOptions::smoother_partitions);
 
   py::class_<SolveReport>(m, "SolveReport")
       .def_readonly("iterations", &SolveReport::iterations)

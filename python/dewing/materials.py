@@ -8,7 +8,7 @@ from ._validate import positive
 __all__ = ["GentMaterial", "VACUUM_PERMITTIVITY"]
 
 #: Vacuum permittivity epsilon_0 (F/m).
-VACUUM_PERMITTIVITY = 8.8541878128e-12
+VACUUM_PERMITTIVITY = _core.materials.VACUUM_PERMITTIVITY
 
 
 @dataclass(frozen=True)

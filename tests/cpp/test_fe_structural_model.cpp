@@ -201,7 +201,7 @@ double oscillator_error(double rho_inf, int steps) {
   Oscillator sys(w);
   time::GeneralizedAlphaOptions opt;
   opt.rho_inf = rho_inf;
-  opt.rtol = 1e-10;  // the acceleration update divides by beta dt^2: round-off ~1e-12
+  opt.relative_tolerance = 1e-10;  // the acceleration update divides by beta dt^2: round-off ~1e-12
   time::GeneralizedAlpha ga(opt);
   time::DynamicState s;
   s.u = VecX::Constant(1, 1.0);
@@ -227,7 +227,7 @@ double forced_error(double rho_inf, int steps) {
   Oscillator sys(w, W);
   time::GeneralizedAlphaOptions opt;
   opt.rho_inf = rho_inf;
-  opt.rtol = 1e-10;
+  opt.relative_tolerance = 1e-10;
   time::GeneralizedAlpha ga(opt);
   time::DynamicState s;
   s.u = VecX::Zero(1);
@@ -259,7 +259,7 @@ TEST(GeneralizedAlpha, SpectralRadiusMatchesRhoInf) {
     Oscillator sys(wdt);  // dt = 1
     time::GeneralizedAlphaOptions opt;
     opt.rho_inf = rho;
-    opt.rtol = 1e-13;
+    opt.relative_tolerance = 1e-13;
     time::GeneralizedAlpha ga(opt);
     Eigen::Matrix3d A;
     for (int j = 0; j < 3; ++j) {

@@ -48,7 +48,7 @@ bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
 
 bool StaticSolver::trust_region_newton(VecX& u_full, const Actuation& act, int max_iterations,
                                        int* iterations, double* residual) const {
-  const double tol = opt_.rtol * model_.force_scale();
+  const double tol = opt_.relative_tolerance * model_.force_scale();
   const auto& free = model_.free_dofs();
   VecX u = u_full;
   model_.apply_supports(u, act.prestretch_fraction);

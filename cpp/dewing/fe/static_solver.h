@@ -29,7 +29,7 @@
 namespace dewing::fe {
 
 struct NewtonOptions {
-  double rtol = 1e-8;         ///< converged when |r| <= rtol * force scale (mu h0 per m span)
+  double relative_tolerance = 1e-8;  ///< converged when |r| <= this * force scale (mu h0 per m span)
   int max_iterations = 200;   ///< Newton iterations per load step
   bool line_search = true;    ///< globalise with the mass-scaled trust region (else plain Newton)
   int max_load_steps = 400;   ///< total load steps, including cut ones

@@ -33,7 +33,7 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     throw InvalidArgument("dt must be positive and finite, got " + std::to_string(dt));
   const VecX &un = state.u, &vn = state.v, &an = state.a;
   const SpMat& M = system.mass();
-  const double tol = opt_.rtol * system.force_scale();
+  const double tol = opt_.relative_tolerance * system.force_scale();
   const double cm = (1.0 - am_) / (beta_ * dt * dt);  // d a_m / d u_{n+1}
   const double cf = 1.0 - af_;                         // d u_f / d u_{n+1}
 

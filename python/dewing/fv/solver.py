@@ -234,14 +234,17 @@ class FlowSolver:
         if linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         o = _core.fv.PseudoTimeOptions()
-        o.multigrid_levels = integer(multigrid_levels, "multigrid_levels", minimum=1)
+        o.multigrid.levels = integer(multigrid_levels, "multigrid_levels", minimum=1, maximum=64)
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
         o.max_iterations = integer(max_iterations, "max_iterations", minimum=1, maximum=10**6)
         o.cfl_initial = positive(cfl, "cfl")
         o.cfl_max = positive(cfl_max, "cfl_max")
         o.direct_solver = linear_solver == "direct"
-        o.linear_tolerance = positive(linear_tolerance, "linear_tolerance")
+        lt = positive(linear_tolerance, "linear_tolerance")
+        if lt >= 1.0:
+            raise ValueError(f"linear_tolerance must be below 1, got {linear_tolerance!r}")
+        o.gmres.relative_tolerance = lt
         return o
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
@@ -365,6 +368,10 @@ class FlowSolver:
                            "factorization": rep.seconds_factorization,
                            "krylov": rep.seconds_krylov})
 
+    def _refresh_mesh(self):
+        """The Python view of the mesh after the core moved it."""
+        self.mesh = Mesh._from_core(self._model.mesh)
+
     def save(self):
         """An in-memory snapshot of everything the next step depends on (time levels, mesh
         geometry, boundary data, grid fluxes, the preconditioner and its reuse state); a step
@@ -391,7 +398,7 @@ class FlowSolver:
 
     def run(self, t_end, dt, *, alpha_deg=None, nodes: Optional[Callable[[float], np.ndarray]] = None,
             callback=None, checkpoint=None, checkpoint_every=100, progress=False,
-            record_every=None, **step_options) -> FlowHistory:
+            record_every=0.02, **step_options) -> FlowHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` in the C++ run loop; returns the
         coefficient histories (one entry per recorded step, the start excluded).
 
@@ -404,7 +411,9 @@ class FlowSolver:
         and takes the same steps, bitwise, as an uninterrupted run; the returned histories
         include the steps before the restart. ``progress``: a tqdm bar when tqdm is installed,
         else a line every 10 % (time, c/V, cl, Newton iterations). ``record_every``: the
-        sampling interval (s), default every step. ``step_options`` are those of :meth:`step`.
+        sampling interval in convective times c / V (default 0.02, the paper's; None: every
+        step); a sample is taken at the first step ending at or after each multiple.
+        ``step_options`` are those of :meth:`step`.
         """
         t_end = positive(t_end, "t_end")
         dt = positive(dt, "dt")
@@ -424,7 +433,9 @@ class FlowSolver:
         res = _time_loop.run(
             self._solver, t_end, dt,
             inputs={} if alpha_deg is None else {"alpha_deg": alpha_deg},
-            record_every=record_every, checkpoint=checkpoint, checkpoint_every=checkpoint_every,
+            record_every=None if record_every is None else
+            positive(record_every, "record_every") * tc,
+            checkpoint=checkpoint, checkpoint_every=checkpoint_every,
             progress=progress, before_step=before, after_step=after,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{r.iterations} Newton its")
