@@ -11,6 +11,7 @@ void init_time(py::module_& m);
 void init_materials(py::module_& m);
 void init_fe(py::module_& m);
 void init_fv(py::module_& m);
+void init_fsi(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "dewing C++ core (use the dewing package, not this module directly)";
@@ -39,4 +40,6 @@ PYBIND11_MODULE(_core, m) {
   init_fe(fe);
   auto fv = m.def_submodule("fv");
   init_fv(fv);
+  auto fsi = m.def_submodule("fsi");
+  init_fsi(fsi);
 }

@@ -15,6 +15,9 @@ add_library(dewing STATIC
   dewing/fv/flow_model.cpp
   dewing/fv/flow_solver.cpp
   dewing/fv/linear_solver.cpp
+  dewing/fsi/interface.cpp
+  dewing/fsi/mesh_motion.cpp
+  dewing/fsi/coupled_model.cpp
 )
 target_include_directories(dewing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dewing

@@ -17,6 +17,8 @@ from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
 from . import io, plots, time
+from . import fsi
+from .fsi import CoupledModel
 
 __version__ = "0.1.0"
 
@@ -25,6 +27,8 @@ __all__ = [
     "io",
     "plots",
     "time",
+    "fsi",
+    "CoupledModel",
     "ConvergenceError",
     "DewingError",
     "FlowConditions",

@@ -138,6 +138,16 @@ class Membrane:
         return p
 
 
+def _renamed(old_value, old_name, value, name):
+    """The value of a renamed keyword: the new one, or the old one with a DeprecationWarning."""
+    if old_value is None:
+        return value
+    import warnings
+
+    warnings.warn(f"{old_name} is now called {name}", DeprecationWarning, stacklevel=3)
+    return old_value
+
+
 class StaticState:
     """An equilibrium (or, from a time stepper, instantaneous) state of the membrane.
 
@@ -173,17 +183,17 @@ class StaticState:
             self._out = self.model._core.output(self.u, self.voltage)
         return self._out
 
-    x = property(lambda self: self._output()["x"])
+    x = property(lambda self: self._output().x)
 
     @property
     def deflection(self):
         """Vertical displacement of the mid-surface from the flat prestressed state (m)."""
         return self.position[:, 1] - self.model.prestressed.position[:, 1]
 
-    tension = property(lambda self: self._output()["tension"])
-    position = property(lambda self: self._output()["position"])
-    tension_element = property(lambda self: self._output()["tension_element"])
-    thickness_element = property(lambda self: self._output()["thickness_element"])
+    tension = property(lambda self: self._output().tension)
+    position = property(lambda self: self._output().position)
+    tension_element = property(lambda self: self._output().tension_element)
+    thickness_element = property(lambda self: self._output().thickness_element)
 
     @property
     def max_deflection(self):
@@ -246,11 +256,14 @@ class StructuralModel:
     Parameters
     ----------
     membrane : Membrane
-    rtol : float
-        Static Newton tolerance, relative to the force scale mu*h0 (N per m of span).
+    relative_tolerance : float
+        Static Newton tolerance, relative to the force scale mu*h0 (N per m of span). Default
+        1e-8. (``rtol`` is its former, deprecated name.)
     """
 
-    def __init__(self, membrane: Membrane = None, rtol: float = 1e-8):
+    def __init__(self, membrane: Membrane = None, relative_tolerance: float = 1e-8, *,
+                 rtol: Optional[float] = None):
+        relative_tolerance = _renamed(rtol, "rtol", relative_tolerance, "relative_tolerance")
         if membrane is None:
             membrane = Membrane()
         if not isinstance(membrane, Membrane):
@@ -259,18 +272,20 @@ class StructuralModel:
         self._core = _core.fe.StructuralModel(membrane._to_core())
         n = membrane.n_chord
         self.x = np.arange(n + 1) * membrane.chord / n
-        self._rtol = positive(rtol, "rtol")
+        self._relative_tolerance = positive(relative_tolerance, "relative_tolerance")
         self._prestressed = None
         self._mass = None
 
     # -- loads ------------------------------------------------------------------------------
     def actuation(self, pressure_jump=0.0, voltage=0.0, *, upper_pressure=0.0, lower_pressure=0.0,
-                  upper_shear=0.0, lower_shear=0.0):
+                  upper_shear=0.0, lower_shear=0.0, nodal_forces=None):
         """Build the loads and voltage for the C++ core (see the module docstring for signs).
 
         Every load may be a scalar, station values (n_chord + 1), face values (n_chord) or a
         callable of the stations; each face is stored by the values at its two ends, so the
-        forms combine without smearing.
+        forms combine without smearing. ``nodal_forces`` (full vector, 4 (n_chord + 1), N per
+        metre of span, x and y of each section node) are dead forces on the nodes: what the
+        fluid-structure coupling applies.
         """
         v = finite(voltage, "voltage")
         if v < 0:
@@ -286,6 +301,11 @@ class StructuralModel:
                           ("lower_shear", face_ends(lower_shear, "lower_shear", x))):
             if np.any(arr != 0.0):
                 setattr(act, name, arr)
+        if nodal_forces is not None:
+            f = np.ascontiguousarray(nodal_forces, dtype=float)
+            if f.shape != (self._core.n_dofs,) or not np.all(np.isfinite(f)):
+                raise ValueError(f"nodal_forces must be a finite array of shape ({self._core.n_dofs},)")
+            act.nodal = f
         return act
 
     # -- static -----------------------------------------------------------------------------
@@ -295,7 +315,7 @@ class StructuralModel:
 
     def _solver(self, check_stability=True, voltage_tolerance=0.5):
         opt = _core.fe.NewtonOptions()
-        opt.rtol = self._rtol
+        opt.relative_tolerance = self._relative_tolerance
         opt.check_stability = bool(check_stability)
         opt.voltage_tolerance = voltage_tolerance
         if self._prestressed is not None:
@@ -319,7 +339,7 @@ class StructuralModel:
         return self._prestressed
 
     def solve_static(self, pressure_jump=0.0, voltage=0.0, *, upper_pressure=0.0,
-                     lower_pressure=0.0, upper_shear=0.0, lower_shear=0.0,
+                     lower_pressure=0.0, upper_shear=0.0, lower_shear=0.0, nodal_forces=None,
                      initial: Optional[StaticState] = None, check_stability=True) -> StaticState:
         """Static equilibrium under a pressure difference, surface tractions and a voltage.
 
@@ -353,7 +373,7 @@ class StructuralModel:
         """
         target = self.actuation(pressure_jump, voltage, upper_pressure=upper_pressure,
                                 lower_pressure=lower_pressure, upper_shear=upper_shear,
-                                lower_shear=lower_shear)
+                                lower_shear=lower_shear, nodal_forces=nodal_forces)
         start = self.prestressed if initial is None else initial
         if not isinstance(start, StaticState) or start.model is not self:
             raise ValueError("initial must be a state of this model")
@@ -363,7 +383,8 @@ class StructuralModel:
             # Loads first at the starting voltage, then the voltage alone, so that a slack
             # voltage is found (and named) under the full load.
             loads_only = self.actuation(0.0, act.voltage)
-            for name in ("upper_pressure", "lower_pressure", "upper_shear", "lower_shear"):
+            for name in ("upper_pressure", "lower_pressure", "upper_shear", "lower_shear",
+                         "nodal"):
                 setattr(loads_only, name, getattr(target, name))
             u, rep = solver.solve(u, act, loads_only)
             act = loads_only
@@ -391,13 +412,11 @@ class StructuralModel:
 
     def tangent(self, state: StaticState):
         """Tangent stiffness dr/du at ``state`` on the free dofs (N/m), scipy CSC."""
-        _, K, _ = self._core.residual(state.u, state._actuation, True)
-        return sp.csc_matrix(K)
+        return sp.csc_matrix(self._core.evaluate(state.u, state._actuation, True).tangent)
 
     def residual(self, state: StaticState):
         """Out-of-balance force on the free dofs at ``state`` (N)."""
-        r, _, _ = self._core.residual(state.u, state._actuation, False)
-        return r
+        return self._core.evaluate(state.u, state._actuation, False).residual
 
     # -- modes ------------------------------------------------------------------------------
     def modes(self, n=3, voltage=0.0, state: Optional[StaticState] = None) -> Modes:
@@ -454,11 +473,14 @@ class StructuralModel:
         return Modes(np.sqrt(lam) / (2 * np.pi), shapes, vec, self.x.copy(), state)
 
     # -- dynamics ---------------------------------------------------------------------------
-    def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8, rtol=1e-8,
-                     reuse_tangent=True, max_iterations=25, reuse_contraction=0.5) -> "TimeStepper":
+    def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8,
+                     relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
+                     reuse_contraction=0.5, rtol=None) -> "TimeStepper":
         """An implicit (generalized-alpha) time stepper starting at rest in ``state``
         (default: the prestressed state). See :class:`TimeStepper`."""
-        return TimeStepper(self, state, rho_inf=rho_inf, rtol=rtol, reuse_tangent=reuse_tangent,
+        relative_tolerance = _renamed(rtol, "rtol", relative_tolerance, "relative_tolerance")
+        return TimeStepper(self, state, rho_inf=rho_inf, relative_tolerance=relative_tolerance,
+                           reuse_tangent=reuse_tangent,
                            max_iterations=max_iterations, reuse_contraction=reuse_contraction)
 
 
@@ -466,7 +488,8 @@ class TimeStepper:
     """Implicit dynamics of the membrane by the generalized-alpha method (Chung & Hulbert).
 
     Second-order accurate; ``rho_inf`` in [0, 1] sets the numerical damping of high
-    frequencies (1: none, 0: the most). Each step is converged by Newton to ``rtol`` times the
+    frequencies (1: none, 0: the most). Each step is converged by Newton to
+    ``relative_tolerance`` times the
     force scale mu*h0 (N per m of span), reusing the factorised tangent across iterations and
     steps while each iteration reduces the residual by at least ``reuse_contraction``.
 
@@ -475,7 +498,7 @@ class TimeStepper:
     """
 
     def __init__(self, model: StructuralModel, state: Optional[StaticState] = None, *,
-                 rho_inf=0.8, rtol=1e-8, reuse_tangent=True, max_iterations=25,
+                 rho_inf=0.8, relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
                  reuse_contraction=0.5):
         self.model = model
         state = model.prestressed if state is None else state
@@ -484,7 +507,7 @@ class TimeStepper:
         if not 0.0 <= r <= 1.0:
             raise ValueError(f"rho_inf must lie in [0, 1], got {rho_inf!r}")
         opt.rho_inf = r
-        opt.rtol = positive(rtol, "rtol")
+        opt.relative_tolerance = positive(relative_tolerance, "relative_tolerance")
         opt.reuse_tangent = bool(reuse_tangent)
         opt.max_iterations = integer(max_iterations, "max_iterations", minimum=1)
         rc = finite(reuse_contraction, "reuse_contraction")

@@ -170,13 +170,15 @@ def test_combined_load_forms_give_the_consistent_nodal_forces_of_the_closed_form
     state = small.solve_static(pressure_jump=0.4)
     u = state.u
     core = small._core
-    r0 = core.residual(u, small.actuation(), False)[0]
+    r0 = core.evaluate(u, small.actuation(), False).residual
     # f_ext = r(u, no load) - r(u, load); the two forms combined:
     both = small.actuation(pressure_jump=stations)
     for name in ("upper_pressure", "lower_pressure"):
         arr = np.array(getattr(both, name)) + np.array(getattr(small.actuation(pressure_jump=faces), name))
         setattr(both, name, arr)
-    f_ext = r0 - core.residual(u, both, False)[0]
+    f_ext = r0 - core.evaluate(u, both, False).residual
+    np.testing.assert_allclose(core.evaluate(u, both, False).external, f_ext, rtol=0,
+                               atol=1e-13 * np.abs(f_ext).max())
     expected = np.zeros(core.n_dofs)
     x = core.reference_coordinates + u
     for j, half in ((0, +0.5), (1, -0.5)):  # lower face: +jump/2 on it; upper: -jump/2
@@ -201,4 +203,4 @@ def test_time_stepper_state_carries_its_loads(small):
     ts.step(1e-4, pressure_jump=0.3)
     state = ts.state
     np.testing.assert_allclose(np.abs(small.residual(state)).max(), np.abs(
-        small._core.residual(state.u, small.actuation(pressure_jump=0.3), False)[0]).max())
+        small._core.evaluate(state.u, small.actuation(pressure_jump=0.3), False).residual).max())

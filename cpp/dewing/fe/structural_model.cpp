@@ -57,6 +57,12 @@ Actuation blend_actuation(const Actuation& a, const Actuation& b, double s) {
   m.loads.lower_pressure = blend_load(a.loads.lower_pressure, b.loads.lower_pressure, s);
   m.loads.upper_shear = blend_load(a.loads.upper_shear, b.loads.upper_shear, s);
   m.loads.lower_shear = blend_load(a.loads.lower_shear, b.loads.lower_shear, s);
+  if (a.loads.nodal.size() || b.loads.nodal.size()) {
+    const Eigen::Index n = std::max(a.loads.nodal.size(), b.loads.nodal.size());
+    const VecX na = a.loads.nodal.size() ? a.loads.nodal : VecX::Zero(n);
+    const VecX nb = b.loads.nodal.size() ? b.loads.nodal : VecX::Zero(n);
+    m.loads.nodal = (1.0 - s) * na + s * nb;
+  }
   const double v2 = (1.0 - s) * a.voltage * a.voltage + s * b.voltage * b.voltage;
   m.voltage = std::sqrt(std::max(v2, 0.0));
   m.prestretch_fraction = (1.0 - s) * a.prestretch_fraction + s * b.prestretch_fraction;
@@ -88,6 +94,10 @@ void MembraneParams::validate() const {
 }
 
 void SurfaceLoads::validate(int n) const {
+  if (nodal.size() != 0 && nodal.size() != 4 * (n + 1))
+    throw InvalidArgument("loads: nodal forces need 4 (n_chord + 1) = " + std::to_string(4 * (n + 1)) +
+                          " entries, got " + std::to_string(nodal.size()));
+  if (!nodal.allFinite()) throw InvalidArgument("loads: nodal forces contain NaN or inf");
   check_load(upper_pressure, n, "upper_pressure");
   check_load(lower_pressure, n, "lower_pressure");
   check_load(upper_shear, n, "upper_shear");
@@ -362,10 +372,29 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
         }
   }
   if (!ok) return false;
+  if (act.loads.nodal.size()) {
+    rf -= act.loads.nodal;
+    if (external) ext += act.loads.nodal;
+  }
   r = restrict_free(rf);
   if (energy) *energy = total_energy;
   if (external) *external = restrict_free(ext);
   return r.allFinite();
+}
+
+StructuralModel::Evaluation StructuralModel::evaluate(const VecX& u, const Actuation& act,
+                                                      bool tangent) const {
+  if (u.size() != n_dofs())
+    throw InvalidArgument("u must have " + std::to_string(n_dofs()) + " entries, got " +
+                          std::to_string(u.size()));
+  if (!u.allFinite()) throw InvalidArgument("u contains NaN or inf");
+  act.loads.validate(n_elements());
+  if (!std::isfinite(act.voltage) || act.voltage < 0)
+    throw InvalidArgument("voltage must be finite and >= 0");
+  Evaluation e;
+  if (!residual(u, act, e.residual, tangent ? &e.tangent : nullptr, &e.energy, &e.external))
+    throw Error("residual: the displacement is inadmissible (an inverted or over-stretched element)");
+  return e;
 }
 
 VecX StructuralModel::mid_surface_y(const VecX& v, bool positions) const {

@@ -65,6 +65,10 @@ struct MembraneParams {
 struct SurfaceLoads {
   using FaceValues = Eigen::MatrixX2d;
   FaceValues upper_pressure, lower_pressure, upper_shear, lower_shear;
+  /// Dead forces on the section nodes (a full vector of 4 (n_chord + 1) entries, x and y of each
+  /// section node, N per metre of span; empty: none): what the fluid-structure coupling applies,
+  /// the fluid's tractions integrated with the shape functions (fsi/interface.h).
+  VecX nodal;
   void validate(int n_chord) const;  ///< throws InvalidArgument on a bad size or a NaN
   /// From n_chord + 1 station values (continuous, linear on each face).
   static FaceValues from_stations(const VecX& v);
@@ -133,6 +137,18 @@ public:
   /// `external`, when given, receives the external (surface-load) force on the free dofs (N).
   bool residual(const VecX& u_full, const Actuation& act, VecX& r_free, SpMat* tangent,
                 double* energy = nullptr, VecX* external = nullptr) const;
+  /// What evaluate() returns: the residual r = f_int - f_ext on the free dofs (N), the tangent
+  /// dr/du (N/m; empty unless asked), the stored energy (J) and the external force f_ext on
+  /// the free dofs (N).
+  struct Evaluation {
+    VecX residual;
+    SpMat tangent;
+    double energy = 0.0;
+    VecX external;
+  };
+  /// residual() with its inputs checked (InvalidArgument on a wrong size or a bad load) and an
+  /// inadmissible displacement reported (dewing::Error).
+  Evaluation evaluate(const VecX& u_full, const Actuation& act, bool tangent) const;
   /// Consistent mass matrix on the free dofs (kg).
   const SpMat& mass() const { return mass_; }
   /// A force scale for convergence tests: mu h0 (N per metre of span).

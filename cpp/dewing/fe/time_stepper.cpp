@@ -14,6 +14,7 @@ SurfaceLoads scaled(const SurfaceLoads& l, double s) {
   o.lower_pressure = s * l.lower_pressure;
   o.upper_shear = s * l.upper_shear;
   o.lower_shear = s * l.lower_shear;
+  o.nodal = s * l.nodal;
   return o;
 }
 
@@ -27,6 +28,7 @@ const SurfaceLoads::FaceValues& load(const SurfaceLoads& l, int k) {
 
 void put_actuation(time::Checkpoint& c, const std::string& prefix, const Actuation& a) {
   for (int k = 0; k < 4; ++k) c.set(prefix + kLoadNames[k], load(a.loads, k));
+  c.set_vector(prefix + "nodal", a.loads.nodal);
   c.set_scalar(prefix + "voltage", a.voltage);
   c.set_scalar(prefix + "prestretch_fraction", a.prestretch_fraction);
   c.set_scalar(prefix + "bulk_fraction", a.bulk_fraction);
@@ -41,6 +43,7 @@ Actuation get_actuation(const time::Checkpoint& c, const std::string& prefix, in
                             std::to_string(n) + ", 2)");
     load(a.loads, k) = m;
   }
+  a.loads.nodal = c.vector(prefix + "nodal");
   a.voltage = c.scalar(prefix + "voltage");
   a.prestretch_fraction = c.scalar(prefix + "prestretch_fraction");
   a.bulk_fraction = c.scalar(prefix + "bulk_fraction");
@@ -88,6 +91,32 @@ void TimeStepper::set_actuation(const Actuation& a) {
   if (!std::isfinite(a.voltage) || a.voltage < 0)
     throw InvalidArgument("voltage must be finite and >= 0, got " + std::to_string(a.voltage));
   target_ = a;
+}
+
+void TimeStepper::reset_actuation(const Actuation& a) {
+  set_actuation(a);
+  actuation_ = a;
+  load_factor_ = 1.0;
+  System sys(model_, actuation_, actuation_);
+  time::DynamicState s = state_;
+  integrator_.initialize(sys, s);
+  state_ = std::move(s);
+  integrator_.invalidate();
+}
+
+void TimeStepper::reset_state(const VecX& u_full, const Actuation& a) {
+  if (u_full.size() != model_.n_dofs() || !u_full.allFinite())
+    throw InvalidArgument("u must have " + std::to_string(model_.n_dofs()) + " finite entries");
+  set_actuation(a);
+  time::DynamicState s = state_;
+  s.u = model_.restrict_free(u_full);
+  s.v = VecX::Zero(model_.n_free());
+  actuation_ = a;
+  load_factor_ = 1.0;
+  System sys(model_, actuation_, actuation_);
+  integrator_.initialize(sys, s);
+  state_ = std::move(s);
+  integrator_.invalidate();
 }
 
 void TimeStepper::set_reference_deflection(const VecX& y) {
@@ -139,7 +168,7 @@ time::StepReport TimeStepper::step(double dt, const Actuation& actuation) {
 std::string TimeStepper::fingerprint() const {
   const auto& o = integrator_.options();
   FingerprintBuilder f;
-  f.add(model_.fingerprint()).add(o.rho_inf).add(o.rtol).add(double(o.max_iterations));
+  f.add(model_.fingerprint()).add(o.rho_inf).add(o.relative_tolerance).add(double(o.max_iterations));
   f.add(double(o.reuse_tangent)).add(o.reuse_contraction);
   return f.hash();
 }

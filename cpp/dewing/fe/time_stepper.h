@@ -56,6 +56,13 @@ public:
   /// The actuation at the end of the next step (InvalidArgument on a bad size or value).
   void set_actuation(const Actuation& actuation);
   const Actuation& target() const { return target_; }
+  /// Replace the actuation acting now (and the next step's), the acceleration recomputed from
+  /// the equation of motion: the start of a coupled run, whose fluid loads are known only once
+  /// the coupling is built.
+  void reset_actuation(const Actuation& actuation);
+  /// Start again at rest at u_full (full vector) under `actuation` (the time is kept): the
+  /// quasi-steady start of a coupled run moves the structure between static states.
+  void reset_state(const VecX& u_full, const Actuation& actuation);
   /// set_actuation(actuation) then step(dt).
   time::StepReport step(double dt, const Actuation& actuation);
   /// Mid-surface heights (n_chord + 1, m) that the "deflection" output is measured from.

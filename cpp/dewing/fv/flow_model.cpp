@@ -112,6 +112,15 @@ void FlowModel::set_geometry(const Geometry& g) {
   geometry_version_ = g.version;
 }
 
+void FlowModel::set_boundary_data(int g, const State& data) {
+  if (g < 0 || g >= int(bcs_.size()))
+    throw InvalidArgument("flow model: no boundary group " + std::to_string(g));
+  if (data.rows() != bcs_[g].data.rows() || !data.allFinite())
+    throw InvalidArgument("flow model: boundary data of group '" + mesh_.group_names()[g] +
+                          "' needs " + std::to_string(bcs_[g].data.rows()) + " finite rows");
+  bcs_[g].data = data;
+}
+
 std::vector<State> FlowModel::boundary_data() const {
   std::vector<State> d;
   for (const auto& b : bcs_) d.push_back(b.data);

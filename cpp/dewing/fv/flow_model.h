@@ -92,6 +92,9 @@ public:
   /// Every boundary condition's data, in group order (snapshots and checkpoints).
   std::vector<State> boundary_data() const;
   void set_boundary_data(const std::vector<State>& data);
+  /// One group's data (one row per face, finite; InvalidArgument naming the group otherwise).
+  void set_boundary_data(int group, const State& data);
+  const State& boundary_data(int group) const { return bcs_.at(group).data; }
   const State& source() const { return source_; }
 
   /// R(W): net outflow of (inviscid - viscous) flux from each cell, minus the source.

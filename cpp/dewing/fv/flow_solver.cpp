@@ -1,5 +1,6 @@
 #include "dewing/fv/flow_solver.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -37,6 +38,7 @@ FlowSolver::FlowSolver(FlowModel& model, const State& initial, double temperatur
   set_state(initial);
   jac_ = model_.jacobian_pattern();
   swept_prev_ = VecX::Zero(model_.mesh().n_faces());
+  shift_prev_ = Eigen::MatrixX2d::Zero(model_.mesh().n_faces(), 2);
   next_nodes_.resize(0, 2);
   fingerprint_ = compute_fingerprint();
 }
@@ -297,6 +299,14 @@ SolveReport FlowSolver::solve_steady(const PseudoTimeOptions& opt, bool require_
   return pseudo_iterate(opt, Physical{}, require_convergence, "steady solve");
 }
 
+void FlowSolver::set_wall_follows_mesh(int group, bool follows) {
+  if (group < 0 || group >= int(model_.mesh().group_names().size()) ||
+      model_.boundary(group).kind != BoundaryKind::Wall)
+    throw InvalidArgument("flow solver: group " + std::to_string(group) + " is not a wall");
+  grid_walls_.erase(std::remove(grid_walls_.begin(), grid_walls_.end(), group), grid_walls_.end());
+  if (follows) grid_walls_.push_back(group);
+}
+
 void FlowSolver::set_next_nodes(const Eigen::MatrixX2d& nodes) {
   if (nodes.rows() != 0 && nodes.rows() != model_.mesh().n_nodes())
     throw InvalidArgument("flow solver: the next nodes need one row per mesh node (" +
@@ -315,17 +325,26 @@ time::StepReport FlowSolver::step(double dt) {
   const bool moving = next_nodes_.rows() > 0;
   const FlowModel::Geometry old_geometry = moving ? model_.geometry() : FlowModel::Geometry{};
   const VecX old_grid_flux = model_.grid_flux();
+  const std::vector<State> old_boundary_data = model_.boundary_data();
+  Eigen::MatrixX2d shift = Eigen::MatrixX2d::Zero(mesh.n_faces(), 2);
   if (moving) {
     swept = swept_areas(mesh, mesh.nodes(), next_nodes_);
+    for (int i = 0; i < mesh.n_faces(); ++i) {
+      const Face& f = mesh.faces()[i];
+      shift.row(i) = 0.5 * (next_nodes_.row(f.n0) + next_nodes_.row(f.n1) -
+                            mesh.nodes().row(f.n0) - mesh.nodes().row(f.n1));
+    }
     model_.set_nodes(next_nodes_);  // throws on an inverted cell, changing nothing
   }
   Physical phys;
   phys.active = true;
   VecX grid_flux;
+  Eigen::MatrixX2d wall_velocity;
   if (step_ == 0) {  // BDF1
     phys.coef0 = 1.0 / dt;
     phys.history = -q_now / dt;
     grid_flux = swept / dt;
+    wall_velocity = shift / dt;
   } else {  // variable-step BDF2, omega = dt_n / dt_{n-1}
     const double om = dt / dt_prev_;
     const double a0 = (1 + 2 * om) / ((1 + om) * dt), a1 = -(1 + om) / dt,
@@ -334,8 +353,25 @@ time::StepReport FlowSolver::step(double dt) {
     phys.history = a1 * q_now + a2 * q_prev_;
     // a0 V^{n+1} + a1 V^n + a2 V^{n-1} = a0 dV^{n+1} - a2 dV^n: the discrete GCL.
     grid_flux = a0 * swept - a2 * swept_prev_;
+    wall_velocity = a0 * shift - a2 * shift_prev_;
   }
   model_.set_grid_flux(grid_flux);
+  // Walls that follow the mesh: the no-slip velocity is the face's own grid velocity, its
+  // normal part exactly the grid flux per length (an impermeable moving wall: no mass crosses
+  // it, and a rigid translation of the mesh leaves the flow unchanged).
+  for (int g : grid_walls_) {
+    State d = model_.boundary_data(g);
+    const auto& fs = mesh.group_faces(g);
+    for (size_t k = 0; k < fs.size(); ++k) {
+      const Face& f = mesh.faces()[fs[k]];
+      const Eigen::Vector2d v = wall_velocity.row(fs[k]).transpose();
+      const double vn = grid_flux(fs[k]) / f.area;
+      const Eigen::Vector2d vw = v + (vn - v.dot(f.normal)) * f.normal;
+      d(long(k), 1) = vw(0);
+      d(long(k), 2) = vw(1);
+    }
+    model_.set_boundary_data(g, d);
+  }
   const State w_save = w_;
   State r_ref;
   unsteady_residual(w_, phys, r_ref);
@@ -356,6 +392,7 @@ time::StepReport FlowSolver::step(double dt) {
     pc_.valid = false;
     if (moving) model_.set_geometry(old_geometry);
     model_.set_grid_flux(old_grid_flux);
+    model_.set_boundary_data(old_boundary_data);
     throw;
   }
   ++pc_.age;
@@ -369,6 +406,7 @@ time::StepReport FlowSolver::step(double dt) {
   q_prev_ = q_now;
   w_prev_ = w_save;
   swept_prev_ = swept;
+  shift_prev_ = shift;
   dt_prev_ = dt;
   time_ += dt;
   ++step_;
@@ -498,6 +536,7 @@ std::unique_ptr<time::Snapshot> FlowSolver::save() const {
   s->w_prev = w_prev_;
   s->q_prev = q_prev_;
   s->swept_prev = swept_prev_;
+  s->shift_prev = shift_prev_;
   s->grid_flux = model_.grid_flux();
   s->boundary_data = model_.boundary_data();
   s->free_stream = free_stream_;
@@ -524,6 +563,7 @@ void FlowSolver::restore(const time::Snapshot& base) {
   w_prev_ = s->w_prev;
   q_prev_ = s->q_prev;
   swept_prev_ = s->swept_prev;
+  shift_prev_ = s->shift_prev;
   free_stream_ = s->free_stream;
   next_nodes_ = s->next_nodes;
   pc_ = s->preconditioner;
@@ -543,6 +583,7 @@ time::Checkpoint FlowSolver::checkpoint() {
   c.set("w_prev", w_prev_);
   c.set("q_prev", q_prev_);
   c.set_vector("swept_prev", swept_prev_);
+  c.set("shift_prev", shift_prev_);
   c.set_vector("grid_flux", model_.grid_flux());
   c.set("nodes", model_.mesh().nodes());
   c.set_scalar("alpha_deg", free_stream_.alpha_deg);
@@ -571,6 +612,7 @@ void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
     q_prev = c.get("q_prev", nc, 4);
   }
   const VecX swept = c.vector("swept_prev", nf);
+  const Eigen::MatrixX2d shift = c.get("shift_prev", nf, 2);
   const VecX gf = c.vector("grid_flux", nf);
   const Eigen::MatrixX2d nodes = c.get("nodes", m.n_nodes(), 2);
   FreeStream fs{c.scalar("free_stream_speed"), c.scalar("alpha_deg"), c.scalar("free_stream_temperature")};
@@ -601,6 +643,7 @@ void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
   w_prev_ = w_prev;
   q_prev_ = q_prev;
   swept_prev_ = swept;
+  shift_prev_ = shift;
   next_nodes_.resize(0, 2);
   pc_.valid = false;
 }

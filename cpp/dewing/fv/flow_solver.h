@@ -109,6 +109,7 @@ struct FlowSnapshot : time::Snapshot {
   int step = 0;
   State w, w_prev, q_prev;  ///< W^n, W^{n-1}, V^{n-1} Q^{n-1}
   VecX swept_prev;          ///< swept area per face over the previous step
+  Eigen::MatrixX2d shift_prev;  ///< face midpoint displacement over the previous step
   VecX grid_flux;
   std::vector<State> boundary_data;
   FreeStream free_stream;
@@ -156,6 +157,10 @@ public:
   const PseudoTimeOptions& step_options() const { return step_options_; }
   /// The mesh at the end of the next step (ALE); empty: the mesh stays.
   void set_next_nodes(const Eigen::MatrixX2d& nodes);
+  /// A wall group whose no-slip velocity is, at every step, its faces' grid velocity (the
+  /// BDF difference of the face midpoints, its normal part the grid flux per length): the
+  /// wetted surface of a moving body.
+  void set_wall_follows_mesh(int group, bool follows = true);
   /// The pseudo-time report of the last step (Newton residual and update histories).
   const SolveReport& last_solve() const { return last_solve_; }
 
@@ -208,6 +213,8 @@ private:
   State q_prev_;      // V^{n-1} Q^{n-1}
   State w_prev_;      // W^{n-1}
   VecX swept_prev_;   // swept area per face over the previous step
+  Eigen::MatrixX2d shift_prev_;  // face midpoint displacement over the previous step
+  std::vector<int> grid_walls_;  // walls that follow the mesh
 };
 
 /// Area swept by each face moving from `x0` to `x1` (positive along the face normal).

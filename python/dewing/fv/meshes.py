@@ -8,7 +8,7 @@ from typing import Optional
 
 import numpy as np
 
-from .._validate import integer, positive
+from .._validate import finite, integer, positive
 from . import _membrane_geometry as geometry
 from .mesh import Mesh
 
@@ -124,15 +124,17 @@ def _wall_stations(chord, r, n_around, cap_cells, support_length):
     # Move the station nearest the support end onto it exactly (and its mirror image), by the
     # affine maps of [0, x_k] onto [0, ls] and of [x_k, c/2] onto [ls, c/2]: monotone, and the
     # support groups then cover exactly support_length of flat surface.
-    k = max(1, int(np.argmin(np.abs(x - support_length))))
+    # support_length 0: the supports are the caps alone, the whole flat surface is membrane.
+    k = 0 if support_length == 0 else max(1, int(np.argmin(np.abs(x - support_length))))
     if k >= n_flat // 2:
         raise ValueError(f"support_length {support_length!r} m leaves no membrane between the "
                          f"supports at n_around={n_around}")
-    half = 0.5 * chord
-    left = x <= half
-    xs = np.where(x <= x[k], x * support_length / x[k],
-                  support_length + (x - x[k]) * (half - support_length) / (half - x[k]))
-    x = np.where(left, xs, chord - xs[::-1])
+    if k > 0:
+        half = 0.5 * chord
+        left = x <= half
+        xs = np.where(x <= x[k], x * support_length / x[k],
+                      support_length + (x - x[k]) * (half - support_length) / (half - x[k]))
+        x = np.where(left, xs, chord - xs[::-1])
     x[0], x[-1] = 0.0, chord
     quarter = np.arange(cap_cells // 2) * math.pi / cap_cells
     a = np.concatenate([0.0 * quarter, x[:-1], np.full(cap_cells, chord), chord + x[:-1],
@@ -312,7 +314,9 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
         stress free).
     support_length : float, optional
         Flat length (m) of each rigid support's surface next to its cap, on each side.
-        Default 2 % of the chord.
+        Default 2 % of the chord. 0: the supports are the caps alone and the whole flat surface
+        between x = 0 and x = chord is membrane (the coupled model's reading: the structure's
+        free chord is wetted from pin to pin).
     n_around : int
         Faces on the body (even): ``cap_cells`` on each cap, the rest split evenly between the
         flat sides and clustered towards their ends.
@@ -375,7 +379,12 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     h1 = positive(p["first_cell_height"], "first_cell_height")
     far = positive(p["far_field_chords"], "far_field_chords")
     distance = far * c
-    ls = 0.02 * c if support_length is None else positive(support_length, "support_length")
+    if support_length is None:
+        ls = 0.02 * c
+    else:
+        ls = finite(support_length, "support_length")
+        if ls < 0:
+            raise ValueError(f"support_length must be >= 0, got {support_length!r}")
     if ls >= 0.5 * c:
         raise ValueError(f"support_length must be below half the chord, got {ls!r}")
     if h1 >= distance:

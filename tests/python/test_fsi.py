@@ -1,0 +1,114 @@
+"""The coupled model on a small case: conservative load transfer, the quasi-steady start, and
+strongly coupled steps (IQN-ILS against Aitken and plain fixed point)."""
+
+import numpy as np
+import pytest
+
+import dewing
+from dewing import fsi
+
+DT_STAR = 0.01
+
+
+@pytest.fixture(scope="module")
+def case():
+    """The paper's conditions on a small O-grid (10 chords, 1 536 cells) about a 60-element
+    membrane on end-face supports, at its quasi-steady equilibrium (about 15 s)."""
+    m = dewing.StructuralModel(dewing.Membrane(n_chord=60, supports="end_faces"))
+    mesh = fsi.coupled_mesh(m, None, n_around=64, n_across=24, first_cell_height=3e-4,
+                            far_field_chords=10.0)
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    flow = dewing.FlowSolver(mesh, cond, bcs)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-5)
+    state = cm.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
+    return m, flow, cm, state, flow.save()
+
+
+def test_quasi_steady_start_cambers_the_membrane_and_raises_the_lift(case):
+    m, flow, cm, state, _ = case
+    camber = state.max_deflection / m.membrane.chord
+    # The paper's converged case: y/c 0.020, cl 0.47 (here a coarse mesh and structure).
+    assert 0.012 < camber < 0.025
+    assert 0.44 < flow.coefficients()["cl"] < 0.52
+    assert cm.quasi_steady_iterations <= 15
+
+
+def test_load_transfer_conserves_the_fluid_force_and_moment(case):
+    m, flow, cm, _, snap = case
+    flow.restore(snap)
+    f = np.asarray(cm._core.nodal_forces())
+    idx = [flow.mesh.group_index(g) for g in ("upper", "lower")]
+    loads = flow._model.wall_loads(flow.state, idx, 0.0, np.zeros(2))
+    total = np.asarray(loads.pressure_force) + np.asarray(loads.viscous_force)
+    fx, fy = f[0::2], f[1::2]
+    np.testing.assert_allclose([fx.sum(), fy.sum()], total, rtol=1e-12, atol=1e-15)
+    x = m._core.reference_coordinates + np.asarray(cm.stepper._core.u)
+    moment = float(np.sum(x[0::2] * fy - x[1::2] * fx))
+    assert moment == pytest.approx(loads.moment, rel=1e-11, abs=1e-16)
+
+
+def test_strong_coupling_methods_agree_and_iqn_ils_takes_fewest_sub_iterations(case):
+    """A 300 V step from the equilibrium, three steps at dt* = 0.01 (mass ratio
+    rho_s h / (rho_f c) = 1.5): every method reaches the same interface, IQN-ILS in the
+    fewest sub-iterations (measured 4-5 for IQN-ILS, 6 Aitken, 7 fixed point)."""
+    m, flow, _, state, snap = case
+    dt = DT_STAR * flow.conditions.convective_time
+    out = {}
+    for method in ("iqn-ils", "aitken", "fixed-point"):
+        flow.restore(snap)
+        cm = dewing.CoupledModel(m, flow, method=method, tolerance=1e-5, state=state,
+                                 relaxation=1.0 if method == "fixed-point" else 0.5)
+        its = [len(cm.step(dt, voltage=300.0).history) for _ in range(3)]
+        out[method] = (its, np.array(cm.stepper.state.deflection))
+    its = {k: sum(v[0]) for k, v in out.items()}
+    assert its["iqn-ils"] < its["aitken"] <= its["fixed-point"], its
+    assert max(out["iqn-ils"][0]) <= 6
+    ref = out["iqn-ils"][1]
+    for method in ("aitken", "fixed-point"):
+        # the interface tolerance 1e-5 thicknesses (5e-10 m) of each method, plus the flow's
+        np.testing.assert_allclose(out[method][1], ref, rtol=0, atol=2e-3 * np.abs(ref).max())
+
+
+def test_a_coupled_step_redone_after_restore_is_bitwise_the_same(case):
+    m, flow, _, state, snap = case
+    flow.restore(snap)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-5, state=state)
+    dt = DT_STAR * flow.conditions.convective_time
+    cm.step(dt, voltage=200.0)
+    s = cm.save()
+    a = cm.step(dt, voltage=250.0)
+    first = (np.array(cm.stepper.state.u), flow.state, flow.coefficients()["cl"])
+    cm.restore(s)
+    b = cm.step(dt, voltage=250.0)
+    np.testing.assert_array_equal(cm.stepper.state.u, first[0])
+    np.testing.assert_array_equal(flow.state, first[1])
+    assert flow.coefficients()["cl"] == first[2]
+    assert list(a.history) == list(b.history)
+
+
+def test_run_records_the_coupled_history(case):
+    m, flow, _, state, snap = case
+    flow.restore(snap)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
+    tc = flow.conditions.convective_time
+    h = cm.run(0.04 * tc, DT_STAR * tc, voltage=lambda t: 250.0 * min(1.0, t / (0.02 * tc)))
+    assert h.time.shape == (3,)  # the start and every 0.02 c/V
+    assert h.deflection.shape == (3, 61)
+    assert h.voltage[-1] == pytest.approx(250.0)
+    assert np.all(h.sub_iterations[1:] >= 1) and np.all(h.interface_residual[1:] <= 1e-4)
+    assert h.camber.shape == (3, 2)
+
+
+def test_a_fluid_mesh_off_the_structure_is_refused():
+    m = dewing.StructuralModel(dewing.Membrane(n_chord=40, supports="end_faces"))
+    mesh = dewing.fv.membrane_mesh(None, n_around=64, n_across=12, first_cell_height=3e-4,
+                                   far_field_chords=5.0, support_length=0.0)  # not shifted
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    with pytest.raises(ValueError, match="do not match the structure"):
+        dewing.CoupledModel(m, dewing.FlowSolver(mesh, cond, bcs))
+    with pytest.raises(ValueError, match="method"):
+        dewing.CoupledModel(m, dewing.FlowSolver(mesh, cond, bcs), method="newton")
