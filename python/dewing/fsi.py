@@ -23,7 +23,6 @@ Conventions and readings (``docs/fsi.md``):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Optional
 
