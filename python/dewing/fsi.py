@@ -35,7 +35,13 @@ from .errors import ConvergenceError
 from .fe import StaticState, StructuralModel
 from .fv import FlowSolver, membrane_mesh
 
-__all__ = ["CoupledModel", "CoupledHistory", "coupled_mesh", "COUPLING_METHODS"]
+__all__ = ["CoupledModel", "CoupledHistory", "coupled_mesh", "read_history", "COUPLING_METHODS"]
+
+#: Units of the history's arrays (written into its files).
+HISTORY_UNITS = {"time": "s", "time_convective": "-", "cl": "-", "cd": "-", "cm": "-",
+                 "deflection": "m", "velocity": "m/s", "acceleration": "m/s^2", "x": "m",
+                 "voltage": "V", "alpha_deg": "deg", "sub_iterations": "-",
+                 "interface_residual": "thicknesses", "chord": "m"}
 
 COUPLING_METHODS = ("iqn-ils", "aitken", "fixed-point")
 _METHOD = {"iqn-ils": _core.fsi.CouplingMethod.iqn_ils,
@@ -108,6 +114,17 @@ class CoupledHistory:
     sub_iterations: np.ndarray
     interface_residual: np.ndarray
     chord: float
+
+    def write(self, path, case: Optional[dict] = None):
+        """Write the history to an HDF5 file (h5py), atomically, with the units, the code
+        version and ``case`` (any JSON-able description of the run) as attributes."""
+        from . import __version__
+        from .io import atomic_write_h5
+
+        arrays = {k: getattr(self, k) for k in HISTORY_UNITS if k != "chord"}
+        return atomic_write_h5(path, arrays, {"units": HISTORY_UNITS, "dewing_version": __version__,
+                                              "chord": self.chord, "case": case or {},
+                                              "kind": "dewing.fsi.CoupledHistory"})
 
     @property
     def camber(self) -> np.ndarray:
@@ -331,3 +348,15 @@ class CoupledModel:
     def __repr__(self):
         return (f"CoupledModel({self.structure.membrane.n_chord} elements, "
                 f"{self.flow.mesh.n_cells} cells, {self.method}, t = {self.time:.4g} s)")
+
+
+def read_history(path) -> CoupledHistory:
+    """A :class:`CoupledHistory` from a file of :meth:`CoupledHistory.write`; ValueError naming
+    the file if it is not one."""
+    from .io import read_h5
+
+    arrays, attrs = read_h5(path)
+    if attrs.get("kind") != "dewing.fsi.CoupledHistory":
+        raise ValueError(f"{path}: not a coupled history (kind {attrs.get('kind')!r})")
+    return CoupledHistory(**{k: arrays[k] for k in HISTORY_UNITS if k != "chord"},
+                          chord=float(attrs["chord"]))

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write_json", "atomic_savefig", "atomic_write_npz"]
+__all__ = ["atomic_write_json", "atomic_savefig", "atomic_write_npz", "atomic_write_h5",
+           "read_h5"]
 
 
 def _atomic(path, write):
@@ -58,3 +59,41 @@ def atomic_savefig(fig, path, **kwargs):
     """Save a matplotlib figure to ``path`` (format from its suffix)."""
     fmt = Path(path).suffix.lstrip(".") or "png"
     return _atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, **kwargs))
+
+
+def atomic_write_h5(path, arrays: dict, attrs: dict = None):
+    """Write numpy arrays as datasets and ``attrs`` (numbers, strings, or JSON-able dicts and
+    lists, stored as JSON text) as file attributes of an HDF5 file (h5py), atomically."""
+    import h5py
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as f:
+            for k, v in arrays.items():
+                f.create_dataset(k, data=np.asarray(v))
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = json.dumps(_jsonable(v)) if isinstance(v, (dict, list, tuple)) else v
+    return _atomic(path, write)
+
+
+def read_h5(path):
+    """The datasets (dict of arrays) and attributes (dict) of an HDF5 file of
+    :func:`atomic_write_h5`; attributes stored as JSON come back decoded. ValueError naming the
+    file if it cannot be read."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            arrays = {k: np.array(f[k]) for k in f.keys()}
+            attrs = {}
+            for k, v in f.attrs.items():
+                if isinstance(v, bytes):
+                    v = v.decode()
+                if isinstance(v, str) and v[:1] in "[{":
+                    try:
+                        v = json.loads(v)
+                    except ValueError:
+                        pass
+                attrs[k] = v
+    except (OSError, KeyError) as e:
+        raise ValueError(f"{path}: not a readable HDF5 history ({e})") from None
+    return arrays, attrs

@@ -88,7 +88,7 @@ def test_a_coupled_step_redone_after_restore_is_bitwise_the_same(case):
     assert list(a.history) == list(b.history)
 
 
-def test_run_records_the_coupled_history(case):
+def test_run_records_the_coupled_history(case, tmp_path):
     m, flow, _, state, snap = case
     flow.restore(snap)
     cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
@@ -99,6 +99,15 @@ def test_run_records_the_coupled_history(case):
     assert h.voltage[-1] == pytest.approx(250.0)
     assert np.all(h.sub_iterations[1:] >= 1) and np.all(h.interface_residual[1:] <= 1e-4)
     assert h.camber.shape == (3, 2)
+    path = h.write(tmp_path / "run.h5", case={"voltage": "ramp to 250 V"})
+    back = fsi.read_history(path)
+    np.testing.assert_array_equal(back.deflection, h.deflection)
+    np.testing.assert_array_equal(back.cl, h.cl)
+    assert back.chord == h.chord
+    from dewing.io import read_h5
+
+    _, attrs = read_h5(path)
+    assert attrs["units"]["deflection"] == "m" and attrs["case"]["voltage"] == "ramp to 250 V"
 
 
 def test_a_fluid_mesh_off_the_structure_is_refused():
