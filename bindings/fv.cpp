@@ -82,14 +82,19 @@ void init_fv(py::module_& m) {
       .def_readwrite("kind", &BoundaryCondition::kind)
       .def_readwrite("data", &BoundaryCondition::data);
 
+  py::class_<AusmParams>(m, "AusmParams")
+      .def(py::init<>())
+      .def_readwrite("cutoff_mach", &AusmParams::cutoff_mach)
+      .def_readwrite("kp", &AusmParams::kp)
+      .def_readwrite("ku", &AusmParams::ku)
+      .def_readwrite("sigma", &AusmParams::sigma);
+
   py::class_<FlowOptions>(m, "FlowOptions")
       .def(py::init<>())
       .def_readwrite("second_order", &FlowOptions::second_order)
       .def_readwrite("limiter", &FlowOptions::limiter)
       .def_readwrite("limiter_k", &FlowOptions::limiter_k)
-      .def_property(
-          "cutoff_mach", [](const FlowOptions& o) { return o.ausm.cutoff_mach; },
-          [](FlowOptions& o, double v) { o.ausm.cutoff_mach = v; })
+      .def_readwrite("ausm", &FlowOptions::ausm)
       .def_readwrite("reference_velocity", &FlowOptions::reference_velocity)
       .def_readwrite("reference_length", &FlowOptions::reference_length)
       .def_readwrite("reference_density", &FlowOptions::reference_density);

@@ -196,6 +196,13 @@ class StaticState:
     thickness_element = property(lambda self: self._output().thickness_element)
 
     @property
+    def node_positions(self) -> np.ndarray:
+        """Current positions of the section nodes, shape (n_chord + 1, 2, 2): station, face
+        (0 lower, 1 upper), (x, y) (m)."""
+        x = np.asarray(self.model._core.reference_coordinates) + self.u
+        return x.reshape(-1, 2, 2)
+
+    @property
     def max_deflection(self):
         """Largest |deflection| (m)."""
         return float(np.max(np.abs(self.deflection)))
@@ -413,6 +420,21 @@ class StructuralModel:
     def tangent(self, state: StaticState):
         """Tangent stiffness dr/du at ``state`` on the free dofs (N/m), scipy CSC."""
         return sp.csc_matrix(self._core.evaluate(state.u, state._actuation, True).tangent)
+
+    @property
+    def free_dofs(self) -> np.ndarray:
+        """Indices of the free degrees of freedom in a full vector (4 (n_chord + 1) entries:
+        x and y of the lower and upper node of each station, see docs/structure.md)."""
+        return np.asarray(self._core.free_dofs)
+
+    def external_force(self, state: StaticState, pressure_jump=0.0, **loads) -> np.ndarray:
+        """The external force (N per metre of span) of the given loads (the forms of
+        :meth:`solve_static`) on the nodes at ``state``'s geometry, as a full vector (zero on
+        the pinned entries, whose reactions are not included)."""
+        act = self.actuation(pressure_jump, state.voltage, **loads)
+        ext = np.zeros(self._core.n_dofs)
+        ext[self.free_dofs] = self._core.evaluate(state.u, act, False).external
+        return ext
 
     def residual(self, state: StaticState):
         """Out-of-balance force on the free dofs at ``state`` (N)."""

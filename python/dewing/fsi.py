@@ -289,6 +289,11 @@ class CoupledModel:
         self.quasi_steady_iterations = it + 1
         return self.stepper.state
 
+    def nodal_forces(self) -> np.ndarray:
+        """The fluid's loads on the wetted faces now, as structural nodal forces (full vector,
+        4 (n_chord + 1) entries, N per metre of span)."""
+        return np.asarray(self._core.nodal_forces())
+
     # -- stepping -------------------------------------------------------------------------
     @property
     def time(self) -> float:

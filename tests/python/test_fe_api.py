@@ -161,40 +161,32 @@ def test_loads_of_different_forms_combine_and_blend(small):
 
 
 def test_combined_load_forms_give_the_consistent_nodal_forces_of_the_closed_form(small):
-    """A pressure jump in station values (linear on each face) plus one in face values
-    (constant on each face), on the deformed faces of a loaded state: the external force equals
-    the closed form of follower pressure with linear shape functions, face by face,
+    """A pressure jump in station values (linear on each face) plus face pressures in face
+    values (constant on each face), on the deformed faces of a loaded state: the external force
+    equals the closed form of follower pressure with linear shape functions, face by face,
     L/6 (2 p_a + p_b) and L/6 (p_a + 2 p_b) along the inward normal, to round-off."""
     n = small.membrane.n_chord
     stations, faces = np.linspace(0.0, 0.3, n + 1), np.linspace(0.2, 0.1, n)
     state = small.solve_static(pressure_jump=0.4)
-    u = state.u
-    core = small._core
-    r0 = core.evaluate(u, small.actuation(), False).residual
-    # f_ext = r(u, no load) - r(u, load); the two forms combined:
-    both = small.actuation(pressure_jump=stations)
-    for name in ("upper_pressure", "lower_pressure"):
-        arr = np.array(getattr(both, name)) + np.array(getattr(small.actuation(pressure_jump=faces), name))
-        setattr(both, name, arr)
-    f_ext = r0 - core.evaluate(u, both, False).residual
-    np.testing.assert_allclose(core.evaluate(u, both, False).external, f_ext, rtol=0,
-                               atol=1e-13 * np.abs(f_ext).max())
-    expected = np.zeros(core.n_dofs)
-    x = core.reference_coordinates + u
+    # the jump in station values; a further jump in face values split over the two faces
+    f_ext = small.external_force(state, pressure_jump=stations, lower_pressure=0.5 * faces,
+                                 upper_pressure=-0.5 * faces)
+    expected = np.zeros_like(f_ext)
+    x = state.node_positions
     for j, half in ((0, +0.5), (1, -0.5)):  # lower face: +jump/2 on it; upper: -jump/2
         ends = half * (np.column_stack([stations[:-1], stations[1:]]) + faces[:, None])
         for e in range(n):
-            a, b = 2 * (2 * e + j), 2 * (2 * (e + 1) + j)
-            t = x[b:b + 2] - x[a:a + 2]
+            t = x[e + 1, j] - x[e, j]
             length = np.linalg.norm(t)
             inward = np.array([-t[1], t[0]]) / length  # left of the lower face's direction: up
             if j == 1:
                 inward = -inward  # the upper face's outward normal is up; pressure pushes down
             pa, pb = ends[e]
+            a, b = 2 * (2 * e + j), 2 * (2 * (e + 1) + j)
             expected[a:a + 2] += length / 6 * (2 * pa + pb) * inward
             expected[b:b + 2] += length / 6 * (pa + 2 * pb) * inward
-    free = core.free_dofs
-    np.testing.assert_allclose(f_ext, expected[free], rtol=0,
+    free = small.free_dofs
+    np.testing.assert_allclose(f_ext[free], expected[free], rtol=0,
                                atol=1e-12 * np.abs(expected).max())
 
 
@@ -202,5 +194,6 @@ def test_time_stepper_state_carries_its_loads(small):
     ts = small.time_stepper()
     ts.step(1e-4, pressure_jump=0.3)
     state = ts.state
-    np.testing.assert_allclose(np.abs(small.residual(state)).max(), np.abs(
-        small._core.evaluate(state.u, small.actuation(pressure_jump=0.3), False).residual).max())
+    same = dewing.StaticState(small, state.u, small.actuation(pressure_jump=0.3))
+    np.testing.assert_allclose(np.abs(small.residual(state)).max(),
+                               np.abs(small.residual(same)).max())

@@ -38,15 +38,13 @@ def test_quasi_steady_start_cambers_the_membrane_and_raises_the_lift(case):
 def test_load_transfer_conserves_the_fluid_force_and_moment(case):
     m, flow, cm, _, snap = case
     flow.restore(snap)
-    f = np.asarray(cm._core.nodal_forces())
-    idx = [flow.mesh.group_index(g) for g in ("upper", "lower")]
-    loads = flow._model.wall_loads(flow.state, idx, 0.0, np.zeros(2))
-    total = np.asarray(loads.pressure_force) + np.asarray(loads.viscous_force)
+    f = cm.nodal_forces()
+    loads = flow.wall_loads(["upper", "lower"])
     fx, fy = f[0::2], f[1::2]
-    np.testing.assert_allclose([fx.sum(), fy.sum()], total, rtol=1e-12, atol=1e-15)
-    x = m._core.reference_coordinates + np.asarray(cm.stepper._core.u)
-    moment = float(np.sum(x[0::2] * fy - x[1::2] * fx))
-    assert moment == pytest.approx(loads.moment, rel=1e-11, abs=1e-16)
+    np.testing.assert_allclose([fx.sum(), fy.sum()], loads["force"], rtol=1e-12, atol=1e-15)
+    x = cm.stepper.state.node_positions.reshape(-1, 2)
+    moment = float(np.sum(x[:, 0] * fy - x[:, 1] * fx))
+    assert moment == pytest.approx(loads["moment"], rel=1e-11, abs=1e-16)
 
 
 def test_strong_coupling_methods_agree_and_iqn_ils_takes_fewest_sub_iterations(case):

@@ -474,7 +474,7 @@ def test_failed_step_leaves_solver_unchanged():
     with pytest.raises(dewing.ConvergenceError, match="step 0"):
         s.step(0.1, nodes=1.01 * x0, max_iterations=1, tolerance=1e-12)
     assert np.array_equal(s.state, w0)
-    assert np.array_equal(np.asarray(s._model.mesh.nodes), x0)  # the C++ mesh, not a copy
+    assert np.array_equal(s.mesh.nodes, x0)  # the solver's mesh (a view of the C++ one)
     assert s.time == 0.0
     s.step(0.1, nodes=1.01 * x0)  # the retry works
     assert s.time == pytest.approx(0.1)

@@ -91,7 +91,7 @@ class FlowSolver:
         opt.second_order = bool(second_order)
         opt.limiter = bool(limiter)
         # AUSM+-up cut-off at the free-stream Mach number: the dissipation scales with V.
-        opt.cutoff_mach = min(conditions.mach_number, 1.0)
+        opt.ausm.cutoff_mach = min(conditions.mach_number, 1.0)
         opt.reference_velocity = conditions.velocity
         opt.reference_length = conditions.chord
         opt.reference_density = conditions.density
@@ -451,6 +451,20 @@ class FlowSolver:
         idx = [] if walls is None else [self.mesh.group_index(g) for g in walls]
         c = self._solver.coefficients(idx)
         return {"cl": c.cl, "cd": c.cd, "cm": c.cm, "cd_pressure": c.cd_pressure}
+
+    def wall_loads(self, walls=None, point=(0.0, 0.0)) -> dict:
+        """Force (N/m, on the body: pressure and viscous parts) and z-moment (N m / m,
+        counter-clockwise) about ``point`` (m) on ``walls`` (default ``load_walls``)."""
+        walls = self.load_walls if walls is None else list(walls)
+        p = np.asarray(point, dtype=float)
+        if p.shape != (2,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"point must be two finite coordinates, got {point!r}")
+        loads = self._model.wall_loads(self._solver.state,
+                                       [self.mesh.group_index(g) for g in walls], 0.0, p)
+        return {"pressure_force": np.asarray(loads.pressure_force),
+                "viscous_force": np.asarray(loads.viscous_force),
+                "force": np.asarray(loads.pressure_force) + np.asarray(loads.viscous_force),
+                "moment": float(loads.moment)}
 
     def surface(self, group: str) -> SurfaceData:
         """Pressure and wall shear on every face of a group."""
