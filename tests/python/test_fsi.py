@@ -119,3 +119,24 @@ def test_a_fluid_mesh_off_the_structure_is_refused():
         dewing.CoupledModel(m, dewing.FlowSolver(mesh, cond, bcs))
     with pytest.raises(ValueError, match="method"):
         dewing.CoupledModel(m, dewing.FlowSolver(mesh, cond, bcs), method="newton")
+
+
+def test_a_coupled_run_resumes_from_its_checkpoint_bitwise(case, tmp_path):
+    """Stopped after 3 steps and resumed by new objects (from the file alone), the run ends as
+    an uninterrupted one with the same checkpoint steps, to the last bit."""
+    m, flow, _, state, snap = case
+    dt = DT_STAR * flow.conditions.convective_time
+
+    def fresh():
+        flow.restore(snap)
+        return dewing.CoupledModel(m, flow, tolerance=1e-5, state=state)
+
+    volts = lambda t: 300.0 * min(1.0, t / (3 * dt))  # noqa: E731
+    h_full = fresh().run(6 * dt, dt, voltage=volts, record_every=None,
+                         checkpoint=tmp_path / "full.ckpt", checkpoint_every=3)
+    ckpt = tmp_path / "run.ckpt"
+    fresh().run(3 * dt, dt, voltage=volts, record_every=None, checkpoint=ckpt, checkpoint_every=3)
+    h = fresh().run(6 * dt, dt, voltage=volts, record_every=None, checkpoint=ckpt,
+                    checkpoint_every=3)
+    for name in ("time", "cl", "deflection", "sub_iterations", "interface_residual", "voltage"):
+        np.testing.assert_array_equal(getattr(h, name), getattr(h_full, name), err_msg=name)
