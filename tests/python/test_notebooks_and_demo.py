@@ -24,7 +24,9 @@ def test_demo_writes_its_outputs(tmp_path):
     from dewing import demo
 
     lines = []
-    result = demo.run(tmp_path, n_chord=100, log=lines.append)
+    small = dict(n_around=64, n_across=24, first_cell_height=3e-4, far_field_chords=10.0)
+    result = demo.run(tmp_path, n_chord=100, log=lines.append, coupled_n_chord=60,
+                      coupled_mesh=small)
     assert (tmp_path / "membrane.png").stat().st_size > 10_000
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert [m["voltage"] for m in summary["modes"]] == [0.0, 150.0, 250.0, 500.0]
@@ -33,3 +35,9 @@ def test_demo_writes_its_outputs(tmp_path):
     assert any("slack" in line for line in lines)
     assert any(str(tmp_path.resolve()) in line for line in lines)
     assert 0.018 < result["static"][0]["max_deflection_over_chord"] < 0.022
+    # the coupled case, on a small mesh: cambered and lifting as the paper's (y/c 0.020, Cl 0.47)
+    assert (tmp_path / "coupled.png").stat().st_size > 10_000
+    coupled = summary["coupled"]
+    assert 0.012 < coupled["camber"] < 0.025 and 0.40 < coupled["cl"] < 0.55
+    assert coupled["paper"]["cl"] == 0.47
+    assert any("paper 0.47" in line for line in lines)
