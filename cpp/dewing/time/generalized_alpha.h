@@ -14,6 +14,7 @@
 
 #include "dewing/common/direct_solver.h"
 #include "dewing/common/types.h"
+#include "dewing/time/stepper.h"  // StepReport: one definition for every stepper
 
 namespace dewing::time {
 
@@ -43,14 +44,6 @@ struct GeneralizedAlphaOptions {
 struct DynamicState {
   VecX u, v, a;
   double time = 0.0;
-};
-
-struct StepReport {
-  int iterations = 0;       ///< Newton iterations in this step
-  int factorizations = 0;   ///< tangent factorisations in this step
-  double residual_norm = 0.0;
-  std::vector<double> history;  ///< |R| at every residual evaluation (N)
-  std::vector<int> refactored;  ///< iterations at which the tangent was refactorised
 };
 
 class GeneralizedAlpha {
