@@ -1,0 +1,58 @@
+// Bindings of dewing::rom (reduced-order models as steppers of the time layer).
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "dewing/rom/linear_system.h"
+
+namespace py = pybind11;
+using namespace dewing;
+using dewing::rom::LinearSystem;
+
+void init_rom(py::module_& m) {
+  py::class_<LinearSystem>(m, "LinearSystem")
+      .def(py::init<MatX, MatX, MatX, MatX, std::vector<std::string>, std::vector<std::string>,
+                    std::vector<int>, VecX, VecX, double>(),
+           py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::arg("input_names"),
+           py::arg("output_names"), py::arg("output_sizes"), py::arg("input_min"),
+           py::arg("input_max"), py::arg("dt"))
+      .def_property_readonly("n_states", &LinearSystem::n_states)
+      .def_property_readonly("n_inputs", &LinearSystem::n_inputs)
+      .def_property_readonly("n_outputs", &LinearSystem::n_outputs)
+      .def_property_readonly("is_discrete", &LinearSystem::is_discrete)
+      .def_property_readonly("dt", &LinearSystem::dt)
+      .def_property_readonly("A", &LinearSystem::A)
+      .def_property_readonly("B", &LinearSystem::B)
+      .def_property_readonly("C", &LinearSystem::C)
+      .def_property_readonly("D", &LinearSystem::D)
+      .def_property_readonly("input_min", &LinearSystem::input_min)
+      .def_property_readonly("input_max", &LinearSystem::input_max)
+      .def_property_readonly("state", &LinearSystem::state)
+      .def("set_state", &LinearSystem::set_state, py::arg("x"))
+      .def("set_time", &LinearSystem::set_time, py::arg("t"))
+      .def_property_readonly("applied_inputs", &LinearSystem::applied_inputs)
+      .def_property_readonly("requested_inputs", &LinearSystem::requested_inputs)
+      .def("saturated", &LinearSystem::saturated, py::arg("channel"))
+      .def("transition", &LinearSystem::transition, py::arg("dt"))
+      .def("time", &LinearSystem::time)
+      // The StepReport is bound with the time layer; until then a step returns nothing.
+      .def("step", [](LinearSystem& s, double dt) { s.step(dt); }, py::arg("dt"))
+      .def("fingerprint", &LinearSystem::fingerprint)
+      .def("input_names", &LinearSystem::input_names)
+      .def("set_input", &LinearSystem::set_input, py::arg("channel"), py::arg("value"))
+      .def("input", &LinearSystem::input, py::arg("channel"))
+      .def("input_index", &LinearSystem::input_index, py::arg("name"))
+      .def("output_index", &LinearSystem::output_index, py::arg("name"))
+      .def("output_size", &LinearSystem::output_size)
+      .def("output_fields",
+           [](const LinearSystem& s) {
+             std::vector<std::pair<std::string, int>> f;
+             for (const auto& o : s.output_fields()) f.emplace_back(o.name, o.size);
+             return f;
+           })
+      .def("outputs", [](const LinearSystem& s) {
+        VecX y;
+        s.outputs(y);
+        return y;
+      });
+}

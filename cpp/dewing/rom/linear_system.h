@@ -1,0 +1,98 @@
+#pragma once
+/// \file linear_system.h
+/// A linear time-invariant model as a time::Stepper: the reduced-order models of the paper's
+/// section III (Eqs. 4 and 11) once identified, and any state space a user brings.
+///
+///   continuous (dt = 0)   x' = A x + B u,        y = C x + D u
+///   discrete   (dt > 0)   x_{k+1} = A x_k + B u_k, y_k = C x_k + D u_k, steps of dt only
+///
+/// A continuous system is stepped exactly for inputs held over the step (zero-order hold): Ad
+/// and Bd are the blocks of exp([A B; 0 0] dt), computed once per step size and cached. Inputs
+/// are named channels with optional limits [min, max] (the actuator's 0 <= V^2 <= V_max^2),
+/// applied when an input is set; whether the last value set was clipped is an output.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dewing/common/types.h"
+#include "dewing/time/stepper.h"
+
+namespace dewing::rom {
+
+class LinearSystem : public time::Stepper {
+public:
+  /// \param A, B, C, D   the state space (n x n, n x m, p x n, p x m); all finite.
+  /// \param input_names  the m input channels, in the order of B's columns (distinct).
+  /// \param output_names, output_sizes  the rows of C grouped into named fields (sizes sum to
+  ///                     p); the fields "state" (n) and "saturated" (m) follow them.
+  /// \param input_min, input_max  limits per input (m each; -inf / +inf for none).
+  /// \param dt           0 for a continuous system; > 0: a discrete one with this sample
+  ///                     time (s), which step() must be given.
+  /// InvalidArgument naming the argument on inconsistent sizes, non-finite matrices, repeated
+  /// or reserved names, or min > max.
+  LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::string> input_names,
+               std::vector<std::string> output_names, std::vector<int> output_sizes,
+               VecX input_min, VecX input_max, double dt = 0.0);
+
+  int n_states() const { return int(A_.rows()); }
+  int n_inputs() const { return int(B_.cols()); }
+  int n_outputs() const { return int(C_.rows()); }
+  bool is_discrete() const { return dt_ > 0; }
+  /// Sample time (s) of a discrete system, 0 for a continuous one.
+  double dt() const { return dt_; }
+  const MatX& A() const { return A_; }
+  const MatX& B() const { return B_; }
+  const MatX& C() const { return C_; }
+  const MatX& D() const { return D_; }
+  const VecX& input_min() const { return umin_; }
+  const VecX& input_max() const { return umax_; }
+
+  /// The state x (n) and setting it (and the time, s) for a new run.
+  const VecX& state() const { return x_; }
+  void set_state(const VecX& x);
+  void set_time(double t);
+  /// The inputs as applied (after the limits), as last requested, and whether each was clipped.
+  const VecX& applied_inputs() const { return u_; }
+  const VecX& requested_inputs() const { return requested_; }
+  bool saturated(int channel) const;
+
+  /// The exact one-step maps (Ad, Bd) for a step of dt: the ZOH of a continuous system (the
+  /// cached pair when dt is the cached step), (A, B) of a discrete one (dt must be its dt).
+  std::pair<MatX, MatX> transition(double dt) const;
+
+  // time::Stepper
+  double time() const override { return t_; }
+  time::StepReport step(double dt) override;
+  std::unique_ptr<time::Snapshot> save() const override;
+  void restore(const time::Snapshot& snapshot) override;
+  time::Checkpoint checkpoint() override;
+  void load_checkpoint(const time::Checkpoint& checkpoint) override;
+  std::string fingerprint() const override { return fingerprint_; }
+  std::vector<std::string> input_names() const override { return input_names_; }
+  void set_input(int channel, double value) override;
+  double input(int channel) const override;
+  std::vector<time::OutputField> output_fields() const override { return fields_; }
+  void outputs(VecX& y) const override;
+
+private:
+  void check_channel(int channel) const;
+  void check_dt(double dt) const;
+  const std::pair<MatX, MatX>& cached_transition(double dt);
+
+  MatX A_, B_, C_, D_;
+  VecX umin_, umax_;
+  double dt_;
+  std::vector<std::string> input_names_;
+  std::vector<time::OutputField> fields_;
+  std::string fingerprint_;
+
+  double t_ = 0;
+  VecX x_, u_, requested_, saturated_;
+  VecX x_next_;  // work vector of step()
+
+  // The ZOH maps of the last continuous step size (dropped by checkpoint()).
+  double cached_dt_ = -1;
+  std::pair<MatX, MatX> cached_;
+};
+
+}  // namespace dewing::rom
