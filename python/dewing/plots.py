@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["static_shapes_plot", "frequencies_plot"]
+__all__ = ["static_shapes_plot", "frequencies_plot", "pod_energy_plot", "frequency_response_plot"]
 
 
 def _pyplot():
@@ -55,4 +55,37 @@ def frequencies_plot(voltages, frequencies, ax=None, velocity=None, chord=None):
         sec = ax.secondary_yaxis("right", functions=(lambda x: x * chord / velocity,
                                                       lambda s: s * velocity / chord))
         sec.set_ylabel("St = f c / V∞")
+    return ax
+
+
+def pod_energy_plot(basis, ax=None, n=None, label=None):
+    """Cumulative energy of a :class:`~dewing.rom.POD` against the number of modes (the paper's
+    Fig. 2b), with the criterion as a dashed line."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 3.5))
+    k = len(basis.cumulative_energy) if n is None else min(int(n), len(basis.cumulative_energy))
+    modes = np.arange(1, k + 1)
+    ax.plot(modes, 100 * basis.cumulative_energy[:k], "o-", label=label)
+    ax.axhline(100 * basis.energy_criterion, ls="--", color="0.5", lw=1)
+    ax.set_xlabel("number of modes")
+    ax.set_ylabel("cumulative energy (%)")
+    ax.grid(True, alpha=0.3)
+    if label is not None:
+        ax.legend()
+    return ax
+
+
+def frequency_response_plot(response, ax=None, label=None, scale=1.0):
+    """|response| * scale against the forcing St of a :class:`~dewing.rom.FrequencyResponse`
+    (the paper's Fig. 3: scale 1e12 for Cl per 1e12 V^2)."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(response.strouhal, scale * response.magnitude, label=label)
+    ax.set_xlabel("St")
+    ax.set_ylabel(f"|{response.output} / Phi|" + ("" if scale == 1.0 else f" (Phi in {scale:g} V^2)"))
+    ax.grid(True, alpha=0.3)
+    if label is not None:
+        ax.legend()
     return ax
