@@ -13,6 +13,7 @@ This package depends on the time layer only, never on the structural or flow sol
 takes their histories as arrays (one snapshot per column, SI units).
 """
 
+from .aeroelastic import PROJECTIONS, AeroelasticROM
 from .linear_system import V2_LIMITS, V_MAX, LinearSystem
 from .pod import DEFAULT_ENERGY, POD, pod
 from .statespace import Controllability, FrequencyResponse, ModalTable, StateSpaceROM
@@ -21,6 +22,7 @@ from .structure_based import StructureBasedROM
 from ._lstsq import LeastSquaresFit, regularized_lstsq
 
 __all__ = [
+    "AeroelasticROM", "PROJECTIONS",
     "Controllability", "DEFAULT_ENERGY", "FrequencyResponse", "LeastSquaresFit", "LinearSystem",
     "ModalTable", "POD", "StateSpaceROM", "StringModel", "StringModes", "StructureBasedROM", "V2_LIMITS", "V_MAX", "pod",
     "regularized_lstsq",

@@ -153,17 +153,14 @@ class StringModel:
 
     def electromechanical_load(self, electrode=None):
         """Psi theta of Eq. (8) assembled, shape (m,): the nodal force per V^2 (N/(m V^2) per
-        metre of span) of the electrode layout theta (default the model's)."""
-        th = self.electrode if electrode is None else self._nodal(electrode, "electrode", 1.0)
-        y = self.reference_deflection
-        c = self.permittivity / (self.thickness * self.length)
-        i = np.arange(self.x.size - 1)
-        f = np.zeros(self.x.size)
-        # Psi_e {theta_i, theta_i+1} = c_e {y_i theta_i - y_i+1 theta_i+1, -(...)}
-        e = c * (y[i] * th[i] - y[i + 1] * th[i + 1])
-        np.add.at(f, i, e)
-        np.add.at(f, i + 1, -e)
-        return f
+        metre of span) of the electrode layout theta (default the model's).
+
+        With the element coverage theta_e = (theta_i + theta_i+1) / 2 of Eq. (6) this is K1 y,
+        the exact linearisation of Eq. (6) at the reference deflection y; it is Eq. (8) as
+        printed wherever theta is the same at both nodes of an element (everywhere for the
+        integral electrode) and differs only in the element where an electrode ends.
+        """
+        return self.voltage_stiffness(electrode) @ self.reference_deflection
 
     def modes(self, n=2, voltage=0.0) -> StringModes:
         """The ``n`` lowest vacuum modes at a constant voltage (V)."""

@@ -1,0 +1,357 @@
+"""The aeroelastic ROM of the paper's section III.B (Eqs. 9-12), and its nonlinear form.
+
+Structure: the string model (Eqs. 6 and 8) projected on its first n vacuum modes Phi_s at a
+chosen voltage (mass-normalised, so M_s = I),
+
+    M_s a_s'' + K_s a_s = psi V^2 + F_sf a_pf                                  (Eq. 9)
+
+Fluid: the POD of the pressure jump on the membrane gives Phi_f (k = n modes, the paper's
+choice; or the energy criterion), a_pf = Phi_f^T dp, and
+
+    a_pf' = A_p a_pf + B_a a_s'' + C_v a_s' + D_d a_s (+ c0)                  (Eq. 10)
+
+by regularised least squares over every instant. Coupled: q = {a_s', a_s, a_pf},
+q' = Omega q + Sigma V^2 (Eqs. 11-12). Cl is a linear output Cl = gamma_s a_s + gamma_f a_pf
+(+ Cl0) fitted to the data (the paper's "linear combination of the system states a_s and
+a_pf"); pressure taps dp(x_tap) = Phi_f(x_tap) a_pf are further outputs.
+
+Projections (``projection``):
+
+* "galerkin" (default): psi = Phi_s^T Psi theta and F_sf = Phi_s^T F Phi_f, the exact
+  projections of the nodal loads of Eq. 8 and of the pressure jump.
+* "paper": psi = Psi_s theta_s and F_sf = F_s a_ps-map, with Psi_s = Phi_s^T Psi Phi_s,
+  F_s = Phi_s^T F Phi_s, theta_s = Phi_s^+ theta and a_ps = Phi_s^+ Phi_f a_pf (Eq. 9 and the text
+  after Eq. 10 as printed; Phi_s^+ is the Euclidean pseudo-inverse, which is Phi_s^T for the
+  orthonormal shapes the paper's notation assumes). The fields theta and dp are first
+  approximated in the span of the structural modes, so a half-chord electrode is smeared.
+
+Nonlinear ROM (section IV.B, Fig. 5): K_s(V) = Phi_s^T K^V Phi_s of Eq. 6 at the instantaneous
+voltage and no psi term (Eq. 7); the model is then bilinear in (q, V^2) and needs no new
+training. Another electrode layout (Fig. 6) changes theta only: :meth:`with_electrode`.
+
+The constants c0 and Cl0 (``intercept=True``, default) carry the static aerodynamic load at
+V = 0 (the membrane lifts without voltage), which Eq. 10 as printed cannot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._lstsq import regularized_lstsq
+from .pod import DEFAULT_ENERGY, POD, pod
+from .statespace import StateSpaceROM, register_kind
+from .string_model import StringModel
+from .structure_based import history, snapshot_matrix
+
+__all__ = ["AeroelasticROM", "PROJECTIONS"]
+
+PROJECTIONS = ("galerkin", "paper")
+
+
+def _loads(string, Phi_s, Phi_f, electrode, projection):
+    """(psi, F_sf): the modal electromechanical load per V^2 and the modal pressure load."""
+    F = string.pressure_load()
+    f_psi = string.electromechanical_load(electrode)
+    if projection == "galerkin":
+        return Phi_s.T @ f_psi, Phi_s.T @ F @ Phi_f
+    pinv = np.linalg.pinv(Phi_s)
+    Psi_s = Phi_s.T @ _psi_matrix(string) @ Phi_s
+    th = string.electrode if electrode is None else np.asarray(electrode, dtype=float)
+    theta_s = pinv @ th
+    F_s = Phi_s.T @ F @ Phi_s
+    return Psi_s @ theta_s, F_s @ (pinv @ Phi_f)
+
+
+def _psi_matrix(string):
+    # Psi of Eq. (8) assembled, shape (m, m): Psi theta = electromechanical_load(theta).
+    m = string.n_stations
+    P = np.zeros((m, m))
+    for j in range(m):
+        e = np.zeros(m)
+        e[j] = 1.0
+        P[:, j] = string.electromechanical_load(e)
+    return P
+
+
+@register_kind
+@dataclass
+class AeroelasticROM(StateSpaceROM):
+    """Eqs. 9-12, identified by :meth:`identify`. Attributes beyond :class:`StateSpaceROM`
+    (n structural and k fluid modes):
+
+    Attributes
+    ----------
+    structural_modes : ndarray, shape (m, n)
+        Phi_s, mass-normalised string modes.
+    fluid_modes : ndarray, shape (m, k)
+        Phi_f, orthonormal POD modes of the pressure jump (Pa per unit amplitude).
+    modal_stiffness : ndarray, shape (n, n)
+        K_s = Phi_s^T K^V(0) Phi_s (1/s^2).
+    modal_voltage_stiffness : ndarray, shape (n, n)
+        Phi_s^T K1 Phi_s with K^V = K(0) - V^2 K1 (1/(s^2 V^2)).
+    electromechanical_load : ndarray, shape (n,)
+        psi (per V^2).
+    pressure_load : ndarray, shape (n, k)
+        F_sf.
+    A_p, B_a, C_v, D_d : ndarray, shape (k, k), (k, n), (k, n), (k, n)
+        Eq. 10.
+    fluid_constant : ndarray, shape (k,)
+        c0 (zeros without intercept).
+    cl_structure, cl_fluid : ndarray, shape (n,), (k,)
+        Cl = cl_structure a_s + cl_fluid a_pf + cl0.
+    cl0 : float
+    taps : ndarray, shape (n_taps,)
+        Stations (m) of the pressure outputs.
+    string_arrays : dict
+        The string model (to change the electrode layout or build the nonlinear ROM).
+    """
+
+    structural_modes: np.ndarray = None
+    fluid_modes: np.ndarray = None
+    modal_stiffness: np.ndarray = None
+    modal_voltage_stiffness: np.ndarray = None
+    electromechanical_load: np.ndarray = None
+    pressure_load: np.ndarray = None
+    A_p: np.ndarray = None
+    B_a: np.ndarray = None
+    C_v: np.ndarray = None
+    D_d: np.ndarray = None
+    fluid_constant: np.ndarray = None
+    cl_structure: np.ndarray = None
+    cl_fluid: np.ndarray = None
+    cl0: float = 0.0
+    taps: np.ndarray = None
+    string_arrays: dict = None
+
+    kind = "AeroelasticROM"
+
+    # -- identification ------------------------------------------------------------------------
+    @classmethod
+    def identify(cls, string: StringModel, displacement, velocity, acceleration, pressure_jump,
+                 v2, cl, *, dt=None, pressure_rate=None, n_modes=None, energy=DEFAULT_ENERGY,
+                 fluid_basis: POD = None, mode_voltage=0.0, projection="galerkin",
+                 regularization="gcv", intercept=True, taps=None, chord=None,
+                 velocity_inf=None, training_case=None):
+        """Identify Eqs. 9-12 from one full-order history.
+
+        Parameters
+        ----------
+        string : StringModel
+            The string model at the data's stations (m of them).
+        displacement, velocity, acceleration : array_like, shape (m, N)
+            Out-of-plane mid-surface displacement (m), velocity (m/s), acceleration (m/s^2).
+        pressure_jump : array_like, shape (m, N)
+            p_lower - p_upper at the stations (Pa).
+        v2 : array_like, shape (N,)
+            V^2 (V^2).
+        cl : array_like, shape (N,)
+        dt : float, optional
+            Sampling interval (s); needed when ``pressure_rate`` is not given, which is then
+            the second-order finite difference of the fluid amplitudes (np.gradient).
+        pressure_rate : array_like, shape (m, N), optional
+            d(dp)/dt (Pa/s), when the data have it.
+        n_modes : int, optional
+            n = k. Default: the fewest pressure POD modes reaching ``energy`` (the paper's rule).
+        energy : float
+            POD energy criterion in (0, 1] (default 0.9995).
+        fluid_basis : POD, optional
+            A pressure basis computed beforehand.
+        mode_voltage : float
+            Voltage (V) of the vacuum modes Phi_s (default 0).
+        projection : {"galerkin", "paper"}
+            See the module docstring.
+        regularization : {"gcv", "lcurve", "none"} or float
+        intercept : bool
+            Identify c0 and Cl0 (default True).
+        taps : array_like, optional
+            Stations (m) at which the pressure jump is an output ("pressure[i]").
+        chord, velocity_inf : float, optional
+            c (m), V_inf (m/s) for Strouhal numbers.
+        training_case : dict, optional
+            Stored with the ROM.
+        """
+        if not isinstance(string, StringModel):
+            raise ValueError("string must be a StringModel")
+        if projection not in PROJECTIONS:
+            raise ValueError(f"projection must be one of {PROJECTIONS}, got {projection!r}")
+        m = string.n_stations
+        W = snapshot_matrix(displacement, "displacement", m)
+        N = W.shape[1]
+        Wd = snapshot_matrix(velocity, "velocity", m, N)
+        Wdd = snapshot_matrix(acceleration, "acceleration", m, N)
+        P = snapshot_matrix(pressure_jump, "pressure_jump", m, N)
+        u = history(v2, "v2", N)
+        y = history(cl, "cl", N)
+        if fluid_basis is None:
+            fluid_basis = pod(P, energy, n_modes=n_modes, name="pressure_jump")
+        Phi_f = fluid_basis.modes
+        k = Phi_f.shape[1]
+        n = k if n_modes is None else int(n_modes)
+        smodes = string.modes(n, voltage=mode_voltage)
+        Phi_s = smodes.shapes
+        M = string.mass()
+        # M-orthogonal projection on the mass-normalised modes: a_s = Phi_s^T M w.
+        PtM = Phi_s.T @ M
+        a_s, ad_s, add_s = PtM @ W, PtM @ Wd, PtM @ Wdd
+        a_f = Phi_f.T @ P
+        if pressure_rate is not None:
+            ad_f = Phi_f.T @ snapshot_matrix(pressure_rate, "pressure_rate", m, N)
+        else:
+            if dt is None:
+                raise ValueError("dt: the sampling interval is needed to differentiate the pressure "
+                                 "amplitudes (or give pressure_rate)")
+            if N < 3:
+                raise ValueError("pressure_jump: at least 3 snapshots are needed to differentiate")
+            ad_f = np.gradient(a_f, float(dt), axis=1, edge_order=2)
+        one = np.ones((1, N)) if intercept else np.zeros((0, N))
+        # Eq. (10): a_pf' = [A_p, B_a, C_v, D_d, c0] {a_pf, a_s'', a_s', a_s, 1}
+        X = np.vstack([a_f, add_s, ad_s, a_s, one]).T
+        fit10 = regularized_lstsq(X, ad_f.T, regularization, name="pressure_jump")
+        th = fit10.coefficients.T
+        A_p, B_a, C_v, D_d = th[:, :k], th[:, k:k + n], th[:, k + n:k + 2 * n], th[:, k + 2 * n:k + 3 * n]
+        c0 = th[:, k + 3 * n] if intercept else np.zeros(k)
+        # Cl = gamma_s a_s + gamma_f a_pf + Cl0
+        Xc = np.vstack([a_s, a_f, one]).T
+        fitc = regularized_lstsq(Xc, y, regularization, name="cl")
+        g = fitc.coefficients
+        psi, F_sf = _loads(string, Phi_s, Phi_f, None, projection)
+        K1 = Phi_s.T @ string.voltage_stiffness() @ Phi_s
+        settings = {
+            "rom": "aeroelastic (Eqs. 9-12)", "n_structural_modes": n, "n_fluid_modes": k,
+            "energy": fluid_basis.energy_criterion,
+            "pod_cumulative_energy": fluid_basis.cumulative_energy[:k],
+            "subtract_mean": fluid_basis.subtract_mean, "mode_voltage": float(mode_voltage),
+            "string_frequencies_hz": smodes.frequencies, "projection": projection,
+            "intercept": bool(intercept), "n_snapshots": N,
+            "pressure_rate": "given" if pressure_rate is not None else "finite difference",
+            "eq10_fit": fit10.as_dict(), "cl_fit": fitc.as_dict(),
+            "training_case": training_case or {},
+        }
+        parts = dict(
+            structural_modes=Phi_s, fluid_modes=Phi_f,
+            modal_stiffness=Phi_s.T @ string.stiffness(0.0) @ Phi_s, modal_voltage_stiffness=K1,
+            electromechanical_load=psi, pressure_load=F_sf, A_p=A_p, B_a=B_a, C_v=C_v, D_d=D_d,
+            fluid_constant=c0, cl_structure=g[:n], cl_fluid=g[n:n + k],
+            cl0=float(g[n + k]) if intercept else 0.0,
+            taps=np.zeros(0) if taps is None else np.atleast_1d(np.asarray(taps, dtype=float)),
+            string_arrays=_string_arrays(string),
+        )
+        return cls._assemble(parts, chord, velocity_inf, settings)
+
+    # -- the monolithic system -----------------------------------------------------------------
+    @staticmethod
+    def _blocks(p, stiffness, psi):
+        """Omega, Sigma of Eq. (12) for a modal stiffness and electromechanical load."""
+        n, k = p["B_a"].shape[1], p["A_p"].shape[0]
+        I, Zn = np.eye(n), np.zeros((n, n))
+        MiK, MiF = stiffness, p["pressure_load"]  # M_s = I (mass-normalised modes)
+        Omega = np.block([
+            [Zn, -MiK, MiF],
+            [I, Zn, np.zeros((n, k))],
+            [p["C_v"], p["D_d"] - p["B_a"] @ MiK, p["A_p"] + p["B_a"] @ MiF],
+        ])
+        Sigma = np.concatenate([psi, np.zeros(n), p["B_a"] @ psi])
+        return Omega, Sigma
+
+    @classmethod
+    def _assemble(cls, p, chord, velocity, settings):
+        n, k = p["B_a"].shape[1], p["A_p"].shape[0]
+        Omega, Sigma = cls._blocks(p, p["modal_stiffness"], p["electromechanical_load"])
+        sigma0 = np.concatenate([np.zeros(2 * n), p["fluid_constant"]])
+        x_eq = -np.linalg.solve(Omega, sigma0) if np.any(sigma0) else np.zeros(2 * n + k)
+        x = np.asarray(p["string_arrays"]["x"])
+        taps = p["taps"]
+        tap_rows = np.array([[np.interp(xt, x, p["fluid_modes"][:, j]) for j in range(k)]
+                             for xt in taps]).reshape(len(taps), k)
+        if len(taps) and (np.min(taps) < x[0] or np.max(taps) > x[-1]):
+            raise ValueError(f"taps must lie within the stations [{x[0]:g}, {x[-1]:g}] m")
+        C = np.vstack([
+            np.concatenate([np.zeros(n), p["cl_structure"], p["cl_fluid"]])[None, :],
+            np.hstack([np.zeros((len(taps), 2 * n)), tap_rows]),
+        ])
+        D = np.zeros((C.shape[0], 1))
+        y_eq = C @ x_eq + np.concatenate([[p["cl0"]], np.zeros(len(taps))])
+        names = ([f"da_s{i}" for i in range(n)] + [f"a_s{i}" for i in range(n)]
+                 + [f"a_f{i}" for i in range(k)])
+        outputs = ["cl"] + [f"pressure[{i}]" for i in range(len(taps))]
+        return cls(Omega, Sigma[:, None], C, D, names, outputs, x_eq, y_eq, chord, velocity,
+                   settings, **p)
+
+    def _parts(self):
+        return {f: getattr(self, f) for f in _PART_FIELDS}
+
+    def with_electrode(self, electrode):
+        """The same ROM with another electrode layout theta (one value per station, e.g. ones on
+        the first half of the chord, the paper's Fig. 6): psi and the voltage stiffness are
+        re-projected; nothing is re-identified."""
+        string = self.string()
+        th = string._nodal(electrode, "electrode", 1.0)
+        if np.any(th < 0) or np.any(th > 1):
+            raise ValueError("electrode must lie in [0, 1]")
+        return self._with_string(string.with_electrode(th), electrode="custom")
+
+    def with_reference_deflection(self, deflection):
+        """The same ROM linearised about another reference deflection y of Eq. 8 (m, one
+        value per station)."""
+        s = self.string()
+        y = s._nodal(deflection, "deflection", 0.0)
+        string = StringModel(s.x, s.tension, s.thickness, s.density, s.permittivity,
+                             electrode=s.electrode, reference_deflection=y)
+        return self._with_string(string, reference_deflection="custom")
+
+    def _with_string(self, string, **note):
+        p = self._parts()
+        p["electromechanical_load"], _ = _loads(string, self.structural_modes, self.fluid_modes,
+                                                None, self.settings.get("projection", "galerkin"))
+        Phi_s = self.structural_modes
+        p["modal_voltage_stiffness"] = Phi_s.T @ string.voltage_stiffness() @ Phi_s
+        p["string_arrays"] = _string_arrays(string)
+        return type(self)._assemble(p, self.chord, self.velocity, dict(self.settings, **note))
+
+    def string(self) -> StringModel:
+        """The string model the ROM was built with."""
+        s = self.string_arrays
+        return StringModel(s["x"], s["tension"], s["thickness"], float(s["density"]),
+                           float(s["permittivity"]), electrode=s["electrode"],
+                           reference_deflection=s["reference_deflection"])
+
+    def bilinear(self):
+        """The nonlinear ROM (Eq. 6 at every instant, Eq. 7's structure) in deviations from the
+        equilibrium at V^2 = 0: x' = A x + B u + u N x with u = V^2. Returns (A, B, N)."""
+        p = self._parts()
+        Omega0, _ = self._blocks(p, p["modal_stiffness"], np.zeros(self.B_a.shape[1]))
+        n, k = self.B_a.shape[1], self.A_p.shape[0]
+        K1 = self.modal_voltage_stiffness
+        # K_s(V) = K_s - V^2 K1: Omega(V) = Omega0 + V^2 Nmat
+        Nmat = np.zeros_like(Omega0)
+        Nmat[:n, n:2 * n] = K1
+        Nmat[2 * n:, n:2 * n] = self.B_a @ K1
+        return Omega0, Nmat @ self.state_offset, Nmat
+
+    # -- files ---------------------------------------------------------------------------------
+    def _extra_arrays(self):
+        out = {f: np.asarray(getattr(self, f)) for f in _PART_FIELDS if f != "string_arrays"}
+        for key, v in self.string_arrays.items():
+            out["string_" + key] = np.asarray(v)
+        return out
+
+    @classmethod
+    def _from_file(cls, kw, extra):
+        p = {f: extra[f] for f in _PART_FIELDS if f != "string_arrays"}
+        p["cl0"] = float(p["cl0"])
+        p["string_arrays"] = {k[len("string_"):]: v for k, v in extra.items() if k.startswith("string_")}
+        return cls(**kw, **p)
+
+
+_PART_FIELDS = ("structural_modes", "fluid_modes", "modal_stiffness", "modal_voltage_stiffness",
+                "electromechanical_load", "pressure_load", "A_p", "B_a", "C_v", "D_d",
+                "fluid_constant", "cl_structure", "cl_fluid", "cl0", "taps", "string_arrays")
+
+
+def _string_arrays(s: StringModel):
+    return {"x": s.x, "tension": s.tension, "thickness": s.thickness, "density": np.array(s.density),
+            "permittivity": np.array(s.permittivity), "electrode": s.electrode,
+            "reference_deflection": s.reference_deflection}
+
