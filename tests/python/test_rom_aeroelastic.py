@@ -190,3 +190,30 @@ def test_bad_input_names_the_argument(truth, data):
         rom.AeroelasticROM.identify(truth["string"], *(d[k][:, few] for k in
                                     ("displacement", "velocity", "acceleration", "pressure_jump")),
                                     d["v2"][few], d["cl"][few], dt=DT, n_modes=2)
+
+
+def test_nonlinear_stepper_is_the_exact_zoh_of_the_bilinear_model(identified, data):
+    # V^2 held over each step: x_k+1 = exp((A + u_k N) dt) x_k + ... by scipy, against the C++
+    # BilinearSystem run by the time layer's loop (both exact ZOH). The states' scales differ
+    # by 1e5 (a_s ~ 1e-5, a_pf ~ 1), so the two matrix exponentials (Eigen's, scipy's) agree
+    # to about 1e-8 of Cl's range over these 400 steps (measured 9e-9).
+    A, B, N = identified.bilinear()
+    v2 = data["v2"][:400]
+    t = np.arange(len(v2)) * DT
+    y = identified.simulate(t, v2, nonlinear=True)
+    x = np.zeros(A.shape[0])
+    cl = [identified.C[0] @ x]
+    for k in range(len(v2) - 1):
+        n = A.shape[0]
+        aug = np.zeros((n + 1, n + 1))
+        aug[:n, :n], aug[:n, n] = (A + v2[k] * N) * DT, B * DT
+        E = sla.expm(aug)
+        x = E[:n, :n] @ x + E[:n, n] * v2[k]
+        cl.append(identified.C[0] @ x)
+    err = np.max(np.abs(y[:, 0] - identified.output_offset[0] - cl)) / np.ptp(cl)
+    assert err < 1e-6, err
+    # The stiffness loss makes the nonlinear response differ from the linear one.
+    y_lin = identified.simulate(t, v2)
+    assert np.max(np.abs(y_lin[:, 0] - y[:, 0])) > 1e-3 * np.ptp(cl)
+    stepper = identified.to_stepper(nonlinear=True, v2_limits=rom.V2_LIMITS)
+    assert isinstance(stepper, rom.BilinearSystem) and stepper.set("V2", 1e6) == 2.5e5

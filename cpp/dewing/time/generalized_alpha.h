@@ -14,7 +14,7 @@
 
 #include "dewing/common/direct_solver.h"
 #include "dewing/common/types.h"
-#include "dewing/time/stepper.h"  // StepReport: one definition for every stepper
+#include "dewing/time/stepper.h"
 
 namespace dewing::time {
 
@@ -46,6 +46,7 @@ struct DynamicState {
   double time = 0.0;
 };
 
+
 class GeneralizedAlpha {
 public:
   explicit GeneralizedAlpha(GeneralizedAlphaOptions options = {});
@@ -62,15 +63,25 @@ public:
   StepReport step(SecondOrderSystem& system, DynamicState& state, double dt);
 
   /// Drops the cached factorisation (call after the system changes structurally).
-  void invalidate() { have_factor_ = false; }
+  void invalidate() { cache_.have_factor = false; }
+
+  /// The factorisation reused across steps, and when to rebuild it. A snapshot holds a copy:
+  /// the factorisation is shared, and a step that refactorises while a copy is held does so
+  /// into a new solver (copy on write), so that restoring the copy redoes a step bitwise.
+  struct Cache {
+    std::shared_ptr<DirectSolver> solver;
+    bool have_factor = false;
+    bool refactored_last_step = false;  ///< then refactorise at the next predictor
+    double factor_dt = 0.0;
+  };
+  const Cache& cache() const { return cache_; }
+  void set_cache(const Cache& cache) { cache_ = cache; }
+  const GeneralizedAlphaOptions& options() const { return opt_; }
 
 private:
   GeneralizedAlphaOptions opt_;
   double am_, af_, beta_, gamma_;
-  DirectSolver solver_;
-  bool have_factor_ = false;
-  bool refactored_last_step_ = false;  // then refactorise at the predictor of the next one
-  double factor_dt_ = 0.0;
+  Cache cache_;
 };
 
 }  // namespace dewing::time

@@ -330,6 +330,22 @@ class AeroelasticROM(StateSpaceROM):
         Nmat[2 * n:, n:2 * n] = self.B_a @ K1
         return Omega0, Nmat @ self.state_offset, Nmat
 
+    def to_stepper(self, *, v2_limits=None, dt=0.0, nonlinear=False):
+        """The ROM as a C++ stepper: linear (Eqs. 11-12, :class:`~dewing.rom.LinearSystem`) or,
+        with ``nonlinear=True``, the bilinear ROM of :meth:`bilinear`
+        (:class:`~dewing.rom.BilinearSystem`, continuous only). Outputs as in
+        :meth:`StateSpaceROM.to_stepper`."""
+        if not nonlinear:
+            return super().to_stepper(v2_limits=v2_limits, dt=dt)
+        if dt:
+            raise ValueError("dt: the nonlinear ROM is continuous (stepped exactly by ZOH)")
+        from .linear_system import BilinearSystem
+
+        A, B, N = self.bilinear()
+        return BilinearSystem(A, B[:, None], self.C, self.D, N=[N], inputs=self.input_names,
+                              outputs=self._output_fields(),
+                              input_limits=None if v2_limits is None else {"V2": v2_limits})
+
     # -- files ---------------------------------------------------------------------------------
     def _extra_arrays(self):
         out = {f: np.asarray(getattr(self, f)) for f in _PART_FIELDS if f != "string_arrays"}

@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import _core
 
-__all__ = ["LinearSystem", "V_MAX", "V2_LIMITS"]
+__all__ = ["BilinearSystem", "LinearSystem", "V_MAX", "V2_LIMITS"]
 
 #: The actuator's voltage limit (V), the paper's section IV.C.
 V_MAX = 500.0
@@ -26,7 +26,60 @@ def _matrix(value, name, shape=None):
     return np.ascontiguousarray(a)
 
 
-class LinearSystem(_core.rom.LinearSystem):
+def _arguments(A, B, C, D, inputs, outputs, input_limits, dt):
+    """The C++ constructor's arguments from the Python defaults (see :class:`LinearSystem`)."""
+    A = _matrix(A, "A")
+    B = _matrix(B, "B")
+    C = _matrix(C, "C")
+    m, p = B.shape[1], C.shape[0]
+    D = np.zeros((p, m)) if D is None else _matrix(D, "D", (p, m))
+    inputs = [f"u{i}" for i in range(m)] if inputs is None else [str(s) for s in inputs]
+    if outputs is None:
+        outputs = {f"y{i}": 1 for i in range(p)}
+    elif not isinstance(outputs, dict):
+        outputs = {str(s): 1 for s in outputs}
+    lo, hi = np.full(m, -np.inf), np.full(m, np.inf)
+    for key, (a, b) in (input_limits or {}).items():
+        if key not in inputs:
+            raise ValueError(f"input_limits: unknown input {key!r}; the inputs are {inputs}")
+        i = inputs.index(key)
+        lo[i] = -np.inf if a is None else float(a)
+        hi[i] = np.inf if b is None else float(b)
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise ValueError(f"dt must be a number, got {dt!r}") from None
+    return A, B, C, D, inputs, list(outputs), [int(v) for v in outputs.values()], lo, hi, dt
+
+
+class _StepperMethods:
+    """What the Python stepper classes add to the C++ ones."""
+
+    def run(self, t_end, dt, **kwargs):
+        """Advance to ``t_end`` (s) in steps of ``dt`` (s) by the C++ run loop; the keywords
+        (inputs, controller, measured, commanded, record_every, checkpoint, ...) are those of
+        :func:`dewing.time.run`. Returns its :class:`~dewing.time.RunResult`."""
+        from .. import time as _time
+
+        return _time.run(self, t_end, dt, **kwargs)
+
+    def set(self, name, value):
+        """Set the input ``name`` (clipped into its limits); returns the value applied."""
+        i = self.input_index(name)
+        self.set_input(i, value)
+        return self.input(i)
+
+    def output(self, name):
+        """The output entry ``name`` ("cl", "state[2]", ...) now."""
+        return float(self.outputs()[self.output_index(name)])
+
+    def __repr__(self):
+        kind = f"discrete, dt={self.dt:g} s" if self.is_discrete else "continuous"
+        return (f"{type(self).__name__}({self.n_states} states, inputs {self.input_names()}, "
+                f"outputs {[f.name for f in self.output_fields()]}, {kind})")
+
+
+class LinearSystem(_StepperMethods, _core.rom.LinearSystem):
     """x' = A x + B u, y = C x + D u (``dt = 0``), or x_{k+1} = A x_k + B u_k with sample time
     ``dt`` (s), stepped in C++ by the run loop of the time layer.
 
@@ -54,32 +107,7 @@ class LinearSystem(_core.rom.LinearSystem):
 
     def __init__(self, A, B, C, D=None, *, inputs=None, outputs=None, input_limits=None, dt=0.0,
                  state=None):
-        A = _matrix(A, "A")
-        n = A.shape[0]
-        B = _matrix(B, "B")
-        if B.shape[0] != n and B.shape[1] == n and B.shape[0] == 1:
-            B = B.T
-        C = _matrix(C, "C")
-        m, p = B.shape[1], C.shape[0]
-        D = np.zeros((p, m)) if D is None else _matrix(D, "D", (p, m))
-        inputs = [f"u{i}" for i in range(m)] if inputs is None else [str(s) for s in inputs]
-        if outputs is None:
-            outputs = {f"y{i}": 1 for i in range(p)}
-        elif not isinstance(outputs, dict):
-            outputs = {str(s): 1 for s in outputs}
-        lo, hi = np.full(m, -np.inf), np.full(m, np.inf)
-        for key, (a, b) in (input_limits or {}).items():
-            if key not in inputs:
-                raise ValueError(f"input_limits: unknown input {key!r}; the inputs are {inputs}")
-            i = inputs.index(key)
-            lo[i] = -np.inf if a is None else float(a)
-            hi[i] = np.inf if b is None else float(b)
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"dt must be a number, got {dt!r}") from None
-        super().__init__(A, B, C, D, inputs, list(outputs), [int(v) for v in outputs.values()],
-                         lo, hi, dt)
+        super().__init__(*_arguments(A, B, C, D, inputs, outputs, input_limits, dt))
         if state is not None:
             self.set_state(np.asarray(state, dtype=float))
 
@@ -91,17 +119,18 @@ class LinearSystem(_core.rom.LinearSystem):
         dt = float(sys.dt) if sys.dt else 0.0
         return cls(sys.A, sys.B, sys.C, sys.D, dt=dt, **kwargs)
 
-    def set(self, name, value):
-        """Set the input ``name`` (clipped into its limits); returns the value applied."""
-        i = self.input_index(name)
-        self.set_input(i, value)
-        return self.input(i)
 
-    def output(self, name):
-        """The output entry ``name`` ("cl", "state[2]", ...) now."""
-        return float(self.outputs()[self.output_index(name)])
+class BilinearSystem(_StepperMethods, _core.rom.BilinearSystem):
+    """x' = A x + B u + sum_j u_j N_j x (``dt = 0``) or its discrete form, stepped in C++
+    exactly for inputs held over each step (the ZOH with A + sum_j u_j N_j): the nonlinear
+    aeroelastic ROM. Parameters as :class:`LinearSystem`, and ``N``, one (n, n) matrix per
+    input."""
 
-    def __repr__(self):
-        kind = f"discrete, dt={self.dt:g} s" if self.is_discrete else "continuous"
-        return (f"LinearSystem({self.n_states} states, inputs {self.input_names()}, "
-                f"outputs {[f for f, _ in self.output_fields()]}, {kind})")
+    def __init__(self, A, B, C, D=None, *, N, inputs=None, outputs=None, input_limits=None,
+                 dt=0.0, state=None):
+        args = _arguments(A, B, C, D, inputs, outputs, input_limits, dt)
+        n = args[0].shape[0]
+        N = [_matrix(Nj, f"N[{j}]", (n, n)) for j, Nj in enumerate(N)]
+        super().__init__(*args, N)
+        if state is not None:
+            self.set_state(np.asarray(state, dtype=float))

@@ -188,10 +188,7 @@ class StateSpaceROM:
         they are deviations from ``output_offset``."""
         from .linear_system import LinearSystem
 
-        fields = {}
-        for name in self.output_names:
-            base = name.split("[")[0]
-            fields[base] = fields.get(base, 0) + 1
+        fields = self._output_fields()
         if dt:
             sys = self.to_statespace(dt)
             A, B = sys.A, sys.B
@@ -199,6 +196,13 @@ class StateSpaceROM:
             A, B = self.A, self.B
         return LinearSystem(A, B, self.C, self.D, inputs=self.input_names, outputs=fields,
                             input_limits=None if v2_limits is None else {"V2": v2_limits}, dt=dt)
+
+    def _output_fields(self):
+        fields = {}
+        for name in self.output_names:
+            base = name.split("[")[0]
+            fields[base] = fields.get(base, 0) + 1
+        return fields
 
     # -- analysis ------------------------------------------------------------------------------
     def modal_table(self, chord=None, velocity=None) -> ModalTable:
@@ -246,23 +250,34 @@ class StateSpaceROM:
             hsv = np.sqrt(np.abs(np.sort(np.linalg.eigvals(Wc @ Wo).real)[::-1]))
         return Controllability(self.n_states, rc, ro, Wc, Wo, cc, co, hsv, rank_tolerance)
 
-    def simulate(self, t, v2, x0=None):
-        """Outputs (total, with the offsets) for V^2(t) held over each interval of ``t`` (s),
-        by the C++ stepper. Returns an array of shape (len(t), p)."""
+    def simulate(self, t, v2, x0=None, **stepper_options):
+        """Outputs (totals, with the offsets) at the uniformly spaced times ``t`` (s) for V^2
+        (V^2) held at ``v2[k]`` over [t_k, t_k+1), run by the C++ loop of the time layer on
+        :meth:`to_stepper`. ``x0`` is the total initial state (default: the equilibrium at
+        V^2 = 0); ``stepper_options`` go to :meth:`to_stepper`. Returns an array of shape
+        (len(t), p).
+        """
+        from .. import time as _time
+
         t = np.asarray(t, dtype=float)
         v2 = np.broadcast_to(np.asarray(v2, dtype=float), t.shape)
-        s = self.to_stepper()
+        if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
+            raise ValueError("t must be a 1-D array of at least two finite times")
+        dt = (t[-1] - t[0]) / (t.size - 1)
+        if np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
+            raise ValueError("t must be uniformly spaced")
+        s = self.to_stepper(**stepper_options)
         if x0 is not None:
             s.set_state(np.asarray(x0, dtype=float) - self.state_offset)
         s.set_time(float(t[0]))
-        p = len(self.output_names)
-        y = np.empty((len(t), p))
-        for k in range(len(t)):
-            s.set_input(0, float(v2[k]))
-            y[k] = s.outputs()[:p]
-            if k + 1 < len(t):
-                s.step(float(t[k + 1] - t[k]))
-        return y + self.output_offset
+        # The loop sets an input from its signal at the end of each step: the value at
+        # t_k+1 is the one held over [t_k, t_k+1).
+        res = _time.run(s, float(t[-1]), dt, inputs={"V2": (t[1:], v2[:-1])} if t.size > 2
+                        else {"V2": float(v2[0])})
+        x = res.output("state").reshape(len(t), -1)
+        # Outputs with the input of the interval that starts at each sample (the recorder's
+        # are with the one that ended there; they differ only through D).
+        return x @ self.C.T + np.outer(v2, self.D[:, 0]) + self.output_offset
 
     # -- files ---------------------------------------------------------------------------------
     def _extra_arrays(self):
