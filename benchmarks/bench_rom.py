@@ -1,0 +1,133 @@
+"""ROM integration: a run of T* = 90 at dt* = 0.02 (4 500 steps) of a 17-state linear ROM with
+the actuator limits 0 <= V^2 <= V_max^2 in force, by the C++ loop of the time layer, side by side
+with python-control's forced_response of the same system in the same run (issue 9's target:
+<= 1 ms; forced_response was quoted at about 32 ms).
+
+Three C++ runs are timed: open loop with a V^2 signal that saturates (no Python in the loop),
+the bilinear (nonlinear ROM) stepper on the same signal, and a closed loop with a proportional
+controller written in Python (a Python callback per step: the price of a Python controller;
+issue 10's C++ controllers remove it).
+
+    python benchmarks/bench_rom.py --repeat 7 [--json out.json]
+"""
+
+import argparse
+import json
+import time
+
+import control
+import numpy as np
+
+from dewing import _core, rom
+
+CHORD, VELOCITY = 0.03, 1.445
+DT = 0.02 * CHORD / VELOCITY
+STEPS = 4500
+
+
+class Proportional(_core.time.Controller):
+    def __init__(self, k, r):
+        super().__init__()
+        self.k, self.r = k, r
+
+    def n_measurements(self):
+        return 1
+
+    def n_commands(self):
+        return 1
+
+    def update(self, t, y):
+        return np.array([self.r - self.k * y[0]])
+
+
+def median_time(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)), float(np.min(times))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+
+    np.random.seed(4)
+    sys = control.rss(17, 1, 1, strictly_proper=True)
+    # Time scale of the ROM: poles of order V/c (the membrane's St ~ 0.3-1.4).
+    scale = VELOCITY / CHORD
+    A, B, C = sys.A * scale, sys.B, sys.C
+    t = np.arange(STEPS + 1) * DT
+    v0 = 500.0
+    # The training sweep at 10 % above V_max: V^2 saturates at its peaks.
+    st_v = 0.4 * (t * VELOCITY / CHORD) / 90.0
+    v2 = (1.1 * v0 * np.sin(2 * np.pi * np.cumsum(st_v) * 0.02)) ** 2
+    lim = rom.V2_LIMITS
+
+    lin = rom.LinearSystem(A, B, C, inputs=["V2"], outputs=["cl"], input_limits={"V2": lim})
+    sig = (t[1:], v2[:-1])
+
+    def open_loop():
+        lin.set_state(np.zeros(17))
+        lin.set_time(0.0)
+        return lin.run(t[-1], DT, inputs={"V2": sig})
+
+    core_signal = _core.time.Signal(*sig)
+
+    def open_loop_core():
+        # The C++ loop alone (what dewing.time.run calls), with a recorder of every step; the
+        # Python wrapper adds the signal's checks and the numpy copies of the record.
+        lin.set_state(np.zeros(17))
+        lin.set_time(0.0)
+        rec = _core.time.Recorder(0.0)
+        return _core.time.run(lin, t[-1], DT, [_core.time.SignalInput(0, core_signal), rec], None)
+
+    N = 1e-7 * np.eye(17)
+    bil = rom.BilinearSystem(A, B, C, N=[N], inputs=["V2"], outputs=["cl"], input_limits={"V2": lim})
+
+    def bilinear():
+        bil.set_state(np.zeros(17))
+        bil.set_time(0.0)
+        return bil.run(t[-1], DT, inputs={"V2": sig})
+
+    controller = Proportional(1e5, 1e5)
+
+    def closed_loop():
+        lin.set_state(np.zeros(17))
+        lin.set_time(0.0)
+        return lin.run(t[-1], DT, controller=controller, measured=["cl"], commanded=["V2"])
+
+    sysd = control.ss(A, B, C, 0)
+    v2_clipped = np.clip(v2, *lim)
+
+    def python_control():
+        return control.forced_response(sysd, t, v2_clipped)
+
+    res = open_loop()
+    ref = python_control()
+    # Same answer: the C++ ZOH against python-control's (linear-interpolation) integration.
+    diff = np.max(np.abs(res.output("cl") - ref.outputs)) / np.ptp(ref.outputs)
+    sat = float(np.mean(res.output("saturated")))
+
+    out = {}
+    for name, fn in [("open_loop_cpp_loop", open_loop_core), ("open_loop_dewing_time_run", open_loop),
+                     ("bilinear_cpp", bilinear),
+                     ("closed_loop_python_controller", closed_loop), ("python_control_forced_response", python_control)]:
+        med, best = median_time(fn, args.repeat)
+        out[name] = {"median_ms": round(1e3 * med, 3), "min_ms": round(1e3 * best, 3)}
+    out["saturated_fraction"] = sat
+    out["max_difference_vs_python_control_rel"] = float(diff)
+    out["ratio_python_control_over_cpp"] = out["python_control_forced_response"]["median_ms"] / out["open_loop_cpp_loop"]["median_ms"]
+    print(f"{STEPS} steps of a 17-state ROM (dt* = 0.02, T* = 90), median of {args.repeat}:")
+    for k, v in out.items():
+        print(f"  {k}: {v}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
