@@ -17,7 +17,6 @@ import time
 
 import control
 import numpy as np
-
 from dewing import _core, rom
 
 CHORD, VELOCITY = 0.03, 1.445

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["static_shapes_plot", "frequencies_plot", "pod_energy_plot", "frequency_response_plot"]
+__all__ = ["frequencies_plot", "frequency_response_plot", "pod_energy_plot", "static_shapes_plot"]
 
 
 def _pyplot():

@@ -42,7 +42,7 @@ def eq3_truth():
     G = np.array([2e-8, -1.2e-8])
     g0 = np.array([3e-3, 1e-3])
     gamma = np.array([1e-5, 2e-5, 0.3, -0.2, 50.0, 20.0])
-    return dict(Phi=Phi, C=C, K=K, G=G, g0=g0, gamma=gamma, cl0=0.4)
+    return {"Phi": Phi, "C": C, "K": K, "G": G, "g0": g0, "gamma": gamma, "cl0": 0.4}
 
 
 def eq3_data(truth, n_samples=4501, v0=250.0):
@@ -56,8 +56,8 @@ def eq3_data(truth, n_samples=4501, v0=250.0):
     add = -C @ ad - K @ a + np.outer(G, v2) + g0[:, None]
     cl = truth["gamma"] @ np.vstack([add, ad, a]) + truth["cl0"]
     Phi = truth["Phi"]
-    return dict(displacement=Phi @ a, velocity=Phi @ ad, acceleration=Phi @ add, v2=v2, cl=cl,
-                a=a, ad=ad, add=add)
+    return {"displacement": Phi @ a, "velocity": Phi @ ad, "acceleration": Phi @ add, "v2": v2, "cl": cl,
+                "a": a, "ad": ad, "add": add}
 
 
 EPS0 = 8.8541878128e-12
@@ -74,15 +74,15 @@ def eq9_10_truth():
     y_ref = 6e-4 * 4 * x * (c - x) / c**2 * (1 + 0.6 * (1 - 2 * x / c))
     string = rom.StringModel(x, 0.111, 4.8e-5, 960.0, 2.7 * EPS0, reference_deflection=y_ref)
     Phi_f = np.linalg.qr(np.column_stack([(1 - x / c) ** 2 + 0.2, np.sin(2 * np.pi * x / c)]))[0]
-    return dict(
-        string=string, Phi_s=string.modes(2).shapes, Phi_f=Phi_f,
-        A_p=np.array([[-300.0, 80.0], [-60.0, -500.0]]),
-        B_a=np.array([[2e2, -1e2], [5e1, 1e2]]),
-        C_v=np.array([[3e4, 1e4], [-2e4, -4e4]]),
-        D_d=np.array([[-5e5, 1e5], [1e5, -3e5]]),
-        c0=np.array([300.0, -100.0]),
-        gamma_s=np.array([300.0, 100.0]), gamma_f=np.array([0.05, 0.02]), cl0=0.4,
-    )
+    return {
+        "string": string, "Phi_s": string.modes(2).shapes, "Phi_f": Phi_f,
+        "A_p": np.array([[-300.0, 80.0], [-60.0, -500.0]]),
+        "B_a": np.array([[2e2, -1e2], [5e1, 1e2]]),
+        "C_v": np.array([[3e4, 1e4], [-2e4, -4e4]]),
+        "D_d": np.array([[-5e5, 1e5], [1e5, -3e5]]),
+        "c0": np.array([300.0, -100.0]),
+        "gamma_s": np.array([300.0, 100.0]), "gamma_f": np.array([0.05, 0.02]), "cl0": 0.4,
+    }
 
 
 def eq9_10_monolithic(t):
@@ -107,5 +107,5 @@ def eq9_10_data(t, n_samples=4501, v0=250.0):
     adf = t["A_p"] @ af + t["B_a"] @ add + t["C_v"] @ ad + t["D_d"] @ a + t["c0"][:, None]
     cl = t["gamma_s"] @ a + t["gamma_f"] @ af + t["cl0"]
     Ps, Pf = t["Phi_s"], t["Phi_f"]
-    return dict(displacement=Ps @ a, velocity=Ps @ ad, acceleration=Ps @ add,
-                pressure_jump=Pf @ af, pressure_rate=Pf @ adf, v2=v2, cl=cl, q=q, q_eq=q_eq)
+    return {"displacement": Ps @ a, "velocity": Ps @ ad, "acceleration": Ps @ add,
+                "pressure_jump": Pf @ af, "pressure_rate": Pf @ adf, "v2": v2, "cl": cl, "q": q, "q_eq": q_eq}

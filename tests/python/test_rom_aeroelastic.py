@@ -4,9 +4,15 @@ with and without noise; outputs, electrode layouts, the nonlinear ROM, files."""
 import numpy as np
 import pytest
 import scipy.linalg as sla
-
 from dewing import rom
-from rom_synthetic import CHORD, DT, VELOCITY, eq9_10_data, eq9_10_monolithic, eq9_10_truth
+from rom_synthetic import (
+    CHORD,
+    DT,
+    VELOCITY,
+    eq9_10_data,
+    eq9_10_monolithic,
+    eq9_10_truth,
+)
 
 
 def rel(a, b):
@@ -47,7 +53,7 @@ def fluid_rotation(r, truth, exact=True):
 
 def test_noise_free_data_give_back_eqs_9_to_12_to_1e_8(identified, truth):
     r = identified
-    Om, Sg, s0, Ks, psi, F = eq9_10_monolithic(truth)
+    Om, Sg, _s0, Ks, psi, F = eq9_10_monolithic(truth)
     TT, T = fluid_rotation(r, truth)
     np.testing.assert_allclose(r.structural_modes, truth["Phi_s"], rtol=0, atol=1e-12)
     assert rel(r.modal_stiffness, Ks) < 1e-12
@@ -80,7 +86,7 @@ def test_outputs_reproduce_the_data(identified, data, truth):
 def test_finite_difference_pressure_rate(truth, data):
     r = identify(truth, data, pressure_rate=None, dt=DT)
     Om, _, _, _, _, _ = eq9_10_monolithic(truth)
-    TT, _ = fluid_rotation(r, truth)
+    _TT, _ = fluid_rotation(r, truth)
     # np.gradient is second order; at 40 samples per period of the fastest structural mode its
     # eigenvalues move by 1e-5 / 1.5e-4 (measured). The two real fluid poles (-456, -338 1/s)
     # are barely excited by the sweep and are not recovered from differentiated data (they
@@ -139,20 +145,20 @@ def test_paper_projection_equals_galerkin_when_the_fields_lie_in_the_modes(truth
 
     Phi_s = truth["Phi_s"]
     field = Phi_s @ np.array([[1.0, 0.3], [-0.2, 1.0]])
-    psi_p, F_p = _loads(truth["string"], Phi_s, field, Phi_s @ [1.0, 0.5], "paper")
-    psi_g, F_g = _loads(truth["string"], Phi_s, field, Phi_s @ [1.0, 0.5], "galerkin")
+    _psi_p, F_p = _loads(truth["string"], Phi_s, field, Phi_s @ [1.0, 0.5], "paper")
+    _psi_g, F_g = _loads(truth["string"], Phi_s, field, Phi_s @ [1.0, 0.5], "galerkin")
     np.testing.assert_allclose(F_p, F_g, rtol=1e-10)
 
 
 def test_nonlinear_rom_linearises_to_the_linear_one(identified, truth):
     # The bilinear model x' = A x + B u + u N x: at x = 0 (the V = 0 equilibrium) its input
     # matrix B = N x_eq is Sigma when the reference deflection is that equilibrium's.
-    A, B, N = identified.bilinear()
+    A, _B, N = identified.bilinear()
     np.testing.assert_array_equal(A, identified.A)
     n = 2
     w_eq = identified.structural_modes @ identified.state_offset[n:2 * n]
     r_eq = identified.with_reference_deflection(w_eq)
-    A2, B2, N2 = r_eq.bilinear()
+    _A2, B2, _N2 = r_eq.bilinear()
     assert rel(B2, r_eq.B[:, 0]) < 1e-10
     # The stiffness of Eq. 6 at V: K_s(V) = K_s - V^2 K1, in the first block row of A + V^2 N.
     V = 250.0

@@ -5,7 +5,6 @@ against the analytic discrete recursion."""
 import control
 import numpy as np
 import pytest
-
 from dewing import _core, rom
 
 
@@ -69,7 +68,7 @@ def test_discrete_system_and_from_statespace():
     s = rom.LinearSystem.from_statespace(sysd, inputs=["V2"], outputs=["cl"])
     assert s.is_discrete and s.dt == 0.02
     res = s.run(0.2, 0.02, inputs={"V2": 1.0})
-    t, y = control.forced_response(sysd, np.arange(11) * 0.02, np.ones(11))[:2]
+    _t, y = control.forced_response(sysd, np.arange(11) * 0.02, np.ones(11))[:2]
     np.testing.assert_allclose(res.output("cl"), y, rtol=0, atol=1e-14)
     with pytest.raises(ValueError, match="cannot take a step"):
         s.step(0.03)

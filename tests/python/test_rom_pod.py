@@ -3,7 +3,6 @@ randomized SVD, mean subtraction, and bad input."""
 
 import numpy as np
 import pytest
-
 from dewing import rom
 
 
@@ -44,7 +43,7 @@ def test_energy_criterion_counts_modes():
 
 
 def test_randomized_svd_matches_thin_svd():
-    X, shapes, sigma = known_rank_field(5, m=200, n=800)
+    X, _shapes, sigma = known_rank_field(5, m=200, n=800)
     exact = rom.pod(X, energy=1.0)
     fast = rom.pod(X, energy=1.0, method="randomized", rank=8, seed=3)
     assert fast.n_modes == exact.n_modes == 5
@@ -53,7 +52,7 @@ def test_randomized_svd_matches_thin_svd():
 
 
 def test_mean_subtraction_removes_a_constant_field():
-    X, shapes, _ = known_rank_field(2)
+    X, _shapes, _ = known_rank_field(2)
     offset = np.linspace(1, 2, X.shape[0])
     raw = rom.pod(X + offset[:, None], energy=1.0)
     centred = rom.pod(X + offset[:, None], energy=1.0, subtract_mean=True)

@@ -1,10 +1,9 @@
 """The string model of Eqs. 6 and 8 against the structural model (the full hexahedral membrane,
 coarse mesh n_chord = 200 so the test stays fast) and against closed forms."""
 
+import dewing
 import numpy as np
 import pytest
-
-import dewing
 from dewing import rom
 from rom_synthetic import EPS0
 

@@ -5,7 +5,6 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg as sla
-
 from dewing import rom
 from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth
 

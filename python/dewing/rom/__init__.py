@@ -13,17 +13,31 @@ This package depends on the time layer only, never on the structural or flow sol
 takes their histories as arrays (one snapshot per column, SI units).
 """
 
+from ._lstsq import LeastSquaresFit, regularized_lstsq
 from .aeroelastic import PROJECTIONS, AeroelasticROM
 from .linear_system import V2_LIMITS, V_MAX, BilinearSystem, LinearSystem
 from .pod import DEFAULT_ENERGY, POD, pod
 from .statespace import Controllability, FrequencyResponse, ModalTable, StateSpaceROM
 from .string_model import StringModel, StringModes
 from .structure_based import StructureBasedROM
-from ._lstsq import LeastSquaresFit, regularized_lstsq
 
 __all__ = [
-    "AeroelasticROM", "BilinearSystem", "PROJECTIONS",
-    "Controllability", "DEFAULT_ENERGY", "FrequencyResponse", "LeastSquaresFit", "LinearSystem",
-    "ModalTable", "POD", "StateSpaceROM", "StringModel", "StringModes", "StructureBasedROM", "V2_LIMITS", "V_MAX", "pod",
+    "DEFAULT_ENERGY",
+    "POD",
+    "PROJECTIONS",
+    "V2_LIMITS",
+    "V_MAX",
+    "AeroelasticROM",
+    "BilinearSystem",
+    "Controllability",
+    "FrequencyResponse",
+    "LeastSquaresFit",
+    "LinearSystem",
+    "ModalTable",
+    "StateSpaceROM",
+    "StringModel",
+    "StringModes",
+    "StructureBasedROM",
+    "pod",
     "regularized_lstsq",
 ]

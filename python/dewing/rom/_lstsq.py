@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LeastSquaresFit", "regularized_lstsq", "REGULARIZATION_METHODS"]
+__all__ = ["REGULARIZATION_METHODS", "LeastSquaresFit", "regularized_lstsq"]
 
 REGULARIZATION_METHODS = ("gcv", "lcurve", "none")
 

@@ -45,7 +45,7 @@ from .statespace import StateSpaceROM, register_kind
 from .string_model import StringModel
 from .structure_based import history, snapshot_matrix
 
-__all__ = ["AeroelasticROM", "PROJECTIONS"]
+__all__ = ["PROJECTIONS", "AeroelasticROM"]
 
 PROJECTIONS = ("galerkin", "paper")
 
@@ -173,7 +173,7 @@ class AeroelasticROM(StateSpaceROM):
             Stored with the ROM.
         """
         if not isinstance(string, StringModel):
-            raise ValueError("string must be a StringModel")
+            raise ValueError("string must be a StringModel")  # noqa: TRY004 - bad input is a ValueError here
         if projection not in PROJECTIONS:
             raise ValueError(f"projection must be one of {PROJECTIONS}, got {projection!r}")
         m = string.n_stations
@@ -182,7 +182,7 @@ class AeroelasticROM(StateSpaceROM):
         Wd = snapshot_matrix(velocity, "velocity", m, N)
         Wdd = snapshot_matrix(acceleration, "acceleration", m, N)
         P = snapshot_matrix(pressure_jump, "pressure_jump", m, N)
-        u = history(v2, "v2", N)
+        history(v2, "v2", N)
         y = history(cl, "cl", N)
         if fluid_basis is None:
             fluid_basis = pod(P, energy, n_modes=n_modes, name="pressure_jump")
@@ -229,15 +229,15 @@ class AeroelasticROM(StateSpaceROM):
             "eq10_fit": fit10.as_dict(), "cl_fit": fitc.as_dict(),
             "training_case": training_case or {},
         }
-        parts = dict(
-            structural_modes=Phi_s, fluid_modes=Phi_f,
-            modal_stiffness=Phi_s.T @ string.stiffness(0.0) @ Phi_s, modal_voltage_stiffness=K1,
-            electromechanical_load=psi, pressure_load=F_sf, A_p=A_p, B_a=B_a, C_v=C_v, D_d=D_d,
-            fluid_constant=c0, cl_structure=g[:n], cl_fluid=g[n:n + k],
-            cl0=float(g[n + k]) if intercept else 0.0,
-            taps=np.zeros(0) if taps is None else np.atleast_1d(np.asarray(taps, dtype=float)),
-            string_arrays=_string_arrays(string),
-        )
+        parts = {
+            "structural_modes": Phi_s, "fluid_modes": Phi_f,
+            "modal_stiffness": Phi_s.T @ string.stiffness(0.0) @ Phi_s, "modal_voltage_stiffness": K1,
+            "electromechanical_load": psi, "pressure_load": F_sf, "A_p": A_p, "B_a": B_a, "C_v": C_v, "D_d": D_d,
+            "fluid_constant": c0, "cl_structure": g[:n], "cl_fluid": g[n:n + k],
+            "cl0": float(g[n + k]) if intercept else 0.0,
+            "taps": np.zeros(0) if taps is None else np.atleast_1d(np.asarray(taps, dtype=float)),
+            "string_arrays": _string_arrays(string),
+        }
         return cls._assemble(parts, chord, velocity_inf, settings)
 
     # -- the monolithic system -----------------------------------------------------------------
@@ -322,7 +322,7 @@ class AeroelasticROM(StateSpaceROM):
         equilibrium at V^2 = 0: x' = A x + B u + u N x with u = V^2. Returns (A, B, N)."""
         p = self._parts()
         Omega0, _ = self._blocks(p, p["modal_stiffness"], np.zeros(self.B_a.shape[1]))
-        n, k = self.B_a.shape[1], self.A_p.shape[0]
+        n, _k = self.B_a.shape[1], self.A_p.shape[0]
         K1 = self.modal_voltage_stiffness
         # K_s(V) = K_s - V^2 K1: Omega(V) = Omega0 + V^2 Nmat
         Nmat = np.zeros_like(Omega0)

@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import _core
 
-__all__ = ["BilinearSystem", "LinearSystem", "V_MAX", "V2_LIMITS"]
+__all__ = ["V2_LIMITS", "V_MAX", "BilinearSystem", "LinearSystem"]
 
 #: The actuator's voltage limit (V), the paper's section IV.C.
 V_MAX = 500.0

@@ -15,13 +15,12 @@ with True the modes describe the fluctuations about the temporal mean, kept in `
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
 from .._validate import integer
 
-__all__ = ["POD", "pod", "DEFAULT_ENERGY"]
+__all__ = ["DEFAULT_ENERGY", "POD", "pod"]
 
 DEFAULT_ENERGY = 0.9995
 
@@ -93,8 +92,8 @@ def _randomized_svd(X, rank, oversampling, power_iterations, rng):
     return Q @ Ub, s
 
 
-def pod(snapshots, energy: float = DEFAULT_ENERGY, *, n_modes: Optional[int] = None,
-        subtract_mean: bool = False, method: str = "svd", rank: Optional[int] = None,
+def pod(snapshots, energy: float = DEFAULT_ENERGY, *, n_modes: int | None = None,
+        subtract_mean: bool = False, method: str = "svd", rank: int | None = None,
         oversampling: int = 10, power_iterations: int = 2, seed: int = 0,
         name: str = "snapshots") -> POD:
     """POD of a snapshot matrix.

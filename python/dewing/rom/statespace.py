@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 import scipy.linalg as sla
 
 from .._validate import positive
 
-__all__ = ["StateSpaceROM", "ModalTable", "FrequencyResponse", "Controllability"]
+__all__ = ["Controllability", "FrequencyResponse", "ModalTable", "StateSpaceROM"]
 
 
 @dataclass
@@ -96,11 +95,11 @@ class Controllability:
     n_states: int
     controllability_rank: int
     observability_rank: int
-    controllability_gramian: Optional[np.ndarray]
-    observability_gramian: Optional[np.ndarray]
+    controllability_gramian: np.ndarray | None
+    observability_gramian: np.ndarray | None
     controllability_condition: float
     observability_condition: float
-    hankel_singular_values: Optional[np.ndarray]
+    hankel_singular_values: np.ndarray | None
     rank_tolerance: float
 
     @property
@@ -146,8 +145,8 @@ class StateSpaceROM:
     output_names: list
     state_offset: np.ndarray
     output_offset: np.ndarray
-    chord: Optional[float] = None
-    velocity: Optional[float] = None
+    chord: float | None = None
+    velocity: float | None = None
     settings: dict = field(default_factory=dict)
     input_names: list = field(default_factory=lambda: ["V2"])
 
@@ -327,7 +326,7 @@ class StateSpaceROM:
             extra = {k: np.array(v) for k, v in f["extra"].items()}
         target = _KINDS.get(kind, StateSpaceROM)
         if not issubclass(target, cls):
-            raise ValueError(f"path: {path} holds a {kind}, not a {cls.kind}")
+            raise ValueError(f"path: {path} holds a {kind}, not a {cls.kind}")  # noqa: TRY004
         return target._from_file(kw, extra)
 
     @classmethod
