@@ -9,6 +9,11 @@ CHORD, VELOCITY = 0.03, 1.445  # m, m/s (the paper's case)
 DT = 0.02 * CHORD / VELOCITY  # dt* = 0.02 (s)
 
 
+def rel(a, b):
+    """Relative error ||a - b|| / ||b|| (Frobenius)."""
+    return np.linalg.norm(np.asarray(a) - b) / np.linalg.norm(b)
+
+
 def chirp_v2(n_samples, v0=250.0, st_max=0.4, t_star_end=90.0):
     """V^2 (V^2) of the paper's training sweep sampled every dt* = 0.02."""
     t_star = np.arange(n_samples) * 0.02

@@ -12,11 +12,8 @@ from rom_synthetic import (
     eq9_10_data,
     eq9_10_monolithic,
     eq9_10_truth,
+    rel,
 )
-
-
-def rel(a, b):
-    return np.linalg.norm(np.asarray(a) - b) / np.linalg.norm(b)
 
 
 @pytest.fixture(scope="module")

@@ -6,11 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 from dewing import rom
-from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth
-
-
-def rel(a, b):
-    return np.linalg.norm(np.asarray(a) - b) / np.linalg.norm(b)
+from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth, rel
 
 
 @pytest.fixture(scope="module")
