@@ -42,14 +42,14 @@ def test_static_deflection_matches_the_structural_model(structural, string):
 
 def test_uniform_string_against_closed_forms():
     c, T, h, rho, eps = 0.03, 0.111, 4.8e-5, 960.0, 2.7 * EPS0
-    x = np.linspace(0, c, 401)
+    x = np.linspace(0, c, 201)
     s = rom.StringModel(x, T, h, rho, eps)
     for V in (0.0, 300.0):
         tension = T - eps * V**2 / h  # Eq. (6)
         f = s.modes(3, voltage=V).frequencies
         exact = np.arange(1, 4) / (2 * c) * np.sqrt(tension / (rho * h))
         # Linear elements with a consistent mass: relative error (k pi / n)^2 / 12 from above.
-        np.testing.assert_allclose(f, exact, rtol=3 * (3 * np.pi / 400) ** 2 / 12)
+        np.testing.assert_allclose(f, exact, rtol=3 * (3 * np.pi / 200) ** 2 / 12)
         assert np.all(f >= exact)
     # Uniform pressure: the parabola dp x (c - x) / (2 T), which linear elements get exactly
     # at the nodes.

@@ -111,6 +111,21 @@ class Controllability:
         return self.observability_rank == self.n_states
 
 
+def modal_table(sys, chord, velocity) -> ModalTable:
+    """St and damping ratio of a ``control.StateSpace``, continuous or discrete (``control.damp``
+    maps z = exp(lambda dt)), one row per complex pair (and real pole), by frequency."""
+    import control
+
+    c, v = positive(chord, "chord"), positive(velocity, "velocity")
+    wn, zeta, poles = control.damp(sys, doprint=False)
+    poles = np.asarray(poles)
+    keep = poles.imag >= 0
+    wn, zeta, poles = wn[keep], zeta[keep], poles[keep]
+    order = np.argsort(wn)
+    f = wn[order] / (2 * np.pi)
+    return ModalTable(poles[order], f, f * c / v, zeta[order])
+
+
 def _rank(M, rtol):
     s = np.linalg.svd(M, compute_uv=False)
     return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
@@ -206,15 +221,7 @@ class StateSpaceROM:
     # -- analysis ------------------------------------------------------------------------------
     def modal_table(self, chord=None, velocity=None) -> ModalTable:
         """St and damping ratio of each mode (the paper's Table 1), from ``control.damp``."""
-        import control
-
-        c, v = self._scales(chord, velocity)
-        wn, zeta, poles = control.damp(self.to_statespace(), doprint=False)
-        keep = poles.imag >= 0
-        wn, zeta, poles = wn[keep], zeta[keep], poles[keep]
-        order = np.argsort(wn)
-        f = wn[order] / (2 * np.pi)
-        return ModalTable(poles[order], f, f * c / v, zeta[order])
+        return modal_table(self.to_statespace(), *self._scales(chord, velocity))
 
     def frequency_response(self, strouhal, output="cl", chord=None, velocity=None) -> FrequencyResponse:
         """The response of ``output`` to Phi = V^2 at the forcing Strouhal numbers ``strouhal``
@@ -256,24 +263,10 @@ class StateSpaceROM:
         V^2 = 0); ``stepper_options`` go to :meth:`to_stepper`. Returns an array of shape
         (len(t), p).
         """
-        from .. import time as _time
-
-        t = np.asarray(t, dtype=float)
-        v2 = np.broadcast_to(np.asarray(v2, dtype=float), t.shape)
-        if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
-            raise ValueError("t must be a 1-D array of at least two finite times")
-        dt = (t[-1] - t[0]) / (t.size - 1)
-        if np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
-            raise ValueError("t must be uniformly spaced")
         s = self.to_stepper(**stepper_options)
         if x0 is not None:
             s.set_state(np.asarray(x0, dtype=float) - self.state_offset)
-        s.set_time(float(t[0]))
-        # The loop sets an input from its signal at the end of each step: the value at
-        # t_k+1 is the one held over [t_k, t_k+1).
-        res = _time.run(s, float(t[-1]), dt, inputs={"V2": (t[1:], v2[:-1])} if t.size > 2
-                        else {"V2": float(v2[0])})
-        x = res.output("state").reshape(len(t), -1)
+        x, v2 = run_states(s, t, v2)
         # Outputs with the input of the interval that starts at each sample (the recorder's
         # are with the one that ended there; they differ only through D).
         return x @ self.C.T + np.outer(v2, self.D[:, 0]) + self.output_offset
@@ -332,6 +325,27 @@ class StateSpaceROM:
     @classmethod
     def _from_file(cls, kw, extra):
         return cls(**kw)
+
+
+def run_states(stepper, t, v2):
+    """Run a single-input stepper from its current state over the uniformly spaced times ``t``
+    (s) with V^2 held at ``v2[k]`` over [t_k, t_k+1), by the C++ loop of the time layer.
+    Returns the states, shape (len(t), n), and v2 as an array."""
+    from .. import time as _time
+
+    t = np.asarray(t, dtype=float)
+    v2 = np.broadcast_to(np.asarray(v2, dtype=float), t.shape)
+    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
+        raise ValueError("t must be a 1-D array of at least two finite times")
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    if np.max(np.abs(np.diff(t) - dt)) > 1e-9 * dt:
+        raise ValueError("t must be uniformly spaced")
+    stepper.set_time(float(t[0]))
+    # The loop sets an input from its signal at the end of each step: the value at t_k+1 is
+    # the one held over [t_k, t_k+1).
+    signal = (t[1:], v2[:-1]) if t.size > 2 else float(v2[0])
+    res = _time.run(stepper, float(t[-1]), dt, inputs={stepper.input_names()[0]: signal})
+    return res.output("state").reshape(len(t), -1), v2
 
 
 def _jsonable(o):
