@@ -10,6 +10,8 @@ from dewing import rom
 from dewing.rom import baselines
 from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth, simulate_affine
 
+pytest.importorskip("opinf")  # the operator-inference baseline (scripts/setup.sh installs it)
+
 
 @pytest.fixture(scope="module")
 def case():
@@ -29,7 +31,7 @@ def case():
 
 
 def test_era_opinf_and_the_structure_based_rom_agree_on_exact_data(case):
-    truth, d, t, v2, cl, f_true = case
+    _, d, t, v2, cl, f_true = case
     paper = rom.StructureBasedROM.identify(d["displacement"], d["velocity"], d["acceleration"],
                                            d["v2"], d["cl"], n_modes=2, chord=CHORD,
                                            velocity_inf=VELOCITY)
