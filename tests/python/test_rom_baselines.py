@@ -5,7 +5,6 @@ input, V = 250 V sin(2 pi 0.08 t*), not in the training sweep)."""
 
 import numpy as np
 import pytest
-
 from dewing import rom
 from dewing.rom import baselines
 from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth, simulate_affine
