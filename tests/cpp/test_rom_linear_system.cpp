@@ -262,3 +262,34 @@ TEST(RomBilinearSystem, HeldInputStepIsTheExactExponential) {
                                    VecX::Constant(1, 4.0), 0.0, {}),
                InvalidArgument);
 }
+
+TEST(RomLinearDynamics, CvodeAgreesWithTheExactZoh) {
+  // The same bilinear oscillator stepped exactly (ZOH) and by CVODE to 1e-10: inputs set by a
+  // proportional controller and clipped by the same limits in both.
+  const double w = 2 * M_PI * 1.3, z = 0.07, dt = 0.02;
+  MatX A(2, 2), B(2, 1), C(1, 2), D = MatX::Zero(1, 1), N(2, 2);
+  A << -2 * z * w, -w * w, 1, 0;
+  B << 1, 0;
+  C << 0, 1;
+  N << 0, -0.5, 0, 0;  // stiffness grows with u
+  const VecX lo = VecX::Constant(1, 0.0), hi = VecX::Constant(1, 5.0);
+  rom::BilinearSystem exact(A, B, C, D, {"V2"}, {"cl"}, {1}, lo, hi, 0.0, {N});
+  exact.set_state((VecX(2) << 0.0, 0.1).finished());
+  rom::LinearDynamics dyn(exact);
+  time::CvodeOptions opt;
+  opt.relative_tolerance = 1e-11;
+  opt.absolute_tolerance = 1e-14;
+  time::CvodeStepper cvode(dyn, exact.state(), 0.0, opt);
+  cvode.set_input_limits(0, 0.0, 5.0);
+
+  Proportional c1(30.0, 6.0), c2(30.0, 6.0);
+  time::ControllerHook h1(c1, {0}, {0}), h2(c2, {0}, {0});
+  time::Recorder r1, r2;
+  time::run(exact, 200 * dt, dt, {&h1, &r1});
+  time::run(cvode, 200 * dt, dt, {&h2, &r2});
+  const MatX y1 = r1.outputs(), y2 = r2.outputs();
+  const double scale = y1.col(0).cwiseAbs().maxCoeff();
+  EXPECT_LT((y1.col(0) - y2.col(0)).cwiseAbs().maxCoeff(), 1e-8 * scale);
+  EXPECT_GT(cvode.saturated_steps(), 0);
+  EXPECT_EQ(dyn.output_fields().size(), 2u);  // cl, state
+}

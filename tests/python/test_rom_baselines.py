@@ -12,6 +12,17 @@ from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth, simulate_aff
 pytest.importorskip("opinf")  # the operator-inference baseline (scripts/setup.sh installs it)
 
 
+def opinf_model(paper, d):
+    """opinf on the paper ROM's POD states q = {a', a} (derivatives {a'', a'}), with Cl fitted
+    on {q, V^2, 1}: (model, C, D, Cl0, q at the first sample)."""
+    Phi = paper.modes
+    q = np.vstack([Phi.T @ d["velocity"], Phi.T @ d["displacement"]])
+    dq = np.vstack([Phi.T @ d["acceleration"], Phi.T @ d["velocity"]])
+    oi = baselines.operator_inference(q, dq, d["v2"])
+    out = rom.regularized_lstsq(np.column_stack([q.T, d["v2"], np.ones(q.shape[1])]), d["cl"])
+    return oi, out.coefficients[:4], out.coefficients[4], out.coefficients[5], q[:, 0]
+
+
 @pytest.fixture(scope="module")
 def case():
     truth = eq3_truth()
@@ -35,20 +46,14 @@ def test_era_opinf_and_the_structure_based_rom_agree_on_exact_data(case):
                                            d["v2"], d["cl"], n_modes=2, chord=CHORD,
                                            velocity_inf=VELOCITY)
     era = baselines.era(d["v2"], d["cl"], DT, 4)
-    # opinf on the ROM's own POD states q = {a', a} and their derivatives {a'', a'}.
-    Phi = paper.modes
-    q = np.vstack([Phi.T @ d["velocity"], Phi.T @ d["displacement"]])
-    dq = np.vstack([Phi.T @ d["acceleration"], Phi.T @ d["velocity"]])
-    oi = baselines.operator_inference(q, dq, d["v2"])
-    out = rom.regularized_lstsq(np.column_stack([q.T, d["v2"], np.ones(q.shape[1])]), d["cl"])
-    C_oi, D_oi, cl0_oi = out.coefficients[:4], out.coefficients[4], out.coefficients[5]
+    oi, C_oi, D_oi, cl0_oi, q0 = opinf_model(paper, d)
 
     tables = {"paper": paper.modal_table(), "era": baselines.modal_table(era.system, CHORD, VELOCITY),
               "opinf": baselines.modal_table(oi.statespace(C_oi[None, :]), CHORD, VELOCITY)}
     predictions = {
         "paper": paper.simulate(t, v2)[:, 0],
         "era": baselines.simulate_era(era, t, v2),
-        "opinf": oi.simulate(t, v2, C_oi[None, :], [[D_oi]], x0=q[:, 0])[:, 0] + cl0_oi,
+        "opinf": oi.simulate(t, v2, C_oi[None, :], [[D_oi]], x0=q0)[:, 0] + cl0_oi,
     }
     errors = {k: baselines.prediction_error(p, cl) for k, p in predictions.items()}
     print("held-out Cl error (of its range):", errors)
@@ -81,17 +86,12 @@ def test_with_one_percent_noise_era_degrades_first(case):
     paper = rom.StructureBasedROM.identify(dn["displacement"], dn["velocity"], dn["acceleration"],
                                            dn["v2"], dn["cl"], n_modes=2, chord=CHORD,
                                            velocity_inf=VELOCITY)
-    Phi = paper.modes
-    q = np.vstack([Phi.T @ dn["velocity"], Phi.T @ dn["displacement"]])
-    dq = np.vstack([Phi.T @ dn["acceleration"], Phi.T @ dn["velocity"]])
-    oi = baselines.operator_inference(q, dq, dn["v2"])
-    out = rom.regularized_lstsq(np.column_stack([q.T, dn["v2"], np.ones(q.shape[1])]), dn["cl"])
-    C_oi, D_oi, cl0 = out.coefficients[:4], out.coefficients[4], out.coefficients[5]
+    oi, C_oi, D_oi, cl0, q0 = opinf_model(paper, dn)
     era = baselines.era(dn["v2"], dn["cl"], DT, 4)
     errors = {
         "paper": baselines.prediction_error(paper.simulate(t, v2)[:, 0], cl),
         "opinf": baselines.prediction_error(
-            oi.simulate(t, v2, C_oi[None, :], [[D_oi]], x0=q[:, 0])[:, 0] + cl0, cl),
+            oi.simulate(t, v2, C_oi[None, :], [[D_oi]], x0=q0)[:, 0] + cl0, cl),
         "era": baselines.prediction_error(baselines.simulate_era(era, t, v2), cl),
     }
     print("1 % noise, held-out Cl error:", errors)

@@ -467,7 +467,7 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
 Mat4 FlowModel::preconditioner(const Vec4& w, int cell) const {
   const double c = gas_.sound_speed(w(3));
   const double rho = gas_.density(w);
-  const double h = mesh_.volumes()[cell] / std::sqrt(mesh_.volumes()[cell]);
+  const double h = std::sqrt(mesh_.volumes()[cell]);
   const double speed = std::hypot(w(1), w(2));
   double ur = std::max({speed, opt_.reference_velocity, gas_.viscosity / (rho * h)});
   ur = std::min(ur, c);
@@ -554,6 +554,17 @@ WallLoads FlowModel::wall_loads(const State& w, const std::vector<int>& groups, 
     }
   }
   return out;
+}
+
+void FlowModel::derived_fields(const State& w, VecX& density, VecX& mach) const {
+  const Eigen::Index n = w.rows();
+  density.resize(n);
+  mach.resize(n);
+  for (Eigen::Index c = 0; c < n; ++c) {
+    const Vec4 wc = w.row(c).transpose();
+    density(c) = gas_.density(wc);
+    mach(c) = std::hypot(wc(1), wc(2)) / gas_.sound_speed(wc(3));
+  }
 }
 
 Vec4 FlowModel::residual_norms(const State& r, double temperature_ref) const {

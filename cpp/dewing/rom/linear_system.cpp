@@ -267,4 +267,34 @@ MatX BilinearSystem::dynamics() const {
   return a;
 }
 
+// -- LinearDynamics ---------------------------------------------------------------------------
+LinearDynamics::LinearDynamics(const LinearSystem& s)
+    : A_(s.A()), B_(s.B()), C_(s.C()), D_(s.D()), input_names_(s.input_names()),
+      fingerprint_("rom.LinearDynamics/" + s.fingerprint()) {
+  if (s.is_discrete()) throw InvalidArgument("LinearDynamics: the system is discrete; CVODE integrates continuous ones");
+  if (const auto* b = dynamic_cast<const BilinearSystem*>(&s)) N_ = b->N();
+  for (const auto& f : s.output_fields())
+    if (f.name != "saturated") fields_.push_back(f);
+}
+
+void LinearDynamics::rhs(double, const VecX& x, const VecX& u, VecX& f) const {
+  f.noalias() = A_ * x;
+  f.noalias() += B_ * u;
+  for (size_t j = 0; j < N_.size(); ++j) f.noalias() += u(Eigen::Index(j)) * (N_[j] * x);
+}
+
+bool LinearDynamics::jacobian(double, const VecX&, const VecX& u, MatX& J) const {
+  J = A_;
+  for (size_t j = 0; j < N_.size(); ++j) J += u(Eigen::Index(j)) * N_[j];
+  return true;
+}
+
+void LinearDynamics::outputs(double, const VecX& x, const VecX& u, VecX& y) const {
+  const Eigen::Index p = C_.rows(), n = A_.rows();
+  y.resize(p + n);
+  y.head(p).noalias() = C_ * x;
+  y.head(p).noalias() += D_ * u;
+  y.tail(n) = x;
+}
+
 }  // namespace dewing::rom

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "dewing/common/types.h"
+#include "dewing/time/first_order.h"
 #include "dewing/time/stepper.h"
 
 namespace dewing::rom {
@@ -123,6 +124,32 @@ protected:
 
 private:
   std::vector<MatX> N_;
+};
+
+/// The right-hand side x' = A x + B u (+ sum_j u_j N_j x) of a LinearSystem (or
+/// BilinearSystem) as a time::FirstOrderSystem, for SUNDIALS' CVODE (time::CvodeStepper): the
+/// same model integrated to a tolerance instead of exactly, e.g. to check the ZOH or for
+/// systems whose inputs the user wants CVODE to see. Outputs: the LinearSystem's fields
+/// without "saturated" (the CvodeStepper clamps and counts saturated steps itself); the input
+/// limits are set on the CvodeStepper (set_input_limits).
+class LinearDynamics : public time::FirstOrderSystem {
+public:
+  /// Copies the matrices (and N of a BilinearSystem) of `system`.
+  explicit LinearDynamics(const LinearSystem& system);
+  int size() const override { return int(A_.rows()); }
+  std::vector<std::string> input_names() const override { return input_names_; }
+  void rhs(double t, const VecX& x, const VecX& u, VecX& dxdt) const override;
+  bool jacobian(double t, const VecX& x, const VecX& u, MatX& J) const override;
+  std::vector<time::OutputField> output_fields() const override { return fields_; }
+  void outputs(double t, const VecX& x, const VecX& u, VecX& y) const override;
+  std::string fingerprint() const override { return fingerprint_; }
+
+private:
+  MatX A_, B_, C_, D_;
+  std::vector<MatX> N_;
+  std::vector<std::string> input_names_;
+  std::vector<time::OutputField> fields_;
+  std::string fingerprint_;
 };
 
 }  // namespace dewing::rom
