@@ -76,7 +76,7 @@ def _psi_matrix(string):
 
 
 @register_kind
-@dataclass
+@dataclass(repr=False)
 class AeroelasticROM(StateSpaceROM):
     """Eqs. 9-12, identified by :meth:`identify`. Attributes beyond :class:`StateSpaceROM`
     (n structural and k fluid modes):

@@ -156,6 +156,9 @@ def pod(snapshots, energy: float = DEFAULT_ENERGY, *, n_modes: int | None = None
         U, s = _randomized_svd(Xc, r, integer(oversampling, "oversampling", minimum=0),
                                integer(power_iterations, "power_iterations", minimum=0),
                                np.random.default_rng(seed))
+    if n_modes is not None and n_modes > len(s):
+        raise ValueError(f"n_modes: {n_modes} modes asked for, the randomized SVD computed {len(s)}; "
+                         f"raise rank")
     frac = s * s / total
     cum = np.cumsum(frac)
     if n_modes is None:

@@ -131,7 +131,7 @@ def _rank(M, rtol):
     return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
 
 
-@dataclass
+@dataclass(repr=False)
 class StateSpaceROM:
     """A linear ROM x' = A x + B u, y = C x + D u in deviations from its equilibrium at
     u = V^2 = 0 (s, SI units; the input is V^2 in V^2).
@@ -166,6 +166,10 @@ class StateSpaceROM:
     input_names: list = field(default_factory=lambda: ["V2"])
 
     kind = "StateSpaceROM"
+
+    def __repr__(self):
+        return (f"{type(self).__name__}({self.n_states} states, input V2, outputs "
+                f"{self.output_names}, {self.settings.get('n_snapshots', '?')} snapshots)")
 
     # -- basic ---------------------------------------------------------------------------------
     @property

@@ -54,7 +54,7 @@ def history(value, name, n):
 
 
 @register_kind
-@dataclass
+@dataclass(repr=False)
 class StructureBasedROM(StateSpaceROM):
     """Eqs. 3-5, identified by :meth:`identify`. Attributes beyond :class:`StateSpaceROM`:
 
