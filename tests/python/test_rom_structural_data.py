@@ -4,10 +4,9 @@ voltage sweep, coarse mesh (n_chord = 100) so the run takes about 2 s. The ROM's
 are compared with the structural model's modes about the loaded state at the sweep's rms
 voltage."""
 
+import dewing
 import numpy as np
 import pytest
-
-import dewing
 from dewing import rom
 
 V0, DP, DT, T = 150.0, 0.3, 2e-4, 0.5  # V, Pa, s, s
