@@ -44,3 +44,18 @@ def test_rom_from_a_structural_run_finds_the_symmetric_modes(run):
     # and 0.05 %.
     assert np.all((table.damping_ratio > 0) & (table.damping_ratio < 0.005))
     assert r.settings["pod_cumulative_energy"][0] > 0.999  # the mean camber dominates
+
+
+def test_era_on_the_same_run(run):
+    # The ERA baseline from V^2 and the mid-chord deflection alone. Measured with an ARX of the
+    # realization's order (4): 25.70 and 76.74 Hz (0.2 %, 0.4 %); longer ARX models fit the
+    # integrator's high-frequency content instead (8 lags: 25.5 and 175 Hz).
+    from dewing.rom import baselines
+
+    model, h = run
+    mid = h.deflection[:, h.deflection.shape[1] // 2] / 0.03
+    era = baselines.era(h.voltage**2, mid, DT, 4)
+    table = baselines.modal_table(era.system, 0.03, 1.445)
+    fe = model.modes(3, state=model.solve_static(pressure_jump=DP, voltage=V0 / np.sqrt(2))).frequencies
+    print("ERA", table.frequency, "xi", table.damping_ratio, "structural", fe)
+    np.testing.assert_allclose(table.frequency, fe[[0, 2]], rtol=0.01)
