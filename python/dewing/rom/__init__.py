@@ -7,12 +7,15 @@ from full-order data, and their linear analysis (section IV.A-B).
 * :class:`AeroelasticROM` - Eqs. 9-12: string modes, POD of the pressure jump, A_p, B_a, C_v,
   D_d, the monolithic Omega, Sigma; Cl and pressure taps as outputs; the nonlinear ROM with
   the stiffness of Eq. 6 updated from V(t).
-* :class:`LinearSystem` - any of them (or any state space) as a C++ stepper of the time layer.
+* :class:`LinearSystem`, :class:`BilinearSystem` - any of them (or any state space) as a C++
+  stepper of the time layer (exact zero-order hold).
+* :mod:`~dewing.rom.baselines` - ERA and operator inference (opinf) on the same data.
 
 This package depends on the time layer only, never on the structural or flow solvers: it
 takes their histories as arrays (one snapshot per column, SI units).
 """
 
+from . import baselines
 from ._lstsq import LeastSquaresFit, regularized_lstsq
 from .aeroelastic import PROJECTIONS, AeroelasticROM
 from .linear_system import V2_LIMITS, V_MAX, BilinearSystem, LinearSystem
