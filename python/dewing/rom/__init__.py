@@ -15,7 +15,7 @@ This package depends on the time layer only, never on the structural or flow sol
 takes their histories as arrays (one snapshot per column, SI units).
 """
 
-from . import baselines
+from . import baselines  # noqa: F401 - the module dewing.rom.baselines
 from ._lstsq import LeastSquaresFit, regularized_lstsq
 from .aeroelastic import PROJECTIONS, AeroelasticROM
 from .linear_system import V2_LIMITS, V_MAX, BilinearSystem, LinearSystem
