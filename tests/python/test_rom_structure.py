@@ -170,3 +170,24 @@ def test_bad_input_names_the_argument(data):
     with pytest.raises(ValueError, match="fewer|at least as many snapshots"):
         rom.StructureBasedROM.identify(d["displacement"][:, few], d["velocity"][:, few],
                                        d["acceleration"][:, few], d["v2"][few], d["cl"][few], n_modes=2)
+
+
+def test_amplitude_study_of_a_linear_truth(truth):
+    # A linear system trained at two amplitudes: the same St and xi, responses per V^2 equal,
+    # and the POD keeps the same count at both (the shapes do not change).
+    cases = {v0: eq3_data(truth, n_samples=2001, v0=v0) for v0 in (150.0, 250.0)}
+    # The second mode holds 0.007 % (150 V) and 0.03 % (250 V) of the energy (the V^2-driven
+    # part grows as V0^2 against the constant camber): below the paper's 99.95 % criterion.
+    study = rom.amplitude_study(cases, energy=0.99999, chord=CHORD, velocity_inf=VELOCITY,
+                                max_modes=2)
+    assert study.amplitudes == [150.0, 250.0]
+    assert study.n_modes[150.0] == study.n_modes[250.0] == 2
+    t150, t250 = study.tables[150.0].oscillatory(), study.tables[250.0].oscillatory()
+    np.testing.assert_allclose(t150.strouhal, t250.strouhal, rtol=1e-8)
+    np.testing.assert_allclose(t150.damping_ratio, t250.damping_ratio, rtol=1e-6)
+    np.testing.assert_allclose(study.responses[150.0].response, study.responses[250.0].response,
+                               rtol=1e-6)
+    text = study.table()
+    assert "150" in text and "250" in text and "mode 2" in text
+    ax_e, ax_f = study.plot()
+    assert len(ax_e.get_lines()) >= 2 and len(ax_f.get_lines()) == 2

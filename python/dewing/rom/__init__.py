@@ -18,6 +18,7 @@ takes their histories as arrays (one snapshot per column, SI units).
 from . import baselines  # noqa: F401 - the module dewing.rom.baselines
 from ._lstsq import LeastSquaresFit, regularized_lstsq
 from .aeroelastic import PROJECTIONS, AeroelasticROM
+from .amplitude_study import AmplitudeStudy, amplitude_study
 from .linear_system import V2_LIMITS, V_MAX, BilinearSystem, LinearSystem
 from .pod import DEFAULT_ENERGY, POD, pod
 from .statespace import Controllability, FrequencyResponse, ModalTable, StateSpaceROM
@@ -31,6 +32,7 @@ __all__ = [
     "V2_LIMITS",
     "V_MAX",
     "AeroelasticROM",
+    "AmplitudeStudy",
     "BilinearSystem",
     "Controllability",
     "FrequencyResponse",
@@ -41,6 +43,7 @@ __all__ = [
     "StringModel",
     "StringModes",
     "StructureBasedROM",
+    "amplitude_study",
     "pod",
     "regularized_lstsq",
 ]
