@@ -12,6 +12,7 @@ void init_materials(py::module_& m);
 void init_fe(py::module_& m);
 void init_fv(py::module_& m);
 void init_fsi(py::module_& m);
+void init_rom(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "dewing C++ core (use the dewing package, not this module directly)";
@@ -42,4 +43,6 @@ PYBIND11_MODULE(_core, m) {
   init_fv(fv);
   auto fsi = m.def_submodule("fsi");
   init_fsi(fsi);
+  auto rom = m.def_submodule("rom");
+  init_rom(rom);
 }
