@@ -6,6 +6,7 @@
 namespace py = pybind11;
 using namespace dewing;
 using dewing::rom::BilinearSystem;
+using dewing::rom::LinearDynamics;
 using dewing::rom::LinearSystem;
 
 void init_rom(py::module_& m) {
@@ -41,4 +42,7 @@ void init_rom(py::module_& m) {
            py::arg("output_names"), py::arg("output_sizes"), py::arg("input_min"),
            py::arg("input_max"), py::arg("dt"), py::arg("N"))
       .def_property_readonly("N", &BilinearSystem::N);
+
+  py::class_<LinearDynamics, time::FirstOrderSystem>(m, "LinearDynamics")
+      .def(py::init<const LinearSystem&>(), py::arg("system"));
 }

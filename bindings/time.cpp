@@ -2,6 +2,7 @@
 #include "array.h"
 
 #include "dewing/common/error.h"
+#include "dewing/time/first_order.h"
 #include "dewing/time/run.h"
 
 namespace py = pybind11;
@@ -148,6 +149,26 @@ void init_time(py::module_& m) {
       .def_readonly("first_step", &RunReport::first_step)
       .def_readonly("resumed", &RunReport::resumed)
       .def_readonly("seconds", &RunReport::seconds);
+
+  py::class_<FirstOrderSystem>(m, "FirstOrderSystem")
+      .def("size", &FirstOrderSystem::size)
+      .def("input_names", &FirstOrderSystem::input_names)
+      .def("fingerprint", &FirstOrderSystem::fingerprint);
+
+  py::class_<CvodeOptions>(m, "CvodeOptions")
+      .def(py::init<>())
+      .def_readwrite("stiff", &CvodeOptions::stiff)
+      .def_readwrite("relative_tolerance", &CvodeOptions::relative_tolerance)
+      .def_readwrite("absolute_tolerance", &CvodeOptions::absolute_tolerance)
+      .def_readwrite("max_internal_steps", &CvodeOptions::max_internal_steps);
+
+  py::class_<CvodeStepper, Stepper>(m, "CvodeStepper")
+      .def(py::init<const FirstOrderSystem&, const VecX&, double, CvodeOptions>(), py::arg("system"),
+           py::arg("x0"), py::arg("t0"), py::arg("options"), py::keep_alive<1, 2>())
+      .def("set_input_limits", &CvodeStepper::set_input_limits, py::arg("channel"),
+           py::arg("lower"), py::arg("upper"))
+      .def_property_readonly("state", &CvodeStepper::state)
+      .def_property_readonly("saturated_steps", &CvodeStepper::saturated_steps);
 
   m.def("steps_to_reach", &steps_to_reach, py::arg("t0"), py::arg("t_end"), py::arg("dt"));
   m.def("run", &run, py::arg("stepper"), py::arg("t_end"), py::arg("dt"), py::arg("observers"),

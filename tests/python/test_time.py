@@ -98,3 +98,27 @@ def test_checkpoint_files_refused_when_foreign_or_truncated(tmp_path):
         ts.run(1e-3, 1e-4, checkpoint=ckpt)
     assert ts.time == 0.0
     np.testing.assert_array_equal(ts.state.u, model.prestressed.u)
+
+
+def test_cvode_stepper_agrees_with_the_exact_zero_order_hold():
+    """A damped 2-mode system stepped by CVODE (through LinearDynamics, behind the same
+    protocol and run loop) against the exact ZOH stepper, under a sampled input: 1e-7 of the
+    response (CVODE's tolerances 1e-10 / 1e-14, restarted each step)."""
+    from dewing import _core
+
+    w1, w2, z = 2 * np.pi * 2.0, 2 * np.pi * 7.0, 0.05
+    A = np.array([[0, 1, 0, 0], [-w1**2, -2 * z * w1, 0, 0], [0, 0, 0, 1], [0, 0, -w2**2, -2 * z * w2]])
+    B = np.array([[0.0], [1.0], [0.0], [0.5]])
+    C = np.array([[1.0, 0.0, 1.0, 0.0]])
+    from dewing.rom import LinearSystem
+
+    zoh = LinearSystem(A, B, C, inputs=["u"], outputs=["y"])
+    opt = _core.time.CvodeOptions()
+    opt.relative_tolerance, opt.absolute_tolerance = 1e-10, 1e-14
+    dyn = _core.rom.LinearDynamics(zoh)
+    cv = _core.time.CvodeStepper(dyn, np.zeros(4), 0.0, opt)
+    u = lambda t: np.sin(9.0 * t) + 0.5  # noqa: E731
+    a = dtime.run(zoh, 1.0, 0.005, inputs={"u": u})
+    b = dtime.run(cv, 1.0, 0.005, inputs={"u": u})
+    ya, yb = a.output("y"), b.output("y")
+    assert np.max(np.abs(ya - yb)) < 1e-7 * np.max(np.abs(ya))
