@@ -17,7 +17,7 @@ from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
 from . import io, plots, time
-from . import fsi
+from . import fsi, signals
 from .fsi import CoupledModel
 
 __version__ = "0.1.0"

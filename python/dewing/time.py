@@ -4,7 +4,7 @@ observers (signals on the input channels, a controller, a recorder, checkpoints,
 without Python in the loop. See ``docs/architecture.md``.
 
 Conventions: a run from the model's time t to ``t_end`` takes the smallest number n of steps of
-``dt`` with t + n dt >= t_end (to 1e-9 dt). Recorders sample at the start and then at the first
+``dt`` with t + n dt >= t_end (to 1e-9 dt). Recorders sample at the start, at the end, and at the first
 step ending at or after each multiple of their interval. A checkpoint file holds the model's
 state and every observer's; a run started with an existing checkpoint file resumes from it
 and takes the same steps, bitwise, as a run that was never interrupted.

@@ -171,7 +171,13 @@ void Recorder::sample(const Stepper& s, const StepReport* r) {
   for (int i = 0; i < n_in_; ++i) inputs_.push_back(s.input(i));
 }
 
+void Recorder::finish(Stepper& s) {
+  if (stepped_ && !time_.empty() && time_.back() != s.time()) sample(s, &last_);
+}
+
 void Recorder::after_step(Stepper& s, long, const StepReport& r) {
+  last_ = r;
+  stepped_ = true;
   // A sampling time counts as reached within 1e-9 of the interval (steps that land on it in
   // exact arithmetic may fall short by round-off).
   if (interval_ <= 0 || s.time() >= next_ - 1e-9 * interval_) {

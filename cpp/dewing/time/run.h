@@ -93,14 +93,15 @@ private:
   VecX last_u_;
 };
 
-/// Records time, the outputs, the inputs and the step's iteration counts at the start and then
+/// Records time, the outputs, the inputs and the step's iteration counts at the start, then
 /// every `interval` seconds (0: after every step), at the first step ending at or after each
-/// sampling time.
+/// sampling time, and at the end of the run.
 class Recorder : public Observer {
 public:
   explicit Recorder(double interval = 0.0) : interval_(interval) {}
   void start(Stepper& s) override;
   void after_step(Stepper& s, long k, const StepReport& r) override;
+  void finish(Stepper& s) override;
   void save_state(Checkpoint& c) const override;
   void load_state(const Checkpoint& c) override;
 
@@ -119,6 +120,8 @@ private:
   double interval_;
   double next_ = 0;
   int n_out_ = -1, n_in_ = -1;
+  StepReport last_;
+  bool stepped_ = false;
   std::vector<double> time_, iterations_, linear_iterations_, outputs_, inputs_;
   VecX y_;
 };

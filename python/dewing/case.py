@@ -1,0 +1,281 @@
+"""Cases of the coupled model as TOML files, and ``dewing run CASE.toml``.
+
+A case has the sections below; every key has the paper's reference case as its default, so an
+empty file runs that case (Re 2500, 1.445 m/s, alpha 4 deg, 0 V, section IV). Unknown or
+misspelt sections and keys, values of the wrong type or outside their range, and a voltage above
+the membrane's slack voltage are refused before any work starts, with a message that names the
+key and what is allowed.
+
+.. code-block:: toml
+
+    [membrane]          # dewing.Membrane
+    chord = 0.03        # m
+    thickness = 5e-5    # m, stress free
+    prestretch = 1.02
+    n_chord = 200
+    supports = "end_faces"
+    electrode = "full"  # "full", "first_half", "second_half"
+
+    [flow]              # dewing.FlowConditions
+    reynolds = 2500.0
+    velocity = 1.445    # m/s
+    alpha_deg = 4.0
+
+    [mesh]              # dewing.fsi.coupled_mesh: a preset, 0 keeps the preset's value
+    preset = "quick"
+    topology = "o"
+    n_around = 0
+    n_across = 0
+    first_cell_height = 0.0   # m
+    far_field_chords = 0.0
+
+    [coupling]          # dewing.CoupledModel
+    method = "iqn-ils"
+    tolerance = 1e-3
+
+    [run]
+    duration = 1.0      # convective times c / V
+    dt = 0.01           # convective times
+    record_every = 0.02 # convective times
+    checkpoint_every = 50
+
+    [voltage]           # kind: "constant" (value), "step" (value, at), "harmonic"
+    kind = "constant"   # (amplitude, strouhal, mean), "chirp" (amplitude, strouhal_end,
+    value = 0.0         # duration, reading)
+
+    [gust]              # Eq. (16) at the far field: kind "none" or "cosine" (delta_deg, strouhal)
+    kind = "none"
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time as _walltime
+from pathlib import Path
+
+__all__ = ["DEFAULT_CASE", "load_case", "validate_case", "run_case", "main"]
+
+DEFAULT_CASE = {
+    "membrane": {"chord": 0.03, "thickness": 5e-5, "prestretch": 1.02, "n_chord": 200,
+                 "supports": "end_faces", "prestretch_mode": "equibiaxial", "electrode": "full"},
+    "flow": {"reynolds": 2500.0, "velocity": 1.445, "alpha_deg": 4.0},
+    "mesh": {"preset": "quick", "topology": "o", "n_around": 0, "n_across": 0,
+             "first_cell_height": 0.0, "far_field_chords": 0.0},
+    "coupling": {"method": "iqn-ils", "tolerance": 1e-3, "max_sub_iterations": 30,
+                 "relaxation": 0.5, "reuse_steps": 4},
+    "run": {"duration": 1.0, "dt": 0.01, "record_every": 0.02, "checkpoint_every": 50},
+    "voltage": {"kind": "constant", "value": 0.0, "at": 0.0, "amplitude": 250.0,
+                "strouhal": 0.08, "mean": 0.0, "strouhal_end": 0.4, "duration": 90.0,
+                "reading": "frequency"},
+    "gust": {"kind": "none", "delta_deg": 0.4, "strouhal": 0.02},
+}
+
+# (type, lower, upper) for numbers; a tuple of choices for strings.
+_RULES = {
+    "membrane": {"chord": (float, 0.0, None), "thickness": (float, 0.0, None),
+                 "prestretch": (float, 1.0, 3.0), "n_chord": (int, 4, 100000),
+                 "supports": ("end_faces", "lower_edge"),
+                 "prestretch_mode": ("equibiaxial", "chordwise"),
+                 "electrode": ("full", "first_half", "second_half")},
+    "flow": {"reynolds": (float, 0.0, 1e6), "velocity": (float, 0.0, 300.0),
+             "alpha_deg": (float, -30.0, 30.0)},
+    "mesh": {"preset": ("coarse", "quick", "paper"), "topology": ("o", "c"),
+             "n_around": (int, 0, 10**6), "n_across": (int, 0, 10**6),
+             "first_cell_height": (float, None, 1.0), "far_field_chords": (float, None, 1e4)},
+    "coupling": {"method": ("iqn-ils", "aitken", "fixed-point"), "tolerance": (float, 0.0, 1.0),
+                 "max_sub_iterations": (int, 1, 1000), "relaxation": (float, 0.0, 1.0),
+                 "reuse_steps": (int, 0, 100)},
+    "run": {"duration": (float, 0.0, 1e5), "dt": (float, 0.0, 10.0),
+            "record_every": (float, 0.0, 1e5), "checkpoint_every": (int, 1, 10**9)},
+    "voltage": {"kind": ("constant", "step", "harmonic", "chirp"), "value": (float, None, None),
+                "at": (float, None, None), "amplitude": (float, None, None),
+                "strouhal": (float, None, None), "mean": (float, None, None),
+                "strouhal_end": (float, None, None), "duration": (float, 0.0, None),
+                "reading": ("frequency", "literal")},
+    "gust": {"kind": ("none", "cosine"), "delta_deg": (float, -30.0, 30.0),
+             "strouhal": (float, 0.0, None)},
+}
+
+
+def _check(section, key, value):
+    rule = _RULES[section][key]
+    where = f"[{section}] {key}"
+    if isinstance(rule[0], str):
+        if value not in rule:
+            raise ValueError(f"{where} must be one of {list(rule)}, got {value!r}")
+        return value
+    kind, lo, hi = rule
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{where} must be a number, got {value!r}")
+    if kind is int and value != int(value):
+        raise ValueError(f"{where} must be an integer, got {value!r}")
+    v = kind(value)
+    import math
+
+    if not math.isfinite(v):
+        raise ValueError(f"{where} must be finite, got {value!r}")
+    if lo is not None and ((v <= lo) if kind is float else (v < lo)):
+        raise ValueError(f"{where} must be {'>' if kind is float else '>='} {lo}, got {value!r}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{where} must be <= {hi}, got {value!r}")
+    return v
+
+
+def validate_case(case: dict) -> dict:
+    """The complete case (defaults filled in) from a partial one; ValueError naming the first
+    unknown section or key, or the first value of the wrong type or range."""
+    if not isinstance(case, dict):
+        raise ValueError("a case is a table of sections")
+    out = copy.deepcopy(DEFAULT_CASE)
+    for section, table in case.items():
+        if section not in DEFAULT_CASE:
+            raise ValueError(f"unknown section [{section}]; the sections are {list(DEFAULT_CASE)}")
+        if not isinstance(table, dict):
+            raise ValueError(f"[{section}] must be a table of keys")
+        for key, value in table.items():
+            if key not in DEFAULT_CASE[section]:
+                raise ValueError(f"[{section}] has no key {key!r}; its keys are "
+                                 f"{list(DEFAULT_CASE[section])}")
+            out[section][key] = _check(section, key, value)
+    if out["run"]["dt"] > out["run"]["duration"]:
+        raise ValueError("[run] dt must not exceed [run] duration")
+    return out
+
+
+def load_case(path) -> dict:
+    """Read and validate a TOML case file (ValueError naming the file or the key)."""
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+    try:
+        with open(path, "rb") as f:
+            raw = tomllib.load(f)
+    except OSError as e:
+        raise ValueError(f"case file {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"case file {path}: not valid TOML ({e})") from None
+    return validate_case(raw)
+
+
+def _voltage_signal(v, tc):
+    from . import signals
+
+    if v["kind"] == "constant":
+        return v["value"]
+    if v["kind"] == "step":
+        return signals.step(v["value"], v["at"] * tc)
+    if v["kind"] == "harmonic":
+        return signals.harmonic(v["amplitude"], tc, v["strouhal"], v["mean"])
+    return signals.chirp(v["amplitude"], tc, v["strouhal_end"], v["duration"], v["reading"])
+
+
+def _largest_voltage(v):
+    if v["kind"] in ("constant", "step"):
+        return abs(v["value"])
+    if v["kind"] == "harmonic":
+        return abs(v["mean"]) + abs(v["amplitude"])
+    return abs(v["amplitude"])
+
+
+def run_case(case: dict, output, *, progress=False, log=print) -> dict:
+    """Run a validated case (``validate_case``) into the folder ``output``: the quasi-steady
+    start, then the coupled run, checkpointed to ``run.ckpt`` (a second call resumes), the
+    history in ``history.h5`` and a ``summary.json``."""
+    import numpy as np
+
+    import dewing
+
+    from .io import atomic_write_json
+    from .materials import VACUUM_PERMITTIVITY
+
+    case = validate_case(case)
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    mem, fl, cp, rn = case["membrane"], case["flow"], case["coupling"], case["run"]
+    membrane = dewing.Membrane(chord=mem["chord"], thickness=mem["thickness"],
+                               prestretch=mem["prestretch"], n_chord=mem["n_chord"],
+                               supports=mem["supports"], prestretch_mode=mem["prestretch_mode"],
+                               electrode=None if mem["electrode"] == "full" else mem["electrode"])
+    structure = dewing.StructuralModel(membrane)
+    # Refused before any flow work: a voltage above the slack voltage h sqrt(sigma0 / eps).
+    pre = structure.prestressed
+    h = float(np.median(pre.thickness_element))
+    sigma0 = float(np.median(pre.tension_element)) / h
+    eps = membrane.material.eps_r * VACUUM_PERMITTIVITY
+    v_slack = h * np.sqrt(sigma0 / eps)
+    if _largest_voltage(case["voltage"]) >= v_slack:
+        raise ValueError(f"[voltage] reaches {_largest_voltage(case['voltage']):g} V, above the "
+                         f"membrane's slack voltage {v_slack:.0f} V (h sqrt(sigma0 / eps)): the "
+                         f"membrane would go slack")
+    cond = dewing.FlowConditions(reynolds=fl["reynolds"], velocity=fl["velocity"],
+                                 chord=mem["chord"], alpha_deg=fl["alpha_deg"])
+    ms = case["mesh"]
+    overrides = {k: ms[k] for k in ("n_around", "n_across", "first_cell_height",
+                                    "far_field_chords") if ms[k] > 0}
+    if ms["first_cell_height"] < 0 or ms["far_field_chords"] < 0:
+        raise ValueError("[mesh] first_cell_height and far_field_chords must be >= 0 (0: the preset's)")
+    mesh = dewing.fsi.coupled_mesh(structure, ms["preset"], topology=ms["topology"], **overrides)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    flow = dewing.FlowSolver(mesh, cond, bcs)
+    model = dewing.CoupledModel(structure, flow, method=cp["method"], tolerance=cp["tolerance"],
+                                max_sub_iterations=cp["max_sub_iterations"],
+                                relaxation=cp["relaxation"], reuse_steps=cp["reuse_steps"])
+    tc = cond.convective_time
+    t0 = _walltime.perf_counter()
+    v = case["voltage"]
+    v_start = _voltage_signal(v, tc)
+    v0 = v_start(0.0) if callable(v_start) else v_start
+    log(f"dewing run: {mesh.n_cells} cells, {mem['n_chord']} elements, quasi-steady start at "
+        f"{v0:g} V")
+    state = model.solve_quasi_steady(voltage=v0)
+    log(f"  quasi-steady: cl {flow.coefficients()['cl']:.4f}, y/c "
+        f"{state.max_deflection / mem['chord']:.4f} ({model.quasi_steady_iterations} iterations)")
+    alpha = None
+    if case["gust"]["kind"] == "cosine":
+        g = case["gust"]
+        alpha = dewing.signals.gust(fl["alpha_deg"], g["delta_deg"], tc, g["strouhal"])
+    hist = model.run(rn["duration"] * tc, rn["dt"] * tc, voltage=v_start, alpha_deg=alpha,
+                     record_every=rn["record_every"], checkpoint=out / "run.ckpt",
+                     checkpoint_every=rn["checkpoint_every"], progress=progress)
+    hist.write(out / "history.h5", case=case)
+    wall = _walltime.perf_counter() - t0
+    summary = {"case": case, "cells": mesh.n_cells, "cl_final": float(hist.cl[-1]),
+               "camber_final": float(hist.camber[-1, 0]), "x_camber_final": float(hist.camber[-1, 1]),
+               "sub_iterations_mean": float(np.mean(hist.sub_iterations[1:])) if len(hist.cl) > 1 else 0.0,
+               "wall_seconds": wall, "dewing_version": dewing.__version__}
+    atomic_write_json(out / "summary.json", summary)
+    log(f"  t* = {rn['duration']:g}: cl {summary['cl_final']:.4f}, y/c {summary['camber_final']:.4f}, "
+        f"{summary['sub_iterations_mean']:.2f} sub-iterations a step, {wall:.0f} s; wrote "
+        f"{out / 'history.h5'}")
+    return summary
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="dewing", description="dewing command line")
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a coupled case from a TOML file")
+    r.add_argument("case", help="the case file (TOML); an empty file is the paper's reference case")
+    r.add_argument("--out", default=None, help="output folder (default: next to the case, its name)")
+    r.add_argument("--progress", action="store_true", help="a progress bar")
+    sub.add_parser("default-case", help="print the default case as JSON")
+    a = ap.parse_args(argv)
+    if a.command == "default-case":
+        print(json.dumps(DEFAULT_CASE, indent=2))
+        return 0
+    try:
+        case = load_case(a.case)
+        out = a.out or str(Path(a.case).with_suffix(""))
+        run_case(case, out, progress=a.progress)
+    except ValueError as e:
+        print(f"dewing run: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
