@@ -28,6 +28,7 @@ __all__ = [
     "plots",
     "time",
     "fsi",
+    "signals",
     "CoupledModel",
     "ConvergenceError",
     "DewingError",
