@@ -1,5 +1,5 @@
 find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
-pybind11_add_module(_core MODULE module.cpp fe.cpp fv.cpp)
+pybind11_add_module(_core MODULE module.cpp fe.cpp fv.cpp control.cpp)
 target_link_libraries(_core PRIVATE dewing dewing_warnings)
 install(TARGETS _core LIBRARY DESTINATION dewing)

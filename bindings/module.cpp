@@ -8,6 +8,7 @@ namespace py = pybind11;
 
 void init_fe(py::module_& m);
 void init_fv(py::module_& m);
+void init_control(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "dewing C++ core (use the dewing package, not this module directly)";
@@ -30,4 +31,6 @@ PYBIND11_MODULE(_core, m) {
   });
   init_fe(m);
   init_fv(m);
+  auto control = m.def_submodule("control");
+  init_control(control);
 }

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["static_shapes_plot", "frequencies_plot"]
+__all__ = ["static_shapes_plot", "frequencies_plot", "closed_loop_plot", "gain_sweep_plot"]
 
 
 def _pyplot():
@@ -56,3 +56,43 @@ def frequencies_plot(voltages, frequencies, ax=None, velocity=None, chord=None):
                                                       lambda s: s * velocity / chord))
         sec.set_ylabel("St = f c / V∞")
     return ax
+
+
+def _closed_loop_axes(axes):
+    plt = _pyplot()
+    if axes is None:
+        _, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    return np.asarray(axes)
+
+
+def closed_loop_plot(response, axes=None, label=None, **kwargs):
+    """|H1|, |H2| (top) and their phases in degrees (bottom) against St, from a
+    ``dewing.control.FrequencyResponse`` (the layout of the paper's Figs. 8 and 9). The
+    disturbance's open loop (|H2| = 1) is drawn dashed."""
+    axes = _closed_loop_axes(axes)
+    m1, m2 = response.magnitude()
+    p1, p2 = response.phase_deg()
+    for ax, y in zip(axes.ravel(), (m1, m2, p1, p2)):
+        ax.semilogx(response.st, y, label=label, **kwargs)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 1].axhline(1.0, color="k", ls="--", lw=0.8)
+    axes[0, 0].set_ylabel("|H1| (Cl_ref -> Cl)")
+    axes[0, 1].set_ylabel("|H2| (disturbance -> Cl)")
+    axes[1, 0].set_ylabel("phase H1 (deg)")
+    axes[1, 1].set_ylabel("phase H2 (deg)")
+    for ax in axes[1]:
+        ax.set_xlabel("St = f c / V∞")
+    if label is not None:
+        axes[0, 0].legend(fontsize=8)
+    return axes
+
+
+def gain_sweep_plot(sweep, axes=None, selected=None):
+    """The closed-loop curves of a ``dewing.control.GainSweep``, one per value (unstable ones
+    dotted), ``selected`` (a swept value) drawn thick."""
+    axes = _closed_loop_axes(axes)
+    for v, r, ok in zip(sweep.values, sweep.responses, sweep.stable):
+        thick = selected is not None and np.isclose(v, selected)
+        closed_loop_plot(r, axes=axes, label=f"{sweep.name} = {v:.3g}" + ("" if ok else " (unstable)"),
+                         ls="-" if ok else ":", lw=2.2 if thick else 1.0)
+    return axes

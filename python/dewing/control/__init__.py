@@ -1,0 +1,20 @@
+"""Feedback control of lift (the paper's section IV.C): PID and LQG designed on a linear plant
+(the ROM's ``control.StateSpace``), analysed by their closed-loop transfer functions, and run as
+discrete state-space laws inside the C++ loops (``dewing::control::StateSpaceController``).
+
+SI units: time in s, the command in V^2, St = f c / V_inf. See docs/control.md.
+"""
+
+from .analysis import (ClosedLoop, FrequencyResponse, GainSweep, closed_loop, gain_sweep,
+                       stability_limit, strouhal)
+from .design import LQG, PID, check_reference, reachable_lift
+from .law import DiscreteLaw
+from .units import (PAPER_CHORD, PAPER_THICKNESS, PAPER_VELOCITY, V_MAX,
+                    field_squared_to_voltage_squared, voltage_squared_to_field_squared)
+
+__all__ = [
+    "ClosedLoop", "DiscreteLaw", "FrequencyResponse", "GainSweep", "LQG", "PAPER_CHORD",
+    "PAPER_THICKNESS", "PAPER_VELOCITY", "PID", "V_MAX", "check_reference", "closed_loop",
+    "field_squared_to_voltage_squared", "gain_sweep", "reachable_lift", "stability_limit",
+    "strouhal", "voltage_squared_to_field_squared",
+]

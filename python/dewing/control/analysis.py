@@ -1,0 +1,268 @@
+"""Closed-loop analysis of a lift controller on a linear plant: the transfer functions H1
+(Cl_ref -> Cl, tracking) and H2 (an output disturbance on Cl -> Cl), their magnitude and phase
+against St = f c / V_inf, bandwidths, stability margins and gain sweeps with the stability
+limit. Results are objects; ``.plot()`` delegates to ``dewing.plots``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validate import positive
+from .units import PAPER_CHORD, PAPER_VELOCITY
+
+__all__ = ["ClosedLoop", "FrequencyResponse", "GainSweep", "closed_loop", "gain_sweep",
+           "stability_limit", "strouhal"]
+
+
+def strouhal(frequency_hz, *, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
+    """St = f c / V_inf for f in Hz (the paper's velocity 1.445 m/s and chord 0.03 m by default)."""
+    return np.asarray(frequency_hz) * positive(chord, "chord") / positive(velocity, "velocity")
+
+
+def _plant_for(plant, dt):
+    import control
+
+    if dt is None:
+        return plant
+    return control.c2d(plant, dt, method="zoh")
+
+
+@dataclass
+class ClosedLoop:
+    """A controller in closed loop with a linear plant.
+
+    Attributes
+    ----------
+    H1, H2 : control.StateSpace
+        Cl_ref -> Cl and d -> Cl, d an output disturbance added to Cl (measured and performance
+        output alike). Open loop, H2 = 1.
+    loop : control.StateSpace
+        The loop transfer function broken at the command, L = -K_y G (its margins are those of
+        the loop a single-input actuator sees).
+    dt : float or None
+        Sample time (s) of a discrete loop (plant held over a sample), None if continuous.
+    velocity, chord : float
+        For St = f c / V_inf (m/s, m).
+    """
+
+    H1: object
+    H2: object
+    loop: object
+    dt: object
+    velocity: float = PAPER_VELOCITY
+    chord: float = PAPER_CHORD
+
+    def poles(self):
+        return self.H1.poles()
+
+    @property
+    def stable(self):
+        """All closed-loop poles in the open left half plane (|z| < 1 if discrete)."""
+        return _stable(self.poles(), self.dt)
+
+    def margins(self):
+        """(gain margin, phase margin in degrees, gain crossover St, phase crossover St) from
+        ``control.stability_margins`` of the loop L."""
+        import control
+
+        gm, pm, wcg, wcp = control.stability_margins(self.loop)[:4]
+        to_st = lambda w: strouhal(w / (2 * np.pi), velocity=self.velocity, chord=self.chord)
+        return float(gm), float(pm), float(to_st(wcg)), float(to_st(wcp))
+
+    def _eval(self, sys, st):
+        f = np.asarray(st, dtype=float) * self.velocity / self.chord
+        w = 2 * np.pi * f
+        s = np.exp(1j * w * self.dt) if self.dt is not None else 1j * w
+        return np.atleast_1d(np.squeeze(sys(np.atleast_1d(s)))).astype(complex)
+
+    def frequency_response(self, st=None):
+        """H1 and H2 at Strouhal numbers ``st`` (default 200 points, log-spaced 1e-3 .. 0.5,
+        or up to the Nyquist St of a discrete loop)."""
+        if st is None:
+            top = 0.5
+            if self.dt is not None:
+                top = min(top, 0.999 * strouhal(0.5 / self.dt, velocity=self.velocity, chord=self.chord))
+            st = np.logspace(-3, np.log10(top), 200)
+        st = np.asarray(st, dtype=float)
+        return FrequencyResponse(st=st, H1=self._eval(self.H1, st), H2=self._eval(self.H2, st),
+                                 tracking_bandwidth=self.tracking_bandwidth(),
+                                 rejection_bandwidth=self.rejection_bandwidth())
+
+    def _crossing(self, sys, level, st_max=2.0):
+        """The lowest St where |sys| crosses ``level`` (from a 2000-point log scan refined by
+        bisection to 1e-10 relative), or nan if it does not below st_max."""
+        top = st_max
+        if self.dt is not None:
+            top = min(top, 0.999 * strouhal(0.5 / self.dt, velocity=self.velocity, chord=self.chord))
+        grid = np.logspace(-5, np.log10(top), 2000)
+        g = np.abs(self._eval(sys, grid)) - level
+        idx = np.nonzero(np.sign(g[1:]) != np.sign(g[:-1]))[0]
+        if idx.size == 0:
+            return float("nan")
+        lo, hi = grid[idx[0]], grid[idx[0] + 1]
+        glo = g[idx[0]]
+        while hi - lo > 1e-10 * hi:
+            mid = np.sqrt(lo * hi)
+            gm = abs(self._eval(sys, [mid])[0]) - level
+            if np.sign(gm) == np.sign(glo):
+                lo, glo = mid, gm
+            else:
+                hi = mid
+        return float(np.sqrt(lo * hi))
+
+    def tracking_bandwidth(self):
+        """The lowest St at which |H1| falls to 1/sqrt(2) (-3 dB)."""
+        return self._crossing(self.H1, 1 / np.sqrt(2))
+
+    def rejection_bandwidth(self):
+        """The lowest St at which |H2| reaches 1: below it an output disturbance is attenuated
+        (the paper's "higher frequency of disturbance rejection")."""
+        return self._crossing(self.H2, 1.0)
+
+
+@dataclass
+class FrequencyResponse:
+    """H1 and H2 of a :class:`ClosedLoop` at Strouhal numbers ``st`` (complex, shape (n,))."""
+
+    st: np.ndarray
+    H1: np.ndarray
+    H2: np.ndarray
+    tracking_bandwidth: float
+    rejection_bandwidth: float
+
+    def magnitude(self):
+        return np.abs(self.H1), np.abs(self.H2)
+
+    def phase_deg(self):
+        """Unwrapped phases of H1 and H2 (degrees)."""
+        return (np.degrees(np.unwrap(np.angle(self.H1))), np.degrees(np.unwrap(np.angle(self.H2))))
+
+    def plot(self, axes=None, label=None, **kwargs):
+        from .. import plots
+
+        return plots.closed_loop_plot(self, axes=axes, label=label, **kwargs)
+
+
+def _stable(poles, dt):
+    poles = np.asarray(poles)
+    if poles.size == 0:
+        return True
+    return bool(np.max(np.abs(poles)) < 1.0) if dt is not None else bool(np.max(poles.real) < 0.0)
+
+
+def closed_loop(plant, design, *, dt=None, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
+    """The closed loop of ``design`` (a :class:`~dewing.control.PID` or
+    :class:`~dewing.control.LQG`) with ``plant``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous model from V^2 (input 0; other inputs left open) to the outputs, output 0 Cl.
+    design : PID or LQG
+        Its ``system(dt)`` gives the law from [measured outputs, Cl_ref] to V^2.
+    dt : float, optional
+        Sample time (s): the discrete law with the plant held over a sample (``control.c2d``).
+        None: the continuous law.
+    velocity, chord : float
+        For St (m/s, m).
+    """
+    import control
+
+    K = design.system(dt)
+    G = _plant_for(plant, dt)
+    meas = tuple(getattr(design, "measurements", (0,)))
+    ny = G.noutputs
+    Gu = control.ss(G.A, np.asarray(G.B)[:, [0]], G.C, np.asarray(G.D)[:, [0]], G.dt,
+                    inputs=["v2"], outputs=[f"p{i}" for i in range(ny)])
+    cl_meas = ["m0"] + [f"p{i}" for i in meas[1:]]
+    Kn = control.ss(K.A, K.B, K.C, K.D, K.dt, inputs=cl_meas + ["cl_ref"], outputs=["v2"])
+    sj = control.summing_junction(inputs=["p0", "d"], output="m0", dt=G.dt)
+    T = control.interconnect([Gu, Kn, sj], inputs=["cl_ref", "d"], outputs=["m0"])
+    H1 = control.ss(T.A, T.B[:, [0]], T.C, T.D[:, [0]], T.dt)
+    H2 = control.ss(T.A, T.B[:, [1]], T.C, T.D[:, [1]], T.dt)
+    # The loop broken at the command: v2 -> plant -> law (reference off), negated.
+    Ky = control.ss(K.A, np.asarray(K.B)[:, :-1], K.C, np.asarray(K.D)[:, :-1], K.dt)
+    Gm = control.ss(G.A, np.asarray(G.B)[:, [0]], np.asarray(G.C)[list(meas), :],
+                    np.asarray(G.D)[list(meas), :][:, [0]], G.dt)
+    loop = -control.series(Gm, Ky)
+    return ClosedLoop(H1=H1, H2=H2, loop=loop, dt=dt, velocity=positive(velocity, "velocity"),
+                      chord=positive(chord, "chord"))
+
+
+@dataclass
+class GainSweep:
+    """Closed loops over a family of designs (a K_i, K_p or Q_i sweep).
+
+    Attributes
+    ----------
+    name : str
+        What is swept (for labels), e.g. "K_i (V^2/s)".
+    values : ndarray
+        The swept values, shape (n,).
+    loops : list of ClosedLoop
+    stable : ndarray of bool
+    responses : list of FrequencyResponse
+    stability_limit : float
+        The value at which the loop loses stability (bisection between the last stable and
+        the first unstable value of the sweep), nan if the sweep does not cross it.
+    """
+
+    name: str
+    values: np.ndarray
+    loops: list
+    stable: np.ndarray
+    responses: list
+    stability_limit: float
+
+    def bandwidths(self):
+        """(tracking, rejection) St for each value, shape (n, 2)."""
+        return np.array([[r.tracking_bandwidth, r.rejection_bandwidth] for r in self.responses])
+
+    def plot(self, axes=None, selected=None):
+        from .. import plots
+
+        return plots.gain_sweep_plot(self, axes=axes, selected=selected)
+
+
+def stability_limit(plant, make_design, low, high, *, dt=None, rtol=1e-6):
+    """The parameter value between ``low`` (stable loop) and ``high`` (unstable loop) at which
+    the closed loop of ``make_design(value)`` with ``plant`` loses stability, by bisection to
+    ``rtol`` relative (geometric midpoints when both are positive). ValueError if the ends do
+    not bracket a loss of stability."""
+    def is_stable(v):
+        return closed_loop(plant, make_design(v), dt=dt).stable
+
+    if not is_stable(low) or is_stable(high):
+        raise ValueError(f"stability_limit: low ({low:g}) must give a stable loop and high ({high:g}) "
+                         f"an unstable one")
+    while abs(high - low) > rtol * max(abs(high), abs(low)):
+        mid = np.sqrt(low * high) if low > 0 and high > 0 else 0.5 * (low + high)
+        if is_stable(mid):
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+def gain_sweep(plant, make_design, values, *, name="gain", dt=None, st=None,
+               velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
+    """Closed loops of ``make_design(v)`` with ``plant`` for each v in ``values`` (increasing),
+    their frequency responses at ``st``, and the stability limit where the sweep crosses it.
+
+    Example: the paper's Q_i sweep, ``gain_sweep(rom, lambda q: LQG(rom, q_states, q), np.arange(
+    0.6e10, 1.7e10, 0.2e10), name="Q_i")``.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 1 or values.size == 0 or np.any(np.diff(values) <= 0):
+        raise ValueError("values must be a non-empty increasing 1-D sequence")
+    loops = [closed_loop(plant, make_design(v), dt=dt, velocity=velocity, chord=chord) for v in values]
+    stable = np.array([cl.stable for cl in loops])
+    responses = [cl.frequency_response(st) for cl in loops]
+    limit = float("nan")
+    first_unstable = np.nonzero(~stable)[0]
+    if first_unstable.size and first_unstable[0] > 0 and stable[first_unstable[0] - 1]:
+        i = first_unstable[0]
+        limit = stability_limit(plant, make_design, values[i - 1], values[i], dt=dt)
+    return GainSweep(name=name, values=values, loops=loops, stable=stable, responses=responses,
+                     stability_limit=limit)

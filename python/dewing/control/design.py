@@ -1,0 +1,440 @@
+"""Controller designs: PID (the paper's Eq. 13) and LQG with integral action (Eq. 14).
+
+Each design is continuous in time (its gains and weights); ``system(dt)`` gives the linear law
+as a ``control.StateSpace`` (continuous with ``dt=None``, for analysis; discrete otherwise) and
+``law(dt)`` / ``to_core(dt, reference)`` the discrete law with the actuator limits
+0 <= V^2 <= V_max^2 and anti-windup that runs inside the C++ loops. Sign conventions: the error
+is e = Cl_ref - Cl; the command is V^2 (V^2), V^2 = V_b^2 + delta with an optional bias V_b.
+Riccati solutions, c2d, lqr and dlqe come from python-control.
+"""
+
+import warnings
+
+import numpy as np
+
+from .._validate import finite, positive
+from .law import _reference_samples, law as _make_law
+from .units import V_MAX
+
+__all__ = ["PID", "LQG", "reachable_lift", "check_reference"]
+
+_DISCRETISATIONS = ("zoh", "tustin", "bilinear", "backward_diff", "euler", "foh")
+
+
+def _nonnegative(value, name):
+    v = finite(value, name)
+    if v < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return v
+
+
+def _limits(v_max, bias_voltage):
+    v_max = positive(v_max, "v_max")
+    vb = _nonnegative(bias_voltage, "bias_voltage")
+    if vb > v_max:
+        raise ValueError(f"bias_voltage ({vb} V) must not exceed v_max ({v_max} V)")
+    return v_max, vb
+
+
+class PID:
+    """PID on the lift error (the paper's Eq. 13) with a filtered derivative.
+
+    Continuous law, from e = Cl_ref - Cl to the command::
+
+        V^2 = V_b^2 + K_p e + K_i int e dt + K_d s / (T_f s + 1) e
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain K_p (V^2 per unit Cl).
+    ki : float
+        Integral gain K_i (V^2 per unit Cl and second). Default 0.
+    kd : float
+        Derivative gain K_d (V^2 s per unit Cl). Default 0 (the paper's choice).
+    derivative_filter : float, optional
+        Time constant T_f (s) of the derivative's first-order filter; required when kd > 0 and
+        kp = 0, default T_d / 10 = K_d / (10 K_p) otherwise.
+    bias_voltage : float
+        V_b (V): the command is V_b^2 + delta, so that the law can also stiffen the membrane
+        (delta < 0) down to V = 0. Default 0 (the paper's one-sided actuator).
+    v_max : float
+        Actuator limit (V): 0 <= V^2 <= v_max^2. Default 500 V.
+    anti_windup : bool
+        Back-calculation on the integral (default True): the integral's contribution to the
+        command is pulled towards the saturated command with the tracking time T_t.
+    tracking_time : float, optional
+        T_t (s). Default T_i = K_p / K_i (Astrom and Hagglund's PI choice), or the sample time
+        when K_p = 0 (the integral then stops at the limit within one sample).
+    method : str
+        Discretisation of the continuous law by ``control.c2d``: "zoh" (default: the error held
+        over a sample, so the integral is a forward rectangle and the filter exact for held
+        inputs), "tustin", "backward_diff", "euler", "foh".
+
+    Notes
+    -----
+    Law inputs are [Cl, Cl_ref] (e = Cl_ref - Cl is formed inside the law), its command V^2.
+    The paper's gains K_p = 5.4e13, K_i = 8e15 are squared-field gains ((V/m)^2): build them with
+    :meth:`from_field_gains`.
+    """
+
+    def __init__(self, kp, ki=0.0, kd=0.0, *, derivative_filter=None, bias_voltage=0.0,
+                 v_max=V_MAX, anti_windup=True, tracking_time=None, method="zoh"):
+        self.kp = _nonnegative(kp, "kp")
+        self.ki = _nonnegative(ki, "ki")
+        self.kd = _nonnegative(kd, "kd")
+        if self.kp == 0 and self.ki == 0 and self.kd == 0:
+            raise ValueError("kp, ki and kd are all zero: that is no controller")
+        if self.kd > 0:
+            if derivative_filter is None:
+                if self.kp == 0:
+                    raise ValueError("derivative_filter (s) is required when kd > 0 and kp = 0")
+                derivative_filter = self.kd / (10.0 * self.kp)
+            self.derivative_filter = positive(derivative_filter, "derivative_filter")
+        else:
+            self.derivative_filter = None
+        self.v_max, self.bias_voltage = _limits(v_max, bias_voltage)
+        self.anti_windup = bool(anti_windup)
+        self.tracking_time = None if tracking_time is None else positive(tracking_time, "tracking_time")
+        if method not in _DISCRETISATIONS:
+            raise ValueError(f"method must be one of {_DISCRETISATIONS}, got {method!r}")
+        self.method = method
+
+    @classmethod
+    def from_field_gains(cls, kp, ki=0.0, kd=0.0, *, thickness=None, **kwargs):
+        """A PID from gains in squared field, (V/m)^2 per unit Cl (the paper's reading:
+        K_p = 5.4e13, K_i = 8e15 /s), converted with V^2 = (V/h)^2 h^2; ``thickness`` h (m)
+        defaults to the paper's 0.05 mm."""
+        from .units import PAPER_THICKNESS, field_squared_to_voltage_squared as f2v
+
+        h = PAPER_THICKNESS if thickness is None else thickness
+        return cls(f2v(_nonnegative(kp, "kp"), h), f2v(_nonnegative(ki, "ki"), h),
+                   f2v(_nonnegative(kd, "kd"), h), **kwargs)
+
+    def field_gains(self, thickness=None):
+        """(K_p, K_i, K_d) in squared field, (V/m)^2 per unit Cl (and per s, times s)."""
+        from .units import PAPER_THICKNESS, voltage_squared_to_field_squared as v2f
+
+        h = PAPER_THICKNESS if thickness is None else thickness
+        return v2f(self.kp, h), v2f(self.ki, h), v2f(self.kd, h)
+
+    n_measurements = 1
+    measurements = (0,)
+
+    def _error_system(self):
+        """Continuous state space from e to V^2 - V_b^2; states [int e, filter] where present."""
+        A, Bs, Cs = [], [], []
+        if self.ki > 0:
+            A.append(0.0), Bs.append(1.0), Cs.append(self.ki)
+        D = self.kp
+        if self.kd > 0:
+            tf = self.derivative_filter
+            # K_d s / (T_f s + 1) = (K_d / T_f) (e - x_f), x_f' = (e - x_f) / T_f.
+            A.append(-1.0 / tf), Bs.append(1.0 / tf), Cs.append(-self.kd / tf)
+            D += self.kd / tf
+        n = len(A)
+        return np.diag(A).reshape(n, n), np.array(Bs).reshape(n, 1), np.array(Cs).reshape(1, n), np.array([[D]])
+
+    def system(self, dt=None):
+        """The linear law (no limits) as a ``control.StateSpace`` from [Cl, Cl_ref] to
+        V^2 - V_b^2: continuous with ``dt=None``, else discretised by ``method`` at dt (s)."""
+        import control
+
+        A, Be, Ce, De = self._error_system()
+        sys_e = control.ss(A, Be, Ce, De)
+        if dt is not None:
+            sys_e = control.c2d(sys_e, positive(dt, "dt"), method=self.method)
+        # e = Cl_ref - Cl: the law's inputs are [Cl, Cl_ref].
+        B = np.hstack([-sys_e.B, sys_e.B])
+        D = np.hstack([-sys_e.D, sys_e.D])
+        return control.ss(sys_e.A, B, sys_e.C, D, sys_e.dt, inputs=["cl", "cl_ref"], outputs=["v2"])
+
+    def law(self, dt):
+        """The discrete law at sample time dt (s) with the limits and anti-windup."""
+        dt = positive(dt, "dt")
+        sys = self.system(dt)
+        n = sys.nstates
+        B_aw = np.zeros((n, 1))
+        if self.anti_windup and self.ki > 0:
+            tt = self.tracking_time
+            if tt is None:
+                tt = self.kp / self.ki if self.kp > 0 else dt
+            # State 0 is the integral; its share of the command is C[0, 0] x_0, which the
+            # back-calculation moves by (dt / T_t)(u - v) per sample.
+            B_aw[0, 0] = dt / (tt * sys.C[0, 0])
+        return _make_law(
+            sys.A, sys.B, sys.C, sys.D, B_aw=B_aw, u_op=[self.bias_voltage**2], u_min=[0.0],
+            u_max=[self.v_max**2], dt=dt, n_measurements=1, input_names=("cl", "cl_ref"),
+            output_names=("v2",),
+        )
+
+    def to_core(self, dt, reference, *, plant=None, cl0=0.0):
+        """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref: a constant
+        or (times, values) samples). With ``plant`` (and its lift at V = 0, ``cl0``) a
+        reference that 0 <= V <= v_max cannot hold in steady state raises ValueError."""
+        if plant is not None:
+            check_reference(reference, plant, cl0=cl0, v_max=self.v_max)
+        return self.law(dt).to_core(reference)
+
+    def __repr__(self):
+        return (f"PID(kp={self.kp:.4g} V^2, ki={self.ki:.4g} V^2/s, kd={self.kd:.4g} V^2 s, "
+                f"bias_voltage={self.bias_voltage:g} V, v_max={self.v_max:g} V)")
+
+
+def _rank(M, tol):
+    """Numerical rank after equilibrating rows and columns (identified ROMs mix entries of
+    very different size: V^2 inputs normalised by V_max^2, frequencies squared)."""
+    M = np.array(M, dtype=complex)
+    for _ in range(5):
+        r = np.linalg.norm(M, axis=1)
+        M /= np.where(r > 0, r, 1.0)[:, None]
+        c = np.linalg.norm(M, axis=0)
+        M /= np.where(c > 0, c, 1.0)[None, :]
+    s = np.linalg.svd(M, compute_uv=False)
+    return int(np.sum(s > tol * s[0])) if s.size and s[0] > 0 else 0
+
+
+def _pbh_modes(A, B, tol=1e-9):
+    """Eigenvalues of A that B does not reach (Popov-Belevitch-Hautus: rank [A - l I, B] < n)."""
+    n = A.shape[0]
+    return [lam for lam in np.linalg.eigvals(A)
+            if _rank(np.hstack([A - lam * np.eye(n), B]), tol) < n]
+
+
+def reachable_lift(plant, *, cl0=0.0, v_max=V_MAX, output=0, input=0):
+    """The steady lift range 0 <= V <= v_max can hold on a stable linear plant.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous (or discrete) model from V^2 (V^2, input ``input``) to Cl deviations (output
+        ``output``) about V = 0.
+    cl0 : float
+        Lift at V = 0 (added to the plant's output).
+
+    Returns
+    -------
+    (float, float)
+        The lowest and highest steady Cl, from the DC gain g = dCl/dV^2: cl0 and cl0 + g v_max^2.
+    """
+    g = float(np.real(np.atleast_2d(plant.dcgain())[output, input]))
+    ends = (cl0, cl0 + g * v_max**2)
+    return min(ends), max(ends)
+
+
+def check_reference(reference, plant, *, cl0=0.0, v_max=V_MAX, output=0, input=0):
+    """Raise ValueError if a reference (a constant or (times, values) samples) asks for a
+    steady lift outside :func:`reachable_lift`: the integral would wind up against a limit."""
+    _, values = _reference_samples(reference)
+    lo, hi = reachable_lift(plant, cl0=cl0, v_max=v_max, output=output, input=input)
+    tol = 1e-12 * max(abs(lo), abs(hi), 1.0)
+    bad = values[(values < lo - tol) | (values > hi + tol)]
+    if bad.size:
+        raise ValueError(
+            f"reference: Cl_ref = {bad[0]:.6g} cannot be held with 0 <= V <= {v_max:g} V: the "
+            f"plant's steady lift spans [{lo:.6g}, {hi:.6g}] (DC gain "
+            f"{(hi - lo) / v_max**2:.4g} per V^2)"
+        )
+
+
+class LQG:
+    """LQG with integral action on the lift error (the paper's Eq. 14).
+
+    LQR on the augmented continuous plant [x; z], z' = Cl_ref - Cl, minimising
+    J = int (x^T Q x + Q_i e^2 + R u^2) dt with the normalised input u = (V^2 - V_b^2) / V_max^2
+    (the ROM is linear in V^2, so the paper's u = V / V_max is read as V^2 / V_max^2), and a
+    Kalman filter with zero cross-correlation, process noise on the input and a process to
+    measurement noise ratio ``noise_ratio`` (1e5 in the paper).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous model (SI time) from V^2 (V^2, input 0; other inputs ignored) to its outputs
+        about V = 0 and x = 0; output 0 is Cl (deviation from ``cl0``).
+    q_states : float or array_like
+        Diagonal of Q, one weight per plant state (a scalar: all equal). >= 0.
+    q_integral : float
+        Q_i > 0, the weight of the integrated lift error.
+    r : float
+        Weight R > 0 of the normalised input. Default 1.
+    noise_ratio : float
+        QN / RN of the Kalman filter. Default 1e5.
+    measurements : sequence of int
+        Plant outputs measured (the first must be 0, Cl; pressure taps may follow). Default (0,).
+    cl0 : float or array_like
+        Values of the measured outputs at V = 0 (cl0 for Cl). Default 0.
+    bias_voltage : float
+        V_b (V): the operating point V^2 = V_b^2 about which the law commands deviations.
+    v_max : float
+        Actuator limit (V), also the input normalisation. Default 500 V.
+    tracking_time : float, optional
+        Back-calculation time T_t (s) of the integral. Default: the sample time (the integral
+        stops at the limit within one sample). The estimator is always fed the saturated
+        command.
+
+    Raises
+    ------
+    ValueError
+        Negative weights; an unstable mode the input cannot reach or the measurements cannot
+        see; a plant with a zero at s = 0 (integral action cannot track). Unstable but
+        stabilisable plants and stable uncontrollable or unobservable modes give a warning.
+    """
+
+    def __init__(self, plant, q_states, q_integral, *, r=1.0, noise_ratio=1e5, measurements=(0,),
+                 cl0=0.0, bias_voltage=0.0, v_max=V_MAX, tracking_time=None):
+        import control
+
+        if not isinstance(plant, control.StateSpace):
+            raise ValueError("plant must be a control.StateSpace")
+        if not plant.isctime():
+            raise ValueError("plant must be continuous in time (dt = 0); LQG discretises it itself")
+        self.v_max, self.bias_voltage = _limits(v_max, bias_voltage)
+        n = plant.nstates
+        q = np.asarray(q_states, dtype=float)
+        q = np.full(n, float(q)) if q.ndim == 0 else q.ravel()
+        if q.size != n:
+            raise ValueError(f"q_states must have one weight per plant state ({n}), got {q.size}")
+        if not np.all(np.isfinite(q)) or np.any(q < 0):
+            raise ValueError("q_states must be finite and >= 0")
+        self.q_states = q
+        self.q_integral = positive(q_integral, "q_integral")
+        self.r = positive(r, "r")
+        self.noise_ratio = positive(noise_ratio, "noise_ratio")
+        meas = tuple(int(i) for i in measurements)
+        if not meas or meas[0] != 0 or len(set(meas)) != len(meas) or max(meas) >= plant.noutputs or min(meas) < 0:
+            raise ValueError(f"measurements must start with output 0 (Cl) and name distinct plant outputs "
+                             f"0..{plant.noutputs - 1}, got {measurements!r}")
+        self.measurements = meas
+        y0 = np.asarray(cl0, dtype=float)
+        self.y0 = np.full(len(meas), float(y0)) if y0.ndim == 0 else y0.ravel()
+        if self.y0.size != len(meas):
+            raise ValueError(f"cl0 must be a number or one value per measurement ({len(meas)})")
+        self.tracking_time = None if tracking_time is None else positive(tracking_time, "tracking_time")
+
+        self.plant = plant
+        A = np.asarray(plant.A)
+        Bn = np.asarray(plant.B)[:, [0]] * self.v_max**2
+        Cm = np.asarray(plant.C)[list(meas), :]
+        Dm = np.asarray(plant.D)[list(meas), :][:, [0]] * self.v_max**2
+        self._A, self._B, self._C, self._D = A, Bn, Cm, Dm
+        self._check_plant()
+        # Augmented plant [x; z], z' = r - Cl = -(C_cl x + D_cl u) (r enters outside the design).
+        Aa = np.block([[A, np.zeros((n, 1))], [-Cm[[0], :], np.zeros((1, 1))]])
+        Ba = np.vstack([Bn, -Dm[[0], :]])
+        Qa = np.diag(np.append(q, self.q_integral))
+        K, _, _ = control.lqr(Aa, Ba, Qa, [[self.r]])
+        self.K = np.asarray(K)  # (1, n + 1): u = -K [x_hat; z]
+        self.Kx, self.Ki = self.K[:, :n], float(self.K[0, n])
+
+    def _check_plant(self):
+        A, B, C, D = self._A, self._B, self._C, self._D
+        unstable = [lam for lam in np.linalg.eigvals(A) if lam.real >= 0]
+        unc, uno = _pbh_modes(A, B), _pbh_modes(A.T, C.T)
+        for kind, modes in (("uncontrollable", unc), ("unobservable", uno)):
+            bad = [m for m in modes if m.real >= 0]
+            if bad:
+                raise ValueError(
+                    f"plant: mode(s) {np.round(bad, 6)} are unstable and {kind} from "
+                    f"{'V^2' if kind == 'uncontrollable' else 'the measurements'}: no LQG can "
+                    f"stabilise them (is the identified model non-minimal?)")
+            if modes:
+                warnings.warn(f"plant: stable {kind} mode(s) {np.round(modes, 6)} (a non-minimal "
+                              f"realisation; reduce it with control.minimal_realization)", stacklevel=3)
+        if unstable:
+            warnings.warn(f"plant: unstable pole(s) {np.round(unstable, 6)}; the design stabilises "
+                          f"them, but an identified ROM should usually be stable", stacklevel=3)
+        n = A.shape[0]
+        if _rank(np.block([[A, B], [C[[0], :], D[[0], :]]]), 1e-9) < n + 1:
+            raise ValueError("plant: Cl has a zero at s = 0 (zero DC gain from V^2): integral action "
+                             "cannot track a lift reference")
+
+    @property
+    def n_measurements(self):
+        return len(self.measurements)
+
+    def system(self, dt=None):
+        """The linear law (no limits) as a ``control.StateSpace`` from [measurements, Cl_ref]
+        (deviations from cl0) to V^2 - V_b^2: continuous (Kalman-Bucy filter from
+        ``control.lqe``) with ``dt=None``, else the discrete law at dt (s)."""
+        import control
+
+        if dt is not None:
+            return self.law(dt).system()
+        A, B, C, D = self._A, self._B, self._C, self._D
+        nm, n = C.shape[0], A.shape[0]
+        L = self.kalman_gain()
+        Bp = B - L @ D
+        Ac = np.block([[A - L @ C - Bp @ self.Kx, -Bp * self.Ki], [np.zeros((1, n)), np.zeros((1, 1))]])
+        e1 = np.zeros((1, nm))
+        e1[0, 0] = 1.0
+        Bc = np.block([[L, np.zeros((n, 1))], [-e1, np.ones((1, 1))]])
+        Cc = -self.v_max**2 * self.K
+        return control.ss(Ac, Bc, Cc, np.zeros((1, nm + 1)), inputs=self._input_names(), outputs=["v2"])
+
+    def held_plant(self, dt):
+        """(Phi, Gamma): the plant's state transition over dt (s) with the normalised input held
+        (``control.c2d``, zoh), shapes (n, n) and (n, 1)."""
+        import control
+
+        pd = control.c2d(control.ss(self._A, self._B, self._C, self._D), positive(dt, "dt"), method="zoh")
+        return np.asarray(pd.A), np.asarray(pd.B)
+
+    def kalman_gain(self, dt=None):
+        """The Kalman gain L, shape (n, n_measurements): continuous (``control.lqe``: process
+        noise QN = noise_ratio on the normalised input, measurement noise RN = I, no
+        cross-correlation) with ``dt=None``; else the predictor gain of ``control.dlqe`` for
+        the plant held over dt (s), process noise on the held input with the same ratio (a held
+        white input of intensity QN has variance QN / dt over a sample, averaged measurements
+        RN / dt: the ratio is unchanged)."""
+        import control
+
+        nm = self._C.shape[0]
+        if dt is None:
+            L, _, _ = control.lqe(self._A, self._B, self._C, [[self.noise_ratio]], np.eye(nm))
+        else:
+            Phi, Gam = self.held_plant(dt)
+            L, _, _ = control.dlqe(Phi, Gam, self._C, [[self.noise_ratio]], np.eye(nm))
+        return np.asarray(L)
+
+    def _input_names(self):
+        return ["cl"] + [f"y{i}" for i in self.measurements[1:]] + ["cl_ref"]
+
+    def law(self, dt):
+        """The discrete law at sample time dt (s): the plant held over a sample (``control.c2d``,
+        zoh), the predictor Kalman filter of ``control.dlqe`` on it (process noise on the held
+        input, the same noise ratio), the integral by forward rectangles, the continuous LQR
+        gains; the estimator is fed the saturated command."""
+        dt = positive(dt, "dt")
+        C, D = self._C, self._D
+        nm, n = C.shape[0], self._A.shape[0]
+        Phi, Gam = self.held_plant(dt)
+        L = self.kalman_gain(dt)
+        Gp = Gam - L @ D
+        vm2 = self.v_max**2
+        Ad = np.block([[Phi - L @ C - Gp @ self.Kx, -Gp * self.Ki], [np.zeros((1, n)), np.ones((1, 1))]])
+        e1 = np.zeros((1, nm))
+        e1[0, 0] = 1.0
+        Bd = np.block([[L, np.zeros((n, 1))], [-dt * e1, dt * np.ones((1, 1))]])
+        Cd = -vm2 * self.K
+        tt = dt if self.tracking_time is None else self.tracking_time
+        B_aw = np.vstack([Gp / vm2, [[-(dt / tt) / (vm2 * self.Ki)] if self.Ki != 0 else [0.0]]])
+        # Operating point: V^2 = V_b^2, where the measured outputs sit at y0 + G(0) V_b^2.
+        y_op = self.y0.copy()
+        if self.bias_voltage > 0:
+            g0 = np.real(np.atleast_2d(self.plant.dcgain()))[list(self.measurements), 0]
+            y_op += g0 * self.bias_voltage**2
+        w_op = np.append(y_op, y_op[0])
+        return _make_law(Ad, Bd, Cd, np.zeros((1, nm + 1)), B_aw=B_aw, w_op=w_op,
+                         u_op=[self.bias_voltage**2], u_min=[0.0], u_max=[vm2], dt=dt,
+                         n_measurements=nm, input_names=tuple(self._input_names()), output_names=("v2",))
+
+    def to_core(self, dt, reference, *, check=True):
+        """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref, a constant
+        or (times, values) samples); ValueError if 0 <= V <= v_max cannot hold it in steady
+        state (``check=False`` to skip)."""
+        if check:
+            check_reference(reference, self.plant, cl0=self.y0[0], v_max=self.v_max)
+        return self.law(dt).to_core(reference)
+
+    def __repr__(self):
+        return (f"LQG(q_integral={self.q_integral:.4g}, r={self.r:g}, noise_ratio={self.noise_ratio:g}, "
+                f"measurements={self.measurements}, bias_voltage={self.bias_voltage:g} V)")

@@ -1,0 +1,112 @@
+"""The C++ controller (dewing::control::StateSpaceController) against python-control: the same
+discrete law simulated by control.forced_response, open loop and in closed loop with a plant
+held over each sample; the actuator limits; the estimator fed the saturated command."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+control = pytest.importorskip("control")
+
+from dewing.control import LQG, PID
+
+VM2 = 500.0**2
+
+
+def plant2():
+    """A lightly damped mode (20 Hz, zeta = 0.05) in physical states (Cl, Cl' / w), DC gain
+    1e-6 per V^2 (0.25 Cl at V_max)."""
+    w, zeta, g = 2 * np.pi * 20, 0.05, 1e-6
+    return control.ss([[0.0, w], [-w, -2 * zeta * w]], [[0.0], [w * g]], [[1.0, 0.0]], [[0.0]])
+
+
+def run_core(core, t, y):
+    return np.array([core.update(tk, np.atleast_1d(yk))[0] for tk, yk in zip(t, y)])
+
+
+@pytest.mark.parametrize("design", [
+    PID(1.35e5, 2e7, 50.0, derivative_filter=2e-3),
+    PID(1.35e5, 2e7, method="tustin"),
+    "lqg",
+])
+def test_core_matches_forced_response_of_the_same_discrete_law(design):
+    dt, n = 1e-3, 400
+    if design == "lqg":
+        design = LQG(plant2(), [1.0, 1.0], 1e4)
+    # Without limits the law is linear: the one python-control simulates.
+    law = dataclasses.replace(design.law(dt), u_min=np.array([-np.inf]), u_max=np.array([np.inf]))
+    rng = np.random.default_rng(1)
+    t = dt * np.arange(n)
+    y = 0.02 * np.cumsum(rng.standard_normal(n)) * np.sqrt(dt)
+    r = 0.01 * np.sin(2 * np.pi * 5 * t)
+    u_core = run_core(law.to_core((t, r)), t, y)
+    res = control.forced_response(law.system(), T=t, U=np.vstack([y, r]))
+    scale = np.max(np.abs(u_core))
+    assert np.max(np.abs(res.outputs - u_core)) <= 1e-12 * scale  # same sums, reassociated
+
+
+def test_core_in_closed_loop_matches_python_control_h1():
+    # The plant held over each sample, stepped here exactly as control.c2d does; the C++
+    # controller closes the loop; python-control simulates closed_loop(...).H1 at the same dt.
+    from dewing.control import closed_loop
+
+    dt, n = 1e-3, 600
+    plant = plant2()
+    for design in (PID(3e4, 5e6), LQG(plant, [1.0, 1.0], 1e4)):
+        assert closed_loop(plant, design, dt=dt).stable
+        law = design.law(dt)
+        pd = control.c2d(plant, dt, method="zoh")
+        t = dt * np.arange(n)
+        r = 0.02 * (1 - np.cos(2 * np.pi * 4 * t))
+        core = law.to_core((t, r))
+        x = np.zeros(pd.nstates)
+        cl = np.empty(n)
+        for k in range(n):
+            cl[k] = (pd.C @ x).item()
+            u = core.update(t[k], np.array([cl[k]]))
+            assert 0.0 <= u[0] <= VM2
+            x = pd.A @ x + pd.B[:, 0] * u[0]
+        assert core.saturated_updates == 0  # a linear comparison
+        H1 = closed_loop(plant, design, dt=dt).H1
+        ref = control.forced_response(H1, T=t, U=r).outputs
+        assert np.max(np.abs(ref - cl)) <= 1e-12 * np.max(np.abs(cl))
+
+
+def test_command_never_leaves_the_limits_and_the_estimator_sees_the_saturated_command():
+    dt, n = 1e-3, 500
+    plant = plant2()
+    lqg = LQG(plant, [1.0, 1.0], 1e4, bias_voltage=200.0)
+    law = lqg.law(dt)
+    rng = np.random.default_rng(2)
+    t = dt * np.arange(n)
+    y = 0.3 * rng.standard_normal(n)  # wild measurements: both limits are hit
+    core = law.to_core(0.0)
+    xs, us = [], []
+    for tk, yk in zip(t, y):
+        xs.append(np.array(core.state))
+        us.append(core.update(tk, np.array([yk]))[0])
+    us, xs = np.array(us), np.array(xs)
+    assert np.all(us >= 0.0) and np.all(us <= VM2)
+    assert np.any(us == 0.0) and np.any(us == VM2) and core.saturated_updates > 50
+    # The estimator, written from the plant held over dt, fed the applied (saturated)
+    # normalised command: x_{k+1} = Phi x + Gamma mu + L (y - y_op - C x).
+    Phi, Gam = lqg.held_plant(dt)
+    L = lqg.kalman_gain(dt)
+    C = np.asarray(plant.C)
+    y_op = np.real(plant.dcgain()) * 200.0**2
+    nx = Phi.shape[0]
+    for k in range(n - 1):
+        xh = xs[k, :nx]
+        mu = (us[k] - 200.0**2) / VM2
+        expected = Phi @ xh + Gam[:, 0] * mu + L[:, 0] * (y[k] - y_op - (C @ xh).item())
+        np.testing.assert_allclose(xs[k + 1, :nx], expected, rtol=1e-9, atol=1e-12 * np.max(np.abs(xs)))
+
+
+def test_pid_bias_and_limits():
+    core = PID(1e5, bias_voltage=200.0).law(1e-3).to_core(0.5)
+    assert core.update(0.0, np.array([0.5]))[0] == pytest.approx(200.0**2, rel=1e-15)
+    assert core.update(1e-3, np.array([10.0]))[0] == 0.0  # relaxing past V = 0 is clamped
+    assert core.update(2e-3, np.array([-10.0]))[0] == VM2
+    with pytest.raises(ValueError, match="sample time"):
+        core.update(5e-3, np.array([0.5]))
