@@ -8,6 +8,7 @@ namespace py = pybind11;
 
 void init_fe(py::module_& m);
 void init_fv(py::module_& m);
+void init_rom(py::module_& m);
 void init_control(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
@@ -31,6 +32,8 @@ PYBIND11_MODULE(_core, m) {
   });
   init_fe(m);
   init_fv(m);
+  auto rom = m.def_submodule("rom");
+  init_rom(rom);
   auto control = m.def_submodule("control");
   init_control(control);
 }
