@@ -1,6 +1,6 @@
 // The discrete state-space controller (cpp/dewing/control): PI on a first-order plant against
 // the analytic closed-loop step response, the actuator limits, back-calculation anti-windup,
-// exact checkpoints. The plant is a test-local stepper (exact zero-order hold of b/(s + a)).
+// exact checkpoints. The plant is a rom::LinearSystem (exact zero-order hold of b/(s + a)).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,6 +8,7 @@
 
 #include "dewing/common/error.h"
 #include "dewing/control/state_space_controller.h"
+#include "dewing/rom/linear_system.h"
 #include "dewing/time/run.h"
 
 using namespace dewing;
@@ -16,52 +17,12 @@ using dewing::control::StateSpaceLaw;
 
 namespace {
 
-// dy/dt = -a y + b u, held u over each step: y_{k+1} = e^{-a h} y_k + (1 - e^{-a h}) (b / a) u_k.
-class FirstOrderPlant : public time::Stepper {
-public:
-  FirstOrderPlant(double a, double b) : a_(a), b_(b) {}
-  double time() const override { return t_; }
-  time::StepReport step(double dt) override {
-    const double e = std::exp(-a_ * dt);
-    y_ = e * y_ + (1.0 - e) * (b_ / a_) * u_;
-    t_ += dt;
-    return {};
-  }
-  struct Snap : time::Snapshot {
-    double t, y, u;
-  };
-  std::unique_ptr<time::Snapshot> save() const override {
-    auto s = std::make_unique<Snap>();
-    s->t = t_, s->y = y_, s->u = u_;
-    return s;
-  }
-  void restore(const time::Snapshot& s) override {
-    const auto& p = dynamic_cast<const Snap&>(s);
-    t_ = p.t, y_ = p.y, u_ = p.u;
-  }
-  time::Checkpoint checkpoint() override {
-    time::Checkpoint c;
-    c.set_string("kind", "FirstOrderPlant");
-    c.set_string("fingerprint", fingerprint());
-    c.set_scalar("t", t_);
-    c.set_scalar("y", y_);
-    return c;
-  }
-  void load_checkpoint(const time::Checkpoint& c) override {
-    c.check_identity("FirstOrderPlant", fingerprint());
-    t_ = c.scalar("t");
-    y_ = c.scalar("y");
-  }
-  std::string fingerprint() const override { return "a=" + std::to_string(a_) + " b=" + std::to_string(b_); }
-  std::vector<std::string> input_names() const override { return {"voltage_squared"}; }
-  void set_input(int, double v) override { u_ = v; }
-  double input(int) const override { return u_; }
-  std::vector<time::OutputField> output_fields() const override { return {{"cl", 1}}; }
-  void outputs(VecX& y) const override { y = VecX::Constant(1, y_); }
-
-private:
-  double a_, b_, t_ = 0, y_ = 0, u_ = 0;
-};
+// The plant dy/dt = -a y + b u as the ROM layer's LinearSystem (exact zero-order hold).
+rom::LinearSystem first_order_plant(double a, double b) {
+  return rom::LinearSystem(MatX::Constant(1, 1, -a), MatX::Constant(1, 1, b), MatX::Identity(1, 1),
+                           MatX::Zero(1, 1), {"voltage_squared"}, {"cl"}, {1},
+                           VecX::Constant(1, -INFINITY), VecX::Constant(1, INFINITY));
+}
 
 // PI, Eq. (13) with K_d = 0, integral by forward Euler: z_{k+1} = z_k + h e_k,
 // u_k = K_i z_k + K_p e_k, e = r - y, law inputs w = [y; r]. Back-calculation on z with
@@ -91,7 +52,7 @@ struct ClosedLoop {
 
 ClosedLoop run_closed_loop(double a, double b, const StateSpaceLaw& law, time::Signal reference,
                            double t_end) {
-  FirstOrderPlant plant(a, b);
+  rom::LinearSystem plant = first_order_plant(a, b);
   StateSpaceController controller(law, 1, {std::move(reference)});
   time::ControllerHook hook(controller, {plant.output_index("cl")}, {plant.input_index("voltage_squared")});
   time::Recorder recorder;  // after the hook: row k holds t_k, y_k and the u_k held over step k
