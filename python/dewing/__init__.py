@@ -16,7 +16,7 @@ from .fv import FlowConditions, FlowSolver
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
-from . import io, plots
+from . import control, io, plots  # control: feedback control of lift (issue 10)
 
 __version__ = "0.1.0"
 

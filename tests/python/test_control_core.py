@@ -47,29 +47,32 @@ def test_core_matches_forced_response_of_the_same_discrete_law(design):
 
 
 def test_core_in_closed_loop_matches_python_control_h1():
-    # The plant held over each sample, stepped here exactly as control.c2d does; the C++
-    # controller closes the loop; python-control simulates closed_loop(...).H1 at the same dt.
+    # The C++ plant (rom.LinearSystem, exact zero-order hold) and the C++ controller close the
+    # loop, one sample per step as the run loop's hook does; python-control simulates
+    # closed_loop(...).H1, the same discrete loop, at the same dt.
+    from dewing import _core
     from dewing.control import closed_loop
 
     dt, n = 1e-3, 600
     plant = plant2()
     for design in (PID(3e4, 5e6), LQG(plant, [1.0, 1.0], 1e4)):
         assert closed_loop(plant, design, dt=dt).stable
-        law = design.law(dt)
-        pd = control.c2d(plant, dt, method="zoh")
+        rom = _core.rom.LinearSystem(plant.A, plant.B, plant.C, plant.D, ["voltage_squared"], ["cl"],
+                                     [1], [0.0], [VM2], 0.0)
         t = dt * np.arange(n)
         r = 0.02 * (1 - np.cos(2 * np.pi * 4 * t))
-        core = law.to_core((t, r))
-        x = np.zeros(pd.nstates)
+        core = design.law(dt).to_core((t, r))
         cl = np.empty(n)
         for k in range(n):
-            cl[k] = (pd.C @ x).item()
-            u = core.update(t[k], np.array([cl[k]]))
+            cl[k] = rom.outputs()[rom.output_index("cl")]
+            u = core.update(rom.time(), np.array([cl[k]]))
             assert 0.0 <= u[0] <= VM2
-            x = pd.A @ x + pd.B[:, 0] * u[0]
+            rom.set_input(0, u[0])
+            rom.step(dt)
         assert core.saturated_updates == 0  # a linear comparison
         H1 = closed_loop(plant, design, dt=dt).H1
         ref = control.forced_response(H1, T=t, U=r).outputs
+        # The ZOH maps are computed by two codes (expm here and there): ~1e-15 relative.
         assert np.max(np.abs(ref - cl)) <= 1e-12 * np.max(np.abs(cl))
 
 
