@@ -113,3 +113,22 @@ def test_pid_bias_and_limits():
     assert core.update(2e-3, np.array([-10.0]))[0] == VM2
     with pytest.raises(ValueError, match="sample time"):
         core.update(5e-3, np.array([0.5]))
+
+
+def test_references_reach_the_controller_exactly_at_its_updates():
+    from dewing.control import sine_reference, step_reference
+
+    dt = 1e-3
+    t, r = sine_reference(0.47, 0.025, 0.04, t_end=0.2, dt=dt)
+    core = PID(1e4, 1e6).law(dt).to_core((t, r))
+    tstar = lambda tk: tk * 1.445 / 0.03
+    for k in range(150):
+        core.update(k * dt, np.array([0.47]))
+        exact = 0.47 * (1 + 0.025 * (1 - np.cos(2 * np.pi * 0.04 * tstar(k * dt))))
+        assert core.law_input[1] == pytest.approx(exact, rel=1e-15, abs=1e-16)
+    core = PID(1e4, 1e6).law(dt).to_core(step_reference(0.47, 0.05, t_step=0.05))
+    seen = []
+    for k in range(100):
+        core.update(k * dt, np.array([0.47]))
+        seen.append(core.law_input[1])
+    assert seen[49] == 0.47 and seen[50] == pytest.approx(0.47 * 1.05, rel=1e-15)

@@ -74,6 +74,13 @@ def test_pid_zoh_is_the_forward_rectangle_integral_and_the_exact_filter():
     np.testing.assert_allclose(sys.D, [[-(kp + kd / tf), kp + kd / tf]], atol=1e-12)
 
 
+def test_pid_setpoint_weights_act_on_the_reference_only():
+    kp, ki, kd, tf = 2.0, 3.0, 0.5, 0.05
+    sys = PID(kp, ki, kd, derivative_filter=tf, setpoint_weights=(0.5, 0.0)).system()
+    np.testing.assert_allclose(sys.D, [[-(kp + kd / tf), 0.5 * kp]], atol=1e-14)
+    np.testing.assert_allclose(sys.B, [[-1.0, 1.0], [-1.0 / tf, 0.0]], atol=1e-14)
+
+
 def pi_loop_analytic(s, a, b, kp, ki):
     den = s * s + (a + b * kp) * s + b * ki
     return b * (kp * s + ki) / den, s * (s + a) / den

@@ -9,6 +9,7 @@ from .analysis import (ClosedLoop, FrequencyResponse, GainSweep, closed_loop, ga
                        stability_limit, strouhal)
 from .design import LQG, PID, check_reference, reachable_lift
 from .law import DiscreteLaw
+from .references import sine_reference, step_reference
 from .units import (PAPER_CHORD, PAPER_THICKNESS, PAPER_VELOCITY, V_MAX,
                     field_squared_to_voltage_squared, voltage_squared_to_field_squared)
 
@@ -16,5 +17,5 @@ __all__ = [
     "ClosedLoop", "DiscreteLaw", "FrequencyResponse", "GainSweep", "LQG", "PAPER_CHORD",
     "PAPER_THICKNESS", "PAPER_VELOCITY", "PID", "V_MAX", "check_reference", "closed_loop",
     "field_squared_to_voltage_squared", "gain_sweep", "reachable_lift", "stability_limit",
-    "strouhal", "voltage_squared_to_field_squared",
+    "sine_reference", "step_reference", "strouhal", "voltage_squared_to_field_squared",
 ]

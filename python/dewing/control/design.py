@@ -78,7 +78,8 @@ class PID:
     """
 
     def __init__(self, kp, ki=0.0, kd=0.0, *, derivative_filter=None, bias_voltage=0.0,
-                 v_max=V_MAX, anti_windup=True, tracking_time=None, method="zoh"):
+                 v_max=V_MAX, anti_windup=True, tracking_time=None, method="zoh",
+                 setpoint_weights=(1.0, 1.0)):
         self.kp = _nonnegative(kp, "kp")
         self.ki = _nonnegative(ki, "ki")
         self.kd = _nonnegative(kd, "kd")
@@ -98,6 +99,11 @@ class PID:
         if method not in _DISCRETISATIONS:
             raise ValueError(f"method must be one of {_DISCRETISATIONS}, got {method!r}")
         self.method = method
+        try:
+            b, c = (float(w) for w in setpoint_weights)
+        except (TypeError, ValueError):
+            raise ValueError(f"setpoint_weights must be a pair (b, c), got {setpoint_weights!r}") from None
+        self.setpoint_weights = (_nonnegative(b, "setpoint_weights[0]"), _nonnegative(c, "setpoint_weights[1]"))
 
     @classmethod
     def from_field_gains(cls, kp, ki=0.0, kd=0.0, *, thickness=None, **kwargs):
@@ -120,33 +126,33 @@ class PID:
     n_measurements = 1
     measurements = (0,)
 
-    def _error_system(self):
-        """Continuous state space from e to V^2 - V_b^2; states [int e, filter] where present."""
-        A, Bs, Cs = [], [], []
+    def _continuous(self):
+        """Continuous state space from [Cl, Cl_ref] to V^2 - V_b^2; states [int e, filter]
+        where present (the integral is state 0)."""
+        b, c = self.setpoint_weights
+        A, B, C = [], [], []
+        D = np.array([-self.kp, b * self.kp])
         if self.ki > 0:
-            A.append(0.0), Bs.append(1.0), Cs.append(self.ki)
-        D = self.kp
+            A.append(0.0), B.append([-1.0, 1.0]), C.append(self.ki)
         if self.kd > 0:
             tf = self.derivative_filter
-            # K_d s / (T_f s + 1) = (K_d / T_f) (e - x_f), x_f' = (e - x_f) / T_f.
-            A.append(-1.0 / tf), Bs.append(1.0 / tf), Cs.append(-self.kd / tf)
-            D += self.kd / tf
+            # K_d s / (T_f s + 1) acting on e_d = c Cl_ref - Cl: (K_d / T_f)(e_d - x_f),
+            # x_f' = (e_d - x_f) / T_f.
+            A.append(-1.0 / tf), B.append([-1.0 / tf, c / tf]), C.append(-self.kd / tf)
+            D = D + np.array([-1.0, c]) * self.kd / tf
         n = len(A)
-        return np.diag(A).reshape(n, n), np.array(Bs).reshape(n, 1), np.array(Cs).reshape(1, n), np.array([[D]])
+        return (np.diag(A).reshape(n, n), np.array(B).reshape(n, 2), np.array(C).reshape(1, n),
+                D.reshape(1, 2))
 
     def system(self, dt=None):
         """The linear law (no limits) as a ``control.StateSpace`` from [Cl, Cl_ref] to
         V^2 - V_b^2: continuous with ``dt=None``, else discretised by ``method`` at dt (s)."""
         import control
 
-        A, Be, Ce, De = self._error_system()
-        sys_e = control.ss(A, Be, Ce, De)
+        sys = control.ss(*self._continuous(), inputs=["cl", "cl_ref"], outputs=["v2"])
         if dt is not None:
-            sys_e = control.c2d(sys_e, positive(dt, "dt"), method=self.method)
-        # e = Cl_ref - Cl: the law's inputs are [Cl, Cl_ref].
-        B = np.hstack([-sys_e.B, sys_e.B])
-        D = np.hstack([-sys_e.D, sys_e.D])
-        return control.ss(sys_e.A, B, sys_e.C, D, sys_e.dt, inputs=["cl", "cl_ref"], outputs=["v2"])
+            sys = control.c2d(sys, positive(dt, "dt"), method=self.method)
+        return sys
 
     def law(self, dt):
         """The discrete law at sample time dt (s) with the limits and anti-windup."""
