@@ -1,10 +1,6 @@
 // Bindings of dewing::control (the discrete controllers of the run loop's controller hook).
 // Thin: python/dewing/control builds the laws, validates and documents.
-#include <pybind11/eigen.h>
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
-
-#include <utility>
+#include "array.h"
 
 #include "dewing/control/state_space_controller.h"
 
@@ -28,14 +24,10 @@ void init_control(py::module_& m) {
       .def_readwrite("x0", &StateSpaceLaw::x0)
       .def_readwrite("sample_time", &StateSpaceLaw::sample_time);
 
-  // References as (times, values) samples: each becomes a time::Signal.
-  py::class_<StateSpaceController>(m, "StateSpaceController")
-      .def(py::init([](StateSpaceLaw law, int n_measurements, const std::vector<std::pair<VecX, VecX>>& refs) {
-             std::vector<time::Signal> signals;
-             for (const auto& r : refs) signals.emplace_back(r.first, r.second);
-             return StateSpaceController(std::move(law), n_measurements, std::move(signals));
-           }),
-           py::arg("law"), py::arg("n_measurements"), py::arg("references"))
+  // A time::Controller: the run loop's ControllerHook (_core.time) takes it.
+  py::class_<StateSpaceController, time::Controller>(m, "StateSpaceController")
+      .def(py::init<StateSpaceLaw, int, std::vector<time::Signal>>(), py::arg("law"),
+           py::arg("n_measurements"), py::arg("references"))
       .def("update",
            [](StateSpaceController& c, double t, const VecX& y) {
              VecX u;

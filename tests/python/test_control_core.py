@@ -50,22 +50,20 @@ def test_core_in_closed_loop_matches_python_control_h1():
     # The C++ plant (rom.LinearSystem, exact zero-order hold) and the C++ controller close the
     # loop, one sample per step as the run loop's hook does; python-control simulates
     # closed_loop(...).H1, the same discrete loop, at the same dt.
-    from dewing import _core
     from dewing.control import closed_loop
 
     dt, n = 1e-3, 600
     plant = plant2()
     for design in (PID(3e4, 5e6), LQG(plant, [1.0, 1.0], 1e4)):
         assert closed_loop(plant, design, dt=dt).stable
-        rom = _core.rom.LinearSystem(plant.A, plant.B, plant.C, plant.D, ["voltage_squared"], ["cl"],
-                                     [1], [0.0], [VM2], 0.0)
+        rom = _rom_plant(plant)
         t = dt * np.arange(n)
         r = 0.02 * (1 - np.cos(2 * np.pi * 4 * t))
         core = design.law(dt).to_core((t, r))
         cl = np.empty(n)
         for k in range(n):
             cl[k] = rom.outputs()[rom.output_index("cl")]
-            u = core.update(rom.time(), np.array([cl[k]]))
+            u = core.update(rom.time, np.array([cl[k]]))
             assert 0.0 <= u[0] <= VM2
             rom.set_input(0, u[0])
             rom.step(dt)
@@ -132,3 +130,62 @@ def test_references_reach_the_controller_exactly_at_its_updates():
         core.update(k * dt, np.array([0.47]))
         seen.append(core.law_input[1])
     assert seen[49] == 0.47 and seen[50] == pytest.approx(0.47 * 1.05, rel=1e-15)
+
+
+def _rom_plant(plant):
+    from dewing import _core
+
+    return _core.rom.LinearSystem(plant.A, plant.B, plant.C, plant.D, ["voltage_squared"], ["cl"],
+                                  [1], [0.0], [VM2], 0.0)
+
+
+def test_closed_loop_in_the_cpp_run_loop_matches_python_control():
+    # No Python per step: dewing.time.run drives the ROM stepper and the controller hook.
+    from dewing.control import closed_loop, sine_reference
+    from dewing.time import run
+
+    dt, t_end = 1e-3, 0.6
+    plant = plant2()
+    for design in (PID(3e4, 5e6), LQG(plant, [1.0, 1.0], 1e4)):
+        # Cl_ref from 0.01 up to 0.02 at 4 Hz (V^2 = 1e4 ... 2e4 in steady state).
+        ref = sine_reference(0.01, 0.5, 4.0 * 0.03 / 1.445, t_end=t_end, dt=dt)
+        core = design.law(dt).to_core(ref)
+        res = run(_rom_plant(plant), t_end, dt, controller=core, measured=["cl"],
+                  commanded=["voltage_squared"])
+        cl = res.output("cl")
+        assert core.saturated_updates == 0 and cl.size == 601
+        assert np.max(cl) > 0.012  # it tracks: not a trivial comparison
+        expected = control.forced_response(closed_loop(plant, design, dt=dt).H1, T=res.time,
+                                           U=np.interp(res.time, *ref)).outputs
+        assert np.max(np.abs(expected - cl)) <= 1e-12 * np.max(np.abs(cl))
+        # Recorded inputs are those in force over the step ending at each sample.
+        assert np.all(res.input("voltage_squared") >= 0) and np.all(res.input("voltage_squared") <= VM2)
+
+
+def test_closed_loop_run_resumes_from_a_checkpoint_bitwise(tmp_path):
+    from dewing.time import run
+
+    dt = 1e-3
+    plant = plant2()
+    design = LQG(plant, [1.0, 1.0], 1e4)
+    ref = ([0.0, 0.1, 0.1 + 1e-9], [0.0, 0.0, 0.05])
+
+    def fresh():
+        return _rom_plant(plant), design.law(dt).to_core(ref)
+
+    rom, core = fresh()
+    whole = run(rom, 0.4, dt, controller=core, measured=["cl"], commanded=["voltage_squared"])
+    path = tmp_path / "loop.ckpt"
+    rom, core = fresh()
+    run(rom, 0.2, dt, controller=core, measured=["cl"], commanded=["voltage_squared"], checkpoint=path)
+    rom, core = fresh()
+    rest = run(rom, 0.4, dt, controller=core, measured=["cl"], commanded=["voltage_squared"], checkpoint=path)
+    assert rest.resumed and np.max(whole.output("cl")) > 0.04  # the step is tracked
+    n = rest.time.size
+    np.testing.assert_array_equal(rest.output("cl"), whole.output("cl")[-n:])
+    np.testing.assert_array_equal(rest.input("voltage_squared"), whole.input("voltage_squared")[-n:])
+    assert core.updates > 0
+    # Another law's state is refused.
+    rom, other = _rom_plant(plant), LQG(plant, [1.0, 1.0], 2e4).law(dt).to_core(ref)
+    with pytest.raises(ValueError, match="fingerprint"):
+        run(rom, 0.4, dt, controller=other, measured=["cl"], commanded=["voltage_squared"], checkpoint=path)

@@ -1,11 +1,11 @@
 #include "dewing/control/state_space_controller.h"
 
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
 #include <cstring>
 
 #include "dewing/common/error.h"
+#include "dewing/common/fingerprint.h"
 
 namespace dewing::control {
 namespace {
@@ -17,14 +17,6 @@ void check_shape(const MatX& m, Eigen::Index rows, Eigen::Index cols, const char
   if (!m.allFinite()) throw InvalidArgument(std::string("controller law: ") + name + " contains NaN or inf");
 }
 
-// FNV-1a over the bytes of the doubles: identical laws give identical fingerprints.
-void hash(std::uint64_t& h, const MatX& m) {
-  const auto* b = reinterpret_cast<const unsigned char*>(m.data());
-  for (size_t i = 0; i < size_t(m.size()) * sizeof(double); ++i) {
-    h ^= b[i];
-    h *= 1099511628211ULL;
-  }
-}
 }  // namespace
 
 StateSpaceController::StateSpaceController(StateSpaceLaw law, int n_measurements,
@@ -93,13 +85,15 @@ void StateSpaceController::update(double t, const VecX& y, VecX& u) {
 }
 
 std::string StateSpaceController::fingerprint() const {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (const MatX* m : {&law_.A, &law_.B, &law_.C, &law_.D, &law_.B_aw}) hash(h, *m);
-  for (const VecX* v : {&law_.w_op, &law_.u_op, &law_.u_min, &law_.u_max, &law_.x0}) hash(h, *v);
+  FingerprintBuilder f;
+  for (const MatX* m : {&law_.A, &law_.B, &law_.C, &law_.D, &law_.B_aw})
+    f.add(double(m->rows())).add(VecX(Eigen::Map<const VecX>(m->data(), m->size())));
+  for (const VecX* v : {&law_.w_op, &law_.u_op, &law_.u_min, &law_.u_max, &law_.x0}) f.add(*v);
+  f.add(law_.sample_time).add(double(n_measurements_));
   char s[160];
-  std::snprintf(s, sizeof s, "n=%d measurements=%d references=%d commands=%d h=%.17g law=%016llx",
+  std::snprintf(s, sizeof s, "n=%d measurements=%d references=%d commands=%d h=%.17g law=%s",
                 n_states(), n_measurements_, n_references(), n_commands(), law_.sample_time,
-                static_cast<unsigned long long>(h));
+                f.hash().c_str());
   return s;
 }
 

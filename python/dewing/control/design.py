@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 
 from .._validate import finite, positive
-from .law import _reference_samples, law as _make_law
+from .law import law as _make_law, reference_samples
 from .units import V_MAX
 
 __all__ = ["PID", "LQG", "reachable_lift", "check_reference"]
@@ -173,10 +173,12 @@ class PID:
             output_names=("v2",),
         )
 
-    def to_core(self, dt, reference, *, plant=None, cl0=0.0):
-        """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref: a constant
-        or (times, values) samples). With ``plant`` (and its lift at V = 0, ``cl0``) a
-        reference that 0 <= V <= v_max cannot hold in steady state raises ValueError."""
+    def to_core(self, dt, reference, *, plant=None, cl0=0.0, t_end=None):
+        """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref: a constant,
+        (times, values) samples, or a callable of t in s sampled every dt up to ``t_end``).
+        With ``plant`` (and its lift at V = 0, ``cl0``) a reference that 0 <= V <= v_max
+        cannot hold in steady state raises ValueError."""
+        reference = reference_samples(reference, dt=dt, t_end=t_end)
         if plant is not None:
             check_reference(reference, plant, cl0=cl0, v_max=self.v_max)
         return self.law(dt).to_core(reference)
@@ -230,7 +232,10 @@ def reachable_lift(plant, *, cl0=0.0, v_max=V_MAX, output=0, input=0):
 def check_reference(reference, plant, *, cl0=0.0, v_max=V_MAX, output=0, input=0):
     """Raise ValueError if a reference (a constant or (times, values) samples) asks for a
     steady lift outside :func:`reachable_lift`: the integral would wind up against a limit."""
-    _, values = _reference_samples(reference)
+    from ..time import signal
+
+    signal(reference, 0.0, 0.0, 1.0, "reference")  # validates: a number or (times, values)
+    values = np.atleast_1d(np.asarray(reference if np.ndim(reference) == 0 else reference[1], dtype=float))
     lo, hi = reachable_lift(plant, cl0=cl0, v_max=v_max, output=output, input=input)
     tol = 1e-12 * max(abs(lo), abs(hi), 1.0)
     bad = values[(values < lo - tol) | (values > hi + tol)]
@@ -433,10 +438,12 @@ class LQG:
                          u_op=[self.bias_voltage**2], u_min=[0.0], u_max=[vm2], dt=dt,
                          n_measurements=nm, input_names=tuple(self._input_names()), output_names=("v2",))
 
-    def to_core(self, dt, reference, *, check=True):
-        """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref, a constant
-        or (times, values) samples); ValueError if 0 <= V <= v_max cannot hold it in steady
-        state (``check=False`` to skip)."""
+    def to_core(self, dt, reference, *, check=True, t_end=None):
+        """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref: a constant,
+        (times, values) samples, or a callable of t in s sampled every dt up to ``t_end``);
+        ValueError if 0 <= V <= v_max cannot hold it in steady state (``check=False`` to
+        skip)."""
+        reference = reference_samples(reference, dt=dt, t_end=t_end)
         if check:
             check_reference(reference, self.plant, cl0=self.y0[0], v_max=self.v_max)
         return self.law(dt).to_core(reference)

@@ -17,31 +17,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _core
-from .._validate import finite
+from .._validate import finite, positive
 
 __all__ = ["DiscreteLaw"]
 
 
-def _reference_samples(reference, name="reference"):
-    """A reference as the (times, values) samples the C++ signal takes: a number (constant),
-    or a pair of arrays (times in s, strictly increasing; values), linear in between and
-    constant beyond the ends."""
-    if np.ndim(reference) == 0:
-        v = finite(reference, name)
-        return np.zeros(1), np.array([v])
-    try:
-        times, values = reference
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or a pair (times, values) of arrays") from None
-    times = np.asarray(times, dtype=float).ravel()
-    values = np.asarray(values, dtype=float).ravel()
-    if times.size == 0 or times.size != values.size:
-        raise ValueError(f"{name}: times and values must be non-empty and of equal length")
-    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
-        raise ValueError(f"{name}: times and values must be finite")
-    if np.any(np.diff(times) <= 0):
-        raise ValueError(f"{name}: times must be strictly increasing")
-    return times, values
+def reference_samples(reference, *, dt=None, t_end=None, name="reference"):
+    """A reference as a number or (times, values) samples: callables of t (s) are sampled at
+    the sample times k dt up to ``t_end`` (s), which they then need."""
+    if callable(reference):
+        if dt is None or t_end is None:
+            raise ValueError(f"{name}: a callable reference needs dt and t_end to be sampled")
+        t = positive(dt, "dt") * np.arange(int(np.ceil(finite(t_end, "t_end") / dt - 1e-9)) + 1)
+        return t, np.array([finite(reference(float(tk)), f"{name}({tk:g})") for tk in t])
+    if isinstance(reference, list):
+        reference = tuple(reference)
+    return reference
 
 
 @dataclass(frozen=True)
@@ -104,26 +95,30 @@ class DiscreteLaw:
         return control.ss(self.A, self.B, self.C, self.D, self.dt, **kw)
 
     def to_core(self, reference=0.0):
-        """The C++ controller (``_core.control.StateSpaceController``) of this law.
+        """The C++ controller (``_core.control.StateSpaceController``, a
+        ``_core.time.Controller`` for the run loop) of this law.
 
         Parameters
         ----------
         reference : float, (times, values), or a list of those
             One reference signal per reference input (Cl_ref for the lift controllers): a
-            constant or samples (times in s), linear in between, constant beyond the ends.
+            constant or a tuple of samples (times in s, values), linear in between, constant
+            beyond the ends (:func:`dewing.time.signal`).
         """
-        refs = reference if (isinstance(reference, list)) else [reference]
+        from ..time import signal
+
+        refs = reference if isinstance(reference, list) else [reference]
         if len(refs) != self.n_references:
             raise ValueError(
                 f"reference: this law takes {self.n_references} reference signal(s), got {len(refs)}"
             )
-        samples = [_reference_samples(r) for r in refs]
+        signals = [signal(tuple(r) if isinstance(r, list) else r, 0.0, 0.0, 1.0, "reference") for r in refs]
         law = _core.control.StateSpaceLaw()
         law.A, law.B, law.C, law.D, law.B_aw = self.A, self.B, self.C, self.D, self.B_aw
         law.w_op, law.u_op, law.u_min, law.u_max = self.w_op, self.u_op, self.u_min, self.u_max
         law.x0 = self.x0
         law.sample_time = float(self.dt)
-        return _core.control.StateSpaceController(law, int(self.n_measurements), samples)
+        return _core.control.StateSpaceController(law, int(self.n_measurements), signals)
 
 
 def law(A, B, C, D, *, B_aw=None, w_op=None, u_op=None, u_min=None, u_max=None, x0=None, dt,

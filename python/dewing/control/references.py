@@ -4,6 +4,7 @@ controllers' ``to_core(dt, reference)`` take (linear in between, constant beyond
 import numpy as np
 
 from .._validate import finite, positive
+from .law import reference_samples
 from .units import PAPER_CHORD, PAPER_VELOCITY
 
 __all__ = ["step_reference", "sine_reference"]
@@ -32,5 +33,5 @@ def sine_reference(cl0, amplitude=0.025, st=0.02, *, t_end, dt, velocity=PAPER_V
     cl0, amplitude = finite(cl0, "cl0"), finite(amplitude, "amplitude")
     st, dt, t_end = positive(st, "st"), positive(dt, "dt"), positive(t_end, "t_end")
     scale = positive(velocity, "velocity") / positive(chord, "chord")
-    t = dt * np.arange(int(np.ceil(t_end / dt - 1e-9)) + 1)
-    return t, cl0 * (1.0 + amplitude * (1.0 - np.cos(2 * np.pi * st * t * scale)))
+    return reference_samples(lambda t: cl0 * (1.0 + amplitude * (1.0 - np.cos(2 * np.pi * st * t * scale))),
+                             dt=dt, t_end=t_end)
