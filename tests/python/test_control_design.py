@@ -113,6 +113,23 @@ def test_closed_loop_transfer_functions_and_bandwidth_of_pi_on_a_first_order_pla
     assert pm > 0
 
 
+def test_disturbance_through_a_plant_input():
+    # Cl' = -a Cl + b V^2 + b_g g: H2 = b_g s / den, open loop b_g / (s + a); their ratio is
+    # the output disturbance's H2, so the rejection bandwidths agree.
+    a, b, bg, kp, ki = 1.0, 2.0, 0.3, 1.5, 4.0
+    plant = control.ss([[-a]], [[b, bg]], [[1.0]], [[0.0, 0.0]])
+    gust = closed_loop(plant, PID(kp, ki), disturbance=1)
+    st = np.logspace(-4, -1, 5)
+    s = 2j * np.pi * st * 1.445 / 0.03
+    resp = gust.frequency_response(st)
+    np.testing.assert_allclose(resp.H2, bg * s / (s * s + (a + b * kp) * s + b * ki), rtol=1e-12)
+    np.testing.assert_allclose(resp.H2_open, bg / (s + a), rtol=1e-12)
+    output = closed_loop(first_order(a, b), PID(kp, ki))
+    assert gust.rejection_bandwidth() == pytest.approx(output.rejection_bandwidth(), rel=1e-9)
+    with pytest.raises(ValueError, match="disturbance"):
+        closed_loop(plant, PID(kp, ki), disturbance=0)
+
+
 def test_discrete_closed_loop_approaches_the_continuous_one_at_first_order():
     plant = first_order()
     errs = []

@@ -35,8 +35,11 @@ class ClosedLoop:
     Attributes
     ----------
     H1, H2 : control.StateSpace
-        Cl_ref -> Cl and d -> Cl, d an output disturbance added to Cl (measured and performance
-        output alike). Open loop, H2 = 1.
+        Cl_ref -> Cl and d -> Cl: d an output disturbance added to Cl (measured and performance
+        output alike), or a plant input (a gust channel) with ``closed_loop(disturbance=j)``.
+    H2_open : control.StateSpace
+        d -> Cl without the controller: 1 for the output disturbance, the plant's gust response
+        otherwise.
     loop : control.StateSpace
         The loop transfer function broken at the command, L = -K_y G (its margins are those of
         the loop a single-input actuator sees).
@@ -48,6 +51,7 @@ class ClosedLoop:
 
     H1: object
     H2: object
+    H2_open: object
     loop: object
     dt: object
     velocity: float = PAPER_VELOCITY
@@ -76,27 +80,29 @@ class ClosedLoop:
         s = np.exp(1j * w * self.dt) if self.dt is not None else 1j * w
         return np.atleast_1d(np.squeeze(sys(np.atleast_1d(s)))).astype(complex)
 
+    def _nyquist_st(self):
+        return 0.999 * strouhal(0.5 / self.dt, velocity=self.velocity, chord=self.chord)
+
     def frequency_response(self, st=None):
-        """H1 and H2 at Strouhal numbers ``st`` (default 200 points, log-spaced 1e-3 .. 0.5,
-        or up to the Nyquist St of a discrete loop)."""
+        """H1, H2 and the open-loop H2 at Strouhal numbers ``st`` (default 200 points,
+        log-spaced 1e-3 .. 0.5, or up to the Nyquist St of a discrete loop)."""
         if st is None:
-            top = 0.5
-            if self.dt is not None:
-                top = min(top, 0.999 * strouhal(0.5 / self.dt, velocity=self.velocity, chord=self.chord))
+            top = 0.5 if self.dt is None else min(0.5, self._nyquist_st())
             st = np.logspace(-3, np.log10(top), 200)
         st = np.asarray(st, dtype=float)
         return FrequencyResponse(st=st, H1=self._eval(self.H1, st), H2=self._eval(self.H2, st),
+                                 H2_open=self._eval(self.H2_open, st),
                                  tracking_bandwidth=self.tracking_bandwidth(),
                                  rejection_bandwidth=self.rejection_bandwidth())
 
-    def _crossing(self, sys, level, st_max=2.0):
-        """The lowest St where |sys| crosses ``level`` (from a 2000-point log scan refined by
-        bisection to 1e-10 relative), or nan if it does not below st_max."""
-        top = st_max
-        if self.dt is not None:
-            top = min(top, 0.999 * strouhal(0.5 / self.dt, velocity=self.velocity, chord=self.chord))
+    def _crossing(self, magnitude, level, st_max=2.0):
+        """The lowest St where ``magnitude(st)`` crosses ``level`` (from a 2000-point log scan
+        from St = 1e-5, refined by bisection to 1e-10 relative), or nan if it does not below
+        st_max (or the Nyquist St of a discrete loop). python-control's ``bandwidth`` is not
+        used: it evaluates discrete systems at s = j w."""
+        top = st_max if self.dt is None else min(st_max, self._nyquist_st())
         grid = np.logspace(-5, np.log10(top), 2000)
-        g = np.abs(self._eval(sys, grid)) - level
+        g = magnitude(grid) - level
         idx = np.nonzero(np.sign(g[1:]) != np.sign(g[:-1]))[0]
         if idx.size == 0:
             return float("nan")
@@ -104,7 +110,7 @@ class ClosedLoop:
         glo = g[idx[0]]
         while hi - lo > 1e-10 * hi:
             mid = np.sqrt(lo * hi)
-            gm = abs(self._eval(sys, [mid])[0]) - level
+            gm = magnitude(np.array([mid]))[0] - level
             if np.sign(gm) == np.sign(glo):
                 lo, glo = mid, gm
             else:
@@ -112,22 +118,25 @@ class ClosedLoop:
         return float(np.sqrt(lo * hi))
 
     def tracking_bandwidth(self):
-        """The lowest St at which |H1| falls to 1/sqrt(2) (-3 dB)."""
-        return self._crossing(self.H1, 1 / np.sqrt(2))
+        """The lowest St at which |H1| falls to 1/sqrt(2) (half power, -3.01 dB)."""
+        return self._crossing(lambda st: np.abs(self._eval(self.H1, st)), 1 / np.sqrt(2))
 
     def rejection_bandwidth(self):
-        """The lowest St at which |H2| reaches 1: below it an output disturbance is attenuated
-        (the paper's "higher frequency of disturbance rejection")."""
-        return self._crossing(self.H2, 1.0)
+        """The lowest St at which |H2| meets the open loop's |H2_open|: below it the controller
+        attenuates the disturbance (the paper's "higher frequency of disturbance rejection")."""
+        return self._crossing(
+            lambda st: np.abs(self._eval(self.H2, st)) / np.abs(self._eval(self.H2_open, st)), 1.0)
 
 
 @dataclass
 class FrequencyResponse:
-    """H1 and H2 of a :class:`ClosedLoop` at Strouhal numbers ``st`` (complex, shape (n,))."""
+    """H1, H2 and H2_open of a :class:`ClosedLoop` at Strouhal numbers ``st`` (complex, shape
+    (n,))."""
 
     st: np.ndarray
     H1: np.ndarray
     H2: np.ndarray
+    H2_open: np.ndarray
     tracking_bandwidth: float
     rejection_bandwidth: float
 
@@ -151,7 +160,7 @@ def _stable(poles, dt):
     return bool(np.max(np.abs(poles)) < 1.0) if dt is not None else bool(np.max(poles.real) < 0.0)
 
 
-def closed_loop(plant, design, *, dt=None, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
+def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
     """The closed loop of ``design`` (a :class:`~dewing.control.PID` or
     :class:`~dewing.control.LQG`) with ``plant``.
 
@@ -164,6 +173,9 @@ def closed_loop(plant, design, *, dt=None, velocity=PAPER_VELOCITY, chord=PAPER_
     dt : float, optional
         Sample time (s): the discrete law with the plant held over a sample (``control.c2d``).
         None: the continuous law.
+    disturbance : int, optional
+        The plant input through which the disturbance of H2 enters (an identified gust
+        channel). None (default): an output disturbance added to Cl.
     velocity, chord : float
         For St (m/s, m).
     """
@@ -173,21 +185,31 @@ def closed_loop(plant, design, *, dt=None, velocity=PAPER_VELOCITY, chord=PAPER_
     G = _plant_for(plant, dt)
     meas = tuple(getattr(design, "measurements", (0,)))
     ny = G.noutputs
-    Gu = control.ss(G.A, np.asarray(G.B)[:, [0]], G.C, np.asarray(G.D)[:, [0]], G.dt,
-                    inputs=["v2"], outputs=[f"p{i}" for i in range(ny)])
-    cl_meas = ["m0"] + [f"p{i}" for i in meas[1:]]
-    Kn = control.ss(K.A, K.B, K.C, K.D, K.dt, inputs=cl_meas + ["cl_ref"], outputs=["v2"])
-    sj = control.summing_junction(inputs=["p0", "d"], output="m0", dt=G.dt)
-    T = control.interconnect([Gu, Kn, sj], inputs=["cl_ref", "d"], outputs=["m0"])
+    B, D = np.asarray(G.B), np.asarray(G.D)
+    names = ["m0"] + [f"p{i}" for i in range(1, ny)]
+    Kn = control.ss(K.A, K.B, K.C, K.D, K.dt, inputs=["m0"] + [f"p{i}" for i in meas[1:]] + ["cl_ref"],
+                    outputs=["v2"])
+    if disturbance is None:
+        # Cl measured = Cl of the plant + d.
+        Gu = control.ss(G.A, B[:, [0]], G.C, D[:, [0]], G.dt, inputs=["v2"], outputs=["p0"] + names[1:])
+        sj = control.summing_junction(inputs=["p0", "d"], output="m0", dt=G.dt)
+        T = control.interconnect([Gu, Kn, sj], inputs=["cl_ref", "d"], outputs=["m0"])
+        H2_open = control.ss([], [], [], [[1.0]], G.dt)
+    else:
+        j = int(disturbance)
+        if not 0 < j < G.ninputs:
+            raise ValueError(f"disturbance must name a plant input 1..{G.ninputs - 1} (input 0 is V^2), got {disturbance!r}")
+        Gu = control.ss(G.A, B[:, [0, j]], G.C, D[:, [0, j]], G.dt, inputs=["v2", "d"], outputs=names)
+        T = control.interconnect([Gu, Kn], inputs=["cl_ref", "d"], outputs=["m0"])
+        H2_open = control.ss(G.A, B[:, [j]], np.asarray(G.C)[[0], :], D[[0], :][:, [j]], G.dt)
     H1 = control.ss(T.A, T.B[:, [0]], T.C, T.D[:, [0]], T.dt)
     H2 = control.ss(T.A, T.B[:, [1]], T.C, T.D[:, [1]], T.dt)
     # The loop broken at the command: v2 -> plant -> law (reference off), negated.
     Ky = control.ss(K.A, np.asarray(K.B)[:, :-1], K.C, np.asarray(K.D)[:, :-1], K.dt)
-    Gm = control.ss(G.A, np.asarray(G.B)[:, [0]], np.asarray(G.C)[list(meas), :],
-                    np.asarray(G.D)[list(meas), :][:, [0]], G.dt)
+    Gm = control.ss(G.A, B[:, [0]], np.asarray(G.C)[list(meas), :], D[list(meas), :][:, [0]], G.dt)
     loop = -control.series(Gm, Ky)
-    return ClosedLoop(H1=H1, H2=H2, loop=loop, dt=dt, velocity=positive(velocity, "velocity"),
-                      chord=positive(chord, "chord"))
+    return ClosedLoop(H1=H1, H2=H2, H2_open=H2_open, loop=loop, dt=dt,
+                      velocity=positive(velocity, "velocity"), chord=positive(chord, "chord"))
 
 
 @dataclass
@@ -245,7 +267,7 @@ def stability_limit(plant, make_design, low, high, *, dt=None, rtol=1e-6):
     return 0.5 * (low + high)
 
 
-def gain_sweep(plant, make_design, values, *, name="gain", dt=None, st=None,
+def gain_sweep(plant, make_design, values, *, name="gain", dt=None, st=None, disturbance=None,
                velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
     """Closed loops of ``make_design(v)`` with ``plant`` for each v in ``values`` (increasing),
     their frequency responses at ``st``, and the stability limit where the sweep crosses it.
@@ -256,7 +278,8 @@ def gain_sweep(plant, make_design, values, *, name="gain", dt=None, st=None,
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or values.size == 0 or np.any(np.diff(values) <= 0):
         raise ValueError("values must be a non-empty increasing 1-D sequence")
-    loops = [closed_loop(plant, make_design(v), dt=dt, velocity=velocity, chord=chord) for v in values]
+    loops = [closed_loop(plant, make_design(v), dt=dt, disturbance=disturbance, velocity=velocity,
+                         chord=chord) for v in values]
     stable = np.array([cl.stable for cl in loops])
     responses = [cl.frequency_response(st) for cl in loops]
     limit = float("nan")
