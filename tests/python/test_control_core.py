@@ -21,27 +21,32 @@ def plant2():
     return control.ss([[0.0, w], [-w, -2 * zeta * w]], [[0.0], [w * g]], [[1.0, 0.0]], [[0.0]])
 
 
-def run_core(core, t, y):
-    return np.array([core.update(tk, np.atleast_1d(yk))[0] for tk, yk in zip(t, y)])
-
-
 @pytest.mark.parametrize("design", [
     PID(1.35e5, 2e7, 50.0, derivative_filter=2e-3),
     PID(1.35e5, 2e7, method="tustin"),
     "lqg",
+    "lqg with a pressure tap",
 ])
 def test_core_matches_forced_response_of_the_same_discrete_law(design):
     dt, n = 1e-3, 400
     if design == "lqg":
         design = LQG(plant2(), [1.0, 1.0], 1e4)
+    elif design == "lqg with a pressure tap":
+        p = plant2()
+        tapped = control.ss(p.A, p.B, np.vstack([p.C, [[0.3, -0.2]]]), np.zeros((2, 1)))
+        design = LQG(tapped, [1.0, 1.0], 1e4, measurements=(0, 1), cl0=[0.47, 0.1])
     # Without limits the law is linear: the one python-control simulates.
     law = dataclasses.replace(design.law(dt), u_min=np.array([-np.inf]), u_max=np.array([np.inf]))
     rng = np.random.default_rng(1)
     t = dt * np.arange(n)
     y = 0.02 * np.cumsum(rng.standard_normal(n)) * np.sqrt(dt)
     r = 0.01 * np.sin(2 * np.pi * 5 * t)
-    u_core = run_core(law.to_core((t, r)), t, y)
-    res = control.forced_response(law.system(), T=t, U=np.vstack([y, r]))
+    core = law.to_core((t, r))
+    ys = np.vstack([y + k * 0.1 for k in range(law.n_measurements)])  # Cl, then the taps
+    u_core = np.array([core.update(tk, yk)[0] for tk, yk in zip(t, ys.T)])
+    # The law works on deviations from its operating point w_op.
+    U = np.vstack([ys, r]) - law.w_op[:, None]
+    res = control.forced_response(law.system(), T=t, U=U)
     scale = np.max(np.abs(u_core))
     assert np.max(np.abs(res.outputs - u_core)) <= 1e-12 * scale  # same sums, reassociated
 

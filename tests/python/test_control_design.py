@@ -165,6 +165,12 @@ def test_lqg_closed_loop_tracks_and_is_stable_on_a_second_order_plant():
         # Integral action: unit tracking at zero frequency, disturbance rejected there.
         r = cl.frequency_response([1e-6])
         assert abs(r.H1[0] - 1) < 1e-4 and abs(r.H2[0]) < 1e-4
+    # Multi-sensor: a pressure tap beside Cl; integral action on Cl only.
+    tapped = control.ss(plant.A, plant.B, np.vstack([plant.C, [[0.3, -0.2]]]), np.zeros((2, 1)))
+    lqg2 = LQG(tapped, [1.0, 1.0], 1e4, measurements=(0, 1))
+    assert lqg2.kalman_gain().shape == (2, 2)
+    cl2 = closed_loop(tapped, lqg2, dt=1e-3)
+    assert cl2.stable and abs(cl2.frequency_response([1e-6]).H1[0] - 1) < 1e-4
 
 
 def test_margins_of_integral_control_on_a_lightly_damped_mode():
