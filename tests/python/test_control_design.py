@@ -220,6 +220,22 @@ def test_bad_input_is_refused_or_warned():
         LQG(washout, 1.0, 1e10)
     with pytest.raises(ValueError, match="continuous"):
         LQG(control.c2d(plant, 0.1), 1.0, 1e10)
+    with pytest.raises(ValueError, match="StateSpace"):
+        LQG([[1.0]], 1.0, 1e10)
+    swapped = control.ss([[-1.0]], [[1.0]], [[0.5], [1.0]], [[0.0], [0.0]], outputs=["tap", "cl"])
+    with pytest.raises(ValueError, match="output 0 must be the lift"):
+        closed_loop(swapped, PID(1.0, 1.0))
+
+
+def test_a_rom_with_to_statespace_is_a_plant():
+    class ROM:
+        def to_statespace(self):
+            return first_order(1.0, 2.0)
+
+    a = closed_loop(ROM(), PID(1.5, 4.0)).frequency_response([0.01]).H1
+    b = closed_loop(first_order(1.0, 2.0), PID(1.5, 4.0)).frequency_response([0.01]).H1
+    assert a[0] == b[0]
+    assert np.array_equal(LQG(ROM(), 1.0, 10.0).K, LQG(first_order(1.0, 2.0), 1.0, 10.0).K)
 
 
 def test_references_beyond_the_actuator_are_refused():

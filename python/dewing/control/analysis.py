@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import positive
+from ._plant import as_statespace
 from .units import PAPER_CHORD, PAPER_VELOCITY
 
 __all__ = ["ClosedLoop", "FrequencyResponse", "GainSweep", "closed_loop", "gain_sweep",
@@ -166,7 +167,7 @@ def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELO
 
     Parameters
     ----------
-    plant : control.StateSpace
+    plant : control.StateSpace or a ROM with ``to_statespace()``
         Continuous model from V^2 (input 0; other inputs left open) to the outputs, output 0 Cl.
     design : PID or LQG
         Its ``system(dt)`` gives the law from [measured outputs, Cl_ref] to V^2.
@@ -182,7 +183,7 @@ def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELO
     import control
 
     K = design.system(dt)
-    G = _plant_for(plant, dt)
+    G = _plant_for(as_statespace(plant), dt)
     meas = tuple(getattr(design, "measurements", (0,)))
     ny = G.noutputs
     B, D = np.asarray(G.B), np.asarray(G.D)

@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 
 from .._validate import finite, positive
+from ._plant import as_statespace
 from .law import law as _make_law, reference_samples
 from .units import V_MAX
 
@@ -224,7 +225,7 @@ def reachable_lift(plant, *, cl0=0.0, v_max=V_MAX, output=0, input=0):
     (float, float)
         The lowest and highest steady Cl, from the DC gain g = dCl/dV^2: cl0 and cl0 + g v_max^2.
     """
-    g = float(np.real(np.atleast_2d(plant.dcgain())[output, input]))
+    g = float(np.real(np.atleast_2d(as_statespace(plant).dcgain())[output, input]))
     ends = (cl0, cl0 + g * v_max**2)
     return min(ends), max(ends)
 
@@ -258,9 +259,12 @@ class LQG:
 
     Parameters
     ----------
-    plant : control.StateSpace
+    plant : control.StateSpace or a ROM with ``to_statespace()``
         Continuous model (SI time) from V^2 (V^2, input 0; other inputs ignored) to its outputs
-        about V = 0 and x = 0; output 0 is Cl (deviation from ``cl0``).
+        about V = 0 and x = 0; output 0 is Cl (deviation from ``cl0``). The measurements and the
+        reference the controller sees must be in the same terms: absolute Cl (the full-order
+        model) with ``cl0`` the lift at V = 0, deviations (a ROM stepper's outputs) with
+        ``cl0 = 0``.
     q_states : float or array_like
         Diagonal of Q, one weight per plant state (a scalar: all equal). >= 0.
     q_integral : float
@@ -294,8 +298,7 @@ class LQG:
                  cl0=0.0, bias_voltage=0.0, v_max=V_MAX, tracking_time=None):
         import control
 
-        if not isinstance(plant, control.StateSpace):
-            raise ValueError("plant must be a control.StateSpace")
+        plant = as_statespace(plant)
         if not plant.isctime():
             raise ValueError("plant must be continuous in time (dt = 0); LQG discretises it itself")
         self.v_max, self.bias_voltage = _limits(v_max, bias_voltage)

@@ -1,0 +1,20 @@
+"""The plant a controller is designed on: a ``control.StateSpace``, or any model with a
+``to_statespace()`` method (the ROM's ``StateSpaceROM``), input 0 V^2 (V^2) and output 0 Cl."""
+
+
+def as_statespace(plant, name="plant"):
+    """``plant`` as a continuous or discrete ``control.StateSpace``; ValueError if it is
+    neither a StateSpace nor has ``to_statespace()``, or if it names a "cl" output that is not
+    output 0 (the designs take output 0 as the lift)."""
+    import control
+
+    if not isinstance(plant, control.StateSpace) and hasattr(plant, "to_statespace"):
+        plant = plant.to_statespace()
+    if not isinstance(plant, control.StateSpace):
+        raise ValueError(f"{name} must be a control.StateSpace or have a to_statespace() method, "
+                         f"got {type(plant).__name__}")
+    labels = [str(s).lower() for s in getattr(plant, "output_labels", [])]
+    if "cl" in labels and labels[0] != "cl":
+        raise ValueError(f"{name}: output 0 must be the lift (the designs control output 0); this "
+                         f"plant's outputs are {plant.output_labels}")
+    return plant
