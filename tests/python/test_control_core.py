@@ -194,3 +194,23 @@ def test_closed_loop_run_resumes_from_a_checkpoint_bitwise(tmp_path):
     rom, other = _rom_plant(plant), LQG(plant, [1.0, 1.0], 2e4).law(dt).to_core(ref)
     with pytest.raises(ValueError, match="fingerprint"):
         run(rom, 0.4, dt, controller=other, measured=["cl"], commanded=["voltage_squared"], checkpoint=path)
+
+
+def test_lqg_anti_windup_recovers_from_saturation_faster_than_without():
+    # Cl_ref = 0.4 is beyond the 0.25 that V_max holds until t = 0.3 s, then 0.1. Without
+    # anti-windup the integral winds up and the estimator believes in commands never applied.
+    from dewing.time import run
+
+    dt, plant = 1e-3, plant2()
+    ref = ([0.0, 0.3, 0.3 + 1e-9], [0.4, 0.4, 0.1])
+
+    def recovery(anti_windup):
+        core = LQG(plant, [1.0, 1.0], 1e4, anti_windup=anti_windup).law(dt).to_core(ref)
+        res = run(_rom_plant(plant), 1.5, dt, controller=core, measured=["cl"], commanded=["voltage_squared"])
+        t, cl = res.time, res.output("cl")
+        assert core.saturated_updates > 100 and np.all(res.input("voltage_squared") <= VM2)
+        off = t[(t > 0.3) & (np.abs(cl - 0.1) > 0.005)]  # outside 5 % of the new reference
+        return off.max() - 0.3
+
+    with_aw, without = recovery(True), recovery(False)
+    assert with_aw < 0.5 * without  # measured 0.138 s against 0.398 s

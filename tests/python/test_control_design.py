@@ -63,6 +63,15 @@ def test_kalman_gains_of_a_double_integrator_against_the_closed_form():
     np.testing.assert_allclose(lqg.kalman_gain().ravel(), [np.sqrt(2) * q**0.25, np.sqrt(q)], rtol=1e-8)
 
 
+def test_discrete_lqr_tends_to_the_continuous_one_at_first_order():
+    w, zeta, g = 2 * np.pi * 20, 0.05, 1e-6
+    plant = control.ss([[0.0, w], [-w, -2 * zeta * w]], [[0.0], [w * g]], [[1.0, 0.0]], [[0.0]])
+    lqg = LQG(plant, [1.0, 1.0], 1e4, lqr="discrete")
+    e1, e2 = (np.max(np.abs(lqg.gains(dt) - lqg.K)) for dt in (1e-3, 5e-4))
+    assert np.log2(e1 / e2) == pytest.approx(1.0, abs=0.05)
+    assert np.array_equal(LQG(plant, [1.0, 1.0], 1e4).gains(1e-3), lqg.K)  # continuous default
+
+
 def test_pid_zoh_is_the_forward_rectangle_integral_and_the_exact_filter():
     kp, ki, kd, tf, dt = 2.0, 3.0, 0.5, 0.05, 0.01
     sys = PID(kp, ki, kd, derivative_filter=tf).system(dt)

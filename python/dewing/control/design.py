@@ -285,6 +285,13 @@ class LQG:
         Back-calculation time T_t (s) of the integral. Default: the sample time (the integral
         stops at the limit within one sample). The estimator is always fed the saturated
         command.
+    anti_windup : bool
+        False: neither back-calculation nor the saturated command to the estimator (for
+        comparison). Default True.
+    lqr : str
+        "continuous" (default, Eq. 14 as written: ``control.lqr``, the gains applied at every
+        sample) or "discrete" (``control.dlqr`` on the plant held over the sample time, see
+        :meth:`gains`).
 
     Raises
     ------
@@ -295,7 +302,8 @@ class LQG:
     """
 
     def __init__(self, plant, q_states, q_integral, *, r=1.0, noise_ratio=1e5, measurements=(0,),
-                 cl0=0.0, bias_voltage=0.0, v_max=V_MAX, tracking_time=None):
+                 cl0=0.0, bias_voltage=0.0, v_max=V_MAX, tracking_time=None, anti_windup=True,
+                 lqr="continuous"):
         import control
 
         plant = as_statespace(plant)
@@ -323,6 +331,10 @@ class LQG:
         if self.y0.size != len(meas):
             raise ValueError(f"cl0 must be a number or one value per measurement ({len(meas)})")
         self.tracking_time = None if tracking_time is None else positive(tracking_time, "tracking_time")
+        self.anti_windup = bool(anti_windup)
+        if lqr not in ("continuous", "discrete"):
+            raise ValueError(f"lqr must be 'continuous' or 'discrete', got {lqr!r}")
+        self.lqr = lqr
 
         self.plant = plant
         A = np.asarray(plant.A)
@@ -334,10 +346,30 @@ class LQG:
         # Augmented plant [x; z], z' = r - Cl = -(C_cl x + D_cl u) (r enters outside the design).
         Aa = np.block([[A, np.zeros((n, 1))], [-Cm[[0], :], np.zeros((1, 1))]])
         Ba = np.vstack([Bn, -Dm[[0], :]])
-        Qa = np.diag(np.append(q, self.q_integral))
-        K, _, _ = control.lqr(Aa, Ba, Qa, [[self.r]])
-        self.K = np.asarray(K)  # (1, n + 1): u = -K [x_hat; z]
+        K, _, _ = control.lqr(Aa, Ba, self._weights(), [[self.r]])
+        self.K = np.asarray(K)  # (1, n + 1): u = -K [x_hat; z], the continuous design
         self.Kx, self.Ki = self.K[:, :n], float(self.K[0, n])
+
+    def _weights(self):
+        return np.diag(np.append(self.q_states, self.q_integral))
+
+    def gains(self, dt=None):
+        """The state-feedback gain K, shape (1, n + 1), u = -K [x; z]: the continuous LQR of
+        Eq. 14 (``control.lqr``), or with ``lqr="discrete"`` and a sample time dt (s) the
+        ``control.dlqr`` of the plant held over dt with the integral by forward rectangles,
+        z_{k+1} = z_k + dt e_k, and the weights Q dt, Q_i dt, R dt (the integral cost by
+        rectangles); it tends to the continuous gain as dt -> 0."""
+        import control
+
+        if dt is None or self.lqr == "continuous":
+            return self.K
+        dt = positive(dt, "dt")
+        n = self._A.shape[0]
+        Phi, Gam = self.held_plant(dt)
+        Ad = np.block([[Phi, np.zeros((n, 1))], [-dt * self._C[[0], :], np.ones((1, 1))]])
+        Bd = np.vstack([Gam, -dt * self._D[[0], :]])
+        K, _, _ = control.dlqr(Ad, Bd, self._weights() * dt, [[self.r * dt]])
+        return np.asarray(K)
 
     def _check_plant(self):
         A, B, C, D = self._A, self._B, self._C, self._D
@@ -415,22 +447,26 @@ class LQG:
     def law(self, dt):
         """The discrete law at sample time dt (s): the plant held over a sample (``control.c2d``,
         zoh), the predictor Kalman filter of ``control.dlqe`` on it (process noise on the held
-        input, the same noise ratio), the integral by forward rectangles, the continuous LQR
-        gains; the estimator is fed the saturated command."""
+        input, the same noise ratio), the integral by forward rectangles, the gains of
+        :meth:`gains`; the estimator is fed the saturated command."""
         dt = positive(dt, "dt")
         C, D = self._C, self._D
         nm, n = C.shape[0], self._A.shape[0]
         Phi, Gam = self.held_plant(dt)
         L = self.kalman_gain(dt)
+        K = self.gains(dt)
+        Kx, Ki = K[:, :n], float(K[0, n])
         Gp = Gam - L @ D
         vm2 = self.v_max**2
-        Ad = np.block([[Phi - L @ C - Gp @ self.Kx, -Gp * self.Ki], [np.zeros((1, n)), np.ones((1, 1))]])
+        Ad = np.block([[Phi - L @ C - Gp @ Kx, -Gp * Ki], [np.zeros((1, n)), np.ones((1, 1))]])
         e1 = np.zeros((1, nm))
         e1[0, 0] = 1.0
         Bd = np.block([[L, np.zeros((n, 1))], [-dt * e1, dt * np.ones((1, 1))]])
-        Cd = -vm2 * self.K
+        Cd = -vm2 * K
         tt = dt if self.tracking_time is None else self.tracking_time
-        B_aw = np.vstack([Gp / vm2, [[-(dt / tt) / (vm2 * self.Ki)] if self.Ki != 0 else [0.0]]])
+        B_aw = np.vstack([Gp / vm2, [[-(dt / tt) / (vm2 * Ki)] if Ki != 0 else [0.0]]])
+        if not self.anti_windup:
+            B_aw[:] = 0.0
         # Operating point: V^2 = V_b^2, where the measured outputs sit at y0 + G(0) V_b^2.
         y_op = self.y0.copy()
         if self.bias_voltage > 0:
