@@ -214,3 +214,37 @@ def test_lqg_anti_windup_recovers_from_saturation_faster_than_without():
 
     with_aw, without = recovery(True), recovery(False)
     assert with_aw < 0.5 * without  # measured 0.138 s against 0.398 s
+
+
+def test_a_python_controller_runs_in_the_same_loop_and_agrees():
+    # The issue keeps Python controllers (a _core.time.Controller subclass, called per step);
+    # the same PI law written in numpy gives the C++ controller's run to round-off.
+    from dewing import _core
+    from dewing.time import run
+
+    dt, plant = 1e-3, plant2()
+    law = PID(3e4, 5e6).law(dt)
+
+    class PythonPI(_core.time.Controller):
+        def __init__(self):
+            super().__init__()
+            self.x = np.zeros(law.n_states)
+
+        def n_measurements(self):
+            return 1
+
+        def n_commands(self):
+            return 1
+
+        def update(self, t, y):
+            w = np.array([y[0], 0.015])
+            v = law.C @ self.x + law.D @ w
+            u = np.clip(v, 0.0, VM2)
+            self.x = law.A @ self.x + law.B @ w + law.B_aw @ (u - v)
+            return u
+
+    kw = dict(measured=["cl"], commanded=["voltage_squared"])
+    py = run(_rom_plant(plant), 0.3, dt, controller=PythonPI(), **kw).output("cl")
+    cpp = run(_rom_plant(plant), 0.3, dt, controller=law.to_core(0.015), **kw).output("cl")
+    assert np.max(cpp) > 0.01
+    np.testing.assert_allclose(py, cpp, rtol=0, atol=1e-14 * np.max(np.abs(cpp)))
