@@ -22,7 +22,8 @@ void init_control(py::module_& m) {
       .def_readwrite("u_min", &StateSpaceLaw::u_min)
       .def_readwrite("u_max", &StateSpaceLaw::u_max)
       .def_readwrite("x0", &StateSpaceLaw::x0)
-      .def_readwrite("sample_time", &StateSpaceLaw::sample_time);
+      .def_readwrite("sample_time", &StateSpaceLaw::sample_time)
+      .def_readwrite("square_root_commands", &StateSpaceLaw::square_root_commands);
 
   // A time::Controller: the run loop's ControllerHook (_core.time) takes it.
   py::class_<StateSpaceController, time::Controller>(m, "StateSpaceController")

@@ -159,3 +159,17 @@ TEST(ControlStateSpace, RefusesAnotherSampleRateAndInconsistentLaws) {
   EXPECT_THROW(StateSpaceController(bad, 1, {time::Signal(1.0)}), InvalidArgument);
   EXPECT_THROW(StateSpaceController(pi_law(1, 1, 0.01, 0, 1, 0), 1, {}), InvalidArgument);
 }
+
+TEST(ControlStateSpace, SquareRootCommandsGiveTheVoltageOfTheClampedVoltageSquared) {
+  StateSpaceLaw law = pi_law(1e5, 0, 0.01, 0.0, 250000.0, 0);  // V^2 = 1e5 e, 0 <= V^2 <= 500^2
+  law.square_root_commands = true;
+  StateSpaceController c(law, 1, {time::Signal(1.0)});
+  VecX y = VecX::Constant(1, 0.9), u;
+  c.update(0.0, y, u);  // V^2 = 1e4: V = 100
+  EXPECT_DOUBLE_EQ(u(0), 100.0);
+  y(0) = -9;  // V^2 = 1e6 clamps at 500^2
+  c.update(0.01, y, u);
+  EXPECT_EQ(u(0), 500.0);
+  law.u_min(0) = -1;
+  EXPECT_THROW(StateSpaceController(law, 1, {time::Signal(1.0)}), InvalidArgument);
+}

@@ -116,6 +116,12 @@ def test_pid_bias_and_limits():
     assert core.update(2e-3, np.array([-10.0]))[0] == VM2
     with pytest.raises(ValueError, match="sample time"):
         core.update(5e-3, np.array([0.5]))
+    # A model whose input is the voltage V gets sqrt of the clamped V^2.
+    volts = PID(1e5, bias_voltage=200.0).to_core(1e-3, 0.5, command="voltage")
+    assert volts.update(0.0, np.array([0.5]))[0] == pytest.approx(200.0, rel=1e-15)
+    assert volts.update(1e-3, np.array([-10.0]))[0] == 500.0
+    with pytest.raises(ValueError, match="command"):
+        PID(1e5).to_core(1e-3, 0.5, command="V")
 
 
 def test_references_reach_the_controller_exactly_at_its_updates():

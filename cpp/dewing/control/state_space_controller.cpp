@@ -39,6 +39,8 @@ StateSpaceController::StateSpaceController(StateSpaceLaw law, int n_measurements
   for (Eigen::Index i = 0; i < p; ++i)
     if (std::isnan(law_.u_min(i)) || std::isnan(law_.u_max(i)) || law_.u_min(i) > law_.u_max(i))
       throw InvalidArgument("controller law: command " + std::to_string(i) + " has u_min > u_max or NaN");
+  if (law_.square_root_commands && (law_.u_min.array() < 0).any())
+    throw InvalidArgument("controller law: square_root_commands needs u_min >= 0");
   if (!(law_.sample_time >= 0) || !std::isfinite(law_.sample_time))
     throw InvalidArgument("controller law: sample_time must be >= 0 and finite");
   reset();
@@ -82,6 +84,7 @@ void StateSpaceController::update(double t, const VecX& y, VecX& u) {
   x_ = std::move(x_next);
   ++updates_;
   last_time_ = t;
+  if (law_.square_root_commands) u = u.cwiseSqrt();
 }
 
 std::string StateSpaceController::fingerprint() const {
@@ -89,7 +92,7 @@ std::string StateSpaceController::fingerprint() const {
   for (const MatX* m : {&law_.A, &law_.B, &law_.C, &law_.D, &law_.B_aw})
     f.add(double(m->rows())).add(VecX(Eigen::Map<const VecX>(m->data(), m->size())));
   for (const VecX* v : {&law_.w_op, &law_.u_op, &law_.u_min, &law_.u_max, &law_.x0}) f.add(*v);
-  f.add(law_.sample_time).add(double(n_measurements_));
+  f.add(law_.sample_time).add(double(n_measurements_)).add(law_.square_root_commands ? 1.0 : 0.0);
   char s[160];
   std::snprintf(s, sizeof s, "n=%d measurements=%d references=%d commands=%d h=%.17g law=%s",
                 n_states(), n_measurements_, n_references(), n_commands(), law_.sample_time,

@@ -41,6 +41,9 @@ struct StateSpaceLaw {
   /// Sample time h (s) the law was discretised with; > 0 makes update() refuse calls that are
   /// not h apart (a law run at another rate than its design). 0: not checked.
   double sample_time = 0.0;
+  /// Give the model sqrt(u_k) instead of u_k: a law in V^2 driving a model whose input channel
+  /// is the voltage V (the structural stepper's "voltage"). Needs u_min >= 0.
+  bool square_root_commands = false;
 };
 
 class StateSpaceController : public time::Controller {
@@ -55,6 +58,7 @@ public:
   int n_references() const { return int(references_.size()); }
 
   /// One sample: u (n_commands) from y (n_measurements) measured at t (s); advances the state.
+  /// u is the applied command (its square root with square_root_commands).
   void update(double t, const VecX& y, VecX& u) override;
 
   /// Back to x0, no updates made.

@@ -174,15 +174,16 @@ class PID:
             output_names=("v2",),
         )
 
-    def to_core(self, dt, reference, *, plant=None, cl0=0.0, t_end=None):
+    def to_core(self, dt, reference, *, plant=None, cl0=0.0, t_end=None, command="voltage_squared"):
         """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref: a constant,
         (times, values) samples, or a callable of t in s sampled every dt up to ``t_end``).
         With ``plant`` (and its lift at V = 0, ``cl0``) a reference that 0 <= V <= v_max
-        cannot hold in steady state raises ValueError."""
+        cannot hold in steady state raises ValueError. ``command="voltage"`` for a model whose
+        input is V (the law still works in V^2; the model gets its square root)."""
         reference = reference_samples(reference, dt=dt, t_end=t_end)
         if plant is not None:
             check_reference(reference, plant, cl0=cl0, v_max=self.v_max)
-        return self.law(dt).to_core(reference)
+        return self.law(dt).to_core(reference, command=command)
 
     def __repr__(self):
         return (f"PID(kp={self.kp:.4g} V^2, ki={self.ki:.4g} V^2/s, kd={self.kd:.4g} V^2 s, "
@@ -477,15 +478,16 @@ class LQG:
                          u_op=[self.bias_voltage**2], u_min=[0.0], u_max=[vm2], dt=dt,
                          n_measurements=nm, input_names=tuple(self._input_names()), output_names=("v2",))
 
-    def to_core(self, dt, reference, *, check=True, t_end=None):
+    def to_core(self, dt, reference, *, check=True, t_end=None, command="voltage_squared"):
         """The C++ controller at sample time dt (s) tracking ``reference`` (Cl_ref: a constant,
         (times, values) samples, or a callable of t in s sampled every dt up to ``t_end``);
         ValueError if 0 <= V <= v_max cannot hold it in steady state (``check=False`` to
-        skip)."""
+        skip). ``command="voltage"`` for a model whose input is V (it gets the square root of
+        the clamped V^2)."""
         reference = reference_samples(reference, dt=dt, t_end=t_end)
         if check:
             check_reference(reference, self.plant, cl0=self.y0[0], v_max=self.v_max)
-        return self.law(dt).to_core(reference)
+        return self.law(dt).to_core(reference, command=command)
 
     def __repr__(self):
         return (f"LQG(q_integral={self.q_integral:.4g}, r={self.r:g}, noise_ratio={self.noise_ratio:g}, "

@@ -94,7 +94,7 @@ class DiscreteLaw:
             kw["outputs"] = list(self.output_names)
         return control.ss(self.A, self.B, self.C, self.D, self.dt, **kw)
 
-    def to_core(self, reference=0.0):
+    def to_core(self, reference=0.0, *, command="voltage_squared"):
         """The C++ controller (``_core.control.StateSpaceController``, a
         ``_core.time.Controller`` for the run loop) of this law.
 
@@ -104,6 +104,9 @@ class DiscreteLaw:
             One reference signal per reference input (Cl_ref for the lift controllers): a
             constant or a tuple of samples (times in s, values), linear in between, constant
             beyond the ends (:func:`dewing.time.signal`).
+        command : str
+            "voltage_squared" (default): the model's input is V^2 (V^2), as in the ROM;
+            "voltage": the model's input is V (V) and takes sqrt of the clamped V^2.
         """
         from ..time import signal
 
@@ -118,6 +121,9 @@ class DiscreteLaw:
         law.w_op, law.u_op, law.u_min, law.u_max = self.w_op, self.u_op, self.u_min, self.u_max
         law.x0 = self.x0
         law.sample_time = float(self.dt)
+        if command not in ("voltage_squared", "voltage"):
+            raise ValueError(f"command must be 'voltage_squared' or 'voltage', got {command!r}")
+        law.square_root_commands = command == "voltage"
         return _core.control.StateSpaceController(law, int(self.n_measurements), signals)
 
 
