@@ -5,10 +5,10 @@
 
 namespace py = pybind11;
 using namespace dewing;
+using dewing::rom::BilinearSystem;
 using dewing::rom::LinearSystem;
 
 void init_rom(py::module_& m) {
-  // time, step, checkpoints and the input/output channels come from _core.time.Stepper.
   py::class_<LinearSystem, time::Stepper>(m, "LinearSystem")
       .def(py::init<MatX, MatX, MatX, MatX, std::vector<std::string>, std::vector<std::string>,
                     std::vector<int>, VecX, VecX, double>(),
@@ -33,4 +33,12 @@ void init_rom(py::module_& m) {
       .def_property_readonly("requested_inputs", &LinearSystem::requested_inputs)
       .def("saturated", &LinearSystem::saturated, py::arg("channel"))
       .def("transition", &LinearSystem::transition, py::arg("dt"));
+
+  py::class_<BilinearSystem, LinearSystem>(m, "BilinearSystem")
+      .def(py::init<MatX, MatX, MatX, MatX, std::vector<std::string>, std::vector<std::string>,
+                    std::vector<int>, VecX, VecX, double, std::vector<MatX>>(),
+           py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::arg("input_names"),
+           py::arg("output_names"), py::arg("output_sizes"), py::arg("input_min"),
+           py::arg("input_max"), py::arg("dt"), py::arg("N"))
+      .def_property_readonly("N", &BilinearSystem::N);
 }

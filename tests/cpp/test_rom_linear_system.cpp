@@ -234,3 +234,31 @@ TEST(RomLinearSystem, ResumedRunIsBitwiseTheUninterruptedOne) {
   EXPECT_EQ(rc.outputs(), ra.outputs());
   std::remove(path.c_str());
 }
+
+TEST(RomBilinearSystem, HeldInputStepIsTheExactExponential) {
+  // x' = a x + b u + u n x with u held: x(t) = e^{c t} x0 + (e^{c t} - 1) b u / c, c = a + u n.
+  const double a = -2.0, b = 0.7, nn = -0.3, dt = 0.05;
+  MatX A(1, 1), B(1, 1), C = MatX::Identity(1, 1), D = MatX::Zero(1, 1), N(1, 1);
+  A << a;
+  B << b;
+  N << nn;
+  rom::BilinearSystem s(A, B, C, D, {"V2"}, {"y"}, {1}, VecX::Constant(1, 0.0), VecX::Constant(1, 4.0), 0.0, {N});
+  s.set_state(VecX::Constant(1, 1.0));
+  double x = 1.0;
+  for (double u : {1.0, 3.0, 9.0 /* clipped to 4 */, 0.5}) {
+    s.set_input(0, u);
+    const double ua = std::min(u, 4.0), c = a + ua * nn;
+    for (int k = 0; k < 5; ++k) {
+      s.step(dt);
+      x = std::exp(c * dt) * x + std::expm1(c * dt) * b * ua / c;
+    }
+    EXPECT_NEAR(s.state()(0), x, 1e-13);
+  }
+  // Another N, another fingerprint; a linear system of the same A refuses its checkpoint.
+  LinearSystem lin(A, B, C, D, {"V2"}, {"y"}, {1}, VecX::Constant(1, 0.0), VecX::Constant(1, 4.0));
+  EXPECT_NE(lin.fingerprint(), s.fingerprint());
+  EXPECT_THROW(lin.load_checkpoint(s.checkpoint()), InvalidArgument);
+  EXPECT_THROW(rom::BilinearSystem(A, B, C, D, {"V2"}, {"y"}, {1}, VecX::Constant(1, 0.0),
+                                   VecX::Constant(1, 4.0), 0.0, {}),
+               InvalidArgument);
+}

@@ -2,36 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <set>
 #include <sstream>
 
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "dewing/common/error.h"
+#include "dewing/common/fingerprint.h"
 
 namespace dewing::rom {
 
 namespace {
 constexpr const char* kKind = "rom.LinearSystem";
-
-// FNV-1a over the bytes of the model's definition: two systems share a fingerprint only if
-// their matrices, limits, names and sample time are bitwise equal.
-struct Fnv {
-  std::uint64_t h = 1469598103934665603ull;
-  void bytes(const void* p, size_t n) {
-    const auto* c = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ c[i]) * 1099511628211ull;
-  }
-  void matrix(const MatX& m) {
-    const std::int64_t r = m.rows(), c = m.cols();
-    bytes(&r, sizeof r);
-    bytes(&c, sizeof c);
-    bytes(m.data(), sizeof(double) * size_t(m.size()));
-  }
-  void string(const std::string& s) { bytes(s.data(), s.size() + 1); }
-};
 
 class LinearSystemSnapshot : public time::Snapshot {
 public:
@@ -94,18 +76,15 @@ LinearSystem::LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::stri
   fields_.push_back({"state", int(n)});
   fields_.push_back({"saturated", int(m)});
 
-  Fnv f;
-  for (const MatX* M : {&A_, &B_, &C_, &D_}) f.matrix(*M);
-  f.matrix(umin_);
-  f.matrix(umax_);
-  f.bytes(&dt_, sizeof dt_);
-  for (const auto& s : input_names_) f.string(s);
-  for (const auto& o : fields_) {
-    f.string(o.name);
-    f.bytes(&o.size, sizeof o.size);
-  }
+  // Two systems share a fingerprint only if their matrices, limits, names and dt are equal.
+  FingerprintBuilder f;
+  for (const MatX* M : {&A_, &B_, &C_, &D_})
+    f.add(double(M->rows())).add(Eigen::Map<const VecX>(M->data(), M->size()));
+  f.add(umin_).add(umax_).add(dt_);
+  for (const auto& s : input_names_) f.add(s);
+  for (const auto& o : fields_) f.add(o.name).add(double(o.size));
   std::ostringstream os;
-  os << "n=" << n << ",m=" << m << ",p=" << p << (dt_ > 0 ? ",discrete" : ",continuous") << ",h=" << std::hex << f.h;
+  os << "n=" << n << ",m=" << m << ",p=" << p << (dt_ > 0 ? ",discrete" : ",continuous") << ",h=" << f.hash();
   fingerprint_ = os.str();
 
   x_ = VecX::Zero(n);
@@ -174,33 +153,42 @@ void LinearSystem::check_dt(double dt) const {
                           " s cannot take a step of " + std::to_string(dt) + " s");
 }
 
+bool LinearSystem::cache_valid(double dt) const {
+  return dt == cached_dt_ && (!dynamics_depend_on_inputs() || u_ == cached_u_);
+}
+
 std::pair<MatX, MatX> LinearSystem::transition(double dt) const {
   check_dt(dt);
-  if (dt_ > 0) return {A_, B_};
-  if (dt == cached_dt_) return cached_;
+  if (dt_ > 0) return {dynamics(), B_};
+  if (cache_valid(dt)) return cached_;
   // Zero-order hold: exp([A B; 0 0] dt) = [Ad Bd; 0 I].
   const Eigen::Index n = A_.rows(), m = B_.cols();
   MatX aug = MatX::Zero(n + m, n + m);
-  aug.topLeftCorner(n, n) = A_ * dt;
+  aug.topLeftCorner(n, n) = dynamics() * dt;
   aug.topRightCorner(n, m) = B_ * dt;
   const MatX e = aug.exp();
   return {e.topLeftCorner(n, n), e.topRightCorner(n, m)};
 }
 
 const std::pair<MatX, MatX>& LinearSystem::cached_transition(double dt) {
-  if (dt != cached_dt_) {
+  if (!cache_valid(dt)) {
     cached_ = transition(dt);
     cached_dt_ = dt;
+    cached_u_ = u_;
   }
   return cached_;
 }
 
 time::StepReport LinearSystem::step(double dt) {
   check_dt(dt);
-  const MatX& Ad = dt_ > 0 ? A_ : cached_transition(dt).first;
-  const MatX& Bd = dt_ > 0 ? B_ : cached_.second;
-  x_next_.noalias() = Ad * x_;
-  x_next_.noalias() += Bd * u_;
+  if (dt_ > 0 && !dynamics_depend_on_inputs()) {
+    x_next_.noalias() = A_ * x_;
+    x_next_.noalias() += B_ * u_;
+  } else {
+    const auto& T = dt_ > 0 ? (cached_ = {dynamics(), B_}) : cached_transition(dt);
+    x_next_.noalias() = T.first * x_;
+    x_next_.noalias() += T.second * u_;
+  }
   x_.swap(x_next_);
   t_ += dt;
   return {};
@@ -249,6 +237,34 @@ void LinearSystem::load_checkpoint(const time::Checkpoint& c) {
   t_ = t;
   x_ = x;
   for (int i = 0; i < n_inputs(); ++i) set_input(i, r(i));
+}
+
+// -- BilinearSystem ---------------------------------------------------------------------------
+BilinearSystem::BilinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::string> input_names,
+                               std::vector<std::string> output_names, std::vector<int> output_sizes,
+                               VecX input_min, VecX input_max, double dt, std::vector<MatX> N)
+    : LinearSystem(std::move(A), std::move(B), std::move(C), std::move(D), std::move(input_names),
+                   std::move(output_names), std::move(output_sizes), std::move(input_min),
+                   std::move(input_max), dt),
+      N_(std::move(N)) {
+  if (int(N_.size()) != n_inputs())
+    throw InvalidArgument("BilinearSystem: N must hold one matrix per input (" + std::to_string(n_inputs()) +
+                          "), got " + std::to_string(N_.size()));
+  FingerprintBuilder f;
+  for (const MatX& Nj : N_) {
+    if (Nj.rows() != n_states() || Nj.cols() != n_states())
+      throw InvalidArgument("BilinearSystem: each N must be " + std::to_string(n_states()) + " x " +
+                            std::to_string(n_states()));
+    if (!Nj.allFinite()) throw InvalidArgument("BilinearSystem: N holds NaN or inf");
+    f.add(Eigen::Map<const VecX>(Nj.data(), Nj.size()));
+  }
+  fingerprint_ += ",bilinear=" + f.hash();
+}
+
+MatX BilinearSystem::dynamics() const {
+  MatX a = A();
+  for (int j = 0; j < n_inputs(); ++j) a += applied_inputs()(j) * N_[size_t(j)];
+  return a;
 }
 
 }  // namespace dewing::rom

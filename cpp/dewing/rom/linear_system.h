@@ -56,8 +56,9 @@ public:
   const VecX& requested_inputs() const { return requested_; }
   bool saturated(int channel) const;
 
-  /// The exact one-step maps (Ad, Bd) for a step of dt: the ZOH of a continuous system (the
-  /// cached pair when dt is the cached step), (A, B) of a discrete one (dt must be its dt).
+  /// The exact one-step maps (Ad, Bd) for a step of dt with the inputs now set: the ZOH of a
+  /// continuous system (the cached pair when it is valid), (A, B) of a discrete one (dt must
+  /// be its dt).
   std::pair<MatX, MatX> transition(double dt) const;
 
   // time::Stepper
@@ -74,9 +75,17 @@ public:
   std::vector<time::OutputField> output_fields() const override { return fields_; }
   void outputs(VecX& y) const override;
 
+protected:
+  /// The state matrix of the step about to be taken (A here; A + sum_j u_j N_j for a
+  /// bilinear system), and whether it changes with the inputs.
+  virtual MatX dynamics() const { return A_; }
+  virtual bool dynamics_depend_on_inputs() const { return false; }
+  std::string fingerprint_;
+
 private:
   void check_channel(int channel) const;
   void check_dt(double dt) const;
+  bool cache_valid(double dt) const;
   const std::pair<MatX, MatX>& cached_transition(double dt);
 
   MatX A_, B_, C_, D_;
@@ -84,15 +93,36 @@ private:
   double dt_;
   std::vector<std::string> input_names_;
   std::vector<time::OutputField> fields_;
-  std::string fingerprint_;
 
   double t_ = 0;
   VecX x_, u_, requested_, saturated_;
   VecX x_next_;  // work vector of step()
 
-  // The ZOH maps of the last continuous step size (dropped by checkpoint()).
+  // The ZOH maps of the last continuous step size (and inputs, for a bilinear system),
+  // dropped by checkpoint().
   double cached_dt_ = -1;
+  VecX cached_u_;
   std::pair<MatX, MatX> cached_;
+};
+
+/// The bilinear system x' = A x + B u + sum_j u_j N_j x (or its discrete form), e.g. the
+/// nonlinear aeroelastic ROM, whose stiffness of Eq. (6) changes with u = V^2. A step holds
+/// the inputs, so it is the exact ZOH of the linear system with A + sum_j u_j N_j (recomputed
+/// when the inputs change; the limits apply to u before it enters N).
+class BilinearSystem : public LinearSystem {
+public:
+  /// The arguments of LinearSystem, and one n x n matrix N_j per input.
+  BilinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::string> input_names,
+                 std::vector<std::string> output_names, std::vector<int> output_sizes,
+                 VecX input_min, VecX input_max, double dt, std::vector<MatX> N);
+  const std::vector<MatX>& N() const { return N_; }
+
+protected:
+  MatX dynamics() const override;
+  bool dynamics_depend_on_inputs() const override { return true; }
+
+private:
+  std::vector<MatX> N_;
 };
 
 }  // namespace dewing::rom
