@@ -109,11 +109,11 @@ def closed_loop_plot(response, axes=None, label=None, **kwargs):
     m1, m2 = response.magnitude()
     p1, p2 = response.phase_deg()
     for ax, y in zip(axes.ravel(), (m1, m2, p1, p2)):
-        ax.semilogx(response.st, y, label=label, **kwargs)
+        ax.semilogx(response.strouhal, y, label=label, **kwargs)
         ax.grid(True, which="both", alpha=0.3)
     open_lines = [ln for ln in axes[0, 1].lines if ln.get_label() == "open loop"]
     if not open_lines:
-        axes[0, 1].semilogx(response.st, np.abs(response.H2_open), "k--", lw=0.8, label="open loop")
+        axes[0, 1].semilogx(response.strouhal, np.abs(response.H2_open), "k--", lw=0.8, label="open loop")
     axes[0, 0].set_ylabel("|H1| (Cl_ref -> Cl)")
     axes[0, 1].set_ylabel("|H2| (disturbance -> Cl)")
     axes[1, 0].set_ylabel("phase H1 (deg)")

@@ -254,3 +254,20 @@ def test_a_python_controller_runs_in_the_same_loop_and_agrees():
     cpp = run(_rom_plant(plant), 0.3, dt, controller=law.to_core(0.015), **kw).output("cl")
     assert np.max(cpp) > 0.01
     np.testing.assert_allclose(py, cpp, rtol=0, atol=1e-14 * np.max(np.abs(cpp)))
+
+
+def test_designs_on_a_rom_object_run_on_its_stepper():
+    # dewing.rom's StateSpaceROM: deviations about V = 0 (output_offset holds Cl_0), input "V2".
+    from dewing.control import closed_loop
+    from dewing.rom import V2_LIMITS, StateSpaceROM
+
+    p, dt = plant2(), 1e-3
+    rom = StateSpaceROM(A=np.asarray(p.A), B=np.asarray(p.B), C=np.asarray(p.C), D=np.asarray(p.D),
+                        state_names=["cl", "cl_rate"], output_names=["cl"],
+                        state_offset=np.zeros(2), output_offset=np.array([0.47]))
+    lqg = LQG(rom, [1.0, 1.0], 1e4)  # in the stepper's terms: deviations, cl0 = 0
+    assert closed_loop(rom, lqg, dt=dt).stable
+    core = lqg.to_core(dt, 0.02)  # Cl_0 + 0.02
+    res = rom.to_stepper(v2_limits=V2_LIMITS).run(0.5, dt, controller=core, measured=["cl"],
+                                                   commanded=["V2"])
+    assert abs(res.output("cl")[-1] - 0.02) < 1e-4  # integral action: tracked

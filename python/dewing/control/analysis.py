@@ -84,14 +84,15 @@ class ClosedLoop:
     def _nyquist_st(self):
         return 0.999 * strouhal(0.5 / self.dt, velocity=self.velocity, chord=self.chord)
 
-    def frequency_response(self, st=None):
-        """H1, H2 and the open-loop H2 at Strouhal numbers ``st`` (default 200 points,
+    def frequency_response(self, strouhal=None):
+        """H1, H2 and the open-loop H2 at Strouhal numbers ``strouhal`` (default 200 points,
         log-spaced 1e-3 .. 0.5, or up to the Nyquist St of a discrete loop)."""
+        st = strouhal
         if st is None:
             top = 0.5 if self.dt is None else min(0.5, self._nyquist_st())
             st = np.logspace(-3, np.log10(top), 200)
         st = np.asarray(st, dtype=float)
-        return FrequencyResponse(st=st, H1=self._eval(self.H1, st), H2=self._eval(self.H2, st),
+        return FrequencyResponse(strouhal=st, H1=self._eval(self.H1, st), H2=self._eval(self.H2, st),
                                  H2_open=self._eval(self.H2_open, st),
                                  tracking_bandwidth=self.tracking_bandwidth(),
                                  rejection_bandwidth=self.rejection_bandwidth())
@@ -131,10 +132,10 @@ class ClosedLoop:
 
 @dataclass
 class FrequencyResponse:
-    """H1, H2 and H2_open of a :class:`ClosedLoop` at Strouhal numbers ``st`` (complex, shape
-    (n,))."""
+    """H1, H2 and H2_open of a :class:`ClosedLoop` at Strouhal numbers ``strouhal`` (complex,
+    shape (n,))."""
 
-    st: np.ndarray
+    strouhal: np.ndarray
     H1: np.ndarray
     H2: np.ndarray
     H2_open: np.ndarray
@@ -268,10 +269,10 @@ def stability_limit(plant, make_design, low, high, *, dt=None, rtol=1e-6):
     return 0.5 * (low + high)
 
 
-def gain_sweep(plant, make_design, values, *, name="gain", dt=None, st=None, disturbance=None,
+def gain_sweep(plant, make_design, values, *, name="gain", dt=None, strouhal=None, disturbance=None,
                velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
     """Closed loops of ``make_design(v)`` with ``plant`` for each v in ``values`` (increasing),
-    their frequency responses at ``st``, and the stability limit where the sweep crosses it.
+    their frequency responses at ``strouhal``, and the stability limit where the sweep crosses it.
 
     Example: the paper's Q_i sweep, ``gain_sweep(rom, lambda q: LQG(rom, q_states, q), np.arange(
     0.6e10, 1.7e10, 0.2e10), name="Q_i")``.
@@ -282,7 +283,7 @@ def gain_sweep(plant, make_design, values, *, name="gain", dt=None, st=None, dis
     loops = [closed_loop(plant, make_design(v), dt=dt, disturbance=disturbance, velocity=velocity,
                          chord=chord) for v in values]
     stable = np.array([cl.stable for cl in loops])
-    responses = [cl.frequency_response(st) for cl in loops]
+    responses = [cl.frequency_response(strouhal) for cl in loops]
     limit = float("nan")
     first_unstable = np.nonzero(~stable)[0]
     if first_unstable.size and first_unstable[0] > 0 and stable[first_unstable[0] - 1]:
