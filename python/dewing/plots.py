@@ -1,11 +1,16 @@
-"""Plots of structural results. Compute apart from plotting: these only draw result objects."""
+"""Plots of structural, ROM and closed-loop results. Compute apart from plotting: these only
+draw result objects."""
 
 import numpy as np
 
-__all__ = ["frequencies_plot", "frequency_response_plot", "pod_energy_plot", "static_shapes_plot"]
-
-
-__all__ = ["static_shapes_plot", "frequencies_plot", "closed_loop_plot", "gain_sweep_plot"]
+__all__ = [
+    "closed_loop_plot",
+    "frequencies_plot",
+    "frequency_response_plot",
+    "gain_sweep_plot",
+    "pod_energy_plot",
+    "static_shapes_plot",
+]
 
 
 def _pyplot():

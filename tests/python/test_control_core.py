@@ -249,7 +249,7 @@ def test_a_python_controller_runs_in_the_same_loop_and_agrees():
             self.x = law.A @ self.x + law.B @ w + law.B_aw @ (u - v)
             return u
 
-    kw = dict(measured=["cl"], commanded=["voltage_squared"])
+    kw = {"measured": ["cl"], "commanded": ["voltage_squared"]}
     py = run(_rom_plant(plant), 0.3, dt, controller=PythonPI(), **kw).output("cl")
     cpp = run(_rom_plant(plant), 0.3, dt, controller=law.to_core(0.015), **kw).output("cl")
     assert np.max(cpp) > 0.01

@@ -2,15 +2,22 @@
 double-integrator plants, the PID discretisation, the closed-loop transfer functions and their
 bandwidth, the stability limit of a gain sweep, the unit reading, and bad input."""
 
-import warnings
 
 import numpy as np
 import pytest
 
 control = pytest.importorskip("control")
 
-from dewing.control import (LQG, PID, check_reference, closed_loop, field_squared_to_voltage_squared,
-                            gain_sweep, reachable_lift, stability_limit)
+from dewing.control import (
+    LQG,
+    PID,
+    check_reference,
+    closed_loop,
+    field_squared_to_voltage_squared,
+    gain_sweep,
+    reachable_lift,
+    stability_limit,
+)
 
 VM2 = 500.0**2
 EPS = np.finfo(float).eps
@@ -118,7 +125,7 @@ def test_closed_loop_transfer_functions_and_bandwidth_of_pi_on_a_first_order_pla
     # |H2| = 1: |jw (jw + a)|^2 = |den|^2 -> w^2 (w^2 + a^2) = w^4 + (A2 - 2 B2) w^2 + B2^2.
     w1 = np.sqrt(B2 * B2 / (a * a - A2 + 2 * B2))
     assert cl.rejection_bandwidth() == pytest.approx(w1 / (2 * np.pi) * chord / velocity, rel=1e-8)
-    gm, pm, _, _ = cl.margins()
+    _, pm, _, _ = cl.margins()
     assert pm > 0
 
 
@@ -188,7 +195,7 @@ def test_margins_of_integral_control_on_a_lightly_damped_mode():
     w, zeta, g, ki = 2 * np.pi * 20, 0.05, 1e-6, 5e6
     plant = control.ss([[0.0, w], [-w, -2 * zeta * w]], [[0.0], [w * g]], [[1.0, 0.0]], [[0.0]])
     cl = closed_loop(plant, PID(0.0, ki))
-    gm, pm, st_gain, st_phase = cl.margins()
+    gm, pm, _, st_phase = cl.margins()
     assert gm == pytest.approx(2 * zeta * w / (ki * g), rel=1e-9)
     assert st_phase == pytest.approx(20.0 * 0.03 / 1.445, rel=1e-9)
     assert cl.stable and 0 < pm < 180
@@ -229,7 +236,7 @@ def test_bad_input_is_refused_or_warned():
         LQG(washout, 1.0, 1e10)
     with pytest.raises(ValueError, match="continuous"):
         LQG(control.c2d(plant, 0.1), 1.0, 1e10)
-    with pytest.raises(ValueError, match="StateSpace"):
+    with pytest.raises(TypeError, match="StateSpace"):
         LQG([[1.0]], 1.0, 1e10)
     swapped = control.ss([[-1.0]], [[1.0]], [[0.5], [1.0]], [[0.0], [0.0]], outputs=["tap", "cl"])
     with pytest.raises(ValueError, match="output 0 must be the lift"):

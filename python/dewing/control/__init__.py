@@ -5,17 +5,46 @@ discrete state-space laws inside the C++ loops (``dewing::control::StateSpaceCon
 SI units: time in s, the command in V^2, St = f c / V_inf. See docs/control.md.
 """
 
-from .analysis import (ClosedLoop, FrequencyResponse, GainSweep, closed_loop, gain_sweep,
-                       stability_limit, strouhal)
+from .analysis import (
+                       ClosedLoop,
+                       FrequencyResponse,
+                       GainSweep,
+                       closed_loop,
+                       gain_sweep,
+                       stability_limit,
+                       strouhal,
+)
 from .design import LQG, PID, check_reference, reachable_lift
 from .law import DiscreteLaw
 from .references import sine_reference, step_reference
-from .units import (PAPER_CHORD, PAPER_THICKNESS, PAPER_VELOCITY, V_MAX,
-                    field_squared_to_voltage_squared, voltage_squared_to_field_squared)
+from .units import (
+                       PAPER_CHORD,
+                       PAPER_THICKNESS,
+                       PAPER_VELOCITY,
+                       V_MAX,
+                       field_squared_to_voltage_squared,
+                       voltage_squared_to_field_squared,
+)
 
 __all__ = [
-    "ClosedLoop", "DiscreteLaw", "FrequencyResponse", "GainSweep", "LQG", "PAPER_CHORD",
-    "PAPER_THICKNESS", "PAPER_VELOCITY", "PID", "V_MAX", "check_reference", "closed_loop",
-    "field_squared_to_voltage_squared", "gain_sweep", "reachable_lift", "stability_limit",
-    "sine_reference", "step_reference", "strouhal", "voltage_squared_to_field_squared",
+                       "LQG",
+                       "PAPER_CHORD",
+                       "PAPER_THICKNESS",
+                       "PAPER_VELOCITY",
+                       "PID",
+                       "V_MAX",
+                       "ClosedLoop",
+                       "DiscreteLaw",
+                       "FrequencyResponse",
+                       "GainSweep",
+                       "check_reference",
+                       "closed_loop",
+                       "field_squared_to_voltage_squared",
+                       "gain_sweep",
+                       "reachable_lift",
+                       "sine_reference",
+                       "stability_limit",
+                       "step_reference",
+                       "strouhal",
+                       "voltage_squared_to_field_squared",
 ]

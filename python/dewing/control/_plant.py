@@ -3,15 +3,15 @@
 
 
 def as_statespace(plant, name="plant"):
-    """``plant`` as a continuous or discrete ``control.StateSpace``; ValueError if it is
-    neither a StateSpace nor has ``to_statespace()``, or if it names a "cl" output that is not
+    """``plant`` as a continuous or discrete ``control.StateSpace``; TypeError if it is
+    neither a StateSpace nor has ``to_statespace()``, ValueError if it names a "cl" output that is not
     output 0 (the designs take output 0 as the lift)."""
     import control
 
     if not isinstance(plant, control.StateSpace) and hasattr(plant, "to_statespace"):
         plant = plant.to_statespace()
     if not isinstance(plant, control.StateSpace):
-        raise ValueError(f"{name} must be a control.StateSpace or have a to_statespace() method, "
+        raise TypeError(f"{name} must be a control.StateSpace or have a to_statespace() method, "
                          f"got {type(plant).__name__}")
     labels = [str(s).lower() for s in getattr(plant, "output_labels", [])]
     if "cl" in labels and labels[0] != "cl":

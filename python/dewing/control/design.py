@@ -14,10 +14,11 @@ import numpy as np
 
 from .._validate import finite, positive
 from ._plant import as_statespace
-from .law import law as _make_law, reference_samples
+from .law import law as _make_law
+from .law import reference_samples
 from .units import V_MAX
 
-__all__ = ["PID", "LQG", "reachable_lift", "check_reference"]
+__all__ = ["LQG", "PID", "check_reference", "reachable_lift"]
 
 _DISCRETISATIONS = ("zoh", "tustin", "bilinear", "backward_diff", "euler", "foh")
 
@@ -111,7 +112,8 @@ class PID:
         """A PID from gains in squared field, (V/m)^2 per unit Cl (the paper's reading:
         K_p = 5.4e13, K_i = 8e15 /s), converted with V^2 = (V/h)^2 h^2; ``thickness`` h (m)
         defaults to the paper's 0.05 mm."""
-        from .units import PAPER_THICKNESS, field_squared_to_voltage_squared as f2v
+        from .units import PAPER_THICKNESS
+        from .units import field_squared_to_voltage_squared as f2v
 
         h = PAPER_THICKNESS if thickness is None else thickness
         return cls(f2v(_nonnegative(kp, "kp"), h), f2v(_nonnegative(ki, "ki"), h),
@@ -119,7 +121,8 @@ class PID:
 
     def field_gains(self, thickness=None):
         """(K_p, K_i, K_d) in squared field, (V/m)^2 per unit Cl (and per s, times s)."""
-        from .units import PAPER_THICKNESS, voltage_squared_to_field_squared as v2f
+        from .units import PAPER_THICKNESS
+        from .units import voltage_squared_to_field_squared as v2f
 
         h = PAPER_THICKNESS if thickness is None else thickness
         return v2f(self.kp, h), v2f(self.ki, h), v2f(self.kd, h)

@@ -7,7 +7,7 @@ from .._validate import finite, positive
 from .law import reference_samples
 from .units import PAPER_CHORD, PAPER_VELOCITY
 
-__all__ = ["step_reference", "sine_reference"]
+__all__ = ["sine_reference", "step_reference"]
 
 
 def step_reference(cl0, fraction=0.05, t_step=0.0):

@@ -10,10 +10,10 @@ while as V^2 a gain of 5.4e13 would ask for megavolts. These helpers convert bet
 from .._validate import positive
 
 __all__ = [
-    "V_MAX",
+    "PAPER_CHORD",
     "PAPER_THICKNESS",
     "PAPER_VELOCITY",
-    "PAPER_CHORD",
+    "V_MAX",
     "field_squared_to_voltage_squared",
     "voltage_squared_to_field_squared",
 ]
