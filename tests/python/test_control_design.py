@@ -273,3 +273,17 @@ def test_plots_draw_without_error():
     sweep = gain_sweep(plant, lambda k: PID(0.0, k), [0.2, 0.4, 1.0], name="K_i")
     axes = sweep.plot(selected=0.4)
     assert axes.shape == (2, 2) and len(axes[0, 0].lines) == 3
+
+
+def test_paper_weights_by_state_name():
+    from dewing.control import PAPER_Q_INTEGRAL_SWEEP, paper_q_states
+
+    names = ["da_s0", "da_s1", "a_s0", "a_s1", "a_f0", "a_f1"]
+    np.testing.assert_array_equal(paper_q_states(names), [1, 1, 1, 1, 100, 120])
+    plant = control.ss(-np.eye(6), np.ones((6, 1)), np.ones((1, 6)), [[0.0]], states=names)
+    np.testing.assert_array_equal(paper_q_states(plant), [1, 1, 1, 1, 100, 120])
+    np.testing.assert_allclose(PAPER_Q_INTEGRAL_SWEEP, [0.6e10, 0.8e10, 1.0e10, 1.2e10, 1.4e10, 1.6e10])
+    with pytest.raises(ValueError, match="q_states explicitly"):
+        paper_q_states(["x0"])
+    with pytest.raises(ValueError, match="pressure mode 2"):
+        paper_q_states(["a_f2"])

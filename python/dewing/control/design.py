@@ -18,7 +18,20 @@ from .law import law as _make_law
 from .law import reference_samples
 from .units import V_MAX
 
-__all__ = ["LQG", "PID", "check_reference", "reachable_lift"]
+__all__ = [
+    "LQG",
+    "PAPER_Q_INTEGRAL",
+    "PAPER_Q_INTEGRAL_SWEEP",
+    "PID",
+    "check_reference",
+    "paper_q_states",
+    "reachable_lift",
+]
+
+#: The paper's LQG integral weights (section IV.C.2): the sweep 0.6e10 ... 1.6e10 in steps of
+#: 0.2e10 (1.6e10 destabilised its full-order model) and the chosen 1.0e10.
+PAPER_Q_INTEGRAL_SWEEP = tuple(float(q) for q in np.arange(0.6e10, 1.61e10, 0.2e10))
+PAPER_Q_INTEGRAL = 1.0e10
 
 _DISCRETISATIONS = ("zoh", "tustin", "bilinear", "backward_diff", "euler", "foh")
 
@@ -250,6 +263,44 @@ def check_reference(reference, plant, *, cl0=0.0, v_max=V_MAX, output=0, input=0
             f"plant's steady lift spans [{lo:.6g}, {hi:.6g}] (DC gain "
             f"{(hi - lo) / v_max**2:.4g} per V^2)"
         )
+
+
+def paper_q_states(plant, *, structural=1.0, pressure=(1e2, 1.2e2)):
+    """The paper's diagonal Q by state name: 1 for the structural amplitudes and their rates,
+    1e2 and 1.2e2 for the first and second pressure modes.
+
+    Parameters
+    ----------
+    plant : control.StateSpace, a ROM with ``to_statespace()``, or a sequence of state names
+        The aeroelastic ROM's state names: "da_s<i>" and "a_s<i>" (structural), "a_f<i>"
+        (pressure modes), as ``dewing.rom.AeroelasticROM`` names them.
+    structural : float
+        Weight of every structural state.
+    pressure : sequence of float
+        Weight of pressure mode i, one per mode.
+
+    Returns
+    -------
+    ndarray, shape (n_states,)
+    """
+    import re
+
+    names = plant
+    if not isinstance(plant, (list, tuple)):
+        names = list(as_statespace(plant).state_labels)
+    q = []
+    for name in names:
+        if re.fullmatch(r"d?a_s\d+", str(name)):
+            q.append(_nonnegative(structural, "structural"))
+        elif m := re.fullmatch(r"a_f(\d+)", str(name)):
+            i = int(m.group(1))
+            if i >= len(pressure):
+                raise ValueError(f"pressure: a weight for pressure mode {i} is needed ({len(pressure)} given)")
+            q.append(_nonnegative(pressure[i], f"pressure[{i}]"))
+        else:
+            raise ValueError(f"state {name!r} is neither structural (da_s<i>, a_s<i>) nor a pressure "
+                             f"mode (a_f<i>): give q_states explicitly")
+    return np.array(q)
 
 
 class LQG:
