@@ -11,6 +11,7 @@ void init_time(py::module_& m);
 void init_materials(py::module_& m);
 void init_fe(py::module_& m);
 void init_fv(py::module_& m);
+void init_fsi(py::module_& m);
 void init_rom(py::module_& m);
 void init_control(py::module_& m);
 
@@ -41,6 +42,8 @@ PYBIND11_MODULE(_core, m) {
   init_fe(fe);
   auto fv = m.def_submodule("fv");
   init_fv(fv);
+  auto fsi = m.def_submodule("fsi");
+  init_fsi(fsi);
   auto rom = m.def_submodule("rom");
   init_rom(rom);
   auto control = m.def_submodule("control");

@@ -16,11 +16,20 @@ from .fv import FlowConditions, FlowSolver
 from .errors import ConvergenceError, DewingError, InstabilityError
 from .materials import GentMaterial
 from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, TimeStepper
-from . import control, io, plots  # control: feedback control of lift (issue 10)
+from . import io, plots, time
+from . import fsi
+from .fsi import CoupledModel
+from . import control  # feedback control of lift (issue 10)
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "fv",
+    "io",
+    "plots",
+    "time",
+    "fsi",
+    "CoupledModel",
     "ConvergenceError",
     "DewingError",
     "FlowConditions",

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import dewing
+from dewing.analysis import periodic_statistics
 from dewing import fv
 
 
@@ -145,17 +146,13 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     # A brief incidence pulse breaks the symmetry so shedding starts early.
     h = s.run(200.0, dt, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0)
     keep = h.time_convective > 120.0
-    t, cl, cd = h.time_convective[keep], h.cl[keep], h.cd[keep]
-    c = cl - cl.mean()
-    up = np.where((c[:-1] < 0) & (c[1:] >= 0))[0]
-    # Linear interpolation of the upward zero crossings.
-    tc = t[up] - c[up] * (t[up + 1] - t[up]) / (c[up + 1] - c[up])
-    st = 1.0 / np.mean(np.diff(tc))
-    print(f"Re=100: St {st:.4f}, mean cd {cd.mean():.4f}, cl amplitude {np.ptp(cl) / 2:.3f}, "
+    stats = periodic_statistics(h.time_convective[keep], h.cl[keep], h.cd[keep])
+    st, cd_mean, amp = stats["frequency"], stats["other_mean"], stats["amplitude"]
+    print(f"Re=100: St {st:.4f}, mean cd {cd_mean:.4f}, cl amplitude {amp:.3f}, "
           f"iterations/step {np.mean(h.iterations[keep]):.1f}")
     assert 0.155 < st < 0.175
-    assert 1.28 < cd.mean() < 1.42
-    assert np.ptp(cl) / 2 > 0.25  # shedding developed (amplitude 0.33 published)
+    assert 1.28 < cd_mean < 1.42
+    assert amp > 0.25  # shedding developed (amplitude 0.33 published)
 
 
 def _rigid_membrane(preset, **mesh_options):
@@ -170,17 +167,17 @@ def _rigid_membrane(preset, **mesh_options):
 def test_rigid_membrane_re2500_alpha4_coarse():
     _, r = _rigid_membrane("coarse")
     # Thin-aerofoil theory gives 2 pi sin(4 deg) = 0.44; viscous decambering at Re = 2500
-    # lowers it (0.425 measured here, 0.39-0.41 on the finer meshes, see
-    # test_rigid_membrane_mesh_convergence). The paper's cl = 0.47 is the deformed membrane's.
+    # lowers it (the measured values on each preset are in docs/fluid.md). The paper's
+    # cl = 0.47 is the deformed membrane's.
     assert 0.35 < r.cl < 0.44
     assert 0.05 < r.cd < 0.08
     assert r.iterations < 40
 
 
 def test_rigid_membrane_o_and_c_grids_agree():
-    """The O-grid and the C-grid (wake cut) of the quick preset give the same flow: measured
-    cl 0.412 and 0.400 (3 %), cd 0.0635 and 0.0624 (2 %); on the coarse preset the gap in cl
-    is 10 % (0.425 and 0.385), so it closes with the resolution (about 20 s)."""
+    """The O-grid and the C-grid (wake cut) of the quick preset give the same flow to 5 % in cl
+    and 3 % in cd; the gap closes with the resolution (the measured values are in
+    docs/fluid.md; about 20 s)."""
     res = {}
     for topology in ("o", "c"):
         mesh, r = _rigid_membrane("quick", topology=topology)
@@ -195,14 +192,9 @@ def test_rigid_membrane_o_and_c_grids_agree():
 @pytest.mark.slow
 def test_rigid_membrane_mesh_convergence():
     """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three O-grid presets
-    (about 1 min on an idle machine). Measured with the characteristic far field
-    (docs/fluid.md): cl 0.4190, 0.4081, 0.3930 and cd 0.06325, 0.06359, 0.06370 on coarse,
-    quick and paper (with the `free_stream` outer boundary: cl 0.4249, 0.4123, 0.3940). The
-    drag is converged to 0.2 %; the lift is not yet in the asymptotic range (it falls by 2.6 %
-    and then 3.7 %; the far-field distance, 20, 30 and 100 chords, accounts for < 1 % of that),
-    so only its trend is asserted. The
-    C-grid at the paper's resolution (n_wake = 200, 96 000 cells, 18 min loaded) gives cl 0.3926,
-    cd 0.06354: within 0.4 % of the paper O-grid, so both approach cl ~ 0.39."""
+    (about 1 min on an idle machine; the measured values, with both far-field kinds and the
+    paper-resolution C-grid, are in docs/fluid.md). The drag is converged to 0.2 %; the lift is
+    not yet in the asymptotic range, so only its trend is asserted."""
     res = {}
     for preset in ("coarse", "quick", "paper"):
         mesh, r = _rigid_membrane(preset)
@@ -211,7 +203,7 @@ def test_rigid_membrane_mesh_convergence():
               f"cm {r.cm:.5f}, {r.iterations} iterations")
     cl = np.array([v[1] for v in res.values()])
     cd = np.array([v[2] for v in res.values()])
-    assert np.all(np.diff(cl) < 0)  # falling towards the paper C-grid's 0.393
+    assert np.all(np.diff(cl) < 0)  # falling with the resolution
     assert abs(cl[1] - cl[2]) / cl[2] < 0.06
     assert abs(cd[1] - cd[2]) / cd[2] < 0.01
 

@@ -112,6 +112,15 @@ void FlowModel::set_geometry(const Geometry& g) {
   geometry_version_ = g.version;
 }
 
+void FlowModel::set_boundary_data(int g, const State& data) {
+  if (g < 0 || g >= int(bcs_.size()))
+    throw InvalidArgument("flow model: no boundary group " + std::to_string(g));
+  if (data.rows() != bcs_[g].data.rows() || !data.allFinite())
+    throw InvalidArgument("flow model: boundary data of group '" + mesh_.group_names()[g] +
+                          "' needs " + std::to_string(bcs_[g].data.rows()) + " finite rows");
+  bcs_[g].data = data;
+}
+
 std::vector<State> FlowModel::boundary_data() const {
   std::vector<State> d;
   for (const auto& b : bcs_) d.push_back(b.data);
@@ -467,7 +476,7 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
 Mat4 FlowModel::preconditioner(const Vec4& w, int cell) const {
   const double c = gas_.sound_speed(w(3));
   const double rho = gas_.density(w);
-  const double h = mesh_.volumes()[cell] / std::sqrt(mesh_.volumes()[cell]);
+  const double h = std::sqrt(mesh_.volumes()[cell]);
   const double speed = std::hypot(w(1), w(2));
   double ur = std::max({speed, opt_.reference_velocity, gas_.viscosity / (rho * h)});
   ur = std::min(ur, c);
@@ -554,6 +563,17 @@ WallLoads FlowModel::wall_loads(const State& w, const std::vector<int>& groups, 
     }
   }
   return out;
+}
+
+void FlowModel::derived_fields(const State& w, VecX& density, VecX& mach) const {
+  const Eigen::Index n = w.rows();
+  density.resize(n);
+  mach.resize(n);
+  for (Eigen::Index c = 0; c < n; ++c) {
+    const Vec4 wc = w.row(c).transpose();
+    density(c) = gas_.density(wc);
+    mach(c) = std::hypot(wc(1), wc(2)) / gas_.sound_speed(wc(3));
+  }
 }
 
 Vec4 FlowModel::residual_norms(const State& r, double temperature_ref) const {

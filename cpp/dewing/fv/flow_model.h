@@ -92,6 +92,9 @@ public:
   /// Every boundary condition's data, in group order (snapshots and checkpoints).
   std::vector<State> boundary_data() const;
   void set_boundary_data(const std::vector<State>& data);
+  /// One group's data (one row per face, finite; InvalidArgument naming the group otherwise).
+  void set_boundary_data(int group, const State& data);
+  const State& boundary_data(int group) const { return bcs_.at(group).data; }
   const State& source() const { return source_; }
 
   /// R(W): net outflow of (inviscid - viscous) flux from each cell, minus the source.
@@ -125,6 +128,8 @@ public:
                        const Eigen::Vector2d& ref_point) const;
   /// Least-squares gradients of W (n_cells rows of [dW/dx (4), dW/dy (4)]).
   void gradients(const State& w, Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g) const;
+  /// Per cell: density (kg/m^3) and Mach number (-) of a state.
+  void derived_fields(const State& w, VecX& density, VecX& mach) const;
   /// RMS over cells of each equation's residual, normalised by rho U L (mass), rho U^2 L
   /// (momentum) and rho U c_p T L (energy), with the reference density, velocity and length
   /// of the options and the temperature given.
