@@ -1,0 +1,51 @@
+"""A lift controller inside the coupled full-order model (dewing.CoupledModel) through the C++
+run loop: the model's "voltage" channel gets sqrt of the clamped V^2, and every command is the
+law applied to the lift measured after the step before (replayed here from the record)."""
+
+import numpy as np
+import pytest
+
+import dewing
+from dewing import fsi
+from dewing.control import PID
+from dewing.time import run
+
+
+@pytest.fixture(scope="module")
+def coupled():
+    """The paper's conditions on a coarse O-grid (10 chords, 768 cells) about a 40-element
+    membrane, at its quasi-steady equilibrium: a case for the plumbing, not for the physics."""
+    m = dewing.StructuralModel(dewing.Membrane(n_chord=40, supports="end_faces"))
+    mesh = fsi.coupled_mesh(m, None, n_around=48, n_across=16, first_cell_height=3e-4,
+                            far_field_chords=10.0)
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    flow = dewing.FlowSolver(mesh, cond, bcs)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4)
+    cm.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
+    return cm
+
+
+def test_pid_commands_the_voltage_of_the_coupled_model(coupled):
+    cm = coupled
+    tc = cm.flow.conditions.convective_time
+    dt = 0.01 * tc
+    cl0 = float(cm._core.outputs()[cm._core.output_index("cl")])
+    # A 5 % step (Fig. 10) with the paper's gains read as squared field.
+    pid = PID.from_field_gains(5.4e13, 8e15)
+    law = pid.law(dt)
+    core = pid.to_core(dt, cl0 * 1.05, command="voltage")
+    res = run(cm._core, 4 * dt, dt, controller=core, measured=["cl"], commanded=["voltage"])
+    cl, volts = res.output("cl"), res.input("voltage")
+    assert core.updates == 5 and res.time.size == 5
+    # Replay: the recorder holds, at sample k, the voltage in force over step k - 1, which the
+    # law computed from cl[k - 1].
+    x = np.zeros(law.n_states)
+    for k in range(4):
+        w = np.array([cl[k], cl0 * 1.05])
+        v = (law.C @ x + law.D @ w).item()
+        u = min(max(v, 0.0), 500.0**2)
+        x = law.A @ x + law.B @ w + law.B_aw[:, 0] * (u - v)
+        assert volts[k + 1] == pytest.approx(np.sqrt(u), rel=1e-12)
+    assert np.all((volts >= 0) & (volts <= 500.0)) and volts[-1] > 40.0  # K_p e alone: ~50 V
