@@ -6,29 +6,15 @@ import numpy as np
 import pytest
 
 import dewing
-from dewing import fsi
 from dewing.control import PID
 from dewing.time import run
 
 
-@pytest.fixture(scope="module")
-def coupled():
-    """The paper's conditions on a coarse O-grid (10 chords, 768 cells) about a 40-element
-    membrane, at its quasi-steady equilibrium: a case for the plumbing, not for the physics."""
-    m = dewing.StructuralModel(dewing.Membrane(n_chord=40, supports="end_faces"))
-    mesh = fsi.coupled_mesh(m, None, n_around=48, n_across=16, first_cell_height=3e-4,
-                            far_field_chords=10.0)
-    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
-    bcs = {g: "wall" for g in mesh.groups}
-    bcs["far_field"] = "far_field"
-    flow = dewing.FlowSolver(mesh, cond, bcs)
-    cm = dewing.CoupledModel(m, flow, tolerance=1e-4)
-    cm.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
-    return cm
-
-
-def test_pid_commands_the_voltage_of_the_coupled_model(coupled):
-    cm = coupled
+def test_pid_commands_the_voltage_of_the_coupled_model(coupled_case):
+    # conftest.coupled_case: 1 536 cells about a 60-element membrane at its equilibrium.
+    m, flow, _, state, snapshot = coupled_case
+    flow.restore(snapshot)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
     tc = cm.flow.conditions.convective_time
     dt = 0.01 * tc
     cl0 = float(cm._core.outputs()[cm._core.output_index("cl")])

@@ -5,25 +5,15 @@ import numpy as np
 import pytest
 
 import dewing
-from dewing import fsi
 
 DT_STAR = 0.01
 
 
 @pytest.fixture(scope="module")
-def case():
-    """The paper's conditions on a small O-grid (10 chords, 1 536 cells) about a 60-element
-    membrane on end-face supports, at its quasi-steady equilibrium (about 15 s)."""
-    m = dewing.StructuralModel(dewing.Membrane(n_chord=60, supports="end_faces"))
-    mesh = fsi.coupled_mesh(m, None, n_around=64, n_across=24, first_cell_height=3e-4,
-                            far_field_chords=10.0)
-    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
-    bcs = {g: "wall" for g in mesh.groups}
-    bcs["far_field"] = "far_field"
-    flow = dewing.FlowSolver(mesh, cond, bcs)
-    cm = dewing.CoupledModel(m, flow, tolerance=1e-5)
-    state = cm.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
-    return m, flow, cm, state, flow.save()
+def case(coupled_case):
+    """conftest.coupled_case: the paper's conditions on a small O-grid (1 536 cells) about a
+    60-element membrane at its quasi-steady equilibrium."""
+    return coupled_case
 
 
 def test_quasi_steady_start_cambers_the_membrane_and_raises_the_lift(case):
