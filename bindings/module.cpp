@@ -13,6 +13,7 @@ void init_fe(py::module_& m);
 void init_fv(py::module_& m);
 void init_fsi(py::module_& m);
 void init_rom(py::module_& m);
+void init_control(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "dewing C++ core (use the dewing package, not this module directly)";
@@ -45,4 +46,6 @@ PYBIND11_MODULE(_core, m) {
   init_fsi(fsi);
   auto rom = m.def_submodule("rom");
   init_rom(rom);
+  auto control = m.def_submodule("control");
+  init_control(control);
 }

@@ -9,8 +9,9 @@ add_library(dewing STATIC
   dewing/time/generalized_alpha.cpp
   dewing/time/checkpoint.cpp
   dewing/time/run.cpp
-  dewing/rom/linear_system.cpp
   dewing/time/first_order.cpp
+  dewing/rom/linear_system.cpp
+  dewing/control/state_space_controller.cpp
   dewing/fv/mesh.cpp
   dewing/fv/flux.cpp
   dewing/fv/flow_model.cpp

@@ -19,6 +19,7 @@ from .fe import Membrane, Modes, StaticState, StructuralModel, TimeHistory, Time
 from . import io, plots, time
 from . import fsi, signals
 from .fsi import CoupledModel
+from . import control  # feedback control of lift (issue 10)
 
 __version__ = "0.1.0"
 

@@ -3,8 +3,18 @@ delegate their ``.plot()`` methods here (python-control style)."""
 
 import numpy as np
 
-__all__ = ["static_shapes_plot", "frequencies_plot", "modes_plot", "time_history_plot",
-           "flow_history_plot", "surface_plot", "pod_energy_plot", "frequency_response_plot"]
+__all__ = [
+    "closed_loop_plot",
+    "flow_history_plot",
+    "frequencies_plot",
+    "frequency_response_plot",
+    "gain_sweep_plot",
+    "modes_plot",
+    "pod_energy_plot",
+    "static_shapes_plot",
+    "surface_plot",
+    "time_history_plot",
+]
 
 
 def _pyplot():
@@ -57,39 +67,6 @@ def frequencies_plot(voltages, frequencies, ax=None, velocity=None, chord=None):
         sec = ax.secondary_yaxis("right", functions=(lambda x: x * chord / velocity,
                                                       lambda s: s * velocity / chord))
         sec.set_ylabel("St = f c / V∞")
-    return ax
-
-
-def pod_energy_plot(basis, ax=None, n=None, label=None):
-    """Cumulative energy of a :class:`~dewing.rom.POD` against the number of modes (the paper's
-    Fig. 2b), with the criterion as a dashed line."""
-    plt = _pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 3.5))
-    k = len(basis.cumulative_energy) if n is None else min(int(n), len(basis.cumulative_energy))
-    modes = np.arange(1, k + 1)
-    ax.plot(modes, 100 * basis.cumulative_energy[:k], "o-", label=label)
-    ax.axhline(100 * basis.energy_criterion, ls="--", color="0.5", lw=1)
-    ax.set_xlabel("number of modes")
-    ax.set_ylabel("cumulative energy (%)")
-    ax.grid(True, alpha=0.3)
-    if label is not None:
-        ax.legend()
-    return ax
-
-
-def frequency_response_plot(response, ax=None, label=None, scale=1.0):
-    """|response| * scale against the forcing St of a :class:`~dewing.rom.FrequencyResponse`
-    (the paper's Fig. 3: scale 1e12 for Cl per 1e12 V^2)."""
-    plt = _pyplot()
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot(response.strouhal, scale * response.magnitude, label=label)
-    ax.set_xlabel("St")
-    ax.set_ylabel(f"|{response.output} / Phi|" + ("" if scale == 1.0 else f" (Phi in {scale:g} V^2)"))
-    ax.grid(True, alpha=0.3)
-    if label is not None:
-        ax.legend()
     return ax
 
 
@@ -154,3 +131,78 @@ def surface_plot(surface, chord, ax=None, quantity="cp"):
     ax.set_xlabel("x / c")
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def pod_energy_plot(basis, ax=None, n=None, label=None):
+    """Cumulative energy of a :class:`~dewing.rom.POD` against the number of modes (the paper's
+    Fig. 2b), with the criterion as a dashed line."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 3.5))
+    k = len(basis.cumulative_energy) if n is None else min(int(n), len(basis.cumulative_energy))
+    modes = np.arange(1, k + 1)
+    ax.plot(modes, 100 * basis.cumulative_energy[:k], "o-", label=label)
+    ax.axhline(100 * basis.energy_criterion, ls="--", color="0.5", lw=1)
+    ax.set_xlabel("number of modes")
+    ax.set_ylabel("cumulative energy (%)")
+    ax.grid(True, alpha=0.3)
+    if label is not None:
+        ax.legend()
+    return ax
+
+
+def frequency_response_plot(response, ax=None, label=None, scale=1.0):
+    """|response| * scale against the forcing St of a :class:`~dewing.rom.FrequencyResponse`
+    (the paper's Fig. 3: scale 1e12 for Cl per 1e12 V^2)."""
+    plt = _pyplot()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(response.strouhal, scale * response.magnitude, label=label)
+    ax.set_xlabel("St")
+    ax.set_ylabel(f"|{response.output} / Phi|" + ("" if scale == 1.0 else f" (Phi in {scale:g} V^2)"))
+    ax.grid(True, alpha=0.3)
+    if label is not None:
+        ax.legend()
+    return ax
+
+
+def _closed_loop_axes(axes):
+    plt = _pyplot()
+    if axes is None:
+        _, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    return np.asarray(axes)
+
+
+def closed_loop_plot(response, axes=None, label=None, **kwargs):
+    """|H1|, |H2| (top) and their phases in degrees (bottom) against St, from a
+    ``dewing.control.FrequencyResponse`` (the layout of the paper's Figs. 8 and 9). The
+    disturbance's open loop |H2_open| is drawn dashed (1 for an output disturbance)."""
+    axes = _closed_loop_axes(axes)
+    m1, m2 = response.magnitude()
+    p1, p2 = response.phase_deg()
+    for ax, y in zip(axes.ravel(), (m1, m2, p1, p2)):
+        ax.semilogx(response.strouhal, y, label=label, **kwargs)
+        ax.grid(True, which="both", alpha=0.3)
+    open_lines = [ln for ln in axes[0, 1].lines if ln.get_label() == "open loop"]
+    if not open_lines:
+        axes[0, 1].semilogx(response.strouhal, np.abs(response.H2_open), "k--", lw=0.8, label="open loop")
+    axes[0, 0].set_ylabel("|H1| (Cl_ref -> Cl)")
+    axes[0, 1].set_ylabel("|H2| (disturbance -> Cl)")
+    axes[1, 0].set_ylabel("phase H1 (deg)")
+    axes[1, 1].set_ylabel("phase H2 (deg)")
+    for ax in axes[1]:
+        ax.set_xlabel("St = f c / V∞")
+    if label is not None:
+        axes[0, 0].legend(fontsize=8)
+    return axes
+
+
+def gain_sweep_plot(sweep, axes=None, selected=None):
+    """The closed-loop curves of a ``dewing.control.GainSweep``, one per value (unstable ones
+    dotted), ``selected`` (a swept value) drawn thick."""
+    axes = _closed_loop_axes(axes)
+    for v, r, ok in zip(sweep.values, sweep.responses, sweep.stable):
+        thick = selected is not None and np.isclose(v, selected)
+        closed_loop_plot(r, axes=axes, label=f"{sweep.name} = {v:.3g}" + ("" if ok else " (unstable)"),
+                         ls="-" if ok else ":", lw=2.2 if thick else 1.0)
+    return axes
