@@ -30,6 +30,7 @@ __all__ = [
     "time",
     "fsi",
     "signals",
+    "control",
     "CoupledModel",
     "ConvergenceError",
     "DewingError",

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import dewing
+from dewing import fsi
 
 DT_STAR = 0.01
 
