@@ -320,7 +320,8 @@ class CoupledModel:
         self.flow._refresh_mesh()
 
     def run(self, t_end, dt, *, voltage=None, alpha_deg=None, record_every=0.02, checkpoint=None,
-            checkpoint_every=50, progress=False) -> CoupledHistory:
+            checkpoint_every=50, progress=False, controller=None, measured=("cl",),
+            commanded=("voltage",)) -> CoupledHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` (s) in the C++ run loop.
 
         ``voltage`` (V) and ``alpha_deg``: constants, callables of t (sampled at the step ends
@@ -328,6 +329,10 @@ class CoupledModel:
         ``record_every``: the sampling interval in convective times c / V (default 0.02, the
         paper's; None: every step). ``checkpoint``: a file written atomically every
         ``checkpoint_every`` steps; a run started with an existing file resumes from it.
+        ``controller``: a controller in the loop (a C++ law from :mod:`dewing.control`, or a
+        ``dewing._core.time.Controller`` written in Python), fed with the ``measured`` outputs
+        after every step and setting the ``commanded`` inputs (default: Cl in, the voltage out;
+        give the voltage command with ``to_core(command="voltage")``).
         """
         tc = self.flow.conditions.convective_time
         inputs = {}
@@ -339,6 +344,7 @@ class CoupledModel:
             self._core, t_end, dt, inputs=inputs,
             record_every=None if record_every is None else positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every, progress=progress,
+            controller=controller, measured=measured, commanded=commanded,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{len(r.history)} sub-its")
         self.flow._refresh_mesh()

@@ -9,6 +9,10 @@ __all__ = ["GentMaterial", "VACUUM_PERMITTIVITY"]
 
 #: Vacuum permittivity epsilon_0 (F/m).
 VACUUM_PERMITTIVITY = _core.materials.VACUUM_PERMITTIVITY
+#: The largest actuation voltage (V): the paper's V_max (section IV.C), within the validity of
+#: the electromechanical material model. The actuators of the ROMs and the controllers hold
+#: 0 <= V^2 <= V_MAX^2.
+V_MAX = 500.0
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,7 @@ __all__ = [
     "voltage_squared_to_field_squared",
 ]
 
-#: Maximum actuation voltage of the paper (V), within the validity of the material model.
-V_MAX = 500.0
+from ..materials import V_MAX  # noqa: E402  (the one definition)
 #: The paper's stress-free membrane thickness h (m).
 PAPER_THICKNESS = 0.05e-3
 #: The paper's free-stream velocity V_inf (m/s) and chord c (m): St = f c / V_inf.

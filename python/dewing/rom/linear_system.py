@@ -9,8 +9,7 @@ from .. import _core
 
 __all__ = ["V2_LIMITS", "V_MAX", "BilinearSystem", "LinearSystem"]
 
-#: The actuator's voltage limit (V), the paper's section IV.C.
-V_MAX = 500.0
+from ..materials import V_MAX  # noqa: E402  (the one definition, dewing.materials)
 #: Limits of the input V^2 (V^2): 0 <= V^2 <= V_MAX^2.
 V2_LIMITS = (0.0, V_MAX**2)
 
