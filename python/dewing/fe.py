@@ -83,7 +83,7 @@ class Membrane:
         if not lp > 1.0:
             raise ValueError(f"prestretch must be > 1 (a strip without prestress is slack), got {lp}")
         object.__setattr__(self, "prestretch", lp)
-        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1))
+        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1, maximum=10**6))
         if not isinstance(self.material, GentMaterial):
             raise ValueError(f"material must be a dewing.GentMaterial, got {type(self.material).__name__}")
         if self.prestretch_mode not in PRESTRETCH_MODES:
@@ -475,13 +475,14 @@ class StructuralModel:
     # -- dynamics ---------------------------------------------------------------------------
     def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8,
                      relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
-                     reuse_contraction=0.5, rtol=None) -> "TimeStepper":
+                     reuse_contraction=0.5, check_slack=True, rtol=None) -> "TimeStepper":
         """An implicit (generalized-alpha) time stepper starting at rest in ``state``
         (default: the prestressed state). See :class:`TimeStepper`."""
         relative_tolerance = _renamed(rtol, "rtol", relative_tolerance, "relative_tolerance")
         return TimeStepper(self, state, rho_inf=rho_inf, relative_tolerance=relative_tolerance,
                            reuse_tangent=reuse_tangent,
-                           max_iterations=max_iterations, reuse_contraction=reuse_contraction)
+                           max_iterations=max_iterations, reuse_contraction=reuse_contraction,
+                           check_slack=check_slack)
 
 
 class TimeStepper:
@@ -495,11 +496,24 @@ class TimeStepper:
 
     A step can be redone: ``snap = stepper.save()``, ``stepper.step(...)``,
     ``stepper.restore(snap)``, as strong FSI coupling does when it sub-iterates.
+
+    ``check_slack`` (default True) applies the slack limit of :meth:`StructuralModel.solve_static`
+    and :meth:`StructuralModel.modes` to every step: a converged step after which the tension
+    of some element is below ``StructuralModel.SLACK_TENSION_RATIO`` of the prestress tension
+    raises :class:`~dewing.InstabilityError` (its message gives the voltage and the time) and
+    leaves the stepper unchanged. ``check_slack=False`` lets the membrane carry compression
+    (a model of a slack membrane that it cannot represent: for studies of the limit only).
     """
 
     def __init__(self, model: StructuralModel, state: Optional[StaticState] = None, *,
                  rho_inf=0.8, relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
-                 reuse_contraction=0.5):
+                 reuse_contraction=0.5, check_slack=True):
+        if not isinstance(model, StructuralModel):
+            raise ValueError(f"model must be a dewing.StructuralModel, got {type(model).__name__}")
+        if state is not None and (not isinstance(state, StaticState) or state.model is not model):
+            raise ValueError("state must be a StaticState of this model")
+        if not isinstance(check_slack, bool):
+            raise ValueError(f"check_slack must be True or False, got {check_slack!r}")
         self.model = model
         state = model.prestressed if state is None else state
         opt = _core.fe.GeneralizedAlphaOptions()
@@ -509,13 +523,16 @@ class TimeStepper:
         opt.rho_inf = r
         opt.relative_tolerance = positive(relative_tolerance, "relative_tolerance")
         opt.reuse_tangent = bool(reuse_tangent)
-        opt.max_iterations = integer(max_iterations, "max_iterations", minimum=1)
+        opt.max_iterations = integer(max_iterations, "max_iterations", minimum=1, maximum=10**6)
         rc = finite(reuse_contraction, "reuse_contraction")
         if not 0.0 < rc < 1.0:
             raise ValueError(f"reuse_contraction must lie in (0, 1), got {reuse_contraction!r}")
         opt.reuse_contraction = rc
         self._core = _core.fe.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
         self._core.set_reference_deflection(model.prestressed.position[:, 1])
+        if check_slack:
+            self._core.slack_tension = model.SLACK_TENSION_RATIO * float(
+                np.median(model.prestressed.tension_element))
         self.last_report = None
 
     def step(self, dt, pressure_jump=0.0, voltage=0.0, **tractions):
@@ -523,10 +540,19 @@ class TimeStepper:
         step; they vary linearly within it). Returns the step report (iterations,
         factorizations, residual_norm). Raises ConvergenceError, leaving the state unchanged."""
         dt = positive(dt, "dt")
-        self._core.set_actuation(self.model.actuation(pressure_jump, voltage, **tractions))
+        act = self.model.actuation(pressure_jump, voltage, **tractions)
+        target, load_factor = self._core.target, self._core.input(1)
+        self._core.set_actuation(act)
         self._core.set_input(1, 1.0)  # load_factor
-        self.last_report = self._core.step(dt)
-        return self.last_report
+        try:
+            report = self._core.step(dt)
+        except BaseException:
+            # A failed step leaves the state as it was: put the next step's inputs back too.
+            self._core.set_actuation(target)
+            self._core.set_input(1, load_factor)
+            raise
+        self.last_report = report
+        return report
 
     def save(self):
         """An in-memory snapshot (state, actuation, the next step's inputs and the reusable

@@ -1,6 +1,7 @@
 #include "dewing/fe/time_stepper.h"
 
 #include <cmath>
+#include <sstream>
 
 #include "dewing/common/error.h"
 #include "dewing/common/fingerprint.h"
@@ -149,11 +150,33 @@ Actuation TimeStepper::applied_target() const {
   return a;
 }
 
+void TimeStepper::set_slack_tension(double tension) {
+  if (std::isnan(tension)) throw InvalidArgument("slack_tension must not be NaN");
+  slack_tension_ = tension;
+}
+
 time::StepReport TimeStepper::step(double dt) {
   const Actuation next = applied_target();
   System sys(model_, actuation_, next);
   time::DynamicState s = state_;
+  const time::GeneralizedAlpha::Cache cache = integrator_.cache();
   const time::StepReport rep = integrator_.step(sys, s, dt);
+  if (std::isfinite(slack_tension_)) {
+    // The static solver's slack test, on the converged step: a slack membrane wrinkles into a
+    // shape of arbitrary sign, which the model cannot represent.
+    const VecX tension = model_.output(model_.expand(s.u), next.voltage).tension_element;
+    Eigen::Index e = 0;
+    const double t_min = tension.minCoeff(&e);
+    if (!(t_min > slack_tension_)) {
+      integrator_.set_cache(cache);  // the step is rejected: leave everything as it was
+      std::ostringstream msg;
+      msg << "time step to t = " << s.time << " s at " << next.voltage
+          << " V: the membrane goes slack (tension " << t_min << " N/m in element " << e
+          << ", below the slack limit " << slack_tension_
+          << " N/m); lower the voltage";
+      throw InstabilityError(msg.str(), next.voltage);
+    }
+  }
   state_ = std::move(s);
   actuation_ = next;
   return rep;

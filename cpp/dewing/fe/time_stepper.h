@@ -9,6 +9,7 @@
 /// load_factor times those of the actuation set. Outputs at the stations (n_chord + 1 each):
 /// "deflection" (mid-surface y minus the reference set with set_reference_deflection, m),
 /// "velocity" and "acceleration" (mid-surface y, m/s and m/s^2).
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -67,6 +68,11 @@ public:
   time::StepReport step(double dt, const Actuation& actuation);
   /// Mid-surface heights (n_chord + 1, m) that the "deflection" output is measured from.
   void set_reference_deflection(const VecX& y);
+  /// The slack limit (N/m): a converged step after which some element's chordwise tension is
+  /// below it throws InstabilityError and leaves the stepper unchanged, as the static solver
+  /// does. Default -inf (no check); Python sets SLACK_TENSION_RATIO times the prestress.
+  void set_slack_tension(double tension);
+  double slack_tension() const { return slack_tension_; }
 
   TimeStepperSnapshot snapshot() const;
   const time::DynamicState& state() const { return state_; }
@@ -85,6 +91,7 @@ private:
   Actuation target_;
   double load_factor_ = 1.0;
   VecX reference_y_;
+  double slack_tension_ = -std::numeric_limits<double>::infinity();
 };
 
 }  // namespace dewing::fe

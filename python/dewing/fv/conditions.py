@@ -9,7 +9,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _core
-from .._validate import finite, positive
+from .._validate import bounded, finite, positive
 
 __all__ = ["FlowConditions", "GAS_CONSTANT", "GAMMA", "PRANDTL", "gas_model"]
 
@@ -28,6 +28,12 @@ def gas_model(viscosity: float = 0.0, reference_pressure: float = 0.0):
 
 
 _AIR = gas_model()
+
+#: Accepted ranges of the free-stream scalars (name, low, high, unit).
+_RANGES = (("reynolds", 1e-6, 1e9, ""), ("velocity", 1e-9, 1e6, "m/s"),
+           ("chord", 1e-9, 1e6, "m"), ("density", 1e-6, 1e6, "kg/m^3"),
+           ("temperature", 1e-3, 1e6, "K"))
+_MACH_MIN = 1e-6
 
 
 @dataclass(frozen=True)
@@ -62,17 +68,28 @@ class FlowConditions:
     mach: Optional[float] = None
 
     def __post_init__(self):
-        object.__setattr__(self, "reynolds", positive(self.reynolds, "reynolds"))
-        object.__setattr__(self, "velocity", positive(self.velocity, "velocity"))
-        object.__setattr__(self, "chord", positive(self.chord, "chord"))
+        # Generous physical ranges: beyond them products such as rho V^2 c in the core's scales
+        # overflow or underflow (1e300, 1e-300) and the solve would report NaN or a false
+        # convergence.
+        for name, low, high, unit in _RANGES:
+            object.__setattr__(self, name, bounded(getattr(self, name), name, low, high, unit))
         object.__setattr__(self, "alpha_deg", finite(self.alpha_deg, "alpha_deg"))
-        object.__setattr__(self, "density", positive(self.density, "density"))
-        object.__setattr__(self, "temperature", positive(self.temperature, "temperature"))
         if self.mach is not None:
             m = positive(self.mach, "mach")
             if m >= 0.9:
                 raise ValueError(f"mach must be below 0.9 (subsonic solver), got {self.mach!r}")
+            if m < _MACH_MIN:
+                raise ValueError(f"mach must be at least {_MACH_MIN:g} (below it the flow's "
+                                 f"pressure differences fall under round-off), got {self.mach!r}")
             object.__setattr__(self, "mach", m)
+            bounded(self.static_temperature, "the temperature V / mach gives", 1e-3, 1e6, "K")
+        else:
+            m = self.mach_number
+            if not _MACH_MIN <= m < 0.9:
+                raise ValueError(f"velocity {self.velocity!r} m/s at temperature "
+                                 f"{self.temperature!r} K gives Mach {m:.3g}: it must lie in "
+                                 f"[{_MACH_MIN:g}, 0.9) (subsonic solver); change the velocity "
+                                 f"or give mach")
 
     @property
     def static_temperature(self) -> float:

@@ -354,7 +354,8 @@ class FlowSolver:
         opt.update_max_norm = update_norm == "max"
         opt.scaled_linear_residual = True
         opt.reuse_preconditioner = bool(reuse_preconditioner)
-        opt.preconditioner_steps = integer(preconditioner_steps, "preconditioner_steps", minimum=1)
+        opt.preconditioner_steps = integer(preconditioner_steps, "preconditioner_steps", minimum=1,
+                                             maximum=10**6)
         self._solver.set_step_options(opt)
         self._solver.set_next_nodes(x)
         if alpha_deg is not None:
