@@ -7,6 +7,7 @@ import numpy as np
 
 def positive(value, name):
     """Return ``value`` as a float, or raise ValueError unless it is positive and finite."""
+    _number(value, name)
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -14,6 +15,12 @@ def positive(value, name):
     if not (v > 0.0) or not math.isfinite(v):
         raise ValueError(f"{name} must be positive and finite, got {value!r}")
     return v
+
+
+def _number(value, name):
+    """Strings ("1") and bools are not numbers here, though float() takes them."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
 
 
 def bounded(value, name, low, high, unit=""):
@@ -29,6 +36,7 @@ def bounded(value, name, low, high, unit=""):
 
 def finite(value, name):
     """Return ``value`` as a float, or raise ValueError if it is NaN or infinite."""
+    _number(value, name)
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -96,7 +104,7 @@ def index_array(value, name):
     if np.issubdtype(raw.dtype, np.floating):
         if not np.all(np.isfinite(raw)) or np.any(raw != np.round(raw)):
             raise ValueError(f"{name} must hold integer indices, got non-integer values "
-                             f"(e.g. {raw[~np.isfinite(raw) | (raw != np.round(raw))].flat[0]!r})")
+                             f"(e.g. {float(raw[~np.isfinite(raw) | (raw != np.round(raw))].flat[0])!r})")
         if raw.size and np.max(np.abs(raw)) >= 2**62:
             raise ValueError(f"{name} holds indices too large")
     return raw.astype(np.int64)

@@ -25,7 +25,7 @@ import scipy.sparse.linalg as spla
 
 from . import _core
 from . import time as _time_loop
-from ._validate import face_ends, finite, integer, positive
+from ._validate import bounded, face_ends, finite, integer, positive
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
 
@@ -77,11 +77,17 @@ class Membrane:
     supports: str = "lower_edge"
 
     def __post_init__(self):
-        object.__setattr__(self, "chord", positive(self.chord, "chord"))
-        object.__setattr__(self, "thickness", positive(self.thickness, "thickness"))
+        # Ranges far beyond any membrane wing, inside which the core's scales stay representable.
+        object.__setattr__(self, "chord", bounded(self.chord, "chord", 1e-6, 1e3, "m"))
+        object.__setattr__(self, "thickness", bounded(self.thickness, "thickness", 1e-9, 1.0, "m"))
+        if not self.thickness < self.chord:
+            raise ValueError(f"thickness ({self.thickness!r} m) must be below the chord "
+                             f"({self.chord!r} m)")
         lp = finite(self.prestretch, "prestretch")
         if not lp > 1.0:
             raise ValueError(f"prestretch must be > 1 (a strip without prestress is slack), got {lp}")
+        if lp > 100.0:
+            raise ValueError(f"prestretch must be at most 100, got {lp}")
         object.__setattr__(self, "prestretch", lp)
         object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1, maximum=10**6))
         if not isinstance(self.material, GentMaterial):

@@ -74,12 +74,15 @@ def cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30
     Groups: ``"wall"`` and ``"far_field"``.
     """
     r0 = 0.5 * positive(diameter, "diameter")
-    n_around, n_radial = int(n_around), int(n_radial)
-    if n_around < 8 or n_radial < 2:
-        raise ValueError("cylinder_mesh needs n_around >= 8 and n_radial >= 2")
+    n_around = integer(n_around, "n_around", minimum=8, maximum=10**5)
+    n_radial = integer(n_radial, "n_radial", minimum=2, maximum=10**5)
     r1 = positive(far_field_diameters, "far_field_diameters") * 2 * r0
-    h1 = first_cell_height or 0.5 * math.pi * 2 * r0 / n_around
-    r = r0 + _layers(positive(h1, "first_cell_height"), r1 - r0, n_radial)
+    if not r1 > 2 * r0:
+        raise ValueError(f"far_field_diameters must exceed 1 (the far field lies outside the "
+                         f"cylinder), got {far_field_diameters!r}")
+    h1 = (0.5 * math.pi * 2 * r0 / n_around if first_cell_height is None
+          else positive(first_cell_height, "first_cell_height"))
+    r = r0 + _layers(h1, r1 - r0, n_radial)
     th = 2 * math.pi * np.arange(n_around) / n_around
     # theta increasing: cells (j, i), (j+1, i), (j+1, i+1), (j, i+1) are counter-clockwise.
     x = np.stack([np.outer(r, np.cos(th)), np.outer(r, np.sin(th))], axis=-1)

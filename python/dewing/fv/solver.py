@@ -8,9 +8,9 @@ import numpy as np
 
 from .. import _core
 from .. import time as _time_loop
-from .._validate import finite, integer, positive
+from .._validate import finite, float_array, integer, positive
 from .conditions import FlowConditions, gas_model
-from .mesh import Mesh
+from .mesh import Mesh, check_convex, quadrilaterals
 from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 
 __all__ = ["FlowSolver", "BOUNDARY_KINDS", "LINEAR_SOLVERS"]
@@ -79,13 +79,18 @@ class FlowSolver:
         self.conditions = conditions
         self.boundaries = dict(boundaries)
         self._alpha0 = conditions.alpha_deg
-        self.load_walls = ([g for g, k in boundaries.items() if k == "wall"]
-                           if load_walls is None else list(load_walls))
-        for g in self.load_walls:
+        if load_walls is not None and (isinstance(load_walls, str)
+                                       or not all(isinstance(g, str) for g in load_walls)):
+            raise ValueError(f"load_walls must be a list of group names, got {load_walls!r}")
+        load_walls = ([g for g, k in boundaries.items() if k == "wall"]
+                      if load_walls is None else list(load_walls))
+        for g in load_walls:
             mesh.group_index(g)
-        self.reference_point = np.array(
+        self.load_walls = load_walls
+        self.reference_point = float_array(
             (0.25 * conditions.chord, 0.0) if reference_point is None else reference_point,
-            dtype=float)
+            "reference_point", (2,))
+        self._quads = quadrilaterals(mesh.cells)
         gas = gas_model(conditions.viscosity, conditions.pressure)
         opt = _core.fv.FlowOptions()
         opt.second_order = bool(second_order)
@@ -140,8 +145,9 @@ class FlowSolver:
         if self.boundaries[group] != kind:
             raise ValueError(f"boundary {group!r} is not a {kind.replace('_', ' ')}")
         d = np.array(self._model.boundary_data(gi))
+        v = float_array(velocity, f"{what} of {group!r}")
         try:
-            v = np.broadcast_to(np.asarray(velocity, dtype=float), (d.shape[0], 2))
+            v = np.broadcast_to(v, (d.shape[0], 2))
         except ValueError:
             raise ValueError(f"{what} of {group!r} must have shape (2,) or ({d.shape[0]}, 2), "
                              f"got {np.shape(velocity)}") from None
@@ -166,9 +172,14 @@ class FlowSolver:
         if self.boundaries[group] != "pressure_outlet":
             raise ValueError(f"boundary {group!r} is not a pressure outlet")
         d = np.array(self._model.boundary_data(gi))
-        p = np.broadcast_to(np.asarray(pressure, dtype=float), (d.shape[0],))
-        if not np.all(np.isfinite(p)):
-            raise ValueError(f"outlet pressure of {group!r} contains NaN or inf")
+        try:
+            p = np.broadcast_to(float_array(pressure, f"outlet pressure of {group!r}"),
+                                (d.shape[0],))
+        except ValueError as e:
+            if "outlet pressure" in str(e):
+                raise
+            raise ValueError(f"outlet pressure of {group!r} must be a scalar or have shape "
+                             f"({d.shape[0]},), got {np.shape(pressure)}") from None
         d[:, 0] = p
         self._model.set_boundary_data(gi, d)
 
@@ -180,8 +191,11 @@ class FlowSolver:
         gi = self.mesh.group_index(group)
         n = np.asarray(self._model.boundary_data(gi)).shape[0]
         try:
-            d = np.ascontiguousarray(np.broadcast_to(np.asarray(state, dtype=float), (n, 4)))
-        except ValueError:
+            d = np.ascontiguousarray(np.broadcast_to(float_array(state, f"state of {group!r}"),
+                                                     (n, 4)))
+        except ValueError as e:
+            if "state of" in str(e):
+                raise
             raise ValueError(f"state of {group!r} must have shape (4,) or ({n}, 4), got "
                              f"{np.shape(state)}") from None
         if not np.all(np.isfinite(d)):
@@ -192,12 +206,7 @@ class FlowSolver:
         """A volume source (n_cells, 4), integrated over each cell, added to the equations
         (mass, x and y momentum, energy per unit time: kg/s, N, N, W per metre of span); for
         manufactured solutions."""
-        src = np.ascontiguousarray(source, dtype=float)
-        if src.shape != (self.mesh.n_cells, 4):
-            raise ValueError(f"source must have shape ({self.mesh.n_cells}, 4), got {src.shape}")
-        if not np.all(np.isfinite(src)):
-            raise ValueError("source contains NaN or inf")
-        self._model.set_source(src)
+        self._model.set_source(float_array(source, "source", (self.mesh.n_cells, 4)))
 
     @property
     def gas(self):
@@ -212,12 +221,7 @@ class FlowSolver:
 
     @state.setter
     def state(self, w):
-        w = np.ascontiguousarray(w, dtype=float)
-        if w.shape != (self.mesh.n_cells, 4):
-            raise ValueError(f"state must have shape ({self.mesh.n_cells}, 4), got {w.shape}")
-        if not np.all(np.isfinite(w)):
-            raise ValueError("state contains NaN or inf")
-        self._solver.state = w
+        self._solver.state = float_array(w, "state", (self.mesh.n_cells, 4))
 
     @property
     def time(self) -> float:
@@ -231,7 +235,7 @@ class FlowSolver:
     @staticmethod
     def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
                  linear_tolerance, multigrid_levels=1):
-        if linear_solver not in LINEAR_SOLVERS:
+        if not isinstance(linear_solver, str) or linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         o = _core.fv.PseudoTimeOptions()
         o.multigrid.levels = integer(multigrid_levels, "multigrid_levels", minimum=1, maximum=64)
@@ -314,11 +318,19 @@ class FlowSolver:
         mesh at the end of the step (ALE). The other options are those of ``solve_steady``.
         """
         dt = positive(dt, "dt")
+        # The core rolls a failed step back, but the flow angle is set before it (and setting
+        # it resets the inlets): a snapshot puts it back, with everything else, bitwise.
+        snapshot = None if alpha_deg is None else self._solver.save()
         self._prepare_step(alpha_deg, nodes, tolerance, residual_tolerance, max_iterations, cfl,
                            absolute_tolerance, cfl_max, linear_solver, linear_tolerance,
                            reuse_preconditioner, preconditioner_steps, update_norm,
                            multigrid_levels)
-        rep = self._solver.step(dt)
+        try:
+            rep = self._solver.step(dt)
+        except BaseException:
+            if snapshot is not None:
+                self.restore(snapshot)
+            raise
         if nodes is not None:
             self.mesh = Mesh._from_core(self._model.mesh)
         return self._report(rep)
@@ -341,12 +353,9 @@ class FlowSolver:
         if nodes is None:
             x = np.zeros((0, 2))
         else:
-            x = np.ascontiguousarray(nodes, dtype=float)
-            if x.shape != (self.mesh.n_nodes, 2):
-                raise ValueError(f"nodes must have shape ({self.mesh.n_nodes}, 2), got {x.shape}")
-            if not np.all(np.isfinite(x)):
-                raise ValueError("nodes contain NaN or inf")
-        if update_norm not in ("rms", "max"):
+            x = float_array(nodes, "nodes", (self.mesh.n_nodes, 2))
+            check_convex(x, self._quads, "nodes: cells")
+        if not isinstance(update_norm, str) or update_norm not in ("rms", "max"):
             raise ValueError(f"update_norm must be 'rms' or 'max', got {update_norm!r}")
         opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
                             cfl_max, linear_solver, linear_tolerance, multigrid_levels)
@@ -394,7 +403,12 @@ class FlowSolver:
         """Resume from a file of :meth:`save_checkpoint` or of a run's checkpoint (the same
         mesh, boundary kinds and conditions); ValueError naming the mismatch, with the solver
         unchanged, if it does not fit."""
-        self._solver.load_checkpoint(_time_loop.read_checkpoint(path))
+        try:
+            self._solver.load_checkpoint(_time_loop.read_checkpoint(path))
+        except ValueError as e:
+            if str(path) in str(e):
+                raise
+            raise ValueError(f"checkpoint {str(path)!r}: {e}") from None
         self.mesh = Mesh._from_core(self._model.mesh)
 
     def run(self, t_end, dt, *, alpha_deg=None, nodes: Optional[Callable[[float], np.ndarray]] = None,
@@ -422,10 +436,8 @@ class FlowSolver:
         before = after = None
         if nodes is not None:
             def before(k, t_next):
-                x = np.ascontiguousarray(nodes(t_next), dtype=float)
-                if x.shape != (self.mesh.n_nodes, 2) or not np.all(np.isfinite(x)):
-                    raise ValueError(f"nodes({t_next:g}) must be a finite array of shape "
-                                     f"({self.mesh.n_nodes}, 2)")
+                x = float_array(nodes(t_next), f"nodes({t_next:g})", (self.mesh.n_nodes, 2))
+                check_convex(x, self._quads, f"nodes({t_next:g}): cells")
                 self._solver.set_next_nodes(x)
         if callback is not None:
             def after(k, rep):
