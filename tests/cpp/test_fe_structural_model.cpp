@@ -161,6 +161,40 @@ TEST(StructuralModel, SlackVoltageIsDetectedAndNamed) {
   EXPECT_NEAR(o.tension(20) / o.thickness_element(20), sigma_expected, 2e-3 * sigma0);
 }
 
+// The dynamic stepper applies the static solver's slack limit to every converged step: a step to
+// 1.5 v_slack (Eq. 6) throws InstabilityError with its voltage and leaves the stepper unchanged,
+// so the step redone at a lower voltage is bitwise that of a stepper that never failed.
+TEST(TimeStepper, SlackStepIsRefusedAndChangesNothing) {
+  StructuralModel model(small_membrane(40));
+  const VecX u0 = prestressed(model);
+  const StructuralOutput out = model.output(u0, 0.0);
+  const double h = out.thickness_element(20), sigma0 = out.tension(20) / h;
+  const double v_slack = h * std::sqrt(sigma0 / model.params().material.permittivity());
+  Actuation none, high, low;
+  high.voltage = 1.5 * v_slack;
+  low.voltage = 0.5 * v_slack;
+  TimeStepper stepper(model, u0, VecX(), none), reference(model, u0, VecX(), none);
+  stepper.set_slack_tension(0.01 * out.tension(20));
+  reference.set_slack_tension(0.01 * out.tension(20));
+  const VecX u_before = stepper.state().u;
+  try {
+    stepper.step(1e-4, high);
+    FAIL() << "no slack reported";
+  } catch (const InstabilityError& e) {
+    EXPECT_EQ(e.voltage(), high.voltage);
+  }
+  EXPECT_EQ(stepper.time(), 0.0);
+  EXPECT_EQ((stepper.state().u - u_before).cwiseAbs().maxCoeff(), 0.0);
+  stepper.step(1e-4, low);
+  reference.step(1e-4, low);
+  EXPECT_EQ((stepper.state().u - reference.state().u).cwiseAbs().maxCoeff(), 0.0);
+  // Without a limit (the default) the same step is accepted, in compression.
+  TimeStepper unchecked(model, u0, VecX(), none);
+  unchecked.step(1e-4, high);
+  EXPECT_LT(model.output(unchecked.displacement(), high.voltage).tension_element.minCoeff(), 0.0);
+  EXPECT_THROW(stepper.set_slack_tension(std::nan("")), InvalidArgument);
+}
+
 namespace {
 // x'' + w^2 x = sin(W t) as a SecondOrderSystem, to check the integrator on its own; the forcing
 // goes through the integrator's load weighting between the ends of the step.

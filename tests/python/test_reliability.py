@@ -78,6 +78,13 @@ def test_step_to_a_reflex_quadrilateral_is_refused():
     assert_same_flow(s, fresh_after(1))
 
 
+def test_a_steady_solve_that_fails_goes_back_to_where_it_started():
+    s = fresh_after(1)
+    with pytest.raises(dewing.ConvergenceError, match="did not converge"):
+        s.solve_steady(max_iterations=1)
+    assert_same_flow(s, fresh_after(1))
+
+
 def test_run_whose_nodes_fail_stops_at_the_last_good_step():
     s = small_solver()
     x0 = s.mesh.nodes

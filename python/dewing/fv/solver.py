@@ -271,12 +271,18 @@ class FlowSolver:
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
         ``tolerance`` or is below ``absolute_tolerance``. Raises ConvergenceError otherwise,
-        giving the iteration and the residual.
+        giving the iteration and the residual, with the solver as it was before the call.
         """
         opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
                             linear_solver, linear_tolerance, multigrid_levels)
         opt.scaled_linear_residual = False
-        rep = self._solver.solve_steady(opt)
+        # The core iterates in place: a failed solve goes back to where it started.
+        snapshot = self._solver.save()
+        try:
+            rep = self._solver.solve_steady(opt)
+        except BaseException:
+            self.restore(snapshot)
+            raise
         c = self.coefficients()
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
                             rep.converged, rep.linear_iterations)
