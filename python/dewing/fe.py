@@ -16,6 +16,7 @@ Conventions (see ``docs/structure.md``):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -381,8 +382,7 @@ class StructuralModel:
                                 lower_pressure=lower_pressure, upper_shear=upper_shear,
                                 lower_shear=lower_shear, nodal_forces=nodal_forces)
         start = self.prestressed if initial is None else initial
-        if not isinstance(start, StaticState) or start.model is not self:
-            raise ValueError("initial must be a state of this model")
+        self._own(start, "initial")
         solver = self._solver(check_stability)
         u, act = start.u, start._actuation
         if act.voltage != target.voltage:
@@ -418,11 +418,20 @@ class StructuralModel:
 
     def tangent(self, state: StaticState):
         """Tangent stiffness dr/du at ``state`` on the free dofs (N/m), scipy CSC."""
+        self._own(state, "state")
         return sp.csc_matrix(self._core.evaluate(state.u, state._actuation, True).tangent)
 
     def residual(self, state: StaticState):
         """Out-of-balance force on the free dofs at ``state`` (N)."""
+        self._own(state, "state")
         return self._core.evaluate(state.u, state._actuation, False).residual
+
+    def _own(self, state, name):
+        """ValueError unless ``state`` is a StaticState of this model (another model's state of
+        the same size would give another model's numbers)."""
+        if not isinstance(state, StaticState) or state.model is not self:
+            raise ValueError(f"{name} must be a StaticState of this model, got "
+                             f"{'a state of another model' if isinstance(state, StaticState) else type(state).__name__}")
 
     # -- modes ------------------------------------------------------------------------------
     def modes(self, n=3, voltage=0.0, state: Optional[StaticState] = None) -> Modes:
@@ -449,6 +458,7 @@ class StructuralModel:
         n = integer(n, "n", minimum=1, maximum=self._core.n_free - 2)
         if state is None:
             state = self.solve_static(voltage=voltage)
+        self._own(state, "state")
         K, M = self.tangent(state), self.mass()
         asym = spla.norm(K - K.T) / spla.norm(K)
         if asym < 1e-12:
@@ -516,8 +526,8 @@ class TimeStepper:
                  reuse_contraction=0.5, check_slack=True):
         if not isinstance(model, StructuralModel):
             raise ValueError(f"model must be a dewing.StructuralModel, got {type(model).__name__}")
-        if state is not None and (not isinstance(state, StaticState) or state.model is not model):
-            raise ValueError("state must be a StaticState of this model")
+        if state is not None:
+            model._own(state, "state")
         if not isinstance(check_slack, bool):
             raise ValueError(f"check_slack must be True or False, got {check_slack!r}")
         self.model = model
@@ -536,9 +546,18 @@ class TimeStepper:
         opt.reuse_contraction = rc
         self._core = _core.fe.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
         self._core.set_reference_deflection(model.prestressed.position[:, 1])
+        tension = float(np.median(model.prestressed.tension_element))
+        limit = model.SLACK_TENSION_RATIO * tension
         if check_slack:
-            self._core.slack_tension = model.SLACK_TENSION_RATIO * float(
-                np.median(model.prestressed.tension_element))
+            self._core.slack_tension = limit
+        # Eq. (6) on the flat prestressed membrane under a full electrode: its tension
+        # T0 - eps V^2 / h reaches the slack limit at this voltage; a step that fails to
+        # converge above it is reported as slack.
+        h = float(np.median(model.prestressed.thickness_element))
+        full = bool(np.all(model.membrane.electrode_coverage == 1.0))
+        eps = model.membrane.material.permittivity
+        self._flat_slack_voltage = (math.sqrt((tension - limit) * h / eps)
+                                    if check_slack and full else math.inf)
         self.last_report = None
 
     def step(self, dt, pressure_jump=0.0, voltage=0.0, **tractions):
@@ -552,10 +571,16 @@ class TimeStepper:
         self._core.set_input(1, 1.0)  # load_factor
         try:
             report = self._core.step(dt)
-        except BaseException:
+        except BaseException as err:
             # A failed step leaves the state as it was: put the next step's inputs back too.
             self._core.set_actuation(target)
             self._core.set_input(1, load_factor)
+            if type(err) is ConvergenceError and act.voltage > self._flat_slack_voltage:
+                raise InstabilityError(
+                    f"{err}; the voltage {act.voltage:g} V at t = {self.time + dt:g} s is above "
+                    f"the slack voltage of the flat membrane ({self._flat_slack_voltage:.4g} V, "
+                    f"Eq. (6)): the membrane goes slack; lower the voltage",
+                    act.voltage) from err
             raise
         self.last_report = report
         return report

@@ -361,6 +361,33 @@ def test_a_run_ramping_past_the_slack_voltage_raises(small_membrane):
     assert ts.state.tension_element.min() > 0.0
 
 
+def test_a_step_far_past_the_slack_voltage_is_reported_as_slack(small_membrane):
+    """At ten times the slack voltage Newton fails before any tension can be tested: the
+    failure is named as slack (Eq. (6) on the flat membrane), not as a time-step problem."""
+    model, v_slack = small_membrane
+    ts = model.time_stepper()
+    with pytest.raises(dewing.InstabilityError, match="slack voltage of the flat membrane"):
+        ts.step(1e-4, voltage=10 * v_slack)
+    assert ts.time == 0.0
+    np.testing.assert_array_equal(ts.state.u, model.prestressed.u)
+    # The flat-membrane estimate agrees with the bisected one (which includes the pins'
+    # non-uniform prestress, docs/structure.md) to a few per cent.
+    assert ts._flat_slack_voltage == pytest.approx(v_slack, rel=0.05)
+
+
+def test_states_of_another_model_are_refused(small_membrane):
+    model, _ = small_membrane
+    other = dewing.StructuralModel(dewing.Membrane(n_chord=20, thickness=1e-4))
+    for call in (lambda: model.modes(3, state=other.prestressed),
+                 lambda: model.tangent(other.prestressed),
+                 lambda: model.solve_static(initial=other.prestressed),
+                 lambda: model.time_stepper(other.prestressed)):
+        with pytest.raises(ValueError, match="another model"):
+            call()
+    with pytest.raises(ValueError, match="restore"):
+        model.time_stepper().restore(other.time_stepper().save())
+
+
 def test_the_slack_check_can_be_turned_off_explicitly(small_membrane):
     model, v_slack = small_membrane
     ts = model.time_stepper(check_slack=False)
