@@ -123,6 +123,74 @@ def test_load_checkpoint_of_a_bad_file_leaves_the_solver_unchanged(tmp_path, dam
     assert_same_flow(s, ref)
 
 
+TAMPER = {
+    "nan angle": ("alpha_deg", lambda a: a * np.nan),
+    "nan boundary": ("boundary/far_field", lambda a: np.where(np.arange(a.shape[0])[:, None] == 3,
+                                                             np.nan, a)),
+    "negative time": ("time", lambda a: a * 0 - 1e3),
+    "inverted nodes": ("nodes", lambda a: a * [-1.0, 1.0]),
+    "missing boundary": ("boundary/wall", None),
+    "boundary rows": ("boundary/wall", lambda a: a[:-1]),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(TAMPER))
+def test_load_checkpoint_with_damaged_contents_leaves_the_solver_unchanged(tmp_path, damage):
+    from dewing import time as dtime
+
+    good = tmp_path / "good.ckpt"
+    fresh_after(2).save_checkpoint(good)
+    c = dtime.read_checkpoint(good)
+    name, change = TAMPER[damage]
+    arrays = dict(c.arrays)
+    if change is None:
+        del arrays[name]
+    else:
+        arrays[name] = np.asarray(change(np.array(arrays[name])), dtype=float)
+    c.arrays = arrays
+    dtime.write_checkpoint(tmp_path / "bad.ckpt", c)
+    s = fresh_after(1)
+    with pytest.raises(ValueError, match="bad.ckpt"):
+        s.load_checkpoint(tmp_path / "bad.ckpt")
+    assert_same_flow(s, fresh_after(1))
+
+
+def test_a_stepper_checkpoint_at_a_negative_time_is_refused(tmp_path):
+    from dewing import time as dtime
+
+    model = dewing.StructuralModel(dewing.Membrane(n_chord=8))
+    path = tmp_path / "ts.ckpt"
+    model.time_stepper().run(2e-4, 1e-4, checkpoint=path)
+    c = dtime.read_checkpoint(path)
+    arrays = dict(c.arrays)
+    arrays["time"] = np.array([[-1e3]])
+    c.arrays = arrays
+    dtime.write_checkpoint(path, c)
+    ts = model.time_stepper()
+    with pytest.raises(ValueError, match="time"):
+        ts.run(1e-3, 1e-4, checkpoint=path)  # would plan 1e7 steps
+    assert ts.time == 0.0
+
+
+def test_a_checkpoint_of_the_same_mesh_with_renumbered_cells_is_refused(tmp_path):
+    """Same sizes, other numbering: the states would land in the wrong cells."""
+    x = np.array([[0, 0], [1, 0], [2, 0], [0, 1], [1, 1], [2, 1]], dtype=float)
+    cells = [[0, 1, 4, 3], [1, 2, 5, 4]]
+    edges = {"bottom": [(0, 1), (1, 2)], "top": [(5, 4), (4, 3)], "left": [(3, 0)],
+             "right": [(2, 5)]}
+    cond = dewing.FlowConditions(reynolds=10, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    kinds = {"bottom": "wall", "top": "far_field", "left": "far_field", "right": "far_field"}
+    a = fv.FlowSolver(fv.Mesh(x, cells, edges), cond, kinds)
+    b = fv.FlowSolver(fv.Mesh(x, cells[::-1], edges), cond, kinds)
+    a.step(0.1)
+    a.save_checkpoint(tmp_path / "a.ckpt")
+    state, t = b.state, b.time
+    with pytest.raises(ValueError, match="a.ckpt"):
+        b.load_checkpoint(tmp_path / "a.ckpt")
+    np.testing.assert_array_equal(b.state, state)
+    assert b.time == t
+
+
 def test_load_checkpoint_of_another_mesh_is_refused(tmp_path):
     other = fv.FlowSolver(fv.cylinder_mesh(n_around=16, n_radial=4, far_field_diameters=20),
                           dewing.FlowConditions(**CONDITIONS), BOUNDARIES)

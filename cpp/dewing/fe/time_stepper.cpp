@@ -258,6 +258,9 @@ void TimeStepper::load_checkpoint(const time::Checkpoint& c) {
   s.v = c.vector("v", n);
   s.a = c.vector("a", n);
   s.time = c.scalar("time");
+  // Time starts at 0 and only grows: a negative one is a damaged file (and would plan a run
+  // of millions of steps).
+  if (!(s.time >= 0)) throw InvalidArgument("checkpoint: 'time' must be >= 0 s");
   const Actuation act = get_actuation(c, "actuation/", model_.n_elements());
   const Actuation tgt = get_actuation(c, "target/", model_.n_elements());
   const double lf = c.scalar("load_factor");

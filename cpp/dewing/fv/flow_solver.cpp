@@ -604,6 +604,9 @@ void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
   if (stepf < 0 || stepf != std::floor(stepf) || stepf > 2e9)
     throw InvalidArgument("checkpoint: 'step' must be a non-negative integer");
   const int step = int(stepf);
+  // Time starts at 0 and only grows: a negative one is a damaged file (and would plan a run
+  // of millions of steps).
+  if (!(t >= 0)) throw InvalidArgument("checkpoint: 'time' must be >= 0 s");
   const State w = c.get("w", nc, 4);
   State w_prev, q_prev;
   if (step > 0) {
