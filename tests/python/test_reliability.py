@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 import dewing
 from dewing import fv
@@ -624,3 +625,56 @@ def test_a_checkpoint_on_a_full_disk_keeps_the_old_file(tmp_path):
     s2 = small_solver()
     s2.load_checkpoint(good)
     assert_same_flow(s2, fresh_after(1))
+
+
+# -- a random history of valid and refused calls equals the valid history alone -----------------
+class FlowHistoryMachine(RuleBasedStateMachine):
+    """Valid steps go to two solvers; refused calls (bad options, inverted or non-convex
+    meshes, damaged checkpoints) only to the first. Both must stay bitwise equal."""
+
+    def __init__(self):
+        super().__init__()
+        self.tested, self.reference = small_solver(), small_solver()
+
+    @rule(alpha=st.floats(-5.0, 5.0), dt=st.sampled_from([0.05, 0.1]))
+    def valid_step(self, alpha, dt):
+        self.tested.step(dt, alpha_deg=alpha)
+        self.reference.step(dt, alpha_deg=alpha)
+
+    @rule(name=st.sampled_from(sorted(STEP_OPTIONS)), data=st.data(),
+          alpha=st.floats(-5.0, 5.0))
+    def refused_option(self, name, data, alpha):
+        options = {"alpha_deg": alpha, name: data.draw(STEP_OPTIONS[name])}
+        with pytest.raises(ValueError):
+            self.tested.step(0.1, **options)
+
+    @rule(alpha=st.floats(-5.0, 5.0), flip=st.sampled_from([[-1.0, 1.0], [1.0, -1.0]]))
+    def inverted_mesh(self, alpha, flip):
+        with pytest.raises(ValueError, match="inverted"):
+            self.tested.step(0.1, alpha_deg=alpha, nodes=self.tested.mesh.nodes * flip)
+
+    @rule(cut=st.floats(0.0, 0.99))
+    def truncated_checkpoint(self, cut):
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "c.ckpt")
+            ref = small_solver()
+            ref.save_checkpoint(path)
+            data = open(path, "rb").read()
+            with open(path, "wb") as f:
+                f.write(data[: int(cut * len(data))])
+            with pytest.raises(ValueError, match="c.ckpt"):
+                self.tested.load_checkpoint(path)
+
+    @invariant()
+    def same_as_the_valid_history(self):
+        a, b = self.tested, self.reference
+        assert (a.time, a.alpha_deg) == (b.time, b.alpha_deg)
+        np.testing.assert_array_equal(a.state, b.state)
+        np.testing.assert_array_equal(a.mesh.nodes, b.mesh.nodes)
+
+
+FlowHistoryMachine.TestCase.settings = settings(max_examples=5, stateful_step_count=6,
+                                                deadline=None)
+test_a_history_of_valid_and_refused_calls = FlowHistoryMachine.TestCase

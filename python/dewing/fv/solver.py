@@ -151,8 +151,6 @@ class FlowSolver:
         except ValueError:
             raise ValueError(f"{what} of {group!r} must have shape (2,) or ({d.shape[0]}, 2), "
                              f"got {np.shape(velocity)}") from None
-        if not np.all(np.isfinite(v)):
-            raise ValueError(f"{what} of {group!r} contains NaN or inf")
         d[:, 1:3] = v
         self._model.set_boundary_data(gi, d)
 
@@ -172,12 +170,10 @@ class FlowSolver:
         if self.boundaries[group] != "pressure_outlet":
             raise ValueError(f"boundary {group!r} is not a pressure outlet")
         d = np.array(self._model.boundary_data(gi))
+        p = float_array(pressure, f"outlet pressure of {group!r}")
         try:
-            p = np.broadcast_to(float_array(pressure, f"outlet pressure of {group!r}"),
-                                (d.shape[0],))
-        except ValueError as e:
-            if "outlet pressure" in str(e):
-                raise
+            p = np.broadcast_to(p, (d.shape[0],))
+        except ValueError:
             raise ValueError(f"outlet pressure of {group!r} must be a scalar or have shape "
                              f"({d.shape[0]},), got {np.shape(pressure)}") from None
         d[:, 0] = p
@@ -190,16 +186,12 @@ class FlowSolver:
         columns of inlets and far fields to the free stream."""
         gi = self.mesh.group_index(group)
         n = np.asarray(self._model.boundary_data(gi)).shape[0]
+        d = float_array(state, f"state of {group!r}")
         try:
-            d = np.ascontiguousarray(np.broadcast_to(float_array(state, f"state of {group!r}"),
-                                                     (n, 4)))
-        except ValueError as e:
-            if "state of" in str(e):
-                raise
+            d = np.ascontiguousarray(np.broadcast_to(d, (n, 4)))
+        except ValueError:
             raise ValueError(f"state of {group!r} must have shape (4,) or ({n}, 4), got "
                              f"{np.shape(state)}") from None
-        if not np.all(np.isfinite(d)):
-            raise ValueError(f"state of {group!r} contains NaN or inf")
         self._model.set_boundary_data(gi, d)
 
     def set_source(self, source):
