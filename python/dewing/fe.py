@@ -26,7 +26,7 @@ import scipy.sparse.linalg as spla
 
 from . import _core
 from . import time as _time_loop
-from ._validate import bounded, face_ends, finite, integer, positive
+from ._validate import bounded, face_ends, finite, float_array, integer, positive
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
 
@@ -309,10 +309,7 @@ class StructuralModel:
             if np.any(arr != 0.0):
                 setattr(act, name, arr)
         if nodal_forces is not None:
-            f = np.ascontiguousarray(nodal_forces, dtype=float)
-            if f.shape != (self._core.n_dofs,) or not np.all(np.isfinite(f)):
-                raise ValueError(f"nodal_forces must be a finite array of shape ({self._core.n_dofs},)")
-            act.nodal = f
+            act.nodal = float_array(nodal_forces, "nodal_forces", (self._core.n_dofs,))
         return act
 
     # -- static -----------------------------------------------------------------------------
