@@ -172,8 +172,7 @@ time::StepReport TimeStepper::step(double dt) {
       std::ostringstream msg;
       msg << "time step to t = " << s.time << " s at " << next.voltage
           << " V: the membrane goes slack (tension " << t_min << " N/m in element " << e
-          << ", below the slack limit " << slack_tension_
-          << " N/m); lower the voltage";
+          << ", below the slack limit " << slack_tension_ << " N/m); lower the voltage";
       throw InstabilityError(msg.str(), next.voltage);
     }
   }
