@@ -16,6 +16,7 @@ Conventions (see ``docs/structure.md``):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -25,7 +26,7 @@ import scipy.sparse.linalg as spla
 
 from . import _core
 from . import time as _time_loop
-from ._validate import face_ends, finite, integer, positive
+from ._validate import bounded, face_ends, finite, float_array, integer, positive
 from .errors import ConvergenceError, InstabilityError
 from .materials import GentMaterial
 
@@ -77,13 +78,19 @@ class Membrane:
     supports: str = "lower_edge"
 
     def __post_init__(self):
-        object.__setattr__(self, "chord", positive(self.chord, "chord"))
-        object.__setattr__(self, "thickness", positive(self.thickness, "thickness"))
+        # Ranges far beyond any membrane wing, inside which the core's scales stay representable.
+        object.__setattr__(self, "chord", bounded(self.chord, "chord", 1e-6, 1e3, "m"))
+        object.__setattr__(self, "thickness", bounded(self.thickness, "thickness", 1e-9, 1.0, "m"))
+        if not self.thickness < self.chord:
+            raise ValueError(f"thickness ({self.thickness!r} m) must be below the chord "
+                             f"({self.chord!r} m)")
         lp = finite(self.prestretch, "prestretch")
         if not lp > 1.0:
             raise ValueError(f"prestretch must be > 1 (a strip without prestress is slack), got {lp}")
+        if lp > 100.0:
+            raise ValueError(f"prestretch must be at most 100, got {lp}")
         object.__setattr__(self, "prestretch", lp)
-        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1))
+        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1, maximum=10**6))
         if not isinstance(self.material, GentMaterial):
             raise ValueError(f"material must be a dewing.GentMaterial, got {type(self.material).__name__}")
         if self.prestretch_mode not in PRESTRETCH_MODES:
@@ -309,10 +316,7 @@ class StructuralModel:
             if np.any(arr != 0.0):
                 setattr(act, name, arr)
         if nodal_forces is not None:
-            f = np.ascontiguousarray(nodal_forces, dtype=float)
-            if f.shape != (self._core.n_dofs,) or not np.all(np.isfinite(f)):
-                raise ValueError(f"nodal_forces must be a finite array of shape ({self._core.n_dofs},)")
-            act.nodal = f
+            act.nodal = float_array(nodal_forces, "nodal_forces", (self._core.n_dofs,))
         return act
 
     # -- static -----------------------------------------------------------------------------
@@ -382,8 +386,7 @@ class StructuralModel:
                                 lower_pressure=lower_pressure, upper_shear=upper_shear,
                                 lower_shear=lower_shear, nodal_forces=nodal_forces)
         start = self.prestressed if initial is None else initial
-        if not isinstance(start, StaticState) or start.model is not self:
-            raise ValueError("initial must be a state of this model")
+        self._own(start, "initial")
         solver = self._solver(check_stability)
         u, act = start.u, start._actuation
         if act.voltage != target.voltage:
@@ -419,6 +422,7 @@ class StructuralModel:
 
     def tangent(self, state: StaticState):
         """Tangent stiffness dr/du at ``state`` on the free dofs (N/m), scipy CSC."""
+        self._own(state, "state")
         return sp.csc_matrix(self._core.evaluate(state.u, state._actuation, True).tangent)
 
     @property
@@ -438,7 +442,15 @@ class StructuralModel:
 
     def residual(self, state: StaticState):
         """Out-of-balance force on the free dofs at ``state`` (N)."""
+        self._own(state, "state")
         return self._core.evaluate(state.u, state._actuation, False).residual
+
+    def _own(self, state, name):
+        """ValueError unless ``state`` is a StaticState of this model (another model's state of
+        the same size would give another model's numbers)."""
+        if not isinstance(state, StaticState) or state.model is not self:
+            raise ValueError(f"{name} must be a StaticState of this model, got "
+                             f"{'a state of another model' if isinstance(state, StaticState) else type(state).__name__}")
 
     # -- modes ------------------------------------------------------------------------------
     def modes(self, n=3, voltage=0.0, state: Optional[StaticState] = None) -> Modes:
@@ -465,6 +477,7 @@ class StructuralModel:
         n = integer(n, "n", minimum=1, maximum=self._core.n_free - 2)
         if state is None:
             state = self.solve_static(voltage=voltage)
+        self._own(state, "state")
         K, M = self.tangent(state), self.mass()
         asym = spla.norm(K - K.T) / spla.norm(K)
         if asym < 1e-12:
@@ -497,13 +510,14 @@ class StructuralModel:
     # -- dynamics ---------------------------------------------------------------------------
     def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8,
                      relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
-                     reuse_contraction=0.5, rtol=None) -> "TimeStepper":
+                     reuse_contraction=0.5, check_slack=True, rtol=None) -> "TimeStepper":
         """An implicit (generalized-alpha) time stepper starting at rest in ``state``
         (default: the prestressed state). See :class:`TimeStepper`."""
         relative_tolerance = _renamed(rtol, "rtol", relative_tolerance, "relative_tolerance")
         return TimeStepper(self, state, rho_inf=rho_inf, relative_tolerance=relative_tolerance,
                            reuse_tangent=reuse_tangent,
-                           max_iterations=max_iterations, reuse_contraction=reuse_contraction)
+                           max_iterations=max_iterations, reuse_contraction=reuse_contraction,
+                           check_slack=check_slack)
 
 
 class TimeStepper:
@@ -517,11 +531,24 @@ class TimeStepper:
 
     A step can be redone: ``snap = stepper.save()``, ``stepper.step(...)``,
     ``stepper.restore(snap)``, as strong FSI coupling does when it sub-iterates.
+
+    ``check_slack`` (default True) applies the slack limit of :meth:`StructuralModel.solve_static`
+    and :meth:`StructuralModel.modes` to every step: a converged step after which the tension
+    of some element is below ``StructuralModel.SLACK_TENSION_RATIO`` of the prestress tension
+    raises :class:`~dewing.InstabilityError` (its message gives the voltage and the time) and
+    leaves the stepper unchanged. ``check_slack=False`` lets the membrane carry compression
+    (a model of a slack membrane that it cannot represent: for studies of the limit only).
     """
 
     def __init__(self, model: StructuralModel, state: Optional[StaticState] = None, *,
                  rho_inf=0.8, relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
-                 reuse_contraction=0.5):
+                 reuse_contraction=0.5, check_slack=True):
+        if not isinstance(model, StructuralModel):
+            raise ValueError(f"model must be a dewing.StructuralModel, got {type(model).__name__}")
+        if state is not None:
+            model._own(state, "state")
+        if not isinstance(check_slack, bool):
+            raise ValueError(f"check_slack must be True or False, got {check_slack!r}")
         self.model = model
         state = model.prestressed if state is None else state
         opt = _core.fe.GeneralizedAlphaOptions()
@@ -531,13 +558,25 @@ class TimeStepper:
         opt.rho_inf = r
         opt.relative_tolerance = positive(relative_tolerance, "relative_tolerance")
         opt.reuse_tangent = bool(reuse_tangent)
-        opt.max_iterations = integer(max_iterations, "max_iterations", minimum=1)
+        opt.max_iterations = integer(max_iterations, "max_iterations", minimum=1, maximum=10**6)
         rc = finite(reuse_contraction, "reuse_contraction")
         if not 0.0 < rc < 1.0:
             raise ValueError(f"reuse_contraction must lie in (0, 1), got {reuse_contraction!r}")
         opt.reuse_contraction = rc
         self._core = _core.fe.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
         self._core.set_reference_deflection(model.prestressed.position[:, 1])
+        tension = float(np.median(model.prestressed.tension_element))
+        limit = model.SLACK_TENSION_RATIO * tension
+        if check_slack:
+            self._core.slack_tension = limit
+        # Eq. (6) on the flat prestressed membrane under a full electrode: its tension
+        # T0 - eps V^2 / h reaches the slack limit at this voltage; a step that fails to
+        # converge above it is reported as slack.
+        h = float(np.median(model.prestressed.thickness_element))
+        full = bool(np.all(model.membrane.electrode_coverage == 1.0))
+        eps = model.membrane.material.permittivity
+        self._flat_slack_voltage = (math.sqrt((tension - limit) * h / eps)
+                                    if check_slack and full else math.inf)
         self.last_report = None
 
     def step(self, dt, pressure_jump=0.0, voltage=0.0, **tractions):
@@ -545,10 +584,25 @@ class TimeStepper:
         step; they vary linearly within it). Returns the step report (iterations,
         factorizations, residual_norm). Raises ConvergenceError, leaving the state unchanged."""
         dt = positive(dt, "dt")
-        self._core.set_actuation(self.model.actuation(pressure_jump, voltage, **tractions))
+        act = self.model.actuation(pressure_jump, voltage, **tractions)
+        target, load_factor = self._core.target, self._core.input(1)
+        self._core.set_actuation(act)
         self._core.set_input(1, 1.0)  # load_factor
-        self.last_report = self._core.step(dt)
-        return self.last_report
+        try:
+            report = self._core.step(dt)
+        except BaseException as err:
+            # A failed step leaves the state as it was: put the next step's inputs back too.
+            self._core.set_actuation(target)
+            self._core.set_input(1, load_factor)
+            if type(err) is ConvergenceError and act.voltage > self._flat_slack_voltage:
+                raise InstabilityError(
+                    f"{err}; the voltage {act.voltage:g} V at t = {self.time + dt:g} s is above "
+                    f"the slack voltage of the flat membrane ({self._flat_slack_voltage:.4g} V, "
+                    f"Eq. (6)): the membrane goes slack; lower the voltage",
+                    act.voltage) from err
+            raise
+        self.last_report = report
+        return report
 
     def save(self):
         """An in-memory snapshot (state, actuation, the next step's inputs and the reusable
