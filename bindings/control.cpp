@@ -29,13 +29,14 @@ void init_control(py::module_& m) {
   py::class_<StateSpaceController, time::Controller>(m, "StateSpaceController")
       .def(py::init<StateSpaceLaw, int, std::vector<time::Signal>>(), py::arg("law"),
            py::arg("n_measurements"), py::arg("references"))
-      .def("update",
-           [](StateSpaceController& c, double t, const VecX& y) {
-             VecX u;
-             c.update(t, y, u);
-             return u;
-           },
-           py::arg("t"), py::arg("y"))
+      .def(
+          "update",
+          [](StateSpaceController& c, double t, const VecX& y) {
+            VecX u;
+            c.update(t, y, u);
+            return u;
+          },
+          py::arg("t"), py::arg("y"))
       .def("reset", &StateSpaceController::reset)
       .def_property_readonly("n_measurements", &StateSpaceController::n_measurements)
       .def_property_readonly("n_commands", &StateSpaceController::n_commands)

@@ -25,7 +25,6 @@ void init_materials(py::module_& m) {
 }
 
 void init_fe(py::module_& m) {
-
   py::enum_<PrestretchMode>(m, "PrestretchMode")
       .value("equibiaxial", PrestretchMode::Equibiaxial)
       .value("chordwise", PrestretchMode::Chordwise);
@@ -123,11 +122,12 @@ void init_fe(py::module_& m) {
         py::call_guard<py::gil_scoped_release>());
 
   py::class_<StaticSolver>(m, "StaticSolver")
-      .def(py::init<const StructuralModel&, NewtonOptions>(), py::arg("model"),
-           py::arg("options"), py::keep_alive<1, 2>())
+      .def(py::init<const StructuralModel&, NewtonOptions>(), py::arg("model"), py::arg("options"),
+           py::keep_alive<1, 2>())
       .def(
           "solve",
-          [](const StaticSolver& s, const VecX& u, const Actuation& start, const Actuation& target) {
+          [](const StaticSolver& s, const VecX& u, const Actuation& start,
+             const Actuation& target) {
             StaticReport rep;
             VecX out;
             {
@@ -161,6 +161,8 @@ void init_fe(py::module_& m) {
       .def_property_readonly("a", [](const TimeStepper& t) { return t.state().a; })
       .def_property_readonly("actuation", [](const TimeStepper& t) { return t.actuation(); })
       .def_property_readonly("target", [](const TimeStepper& t) { return t.target(); })
-      .def_property_readonly("alpha_m", [](const TimeStepper& t) { return t.integrator().alpha_m(); })
-      .def_property_readonly("alpha_f", [](const TimeStepper& t) { return t.integrator().alpha_f(); });
+      .def_property_readonly("alpha_m",
+                             [](const TimeStepper& t) { return t.integrator().alpha_m(); })
+      .def_property_readonly("alpha_f",
+                             [](const TimeStepper& t) { return t.integrator().alpha_f(); });
 }

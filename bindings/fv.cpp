@@ -77,7 +77,9 @@ void init_fv(py::module_& m) {
       .value("dirichlet", BoundaryKind::Dirichlet);
 
   py::class_<BoundaryCondition>(m, "BoundaryCondition")
-      .def(py::init([](BoundaryKind k, const State& d) { return BoundaryCondition{k, d}; }),
+      .def(py::init([](BoundaryKind k, const State& d) {
+             return BoundaryCondition{k, d};
+           }),
            py::arg("kind"), py::arg("data"))
       .def_readwrite("kind", &BoundaryCondition::kind)
       .def_readwrite("data", &BoundaryCondition::data);
@@ -109,9 +111,8 @@ void init_fv(py::module_& m) {
                        const FlowOptions& o) { return new FlowModel(mesh, gas, std::move(b), o); }),
            py::arg("mesh"), py::arg("gas"), py::arg("boundaries"), py::arg("options"))
       .def_property_readonly("mesh", &FlowModel::mesh, py::return_value_policy::reference_internal)
-      .def("set_boundary_data",
-           py::overload_cast<int, const State&>(&FlowModel::set_boundary_data), py::arg("group"),
-           py::arg("data"))
+      .def("set_boundary_data", py::overload_cast<int, const State&>(&FlowModel::set_boundary_data),
+           py::arg("group"), py::arg("data"))
       .def("boundary_data", py::overload_cast<int>(&FlowModel::boundary_data, py::const_),
            py::arg("group"))
       .def("set_source", &FlowModel::set_source, py::arg("source"))

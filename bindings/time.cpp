@@ -163,8 +163,9 @@ void init_time(py::module_& m) {
       .def_readwrite("max_internal_steps", &CvodeOptions::max_internal_steps);
 
   py::class_<CvodeStepper, Stepper>(m, "CvodeStepper")
-      .def(py::init<const FirstOrderSystem&, const VecX&, double, CvodeOptions>(), py::arg("system"),
-           py::arg("x0"), py::arg("t0"), py::arg("options"), py::keep_alive<1, 2>())
+      .def(py::init<const FirstOrderSystem&, const VecX&, double, CvodeOptions>(),
+           py::arg("system"), py::arg("x0"), py::arg("t0"), py::arg("options"),
+           py::keep_alive<1, 2>())
       .def("set_input_limits", &CvodeStepper::set_input_limits, py::arg("channel"),
            py::arg("lower"), py::arg("upper"))
       .def_property_readonly("state", &CvodeStepper::state)

@@ -27,7 +27,8 @@ rom::LinearSystem first_order_plant(double a, double b) {
 // PI, Eq. (13) with K_d = 0, integral by forward Euler: z_{k+1} = z_k + h e_k,
 // u_k = K_i z_k + K_p e_k, e = r - y, law inputs w = [y; r]. Back-calculation on z with
 // tracking time T_t: z_{k+1} += (h / (K_i T_t)) (u_k - v_k). tracking_time 0: no anti-windup.
-StateSpaceLaw pi_law(double kp, double ki, double h, double u_min, double u_max, double tracking_time) {
+StateSpaceLaw pi_law(double kp, double ki, double h, double u_min, double u_max,
+                     double tracking_time) {
   StateSpaceLaw law;
   law.A = MatX::Identity(1, 1);
   law.B.resize(1, 2);
@@ -54,10 +55,12 @@ ClosedLoop run_closed_loop(double a, double b, const StateSpaceLaw& law, time::S
                            double t_end) {
   rom::LinearSystem plant = first_order_plant(a, b);
   StateSpaceController controller(law, 1, {std::move(reference)});
-  time::ControllerHook hook(controller, {plant.output_index("cl")}, {plant.input_index("voltage_squared")});
+  time::ControllerHook hook(controller, {plant.output_index("cl")},
+                            {plant.input_index("voltage_squared")});
   time::Recorder recorder;  // after the hook: row k holds t_k, y_k and the u_k held over step k
   time::run(plant, t_end, law.sample_time, {&hook, &recorder});
-  return {recorder.time(), recorder.outputs().col(0), recorder.inputs().col(0), controller.saturated_updates()};
+  return {recorder.time(), recorder.outputs().col(0), recorder.inputs().col(0),
+          controller.saturated_updates()};
 }
 
 }  // namespace
@@ -67,11 +70,13 @@ ClosedLoop run_closed_loop(double a, double b, const StateSpaceLaw& law, time::S
 TEST(ControlStateSpace, PiStepResponseConvergesToTheAnalyticClosedLoopAtFirstOrder) {
   const double a = 1, b = 2, kp = 1.5, ki = 4;
   auto max_error = [&](double h) {
-    const ClosedLoop r = run_closed_loop(a, b, pi_law(kp, ki, h, -1e9, 1e9, 0), time::Signal(1.0), 5.0);
+    const ClosedLoop r =
+        run_closed_loop(a, b, pi_law(kp, ki, h, -1e9, 1e9, 0), time::Signal(1.0), 5.0);
     double err = 0;
     for (Eigen::Index k = 0; k < r.t.size(); ++k) {
       const double t = r.t(k);
-      const double exact = 1 - std::exp(-2 * t) * (std::cos(2 * t) + (2 - b * kp) / 2 * std::sin(2 * t));
+      const double exact =
+          1 - std::exp(-2 * t) * (std::cos(2 * t) + (2 - b * kp) / 2 * std::sin(2 * t));
       err = std::max(err, std::abs(r.y(k) - exact));
     }
     return err;
@@ -93,7 +98,8 @@ TEST(ControlStateSpace, CommandStaysWithinTheActuatorLimits) {
   VecX r(41);
   for (int i = 0; i < 41; ++i) r(i) = 1.5 * std::sin(3.0 * t(i));
   const double u_min = 0.0, u_max = 0.6;
-  const ClosedLoop res = run_closed_loop(1, 2, pi_law(20, 60, 0.005, u_min, u_max, 0.1), time::Signal(t, r), 8.0);
+  const ClosedLoop res =
+      run_closed_loop(1, 2, pi_law(20, 60, 0.005, u_min, u_max, 0.1), time::Signal(t, r), 8.0);
   EXPECT_GT(res.saturated, 100);  // it does saturate, on both sides
   EXPECT_EQ(res.u.minCoeff(), u_min);
   EXPECT_EQ(res.u.maxCoeff(), u_max);
@@ -112,7 +118,8 @@ TEST(ControlStateSpace, BackCalculationRecoversFromSaturationFasterThanWithout) 
   ts << 0, 5 - 1e-9, 5, 30;
   rs << 2, 2, 0.2, 0.2;
   auto recovery_time = [&](double tracking_time) {
-    const ClosedLoop r = run_closed_loop(a, b, pi_law(kp, ki, h, 0.0, 0.6, tracking_time), time::Signal(ts, rs), 30.0);
+    const ClosedLoop r = run_closed_loop(a, b, pi_law(kp, ki, h, 0.0, 0.6, tracking_time),
+                                         time::Signal(ts, rs), 30.0);
     // The last time after t = 5 at which |y - 0.2| > 0.02 (2 % of the first reference).
     double last = 5.0;
     for (Eigen::Index k = 0; k < r.t.size(); ++k)

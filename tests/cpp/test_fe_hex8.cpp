@@ -84,7 +84,7 @@ TEST(Hex8, HomogeneousStretchGivesAnalyticStress) {
   const Hex8Reference ref = Hex8Reference::build(X);
   const double A0 = b * c;
   for (double lam : {1.02, 1.5, 2.0})
-    for (int mode = 0; mode < 2; ++mode)      // 0: uniaxial, 1: equibiaxial (x and z)
+    for (int mode = 0; mode < 2; ++mode)  // 0: uniaxial, 1: equibiaxial (x and z)
       for (double V : {0.0, 500.0}) {
         Mat3 F = Mat3::Zero();
         F(0, 0) = lam;
@@ -104,9 +104,10 @@ TEST(Hex8, HomogeneousStretchGivesAnalyticStress) {
         const double g = 1.0 - (std::pow(J, -2.0 / 3.0) * I1 - 3.0) / m.jm;
         const Vec3 e = F.inverse().transpose() * E0;
         const double eps = m.permittivity();
-        const Mat3 sigma = (m.mu / g) * std::pow(J, -5.0 / 3.0) * (B - I1 / 3.0 * Mat3::Identity()) +
-                           2.0 * m.bulk * (J - 1.0) * Mat3::Identity() +
-                           eps * (e * e.transpose() - 0.5 * e.squaredNorm() * Mat3::Identity());
+        const Mat3 sigma =
+            (m.mu / g) * std::pow(J, -5.0 / 3.0) * (B - I1 / 3.0 * Mat3::Identity()) +
+            2.0 * m.bulk * (J - 1.0) * Mat3::Identity() +
+            eps * (e * e.transpose() - 0.5 * e.squaredNorm() * Mat3::Identity());
         const Vec3 expected = J * sigma * F.inverse().transpose() * Vec3::UnitX() * A0;
         EXPECT_LT((resultant - expected).norm(), 1e-9 * expected.norm())
             << "lambda " << lam << " mode " << mode << " V " << V;
@@ -150,7 +151,8 @@ TEST(Quad4, FlatFacePressureAndShearResultants) {
   // Face in the plane y = 0, xi along +x, zeta along +z: outward normal along -y.
   x << 0, 2, 2, 0, 0, 0, 0, 0, 0, 0, 3, 3;
   Vec12 f;
-  quad4_follower_load(x, Eigen::Vector4d::Constant(5.0), Eigen::Vector4d::Constant(0.5), f, nullptr);
+  quad4_follower_load(x, Eigen::Vector4d::Constant(5.0), Eigen::Vector4d::Constant(0.5), f,
+                      nullptr);
   Vec3 total = Vec3::Zero();
   for (int a = 0; a < 4; ++a) total += f.segment<3>(3 * a);
   // Area 6: pressure 5 against -y gives +30 along y; shear 0.5 along +x gives +3.
@@ -255,7 +257,8 @@ TEST(Hex8, PlaneKernelEqualsTiedGeneralElement) {
             for (int j = 0; j < 2; ++j) {
               double k = 0;
               for (int p = 0; p < 2; ++p)
-                for (int q = 0; q < 2; ++q) k += full.stiffness(3 * (a + 4 * p) + i, 3 * (b + 4 * q) + j);
+                for (int q = 0; q < 2; ++q)
+                  k += full.stiffness(3 * (a + 4 * p) + i, 3 * (b + 4 * q) + j);
               EXPECT_NEAR(plane.stiffness(2 * a + i, 2 * b + j), k, 1e-12 * full.stiffness.norm());
             }
         }
@@ -305,7 +308,7 @@ TEST(Edge2, ClosedFormEqualsTiedQuadrilateral) {
     Eigen::Matrix4d K;
     edge2_follower_load(x, span, outward, p, tau, f, &K);
     for (int d = 0; d < 2; ++d) {
-      EXPECT_NEAR(f(d), fq(d) + fq(9 + d), 1e-12 * fq.norm());      // xi = -1: nodes 0 and 3
+      EXPECT_NEAR(f(d), fq(d) + fq(9 + d), 1e-12 * fq.norm());          // xi = -1: nodes 0 and 3
       EXPECT_NEAR(f(2 + d), fq(3 + d) + fq(6 + d), 1e-12 * fq.norm());  // xi = +1: nodes 1, 2
     }
     Eigen::Matrix4d Kfd;

@@ -209,7 +209,10 @@ public:
   const SpMat& mass() const override { return M_; }
   // the larger of the forces of a unit displacement and a unit acceleration
   double force_scale() const override { return std::max(w2_, 1.0); }
-  void set_interval(double t0, double t1) { t0_ = t0; t1_ = t1; }
+  void set_interval(double t0, double t1) {
+    t0_ = t0;
+    t1_ = t1;
+  }
   void set_load_weight(double w) override {
     f_ = (1 - w) * std::sin(W_ * t0_) + w * std::sin(W_ * t1_);
   }
@@ -319,9 +322,9 @@ TEST(GeneralizedAlpha, ParametersFollowChungHulbert) {
   time::GeneralizedAlphaOptions opt;
   opt.rho_inf = 0.5;
   time::GeneralizedAlpha ga(opt);
-  EXPECT_NEAR(ga.alpha_m(), 0.0, 1e-15);           // (2 rho - 1) / (rho + 1)
-  EXPECT_NEAR(ga.alpha_f(), 1.0 / 3.0, 1e-15);     // rho / (rho + 1)
-  EXPECT_NEAR(ga.gamma(), 0.5 + 1.0 / 3.0, 1e-15); // 1/2 - am + af
+  EXPECT_NEAR(ga.alpha_m(), 0.0, 1e-15);            // (2 rho - 1) / (rho + 1)
+  EXPECT_NEAR(ga.alpha_f(), 1.0 / 3.0, 1e-15);      // rho / (rho + 1)
+  EXPECT_NEAR(ga.gamma(), 0.5 + 1.0 / 3.0, 1e-15);  // 1/2 - am + af
   EXPECT_NEAR(ga.beta(), 0.25 * std::pow(4.0 / 3.0, 2), 1e-15);
   opt.rho_inf = 1.5;
   EXPECT_THROW(time::GeneralizedAlpha bad(opt), InvalidArgument);

@@ -42,7 +42,8 @@ Case make_case(int n, int m, unsigned seed) {
 }  // namespace
 
 TEST(InterfaceMap, ConservesForceAndMomentForEitherRefinement) {
-  for (auto [n, m] : {std::pair{800, 400}, std::pair{40, 400}, std::pair{100, 100}, std::pair{7, 3}}) {
+  for (auto [n, m] :
+       {std::pair{800, 400}, std::pair{40, 400}, std::pair{100, 100}, std::pair{7, 3}}) {
     const Case k = make_case(n, m, 11u + n);
     const InterfaceMap map(n, k.c / n, k.node_x, k.faces);
     const Eigen::MatrixX2d nodes = map.interpolate(k.stations);
@@ -52,7 +53,8 @@ TEST(InterfaceMap, ConservesForceAndMomentForEitherRefinement) {
     double moment = 0;  // about (0.01, 0.002)
     const Eigen::Vector2d o(0.01, 0.002);
     for (int f = 0; f < m; ++f) {
-      const Eigen::Vector2d a = nodes.row(k.faces[f][0]).transpose(), b = nodes.row(k.faces[f][1]).transpose();
+      const Eigen::Vector2d a = nodes.row(k.faces[f][0]).transpose(),
+                            b = nodes.row(k.faces[f][1]).transpose();
       const Eigen::Vector2d t = b - a, nrm(-t(1), t(0));
       const double s = double(f) / m;
       F.row(f) = (std::cos(5 * s) * nrm + 0.01 * std::sin(3 * s) * t).transpose();
@@ -106,7 +108,7 @@ TEST(MeshMotion, MovesTheWallKeepsTheFixedBoundaryAndBlendsBetween) {
   for (int i = 0; i < nx; ++i) d(i, 1) = 0.1;  // the wall moves up uniformly
   const Eigen::MatrixX2d y = mm.displaced(d);
   for (int i = 0; i < nx; ++i) {
-    EXPECT_EQ(y(i, 1), 0.1);                            // the wall
+    EXPECT_EQ(y(i, 1), 0.1);                             // the wall
     EXPECT_EQ(y((ny - 1) * nx + i, 1), double(ny - 1));  // the fixed top
     for (int j = 1; j < ny - 1; ++j)  // w = d_fixed / (d_moving + d_fixed) = 1 - j / (ny - 1)
       EXPECT_NEAR(y(j * nx + i, 1) - j, 0.1 * (1.0 - double(j) / (ny - 1)), 1e-14);

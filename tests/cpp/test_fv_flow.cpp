@@ -125,8 +125,8 @@ TEST(FvFlow, CharacteristicFarFieldKeepsOutgoingAndRemovesIncomingWaves) {
         // Eigenvectors from finite differences of the flux (relative error ~1e-8), applied
         // to a perturbation of 1e-3 of the scales: 1e-9 of the scales is the truncation.
         EXPECT_LT(((wb - expect).cwiseQuotient(scale)).cwiseAbs().maxCoeff(), 1e-9)
-            << "speed " << cs.speed << " angle " << angle << " wave " << k << " lambda "
-            << lam(k) << ": wb - wf = " << (wb - wf).transpose();
+            << "speed " << cs.speed << " angle " << angle << " wave " << k << " lambda " << lam(k)
+            << ": wb - wf = " << (wb - wf).transpose();
       }
     }
   }
@@ -227,8 +227,8 @@ double mms_error(int n, bool triangles, int* iterations) {
       const Vec4 we = ms.w(p(0), p(1));
       const auto ge = ms.grad(p(0), p(1));
       const Vec4 fl = physical_inviscid_flux(gas, we, f.normal(0), f.normal(1)) -
-                      viscous_flux(gas, we(1), we(2), ge.row(1), ge.row(2), ge.row(3),
-                                   f.normal(0), f.normal(1));
+                      viscous_flux(gas, we(1), we(2), ge.row(1), ge.row(2), ge.row(3), f.normal(0),
+                                   f.normal(1));
       s += 0.5 * gw[q] * f.area * fl;
     }
     face_flux.row(i) = s.transpose();
@@ -266,8 +266,8 @@ TEST(FvFlow, ManufacturedSolutionIsSecondOrderOnQuads) {
   const double e16 = mms_error(16, false, &it[1]);
   const double e32 = mms_error(32, false, &it[2]);
   const double r1 = std::log2(e8 / e16), r2 = std::log2(e16 / e32);
-  std::printf("MMS quads: errors %.3e %.3e %.3e, orders %.3f %.3f, iterations %d %d %d\n", e8,
-              e16, e32, r1, r2, it[0], it[1], it[2]);
+  std::printf("MMS quads: errors %.3e %.3e %.3e, orders %.3f %.3f, iterations %d %d %d\n", e8, e16,
+              e32, r1, r2, it[0], it[1], it[2]);
   EXPECT_GT(r2, 1.8);  // second-order scheme; 1.8 allows pre-asymptotic drift
 }
 

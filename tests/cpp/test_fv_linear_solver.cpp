@@ -24,7 +24,8 @@ SpMat block_ring(int n, bool wrap, unsigned seed) {
   std::vector<Triplet> t;
   auto block = [&](int i, int j, double diag) {
     for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b) t.emplace_back(4 * i + a, 4 * j + b, u(gen) + (a == b ? diag : 0));
+      for (int b = 0; b < 4; ++b)
+        t.emplace_back(4 * i + a, 4 * j + b, u(gen) + (a == b ? diag : 0));
   };
   for (int i = 0; i < n; ++i) {
     block(i, i, 12.0);
@@ -51,7 +52,8 @@ SpMat block_grid(int n, double shift, unsigned seed) {
     for (int j = 0; j < n; ++j) {
       const int c = id(i, j);
       for (int a = 0; a < 4; ++a)
-        for (int b = 0; b < 4; ++b) t.emplace_back(4 * c + a, 4 * c + b, a == b ? 4.0 + shift : u(gen));
+        for (int b = 0; b < 4; ++b)
+          t.emplace_back(4 * c + a, 4 * c + b, a == b ? 4.0 + shift : u(gen));
       const int nb[4][2] = {{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}};
       for (const auto& q : nb)
         if (q[0] >= 0 && q[0] < n && q[1] >= 0 && q[1] < n)
@@ -139,7 +141,8 @@ TEST(FvLinearSolver, MultigridCutsIterationsOnDiffusion) {
   const int its_mg = mg.solve(b, x2, opt, res);
   EXPECT_LT(res, 1e-8);
   EXPECT_LT(2 * its_mg, its_ilu) << "ILU(0) " << its_ilu << ", V-cycle " << its_mg;
-  std::printf("64 x 64 diffusion: GMRES iterations %d (ILU(0)), %d (V-cycle), levels", its_ilu, its_mg);
+  std::printf("64 x 64 diffusion: GMRES iterations %d (ILU(0)), %d (V-cycle), levels", its_ilu,
+              its_mg);
   for (int n : mg.level_sizes()) std::printf(" %d", n);
   std::printf("\n");
   EXPECT_LT((x1 - xe).norm() / xe.norm(), 1e-4);

@@ -82,8 +82,7 @@ TEST(Materials, ElectricStressAndTangentAreDerivatives) {
   const Vec3 E0(0.0, 1.0e7, 0.0);  // 500 V across 50 um
   for (const Mat3& F : sample_deformations()) {
     const Mat3 P = m.electric_stress(F, E0);
-    const Mat3 Pfd =
-        fd_gradient([&](const Mat3& G) { return m.electric_energy(G, E0); }, F, 1e-6);
+    const Mat3 Pfd = fd_gradient([&](const Mat3& G) { return m.electric_energy(G, E0); }, F, 1e-6);
     EXPECT_LT((P - Pfd).norm(), kFdTol * P.norm()) << F;
     const Mat9 A = m.electric_tangent(F, E0);
     const Mat9 Afd = fd_tangent([&](const Mat3& G) { return m.electric_stress(G, E0); }, F, 1e-6);

@@ -16,12 +16,14 @@ using dewing::rom::LinearSystem;
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-LinearSystem scalar_system(double a, double b, double dt = 0.0, double umin = -kInf, double umax = kInf) {
+LinearSystem scalar_system(double a, double b, double dt = 0.0, double umin = -kInf,
+                           double umax = kInf) {
   MatX A(1, 1), B(1, 1), C(1, 1), D = MatX::Zero(1, 1);
   A << a;
   B << b;
   C << 1.0;
-  return LinearSystem(A, B, C, D, {"u"}, {"y"}, {1}, VecX::Constant(1, umin), VecX::Constant(1, umax), dt);
+  return LinearSystem(A, B, C, D, {"u"}, {"y"}, {1}, VecX::Constant(1, umin),
+                      VecX::Constant(1, umax), dt);
 }
 
 // The damped oscillator x'' + 2 z w x' + w^2 x = u as q = (x', x) (the ordering of Eq. 4).
@@ -30,7 +32,8 @@ LinearSystem oscillator(double w, double z, double umin = -kInf, double umax = k
   A << -2 * z * w, -w * w, 1, 0;
   B << 1, 0;
   C << 0, 1;
-  return LinearSystem(A, B, C, D, {"V2"}, {"cl"}, {1}, VecX::Constant(1, umin), VecX::Constant(1, umax));
+  return LinearSystem(A, B, C, D, {"V2"}, {"cl"}, {1}, VecX::Constant(1, umin),
+                      VecX::Constant(1, umax));
 }
 
 // u = r - k y: a test-local proportional controller.
@@ -82,7 +85,8 @@ TEST(RomLinearSystem, OscillatorZohMatchesClosedForm) {
   const auto [Ad, Bd] = s.transition(dt);
   const double e = std::exp(-z * w * dt), c = std::cos(wd * dt), sn = std::sin(wd * dt);
   MatX expected(2, 2);
-  expected << e * (c - z * w / wd * sn), -e * w * w / wd * sn, e * sn / wd, e * (c + z * w / wd * sn);
+  expected << e * (c - z * w / wd * sn), -e * w * w / wd * sn, e * sn / wd,
+      e * (c + z * w / wd * sn);
   EXPECT_LT((Ad - expected).cwiseAbs().maxCoeff(), 1e-12);
 }
 
@@ -115,7 +119,8 @@ TEST(RomLinearSystem, LimitsClipAndRecordSaturation) {
 }
 
 TEST(RomLinearSystem, ConstructorNamesTheBadArgument) {
-  const MatX A = MatX::Identity(2, 2), B = MatX::Ones(2, 1), C = MatX::Ones(1, 2), D = MatX::Zero(1, 1);
+  const MatX A = MatX::Identity(2, 2), B = MatX::Ones(2, 1), C = MatX::Ones(1, 2),
+             D = MatX::Zero(1, 1);
   const VecX lo = VecX::Constant(1, -kInf), hi = VecX::Constant(1, kInf);
   auto message = [&](auto make) {
     try {
@@ -125,18 +130,23 @@ TEST(RomLinearSystem, ConstructorNamesTheBadArgument) {
     }
     return std::string("no error");
   };
-  EXPECT_NE(message([&] { LinearSystem(A, MatX::Ones(3, 1), C, D, {"u"}, {"y"}, {1}, lo, hi); }).find("B must"),
+  EXPECT_NE(message([&] {
+              LinearSystem(A, MatX::Ones(3, 1), C, D, {"u"}, {"y"}, {1}, lo, hi);
+            }).find("B must"),
             std::string::npos);
-  EXPECT_NE(message([&] { LinearSystem(A, B, C, D, {"u"}, {"y"}, {2}, lo, hi); }).find("output_sizes"),
-            std::string::npos);
-  EXPECT_NE(message([&] { LinearSystem(A, B, C, D, {"u"}, {"state"}, {1}, lo, hi); }).find("reserved"),
-            std::string::npos);
+  EXPECT_NE(
+      message([&] { LinearSystem(A, B, C, D, {"u"}, {"y"}, {2}, lo, hi); }).find("output_sizes"),
+      std::string::npos);
+  EXPECT_NE(
+      message([&] { LinearSystem(A, B, C, D, {"u"}, {"state"}, {1}, lo, hi); }).find("reserved"),
+      std::string::npos);
   EXPECT_NE(message([&] { LinearSystem(A, B, C, D, {"u"}, {"y"}, {1}, hi, lo); }).find("input_min"),
             std::string::npos);
   MatX An = A;
   An(0, 1) = std::nan("");
-  EXPECT_NE(message([&] { LinearSystem(An, B, C, D, {"u"}, {"y"}, {1}, lo, hi); }).find("A holds NaN"),
-            std::string::npos);
+  EXPECT_NE(
+      message([&] { LinearSystem(An, B, C, D, {"u"}, {"y"}, {1}, lo, hi); }).find("A holds NaN"),
+      std::string::npos);
 }
 
 TEST(RomLinearSystem, SaveRestoreAndCheckpointAreExact) {
@@ -242,7 +252,8 @@ TEST(RomBilinearSystem, HeldInputStepIsTheExactExponential) {
   A << a;
   B << b;
   N << nn;
-  rom::BilinearSystem s(A, B, C, D, {"V2"}, {"y"}, {1}, VecX::Constant(1, 0.0), VecX::Constant(1, 4.0), 0.0, {N});
+  rom::BilinearSystem s(A, B, C, D, {"V2"}, {"y"}, {1}, VecX::Constant(1, 0.0),
+                        VecX::Constant(1, 4.0), 0.0, {N});
   s.set_state(VecX::Constant(1, 1.0));
   double x = 1.0;
   for (double u : {1.0, 3.0, 9.0 /* clipped to 4 */, 0.5}) {

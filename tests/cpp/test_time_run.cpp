@@ -240,7 +240,7 @@ TEST(Run, StructuralStepperInAPythonFreeClosedLoop) {
   Recorder rec(0.0);
   const double dt = 1e-4;
   run(ts, 40 * dt, dt, {&rec, &hook});  // the recorder first: it sees the inputs in force
-  EXPECT_EQ(ctl.calls, 41);  // the start and after each step
+  EXPECT_EQ(ctl.calls, 41);             // the start and after each step
   EXPECT_EQ(rec.samples(), 41);
   const MatX out = rec.outputs(), in = rec.inputs();
   ASSERT_EQ(out.cols(), 3 * 21);
@@ -250,8 +250,8 @@ TEST(Run, StructuralStepperInAPythonFreeClosedLoop) {
     EXPECT_EQ(in(i, 0), std::clamp(ctl.gain * (ctl.target - out(i - 1, 10)), 0.0, 500.0)) << i;
     saturated += in(i, 0) == 500.0;
   }
-  EXPECT_GT(saturated, 0);           // it starts flat: full voltage
-  EXPECT_LT(saturated, in.rows() - 1);  // and backs off as the membrane deflects
+  EXPECT_GT(saturated, 0);                  // it starts flat: full voltage
+  EXPECT_LT(saturated, in.rows() - 1);      // and backs off as the membrane deflects
   EXPECT_GT(out(out.rows() - 1, 10), 0.0);  // the pressure pushes the membrane up
   // Snapshot and redo: bitwise.
   const auto snap = ts.save();

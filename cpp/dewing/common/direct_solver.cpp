@@ -23,7 +23,8 @@ struct DirectSolver::Band {
 
   Band(int n_, int mu_, int ml_) : n(n_), mu(mu_), ml(ml_) {
 #if SUNDIALS_VERSION_MAJOR >= 7
-    if (SUNContext_Create(SUN_COMM_NULL, &ctx) != 0) throw Error("SUNDIALS: SUNContext_Create failed");
+    if (SUNContext_Create(SUN_COMM_NULL, &ctx) != 0)
+      throw Error("SUNDIALS: SUNContext_Create failed");
 #else
     if (SUNContext_Create(nullptr, &ctx) != 0) throw Error("SUNDIALS: SUNContext_Create failed");
 #endif
@@ -92,7 +93,8 @@ VecX DirectSolver::solve(const VecX& rhs) const {
   if (band_) {
     std::copy(rhs.data(), rhs.data() + rhs.size(), N_VGetArrayPointer(band_->b));
     const int flag = SUNLinSolSolve(band_->ls, band_->A, band_->x, band_->b, 0.0);
-    if (flag != 0) throw Error("DirectSolver: band solve failed (flag " + std::to_string(flag) + ")");
+    if (flag != 0)
+      throw Error("DirectSolver: band solve failed (flag " + std::to_string(flag) + ")");
     const double* xp = N_VGetArrayPointer(band_->x);
     return Eigen::Map<const VecX>(xp, rhs.size());
   }

@@ -12,9 +12,11 @@ namespace {
 void check_shape(const MatX& m, Eigen::Index rows, Eigen::Index cols, const char* name) {
   if (m.rows() != rows || m.cols() != cols)
     throw InvalidArgument(std::string("controller law: ") + name + " has shape (" +
-                          std::to_string(m.rows()) + ", " + std::to_string(m.cols()) + "), expected (" +
-                          std::to_string(rows) + ", " + std::to_string(cols) + ")");
-  if (!m.allFinite()) throw InvalidArgument(std::string("controller law: ") + name + " contains NaN or inf");
+                          std::to_string(m.rows()) + ", " + std::to_string(m.cols()) +
+                          "), expected (" + std::to_string(rows) + ", " + std::to_string(cols) +
+                          ")");
+  if (!m.allFinite())
+    throw InvalidArgument(std::string("controller law: ") + name + " contains NaN or inf");
 }
 
 }  // namespace
@@ -38,7 +40,8 @@ StateSpaceController::StateSpaceController(StateSpaceLaw law, int n_measurements
     throw InvalidArgument("controller law: u_min and u_max need one value per command");
   for (Eigen::Index i = 0; i < p; ++i)
     if (std::isnan(law_.u_min(i)) || std::isnan(law_.u_max(i)) || law_.u_min(i) > law_.u_max(i))
-      throw InvalidArgument("controller law: command " + std::to_string(i) + " has u_min > u_max or NaN");
+      throw InvalidArgument("controller law: command " + std::to_string(i) +
+                            " has u_min > u_max or NaN");
   if (law_.square_root_commands && (law_.u_min.array() < 0).any())
     throw InvalidArgument("controller law: square_root_commands needs u_min >= 0");
   if (!(law_.sample_time >= 0) || !std::isfinite(law_.sample_time))
@@ -56,8 +59,8 @@ void StateSpaceController::reset() {
 
 void StateSpaceController::update(double t, const VecX& y, VecX& u) {
   if (y.size() != n_measurements_)
-    throw InvalidArgument("controller: " + std::to_string(y.size()) + " measurements given, it takes " +
-                          std::to_string(n_measurements_));
+    throw InvalidArgument("controller: " + std::to_string(y.size()) +
+                          " measurements given, it takes " + std::to_string(n_measurements_));
   const double h = law_.sample_time;
   // The law is exact only at its design rate; round-off in the run loop's time is far below
   // 1e-6 h.

@@ -24,8 +24,8 @@ bool gauss_kinematics(const GentMaterial& material, const Hex8Reference& ref, co
 
 // First Piola-Kirchhoff stress (Gent deviatoric + Maxwell) at a Gauss point; adds w times the
 // energy density to `energy`.
-Mat3 gauss_stress(const GentMaterial& material, const Kinematics& k, const Vec3& E0,
-                  bool electric, double w, double& energy) {
+Mat3 gauss_stress(const GentMaterial& material, const Kinematics& k, const Vec3& E0, bool electric,
+                  double w, double& energy) {
   Mat3 P = material.deviatoric_stress(k);
   energy += w * material.deviatoric_energy(k);
   if (electric) {
@@ -66,8 +66,8 @@ Hex8Reference Hex8Reference::build(const Coords8& X, int points_zeta) {
         const Mat3 J0 = X * dNdxi;  // dX/dxi
         const double det = J0.determinant();
         if (!(det > 0.0))
-          throw InvalidArgument("mesh: inverted or degenerate hexahedron (det dX/dxi = " +
-                                std::to_string(det) + ")");
+          throw InvalidArgument(
+              "mesh: inverted or degenerate hexahedron (det dX/dxi = " + std::to_string(det) + ")");
         ref.dNdX[g] = dNdxi * J0.inverse();
         ref.weight[g] = wz * det;  // in-plane Gauss weights are 1 for the 2-point rule
         ref.volume += wz * det;
@@ -92,7 +92,8 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
     const double J = kin[g].J;
     g_gp[g] = ref.dNdX[g] * kin[g].FinvT.transpose();  // row a: (F^{-T} dN_a/dX)^T
     v += ref.weight[g] * J;
-    for (int a = 0; a < 8; ++a) dv.segment<3>(3 * a) += ref.weight[g] * J * g_gp[g].row(a).transpose();
+    for (int a = 0; a < 8; ++a)
+      dv.segment<3>(3 * a) += ref.weight[g] * J * g_gp[g].row(a).transpose();
   }
   const double theta = v / ref.volume;
   const double p = material.volumetric_pressure(theta);
@@ -120,7 +121,8 @@ bool hex8_mixed(const GentMaterial& material, const Hex8Reference& ref, const Co
         Mat3 Kab;
         for (int i = 0; i < 3; ++i)
           for (int j = 0; j < 3; ++j)
-            Kab(i, j) = Ta(i, 3 * j) * dN(b, 0) + Ta(i, 3 * j + 1) * dN(b, 1) + Ta(i, 3 * j + 2) * dN(b, 2);
+            Kab(i, j) =
+                Ta(i, 3 * j) * dN(b, 0) + Ta(i, 3 * j + 1) * dN(b, 1) + Ta(i, 3 * j + 2) * dN(b, 2);
         out.stiffness.block<3, 3>(3 * a, 3 * b) += w * Kab;
       }
     }
@@ -208,7 +210,8 @@ void edge2_follower_load(const Eigen::Matrix2d& x, double span, int outward,
   R << 0.0, -1.0, 1.0, 0.0;
   if (outward < 0) R = -R;
   const Eigen::Vector2d Rt = R * t;
-  const double Mp[2] = {(2.0 * pressure(0) + pressure(1)) / 3.0, (pressure(0) + 2.0 * pressure(1)) / 3.0};
+  const double Mp[2] = {(2.0 * pressure(0) + pressure(1)) / 3.0,
+                        (pressure(0) + 2.0 * pressure(1)) / 3.0};
   const double Mt[2] = {(2.0 * shear(0) + shear(1)) / 3.0, (shear(0) + 2.0 * shear(1)) / 3.0};
   for (int a = 0; a < 2; ++a) force.segment<2>(2 * a) = span * (-Mp[a] * Rt + Mt[a] * t);
   if (!stiffness) return;
@@ -249,7 +252,7 @@ void quad4_follower_load(const Coords4& x, const Eigen::Vector4d& pressure,
       const Vec3 t1 = x * dNx, t2 = x * dNz;
       const Vec3 m = t1.cross(t2);  // area vector per unit (xi, zeta) area
       const double mn = m.norm(), t1n = t1.norm();
-      const double s = mn / t1n;    // |m| / |t1|: shear traction = tau * s * t1
+      const double s = mn / t1n;  // |m| / |t1|: shear traction = tau * s * t1
       const double p = N.dot(pressure), tau = N.dot(shear);
       const Vec3 traction = wz * (-p * m + tau * s * t1);
       for (int a = 0; a < 4; ++a) force.segment<3>(3 * a) += N(a) * traction;

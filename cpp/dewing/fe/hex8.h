@@ -43,9 +43,9 @@ struct Hex8Reference {
 
 /// What one evaluation of the element returns.
 struct Hex8Result {
-  Vec24 force;          ///< internal force dPi_e/dx (N)
-  Mat24 stiffness;      ///< tangent d^2 Pi_e/dx dx (N/m), filled only when asked for
-  double energy = 0.0;  ///< Pi_e (J)
+  Vec24 force;                ///< internal force dPi_e/dx (N)
+  Mat24 stiffness;            ///< tangent d^2 Pi_e/dx dx (N/m), filled only when asked for
+  double energy = 0.0;        ///< Pi_e (J)
   double volume_ratio = 1.0;  ///< theta = v_e / V_e
   double pressure = 0.0;      ///< element pressure p = U'(theta) (Pa)
 };

@@ -11,7 +11,6 @@
 
 namespace dewing::fe {
 
-
 int negative_eigenvalue_count(const SpMat& K) {
   const SpMat Ks = 0.5 * (SpMat(K.transpose()) + K);
   Eigen::SimplicialLDLT<SpMat> ldlt(Ks);
@@ -30,7 +29,8 @@ bool StaticSolver::newton(VecX& u_full, const Actuation& act, int* iterations,
                           double* residual) const {
   int its = 0;
   VecX u = u_full;
-  const double soft = opt_.soft_bulk_ratio * model_.params().material.mu / model_.params().material.bulk;
+  const double soft =
+      opt_.soft_bulk_ratio * model_.params().material.mu / model_.params().material.bulk;
   const bool continuation = opt_.soft_bulk_ratio > 0.0 && soft < 1.0;
   bool ok = trust_region_newton(u, act, continuation ? opt_.quick_iterations : opt_.max_iterations,
                                 &its, residual);
@@ -148,15 +148,17 @@ VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actu
     const double s_new = std::min(1.0, s + ds);
     const Actuation act = blend_actuation(start, target, s_new);
     // Predictor: the homogeneous part of any change of prestretch.
-    VecX u_trial = u + (act.prestretch_fraction - blend_actuation(start, target, s).prestretch_fraction) * homogeneous;
+    VecX u_trial =
+        u + (act.prestretch_fraction - blend_actuation(start, target, s).prestretch_fraction) *
+                homogeneous;
     int its = 0;
     double rn = 0.0;
     if (!newton(u_trial, act, &its, &rn)) {
       ds *= 0.5;
       if (ds < opt_.min_increment) {
         std::ostringstream msg;
-        msg << "static solve: Newton failed at voltage " << act.voltage << " V ("
-            << 100.0 * s_new << " % of the path); the membrane may be slack or unstable there";
+        msg << "static solve: Newton failed at voltage " << act.voltage << " V (" << 100.0 * s_new
+            << " % of the path); the membrane may be slack or unstable there";
         throw ConvergenceError(msg.str());
       }
       continue;
@@ -169,7 +171,8 @@ VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actu
       double lo = s, hi = s_new;
       VecX u_lo = u;
       bool newton_failed = false;
-      while (blend_actuation(start, target, hi).voltage - blend_actuation(start, target, lo).voltage >
+      while (blend_actuation(start, target, hi).voltage -
+                     blend_actuation(start, target, lo).voltage >
                  opt_.voltage_tolerance &&
              hi - lo > 1e-9) {
         const double mid = 0.5 * (lo + hi);
@@ -186,12 +189,13 @@ VecX StaticSolver::solve(const VecX& u_start, const Actuation& start, const Actu
           hi = mid;
         }
       }
-      const double v_crit = 0.5 * (blend_actuation(start, target, lo).voltage + blend_actuation(start, target, hi).voltage);
+      const double v_crit = 0.5 * (blend_actuation(start, target, lo).voltage +
+                                   blend_actuation(start, target, hi).voltage);
       std::ostringstream msg;
       msg << "static solve: the membrane goes slack or unstable (its tension vanishes or its "
              "tangent becomes indefinite"
-          << (newton_failed ? ", or Newton fails" : "") << ") at about "
-          << v_crit << " V, between " << blend_actuation(start, target, lo).voltage << " V and "
+          << (newton_failed ? ", or Newton fails" : "") << ") at about " << v_crit << " V, between "
+          << blend_actuation(start, target, lo).voltage << " V and "
           << blend_actuation(start, target, hi).voltage << " V";
       throw InstabilityError(msg.str(), v_crit);
     }

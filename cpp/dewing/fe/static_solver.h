@@ -29,10 +29,11 @@
 namespace dewing::fe {
 
 struct NewtonOptions {
-  double relative_tolerance = 1e-8;  ///< converged when |r| <= this * force scale (mu h0 per m span)
-  int max_iterations = 200;   ///< Newton iterations per load step
-  bool line_search = true;    ///< globalise with the mass-scaled trust region (else plain Newton)
-  int max_load_steps = 400;   ///< total load steps, including cut ones
+  double relative_tolerance =
+      1e-8;                  ///< converged when |r| <= this * force scale (mu h0 per m span)
+  int max_iterations = 200;  ///< Newton iterations per load step
+  bool line_search = true;   ///< globalise with the mass-scaled trust region (else plain Newton)
+  int max_load_steps = 400;  ///< total load steps, including cut ones
   double initial_increment = 1.0;  ///< first path increment, as a fraction of the path
   double min_increment = 1e-6;     ///< below this the solve fails
   int quick_iterations = 12;       ///< direct attempt before the bulk-modulus continuation
@@ -74,8 +75,8 @@ public:
 
 private:
   bool is_stable(const VecX& u_full, const Actuation& act) const;
-  bool trust_region_newton(VecX& u_full, const Actuation& act, int max_iterations,
-                           int* iterations, double* residual) const;
+  bool trust_region_newton(VecX& u_full, const Actuation& act, int max_iterations, int* iterations,
+                           double* residual) const;
 
   const StructuralModel& model_;
   NewtonOptions opt_;

@@ -14,9 +14,9 @@ namespace {
 void check_load(const SurfaceLoads::FaceValues& v, int n, const char* name) {
   if (v.size() == 0) return;
   if (v.rows() != n)
-    throw InvalidArgument(std::string("loads: ") + name + " must have n_chord = " +
-                          std::to_string(n) + " rows (one per element face), got " +
-                          std::to_string(v.rows()));
+    throw InvalidArgument(std::string("loads: ") + name +
+                          " must have n_chord = " + std::to_string(n) +
+                          " rows (one per element face), got " + std::to_string(v.rows()));
   if (!v.allFinite()) throw InvalidArgument(std::string("loads: ") + name + " contains NaN or inf");
 }
 
@@ -95,8 +95,9 @@ void MembraneParams::validate() const {
 
 void SurfaceLoads::validate(int n) const {
   if (nodal.size() != 0 && nodal.size() != 4 * (n + 1))
-    throw InvalidArgument("loads: nodal forces need 4 (n_chord + 1) = " + std::to_string(4 * (n + 1)) +
-                          " entries, got " + std::to_string(nodal.size()));
+    throw InvalidArgument(
+        "loads: nodal forces need 4 (n_chord + 1) = " + std::to_string(4 * (n + 1)) +
+        " entries, got " + std::to_string(nodal.size()));
   if (!nodal.allFinite()) throw InvalidArgument("loads: nodal forces contain NaN or inf");
   check_load(upper_pressure, n, "upper_pressure");
   check_load(lower_pressure, n, "lower_pressure");
@@ -327,8 +328,8 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
   for (int e = 0; e < n && ok; ++e) {
     element_displacements(e, u, act.prestretch_fraction, ue);
     // Front and back nodes of each section are tied and z is prescribed: the plane kernel.
-    if (!hex8_mixed_plane(material, ref_[e], ue, nominal_field(e, act.voltage),
-                          K != nullptr, res)) {
+    if (!hex8_mixed_plane(material, ref_[e], ue, nominal_field(e, act.voltage), K != nullptr,
+                          res)) {
       ok = false;
       break;
     }
@@ -350,15 +351,16 @@ bool StructuralModel::residual(const VecX& u, const Actuation& act, VecX& r, SpM
         xf.col(q) = ref_X_[e].block<2, 1>(0, ends[q]) + ue.block<2, 1>(0, ends[q]);
       Eigen::Vector4d ff;
       Eigen::Matrix4d kf;
-      edge2_follower_load(xf, span_, face == 0 ? 1 : -1, face_values(pr, e), face_values(sh, e),
-                          ff, K ? &kf : nullptr);
+      edge2_follower_load(xf, span_, face == 0 ? 1 : -1, face_values(pr, e), face_values(sh, e), ff,
+                          K ? &kf : nullptr);
       for (int q = 0; q < 2; ++q)
         for (int d = 0; d < 2; ++d) {
           fe(2 * ends[q] + d) -= ff(2 * q + d);
           if (external) ext(elem_dofs_[e][2 * ends[q] + d]) += ff(2 * q + d);
           if (K)
             for (int q2 = 0; q2 < 2; ++q2)
-              for (int d2 = 0; d2 < 2; ++d2) ke(2 * ends[q] + d, 2 * ends[q2] + d2) -= kf(2 * q + d, 2 * q2 + d2);
+              for (int d2 = 0; d2 < 2; ++d2)
+                ke(2 * ends[q] + d, 2 * ends[q2] + d2) -= kf(2 * q + d, 2 * q2 + d2);
         }
     }
 
@@ -393,7 +395,8 @@ StructuralModel::Evaluation StructuralModel::evaluate(const VecX& u, const Actua
     throw InvalidArgument("voltage must be finite and >= 0");
   Evaluation e;
   if (!residual(u, act, e.residual, tangent ? &e.tangent : nullptr, &e.energy, &e.external))
-    throw Error("residual: the displacement is inadmissible (an inverted or over-stretched element)");
+    throw Error(
+        "residual: the displacement is inadmissible (an inverted or over-stretched element)");
   return e;
 }
 
@@ -414,7 +417,11 @@ std::string StructuralModel::fingerprint() const {
   const auto& p = params_;
   const auto& m = p.material;
   FingerprintBuilder f;
-  f.add("fe.StructuralModel").add(p.chord).add(p.thickness).add(p.prestretch).add(double(p.n_chord));
+  f.add("fe.StructuralModel")
+      .add(p.chord)
+      .add(p.thickness)
+      .add(p.prestretch)
+      .add(double(p.n_chord));
   f.add(m.mu).add(m.jm).add(m.bulk).add(m.eps_r).add(m.density);
   f.add(double(int(p.prestretch_mode))).add(double(int(p.supports)));
   f.add(Eigen::Map<const VecX>(p.electrode.data(), Eigen::Index(p.electrode.size())));
@@ -461,7 +468,8 @@ StructuralOutput StructuralModel::output(const VecX& u, double voltage) const {
     const double J = F.determinant();
     const Mat3 P = params_.material.deviatoric_stress(F) + params_.material.electric_stress(F, E0);
     const Mat3 sigma = P * F.transpose() / J + res.pressure * Mat3::Identity();
-    Vec3 t(out.position(e + 1, 0) - out.position(e, 0), out.position(e + 1, 1) - out.position(e, 1), 0.0);
+    Vec3 t(out.position(e + 1, 0) - out.position(e, 0), out.position(e + 1, 1) - out.position(e, 1),
+           0.0);
     t.normalize();
     const double h = params_.thickness / (F.inverse().transpose() * N).norm();
     out.tension_element(e) = t.dot(sigma * t) * h;

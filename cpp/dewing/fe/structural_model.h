@@ -40,10 +40,10 @@ enum class Supports { LowerEdge, EndFaces };
 
 /// Everything that defines the membrane. SI units.
 struct MembraneParams {
-  double chord = 0.03;          ///< pinned span between the supports, c (m)
-  double thickness = 0.05e-3;   ///< stress-free thickness h0 (m)
-  double prestretch = 1.02;     ///< lambda_p = prestretched / stress-free length (-)
-  int n_chord = 800;            ///< elements along the chord
+  double chord = 0.03;         ///< pinned span between the supports, c (m)
+  double thickness = 0.05e-3;  ///< stress-free thickness h0 (m)
+  double prestretch = 1.02;    ///< lambda_p = prestretched / stress-free length (-)
+  int n_chord = 800;           ///< elements along the chord
   GentMaterial material;
   PrestretchMode prestretch_mode = PrestretchMode::Equibiaxial;
   Supports supports = Supports::LowerEdge;
@@ -94,10 +94,10 @@ Actuation blend_actuation(const Actuation& a, const Actuation& b, double s);
 
 /// Per-element and per-station results derived from a displacement field.
 struct StructuralOutput {
-  VecX x;            ///< stations x_i = i c / n_chord in the prestretched flat state (m)
+  VecX x;                     ///< stations x_i = i c / n_chord in the prestretched flat state (m)
   Eigen::MatrixX2d position;  ///< current mid-surface position of each station (m)
-  VecX camber;       ///< mid-surface height above the chord line joining the end stations (m)
-  VecX tension;      ///< chordwise stress resultant at the stations (N/m), element values averaged
+  VecX camber;   ///< mid-surface height above the chord line joining the end stations (m)
+  VecX tension;  ///< chordwise stress resultant at the stations (N/m), element values averaged
   VecX tension_element;    ///< at element centres (N/m)
   VecX thickness_element;  ///< current thickness at element centres (m)
   VecX pressure_element;   ///< mean-dilatation element pressure (Pa)
@@ -169,16 +169,16 @@ private:
   Vec3 nominal_field(int e, double voltage) const;
 
   MembraneParams params_;
-  double span0_ = 1.0;   // reference span b0 = 1 / lambda_s
-  double span_ = 1.0;    // current span b0 lambda_s = 1 m
-  VecX X_;               // reference section coordinates (full)
-  std::vector<int> free_;        // free dof -> full dof
+  double span0_ = 1.0;             // reference span b0 = 1 / lambda_s
+  double span_ = 1.0;              // current span b0 lambda_s = 1 m
+  VecX X_;                         // reference section coordinates (full)
+  std::vector<int> free_;          // free dof -> full dof
   std::vector<int> full_to_free_;  // full dof -> free dof or -1
-  VecX prescribed_;      // prescribed displacement on the full vector (zero on free dofs)
+  VecX prescribed_;                // prescribed displacement on the full vector (zero on free dofs)
   std::vector<Hex8Reference> ref_;
-  std::vector<Coords8> ref_X_;   // reference nodal coordinates of each element
-  std::vector<std::array<int, 8>> elem_dofs_;  // section dofs of element e: 4 sections x (x, y)
-  SpMat pattern_;        // free-free sparsity with zero values
+  std::vector<Coords8> ref_X_;                    // reference nodal coordinates of each element
+  std::vector<std::array<int, 8>> elem_dofs_;     // section dofs of element e: 4 sections x (x, y)
+  SpMat pattern_;                                 // free-free sparsity with zero values
   std::vector<std::array<int, 64>> value_index_;  // element 8x8 -> index in pattern_ values or -1
   SpMat mass_;
 };

@@ -21,7 +21,10 @@ SurfaceLoads scaled(const SurfaceLoads& l, double s) {
 
 const char* kLoadNames[4] = {"upper_pressure", "lower_pressure", "upper_shear", "lower_shear"};
 SurfaceLoads::FaceValues& load(SurfaceLoads& l, int k) {
-  return k == 0 ? l.upper_pressure : k == 1 ? l.lower_pressure : k == 2 ? l.upper_shear : l.lower_shear;
+  return k == 0   ? l.upper_pressure
+         : k == 1 ? l.lower_pressure
+         : k == 2 ? l.upper_shear
+                  : l.lower_shear;
 }
 const SurfaceLoads::FaceValues& load(const SurfaceLoads& l, int k) {
   return load(const_cast<SurfaceLoads&>(l), k);
@@ -127,7 +130,8 @@ void TimeStepper::set_reference_deflection(const VecX& y) {
 }
 
 void TimeStepper::set_input(int channel, double value) {
-  if (!std::isfinite(value)) throw InvalidArgument("input " + std::to_string(channel) + " must be finite");
+  if (!std::isfinite(value))
+    throw InvalidArgument("input " + std::to_string(channel) + " must be finite");
   if (channel == 0) {
     if (value < 0) throw InvalidArgument("voltage must be >= 0, got " + std::to_string(value));
     target_.voltage = value;
@@ -190,7 +194,10 @@ time::StepReport TimeStepper::step(double dt, const Actuation& actuation) {
 std::string TimeStepper::fingerprint() const {
   const auto& o = integrator_.options();
   FingerprintBuilder f;
-  f.add(model_.fingerprint()).add(o.rho_inf).add(o.relative_tolerance).add(double(o.max_iterations));
+  f.add(model_.fingerprint())
+      .add(o.rho_inf)
+      .add(o.relative_tolerance)
+      .add(double(o.max_iterations));
   f.add(double(o.reuse_tangent)).add(o.reuse_contraction);
   return f.hash();
 }

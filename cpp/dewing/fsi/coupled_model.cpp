@@ -15,8 +15,13 @@ CoupledModel::CoupledModel(const fe::StructuralModel& model, fe::TimeStepper& st
                            fv::FlowModel& flow_model, fv::FlowSolver& flow,
                            std::vector<CouplingSide> sides, std::vector<int> fixed_groups,
                            CouplingOptions options)
-    : model_(model), structure_(structure), flow_model_(flow_model), flow_(flow),
-      sides_(std::move(sides)), opt_(options), aitken_omega_(options.relaxation) {
+    : model_(model),
+      structure_(structure),
+      flow_model_(flow_model),
+      flow_(flow),
+      sides_(std::move(sides)),
+      opt_(options),
+      aitken_omega_(options.relaxation) {
   if (sides_.empty()) throw InvalidArgument("coupled model: no wetted side");
   if (!(opt_.tolerance > 0) || opt_.max_sub_iterations < 1 || !(opt_.relaxation > 0) ||
       opt_.relaxation > 1 || opt_.reuse_steps < 0)
@@ -111,7 +116,8 @@ VecX CoupledModel::nodal_forces() const {
       F.row(long(k)) = (p(long(k)) * f.normal + t.row(long(k)).transpose()).transpose() * f.area;
     }
     Eigen::MatrixX2d nodes(long(side_nodes_[s].size()), 2);
-    for (size_t k = 0; k < side_nodes_[s].size(); ++k) nodes.row(long(k)) = mesh.nodes().row(side_nodes_[s][k]);
+    for (size_t k = 0; k < side_nodes_[s].size(); ++k)
+      nodes.row(long(k)) = mesh.nodes().row(side_nodes_[s][k]);
     Eigen::MatrixX2d st(ns, 2);
     for (int i = 0; i < ns; ++i) st.row(i) = d_.segment<2>(long(s) * 2 * ns + 2 * i).transpose();
     const Eigen::MatrixX2d Fs = maps_[s].distribute(F, nodes, st);
@@ -271,7 +277,10 @@ void CoupledModel::restore(const time::Snapshot& base) {
 std::string CoupledModel::fingerprint() const {
   FingerprintBuilder f;
   f.add(kind()).add(structure_.fingerprint()).add(flow_.fingerprint());
-  f.add(double(int(opt_.method))).add(opt_.tolerance).add(opt_.relaxation).add(double(opt_.reuse_steps));
+  f.add(double(int(opt_.method)))
+      .add(opt_.tolerance)
+      .add(opt_.relaxation)
+      .add(double(opt_.reuse_steps));
   for (const auto& s : sides_) f.add(double(s.fluid_group)).add(double(s.structural_face));
   return f.hash();
 }

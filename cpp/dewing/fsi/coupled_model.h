@@ -31,11 +31,11 @@ enum class CouplingMethod { FixedPoint, Aitken, IqnIls };
 
 struct CouplingOptions {
   CouplingMethod method = CouplingMethod::IqnIls;
-  double tolerance = 1e-3;       ///< converged when max |interface residual| <= this * thickness
+  double tolerance = 1e-3;  ///< converged when max |interface residual| <= this * thickness
   int max_sub_iterations = 30;
-  double relaxation = 0.5;       ///< the first sub-iteration's (and Aitken's starting) factor
-  int reuse_steps = 4;           ///< IQN-ILS: steps whose secant pairs are kept
-  bool warm_start = true;        ///< start each step's interface from the extrapolated motion
+  double relaxation = 0.5;  ///< the first sub-iteration's (and Aitken's starting) factor
+  int reuse_steps = 4;      ///< IQN-ILS: steps whose secant pairs are kept
+  bool warm_start = true;   ///< start each step's interface from the extrapolated motion
 };
 
 /// One wetted side: a fluid wall group and the structural face it lies on (0 lower, 1 upper).
@@ -86,7 +86,7 @@ public:
   static constexpr const char* kind() { return "fsi.CoupledModel"; }
 
 private:
-  VecX structural_interface() const;        // the wetted face nodes' positions now
+  VecX structural_interface() const;  // the wetted face nodes' positions now
   Eigen::MatrixX2d fluid_nodes(const VecX& d) const;
 
   const fe::StructuralModel& model_;

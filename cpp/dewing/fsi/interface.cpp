@@ -20,14 +20,15 @@ double hat_integral(int i, double a, double b) {
 InterfaceMap::InterfaceMap(int n, double h, const VecX& node_x,
                            std::vector<std::array<int, 2>> faces)
     : n_(n), faces_(std::move(faces)) {
-  if (n < 1 || !(h > 0)) throw InvalidArgument("interface: need n_elements >= 1 and a positive spacing");
+  if (n < 1 || !(h > 0))
+    throw InvalidArgument("interface: need n_elements >= 1 and a positive spacing");
   xi_ = node_x / h;
   const double tol = 1e-9 * n;
   for (Eigen::Index k = 0; k < xi_.size(); ++k) {
     if (!std::isfinite(xi_(k)) || xi_(k) < -tol || xi_(k) > n + tol)
-      throw InvalidArgument("interface: fluid wall node " + std::to_string(k) + " at x = " +
-                            std::to_string(node_x(k)) + " m lies outside the structure [0, " +
-                            std::to_string(n * h) + "] m");
+      throw InvalidArgument("interface: fluid wall node " + std::to_string(k) +
+                            " at x = " + std::to_string(node_x(k)) +
+                            " m lies outside the structure [0, " + std::to_string(n * h) + "] m");
     xi_(k) = std::clamp(xi_(k), 0.0, double(n));
   }
   face_weights_.resize(faces_.size());

@@ -8,8 +8,7 @@
 
 namespace dewing::fsi {
 
-MeshMotion::MeshMotion(const Eigen::MatrixX2d& nodes,
-                       const std::vector<std::array<int, 2>>& faces,
+MeshMotion::MeshMotion(const Eigen::MatrixX2d& nodes, const std::vector<std::array<int, 2>>& faces,
                        const std::vector<int>& fixed)
     : x0_(nodes) {
   const int n = int(nodes.rows());
@@ -17,7 +16,8 @@ MeshMotion::MeshMotion(const Eigen::MatrixX2d& nodes,
   is_moving_.assign(n, 0);
   for (const auto& f : faces)
     for (int k : f) {
-      if (k < 0 || k >= n) throw InvalidArgument("mesh motion: a moving face names a node out of range");
+      if (k < 0 || k >= n)
+        throw InvalidArgument("mesh motion: a moving face names a node out of range");
       if (!is_moving_[k]) moving_.push_back(k);
       is_moving_[k] = 1;
     }
@@ -62,7 +62,8 @@ MeshMotion::MeshMotion(const Eigen::MatrixX2d& nodes,
 }
 
 Eigen::MatrixX2d MeshMotion::displaced(const Eigen::MatrixX2d& wall) const {
-  if (wall.rows() != x0_.rows()) throw InvalidArgument("mesh motion: one row per mesh node is needed");
+  if (wall.rows() != x0_.rows())
+    throw InvalidArgument("mesh motion: one row per mesh node is needed");
   Eigen::MatrixX2d x = x0_;
   const int n = int(x0_.rows());
 #pragma omp parallel for schedule(static) if (n > 5000)

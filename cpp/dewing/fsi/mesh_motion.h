@@ -31,8 +31,8 @@ private:
   Eigen::MatrixX2d x0_;
   std::vector<int> moving_;
   std::vector<char> is_moving_;
-  std::vector<int> face_a_, face_b_;   // per node: the closest moving face's end nodes
-  VecX t_;                             // and the parameter of the closest point on it
+  std::vector<int> face_a_, face_b_;  // per node: the closest moving face's end nodes
+  VecX t_;                            // and the parameter of the closest point on it
   VecX weight_;
 };
 

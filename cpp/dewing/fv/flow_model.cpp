@@ -20,8 +20,7 @@ inline Mat42 grad_of(const Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMa
 
 // Face gradient: the given gradient with its component along t = d/|d| replaced by the
 // difference quotient of the two values (second order on smooth meshes, compact stencil).
-inline Mat42 corrected_gradient(const Mat42& gavg, const Vec4& wa, const Vec4& wb,
-                                const Vec2& d) {
+inline Mat42 corrected_gradient(const Mat42& gavg, const Vec4& wa, const Vec4& wb, const Vec2& d) {
   const double len = d.norm();
   const Vec2 t = d / len;
   const Vec4 jump = (wb - wa) / len - gavg * t;
@@ -180,8 +179,7 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
   // temperatures: no p_abs difference is formed, so O(M^2) pressures keep their digits.
   const double rho = gas_.density(wf), c = gas_.sound_speed(wf(3)), cp = gas_.cp();
   const double un = wf(1) * nx + wf(2) * ny - grid_speed;
-  const double ur =
-      std::min(c, std::max(std::hypot(wf(1), wf(2)), opt_.reference_velocity));
+  const double ur = std::min(c, std::max(std::hypot(wf(1), wf(2)), opt_.reference_velocity));
   const double alpha = 0.5 * (1.0 - ur * ur / (c * c));
   const double cprime = std::sqrt(alpha * alpha * un * un + ur * ur);
   const double zp = rho * (alpha * un + cprime), zm = rho * (alpha * un - cprime);
@@ -242,8 +240,7 @@ void FlowModel::limiters(const State& w, const Grad& g, State& phi) const {
   for (int c = 0; c < nc; ++c) phi.row(c) = cell_limiter(w, grad_of(g, c), c).transpose();
 }
 
-Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& gc,
-                             int c) const {
+Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& gc, int c) const {
   Vec4 phi = Vec4::Ones();
   if (!opt_.limiter) return phi;
   const auto& faces = mesh_.faces();
@@ -253,8 +250,9 @@ Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& 
     Vec4 wmax = wc, wmin = wc;
     for (int f : mesh_.cell_faces()[c]) {
       const Face& fc = faces[f];
-      const Vec4 wo = fc.neighbour < 0 ? boundary_state(f, wc)
-                                       : Vec4(w.row(fc.owner == c ? fc.neighbour : fc.owner).transpose());
+      const Vec4 wo = fc.neighbour < 0
+                          ? boundary_state(f, wc)
+                          : Vec4(w.row(fc.owner == c ? fc.neighbour : fc.owner).transpose());
       wmax = wmax.cwiseMax(wo);
       wmin = wmin.cwiseMin(wo);
     }
@@ -293,8 +291,9 @@ void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int
   if (f.neighbour >= 0) {
     wr = w.row(f.neighbour).transpose();
     if (opt_.second_order)
-      wr += phi.row(f.neighbour).transpose().cwiseProduct(grad_of(g, f.neighbour) *
-                                                          (f.centre - xc[f.neighbour]));
+      wr += phi.row(f.neighbour)
+                .transpose()
+                .cwiseProduct(grad_of(g, f.neighbour) * (f.centre - xc[f.neighbour]));
   }
 }
 
@@ -307,8 +306,8 @@ Vec4 FlowModel::interior_flux(int face, const Vec4& wl, const Vec4& wr, const Ve
   if (gas_.viscosity > 0) {
     const auto& xc = mesh_.centroids();
     const Mat42 gf = corrected_gradient(gavg, wcl, wcr, xc[f.neighbour] - xc[f.owner]);
-    flux -= viscous_flux(gas_, 0.5 * (wl(1) + wr(1)), 0.5 * (wl(2) + wr(2)), gf.row(1),
-                         gf.row(2), gf.row(3), nx, ny);
+    flux -= viscous_flux(gas_, 0.5 * (wl(1) + wr(1)), 0.5 * (wl(2) + wr(2)), gf.row(1), gf.row(2),
+                         gf.row(3), nx, ny);
   }
   return flux * f.area;
 }
@@ -349,10 +348,10 @@ void FlowModel::residual(const State& w, State& r) const {
     Vec4 wl, wr;
     face_states(w, g, phi, i, wl, wr);
     if (i < ni)
-      fluxes.row(i) = interior_flux(i, wl, wr, w.row(f.owner).transpose(),
-                                    w.row(f.neighbour).transpose(),
-                                    0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour)))
-                          .transpose();
+      fluxes.row(i) =
+          interior_flux(i, wl, wr, w.row(f.owner).transpose(), w.row(f.neighbour).transpose(),
+                        0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour)))
+              .transpose();
     else
       fluxes.row(i) =
           boundary_flux(i, wl, w.row(f.owner).transpose(), grad_of(g, f.owner)).transpose();
@@ -426,10 +425,10 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
     const Vec4 wcl = w.row(f.owner).transpose();
     const Vec4 dl = wl - wcl;
     auto step = [&](const Vec4& x, int k) {
-      const double s = k == 0   ? 1e-8 * std::abs(gas_.pressure(x))
-                       : k == 3 ? 1e-7 * std::abs(x(3))
-                                : 1e-7 * std::max({std::abs(x(1)), std::abs(x(2)),
-                                                   opt_.reference_velocity});
+      const double s =
+          k == 0   ? 1e-8 * std::abs(gas_.pressure(x))
+          : k == 3 ? 1e-7 * std::abs(x(3))
+                   : 1e-7 * std::max({std::abs(x(1)), std::abs(x(2)), opt_.reference_velocity});
       return s;
     };
     if (i < ni) {
@@ -504,8 +503,8 @@ void FlowModel::local_time_step(const State& w, VecX& dt) const {
     double sum = 0;
     for (int f : mesh_.cell_faces()[c]) {
       const Face& fc = faces[f];
-      const double un = std::abs(wc(1) * fc.normal(0) + wc(2) * fc.normal(1) -
-                                 grid_flux_(f) / fc.area);
+      const double un =
+          std::abs(wc(1) * fc.normal(0) + wc(2) * fc.normal(1) - grid_flux_(f) / fc.area);
       const double lam = un * (1 - alpha) + std::sqrt(alpha * alpha * un * un + ur * ur);
       sum += fc.area * lam + 2 * nu * fc.area * fc.area / vol;
     }
@@ -534,8 +533,8 @@ void FlowModel::wall_distribution(const State& w, int group, double p_inf, VecX&
       const Vec4 wcl = w.row(f.owner).transpose();
       const Mat42 gf = corrected_gradient(go, wcl, boundary_state(i, wcl),
                                           f.centre - mesh_.centroids()[f.owner]);
-      const Vec4 fv = viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3),
-                                   f.normal(0), f.normal(1), false);
+      const Vec4 fv = viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3), f.normal(0),
+                                   f.normal(1), false);
       // Traction on the body, whose outward normal is -n: tau.(-n).
       traction(k, 0) = -fv(1);
       traction(k, 1) = -fv(2);
@@ -577,8 +576,7 @@ void FlowModel::derived_fields(const State& w, VecX& density, VecX& mach) const 
 }
 
 Vec4 FlowModel::residual_norms(const State& r, double temperature_ref) const {
-  const double rho = opt_.reference_density, u = opt_.reference_velocity,
-               l = opt_.reference_length;
+  const double rho = opt_.reference_density, u = opt_.reference_velocity, l = opt_.reference_length;
   const int nc = r.rows();
   Vec4 s = Vec4::Zero();
   for (int c = 0; c < nc; ++c) s += r.row(c).transpose().cwiseAbs2();

@@ -39,10 +39,10 @@ struct BoundaryCondition {
 
 /// Discretisation options with their defaults.
 struct FlowOptions {
-  bool second_order = true;   ///< linear reconstruction from least-squares gradients
-  bool limiter = false;       ///< Venkatakrishnan limiter on the reconstruction
-  double limiter_k = 5.0;     ///< Venkatakrishnan's K
-  AusmParams ausm;            ///< inviscid flux parameters (cut-off Mach = free-stream Mach)
+  bool second_order = true;         ///< linear reconstruction from least-squares gradients
+  bool limiter = false;             ///< Venkatakrishnan limiter on the reconstruction
+  double limiter_k = 5.0;           ///< Venkatakrishnan's K
+  AusmParams ausm;                  ///< inviscid flux parameters (cut-off Mach = free-stream Mach)
   double reference_velocity = 1.0;  ///< U_ref (m/s): preconditioning floor, residual scale
   double reference_length = 1.0;    ///< L_ref (m): residual scale
   double reference_density = 1.0;   ///< rho_ref (kg/m^3): residual scale
@@ -52,7 +52,7 @@ struct FlowOptions {
 struct WallLoads {
   /// -integral of (p - p_inf) n_body over the faces, n_body the body's outward normal (N/m)
   Eigen::Vector2d pressure_force{0, 0};
-  Eigen::Vector2d viscous_force{0, 0};   ///< integral of shear traction (N/m)
+  Eigen::Vector2d viscous_force{0, 0};  ///< integral of shear traction (N/m)
   double moment = 0;  ///< z-moment about the reference point, counter-clockwise (N m / m)
 };
 
@@ -127,7 +127,8 @@ public:
   WallLoads wall_loads(const State& w, const std::vector<int>& groups, double p_inf,
                        const Eigen::Vector2d& ref_point) const;
   /// Least-squares gradients of W (n_cells rows of [dW/dx (4), dW/dy (4)]).
-  void gradients(const State& w, Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g) const;
+  void gradients(const State& w,
+                 Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>& g) const;
   /// Per cell: density (kg/m^3) and Mach number (-) of a state.
   void derived_fields(const State& w, VecX& density, VecX& mach) const;
   /// RMS over cells of each equation's residual, normalised by rho U L (mass), rho U^2 L
@@ -160,7 +161,7 @@ private:
   State source_;
   VecX grid_flux_;
   long geometry_version_ = 0;
-  long geometry_counter_ = 0;  // never decreases: a version names one geometry
+  long geometry_counter_ = 0;     // never decreases: a version names one geometry
   std::vector<int> face_bc_row_;  // position of a boundary face within its group
   std::vector<Eigen::Matrix2d> lsq_inverse_;
   // Jacobian block offsets: for each face, blocks (owner,owner), (owner,nb), (nb,owner),

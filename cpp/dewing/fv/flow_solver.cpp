@@ -72,8 +72,9 @@ void FlowSolver::unsteady_residual(const State& w, const Physical& phys, State& 
   const int n = int(w.rows());
 #pragma omp parallel for schedule(static) if (n > 5000)
   for (int c = 0; c < n; ++c)
-    r.row(c) += (phys.coef0 * vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose() +
-                phys.history.row(c);
+    r.row(c) +=
+        (phys.coef0 * vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose() +
+        phys.history.row(c);
 }
 
 double FlowSolver::norm(const State& r) const {
@@ -184,8 +185,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       // (V Gamma / dtau) v + (R_u(W + h v) - R_u(W)) / h, with h making the largest
       // perturbation 1e-7 of its variable's scale (p_abs, U_ref, U_ref, T_ref). The operator
       // captures by reference: everything it uses lives until the solve below returns.
-      const double scale[4] = {model_.gas().reference_pressure,
-                               model_.options().reference_velocity,
+      const double scale[4] = {model_.gas().reference_pressure, model_.options().reference_velocity,
                                model_.options().reference_velocity, temperature_ref_};
       if (opt.jacobian_free) {
         op = [&](const VecX& v, VecX& y) {
@@ -331,8 +331,8 @@ time::StepReport FlowSolver::step(double dt) {
     swept = swept_areas(mesh, mesh.nodes(), next_nodes_);
     for (int i = 0; i < mesh.n_faces(); ++i) {
       const Face& f = mesh.faces()[i];
-      shift.row(i) = 0.5 * (next_nodes_.row(f.n0) + next_nodes_.row(f.n1) -
-                            mesh.nodes().row(f.n0) - mesh.nodes().row(f.n1));
+      shift.row(i) = 0.5 * (next_nodes_.row(f.n0) + next_nodes_.row(f.n1) - mesh.nodes().row(f.n0) -
+                            mesh.nodes().row(f.n1));
     }
     model_.set_nodes(next_nodes_);  // throws on an inverted cell, changing nothing
   }
@@ -433,8 +433,9 @@ time::StepReport FlowSolver::step(double dt) {
 void FlowSolver::set_free_stream(const FreeStream& fs) {
   if (!(fs.speed >= 0) || !std::isfinite(fs.speed) || !std::isfinite(fs.alpha_deg) ||
       !(fs.temperature > 0) || !std::isfinite(fs.temperature))
-    throw InvalidArgument("flow solver: the free stream needs a finite speed >= 0, a finite angle "
-                          "and a positive temperature");
+    throw InvalidArgument(
+        "flow solver: the free stream needs a finite speed >= 0, a finite angle "
+        "and a positive temperature");
   free_stream_ = fs;
   apply_free_stream();
 }
@@ -516,14 +517,22 @@ std::string FlowSolver::compute_fingerprint() const {
   for (size_t g = 0; g < m.group_names().size(); ++g) {
     f.add(m.group_names()[g]).add(double(int(model_.boundary(int(g)).kind)));
     std::string faces;
-    for (int i : m.group_faces(int(g))) faces += std::to_string(m.faces()[i].n0) + "," + std::to_string(m.faces()[i].n1) + ";";
+    for (int i : m.group_faces(int(g)))
+      faces += std::to_string(m.faces()[i].n0) + "," + std::to_string(m.faces()[i].n1) + ";";
     f.add(fingerprint_hash(faces));
   }
   const GasModel& gas = model_.gas();
-  f.add(gas.gas_constant).add(gas.gamma).add(gas.prandtl).add(gas.viscosity).add(gas.reference_pressure);
+  f.add(gas.gas_constant)
+      .add(gas.gamma)
+      .add(gas.prandtl)
+      .add(gas.viscosity)
+      .add(gas.reference_pressure);
   const FlowOptions& o = model_.options();
   f.add(double(o.second_order)).add(double(o.limiter)).add(o.limiter_k).add(o.ausm.cutoff_mach);
-  f.add(o.reference_velocity).add(o.reference_length).add(o.reference_density).add(temperature_ref_);
+  f.add(o.reference_velocity)
+      .add(o.reference_length)
+      .add(o.reference_density)
+      .add(temperature_ref_);
   return f.hash();
 }
 
@@ -551,7 +560,8 @@ void FlowSolver::restore(const time::Snapshot& base) {
   const auto* s = dynamic_cast<const FlowSnapshot*>(&base);
   if (!s) throw InvalidArgument("restore: the snapshot is not a flow solver's");
   if (s->fingerprint != fingerprint())
-    throw InvalidArgument("restore: the snapshot belongs to another flow solver (mesh or conditions differ)");
+    throw InvalidArgument(
+        "restore: the snapshot belongs to another flow solver (mesh or conditions differ)");
   // The geometry is put back only if the mesh moved since the snapshot (no recomputation).
   if (s->geometry->version != model_.geometry_version()) model_.set_geometry(*s->geometry);
   model_.set_boundary_data(s->boundary_data);
@@ -590,8 +600,7 @@ time::Checkpoint FlowSolver::checkpoint() {
   c.set_scalar("free_stream_speed", free_stream_.speed);
   c.set_scalar("free_stream_temperature", free_stream_.temperature);
   const auto bd = model_.boundary_data();
-  for (size_t g = 0; g < bd.size(); ++g)
-    c.set("boundary/" + model_.mesh().group_names()[g], bd[g]);
+  for (size_t g = 0; g < bd.size(); ++g) c.set("boundary/" + model_.mesh().group_names()[g], bd[g]);
   c.set("source", model_.source());
   return c;
 }
@@ -618,14 +627,16 @@ void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
   const Eigen::MatrixX2d shift = c.get("shift_prev", nf, 2);
   const VecX gf = c.vector("grid_flux", nf);
   const Eigen::MatrixX2d nodes = c.get("nodes", m.n_nodes(), 2);
-  FreeStream fs{c.scalar("free_stream_speed"), c.scalar("alpha_deg"), c.scalar("free_stream_temperature")};
+  FreeStream fs{c.scalar("free_stream_speed"), c.scalar("alpha_deg"),
+                c.scalar("free_stream_temperature")};
   std::vector<State> bd;
   for (size_t g = 0; g < m.group_names().size(); ++g)
     bd.push_back(c.get("boundary/" + m.group_names()[g], int(m.group_faces(int(g)).size()), 4));
   const State source = c.get("source", nc, 4);
   for (int i = 0; i < nc; ++i)
     if (!(w(i, 3) > 0) || !(model_.gas().pressure(w.row(i).transpose()) > 0))
-      throw InvalidArgument("checkpoint: non-positive temperature or pressure in cell " + std::to_string(i));
+      throw InvalidArgument("checkpoint: non-positive temperature or pressure in cell " +
+                            std::to_string(i));
   // Everything read and checked; the nodes last among the checks (set_nodes throws on an
   // inverted cell and then changes nothing).
   const FlowModel::Geometry old = model_.geometry();

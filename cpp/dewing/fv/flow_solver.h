@@ -3,8 +3,9 @@
 /// Time integration of a FlowModel: implicit pseudo-time iterations (backward Euler in pseudo
 /// time with the Weiss-Smith preconditioner; Newton-Krylov with a multigrid-preconditioned
 /// GMRES, or a sparse LU on small meshes; CFL ramped on residual decrease), used alone for
-/// steady flows and inside each BDF2 physical step (dual time stepping). Moving meshes enter through face grid fluxes
-/// built from swept areas, which satisfy the discrete geometric conservation law of BDF2.
+/// steady flows and inside each BDF2 physical step (dual time stepping). Moving meshes enter
+/// through face grid fluxes built from swept areas, which satisfy the discrete geometric
+/// conservation law of BDF2.
 #include <memory>
 #include <vector>
 
@@ -18,12 +19,12 @@ namespace dewing::fv {
 
 /// Pseudo-time iteration controls with their defaults.
 struct PseudoTimeOptions {
-  double cfl_initial = 5.0;     ///< starting CFL number
-  double cfl_max = 1e8;         ///< CFL cap (1e8 is in effect Newton's method)
-  double cfl_growth = 2.0;      ///< CFL multiplier after an iteration that reduced the residual
-  int max_iterations = 300;     ///< pseudo-iterations allowed per solve
-  double relative_tolerance = 1e-8;  ///< converged when the residual norm fell by this factor
-  double absolute_tolerance = 1e-12; ///< ... or is below this (normalised, see residual_norms)
+  double cfl_initial = 5.0;  ///< starting CFL number
+  double cfl_max = 1e8;      ///< CFL cap (1e8 is in effect Newton's method)
+  double cfl_growth = 2.0;   ///< CFL multiplier after an iteration that reduced the residual
+  int max_iterations = 300;  ///< pseudo-iterations allowed per solve
+  double relative_tolerance = 1e-8;   ///< converged when the residual norm fell by this factor
+  double absolute_tolerance = 1e-12;  ///< ... or is below this (normalised, see residual_norms)
   /// Also converged when the last Newton update is below this in every cell, each variable
   /// scaled by (rho U^2, U, U, U^2 / c_p) of the references: the error measure that stays
   /// meaningful at low Mach, where a small mass residual can hide a large pressure error.
@@ -33,48 +34,47 @@ struct PseudoTimeOptions {
   /// over cells and variables (false, the default: a few tiny cells at a sharp edge would
   /// otherwise set the cost of every step).
   bool update_max_norm = false;
-  bool direct_solver = false;   ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
-  bool jacobian_free = true;    ///< Newton-Krylov: GMRES on finite differences of the full
-                                ///< residual, preconditioned by ILU(0) of the approximate
-                                ///< Jacobian (false: GMRES on the approximate Jacobian)
+  bool direct_solver = false;         ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
+  bool jacobian_free = true;          ///< Newton-Krylov: GMRES on finite differences of the full
+                                      ///< residual, preconditioned by ILU(0) of the approximate
+                                      ///< Jacobian (false: GMRES on the approximate Jacobian)
   bool reuse_preconditioner = false;  ///< keep the ILU(0) of the first iteration for the
                                       ///< whole solve (a physical step), rebuilt on rejection
   int preconditioner_steps = 1;       ///< with reuse: keep it for up to this many physical
                                       ///< steps (sooner rebuilt once its Krylov iterations per
                                       ///< Newton iteration exceed 1.5x those of its first step)
-  bool extrapolate = true;      ///< start each physical step from the linear extrapolation
-                                ///< of the last two states (fewer pseudo-iterations)
+  bool extrapolate = true;            ///< start each physical step from the linear extrapolation
+                                      ///< of the last two states (fewer pseudo-iterations)
   /// GMRES measures its residual as the block-Jacobi update it would cause, scaled like the
   /// update tolerance (BlockIluGmres::set_unknown_scales); false: the raw 2-norm.
   bool scaled_linear_residual = true;
-  GmresOptions gmres;           ///< Krylov solver of each pseudo-iteration
-  MultigridOptions multigrid;   ///< the V-cycle that preconditions it
+  GmresOptions gmres;          ///< Krylov solver of each pseudo-iteration
+  MultigridOptions multigrid;  ///< the V-cycle that preconditions it
 };
 
 /// What one solve (steady, or one physical step) did.
 struct SolveReport {
   int iterations = 0;
-  int factorizations = 0;     ///< preconditioner (re)builds
-  int linear_iterations = 0;  ///< GMRES iterations summed over the pseudo-iterations
+  int factorizations = 0;       ///< preconditioner (re)builds
+  int linear_iterations = 0;    ///< GMRES iterations summed over the pseudo-iterations
   double initial_residual = 0;  ///< the residual the relative tolerance refers to
   double final_residual = 0;
-  double final_update = 0;  ///< scaled size of the last Newton update (see update_tolerance)
+  double final_update = 0;         ///< scaled size of the last Newton update (see update_tolerance)
   int final_update_cell = -1;      ///< the cell where it is largest
   int final_update_variable = -1;  ///< and the variable (0 p, 1 u, 2 v, 3 T)
   bool converged = false;
-  std::vector<double> history;  ///< normalised residual after each iteration
+  std::vector<double> history;         ///< normalised residual after each iteration
   std::vector<double> update_history;  ///< scaled Newton update of each iteration
   /// Wall time (s) spent in: residual evaluations outside the Krylov solver, Jacobian
   /// assembly, preconditioner factorisation, and the Krylov solves (operator included).
-  double seconds_residual = 0, seconds_jacobian = 0, seconds_factorization = 0,
-         seconds_krylov = 0;
+  double seconds_residual = 0, seconds_jacobian = 0, seconds_factorization = 0, seconds_krylov = 0;
 };
 
 /// The free stream that inlets, far fields and free-stream boundaries impose, and that the
 /// input channel "alpha_deg" turns (a gust, or an angle-of-attack change).
 struct FreeStream {
-  double speed = 1.0;         ///< V (m/s)
-  double alpha_deg = 0.0;     ///< flow angle to the x axis (degrees)
+  double speed = 1.0;           ///< V (m/s)
+  double alpha_deg = 0.0;       ///< flow angle to the x axis (degrees)
   double temperature = 288.15;  ///< K
 };
 
@@ -107,8 +107,8 @@ struct PreconditionerState {
 struct FlowSnapshot : time::Snapshot {
   double time = 0, dt_prev = 0;
   int step = 0;
-  State w, w_prev, q_prev;  ///< W^n, W^{n-1}, V^{n-1} Q^{n-1}
-  VecX swept_prev;          ///< swept area per face over the previous step
+  State w, w_prev, q_prev;      ///< W^n, W^{n-1}, V^{n-1} Q^{n-1}
+  VecX swept_prev;              ///< swept area per face over the previous step
   Eigen::MatrixX2d shift_prev;  ///< face midpoint displacement over the previous step
   VecX grid_flux;
   std::vector<State> boundary_data;
@@ -182,7 +182,7 @@ private:
   struct Physical {  // BDF terms: coef0 * V Q(W) + history (zero for steady solves)
     bool active = false;
     double coef0 = 0;
-    State history;   // a1 V^n Q^n + a2 V^{n-1} Q^{n-1}
+    State history;  // a1 V^n Q^n + a2 V^{n-1} Q^{n-1}
   };
   /// `reference`: the residual the relative tolerance refers to (<= 0: the initial one).
   SolveReport pseudo_iterate(const PseudoTimeOptions& opt, const Physical& phys,
@@ -210,9 +210,9 @@ private:
   double time_ = 0;
   int step_ = 0;
   double dt_prev_ = 0;
-  State q_prev_;      // V^{n-1} Q^{n-1}
-  State w_prev_;      // W^{n-1}
-  VecX swept_prev_;   // swept area per face over the previous step
+  State q_prev_;                 // V^{n-1} Q^{n-1}
+  State w_prev_;                 // W^{n-1}
+  VecX swept_prev_;              // swept area per face over the previous step
   Eigen::MatrixX2d shift_prev_;  // face midpoint displacement over the previous step
   std::vector<int> grid_walls_;  // walls that follow the mesh
 };

@@ -47,8 +47,8 @@ Vec4 ausm_up_flux(const GasModel& gas, const AusmParams& ap, const Vec4& wl, con
   const double fa = m0 * (2 - m0);
   const double alpha = 3.0 / 16.0 * (-4 + 5 * fa * fa);
   const double rmid = 0.5 * (rl + rr);
-  const double mp = -ap.kp / fa * std::max(1 - ap.sigma * mbar2, 0.0) * (wr(0) - wl(0)) /
-                    (rmid * c * c);
+  const double mp =
+      -ap.kp / fa * std::max(1 - ap.sigma * mbar2, 0.0) * (wr(0) - wl(0)) / (rmid * c * c);
   const double mhalf = m4p(ml) + m4m(mr) + mp;
   const double mdot = c * mhalf * (mhalf > 0 ? rl : rr);
   const double ppl = p5p(ml, alpha), pmr = p5m(mr, alpha);

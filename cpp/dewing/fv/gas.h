@@ -15,10 +15,10 @@ using Mat4 = Eigen::Matrix4d;
 
 /// Ideal gas, constant viscosity (laminar flow).
 struct GasModel {
-  double gas_constant = 287.05;  ///< R (J/(kg K)), air
-  double gamma = 1.4;            ///< ratio of specific heats
-  double prandtl = 0.72;         ///< Prandtl number
-  double viscosity = 1.81e-5;    ///< dynamic viscosity mu (Pa s)
+  double gas_constant = 287.05;          ///< R (J/(kg K)), air
+  double gamma = 1.4;                    ///< ratio of specific heats
+  double prandtl = 0.72;                 ///< Prandtl number
+  double viscosity = 1.81e-5;            ///< dynamic viscosity mu (Pa s)
   double reference_pressure = 101325.0;  ///< p_ref (Pa): W(0) is p - p_ref
 
   double cp() const { return gamma * gas_constant / (gamma - 1.0); }
@@ -32,7 +32,9 @@ struct GasModel {
   /// The temperature at which the speed of sound is `a` (K).
   double temperature_of_sound_speed(double a) const { return a * a / (gamma * gas_constant); }
   /// p = rho R T (Pa).
-  double pressure_of(double rho, double temperature) const { return rho * gas_constant * temperature; }
+  double pressure_of(double rho, double temperature) const {
+    return rho * gas_constant * temperature;
+  }
   /// Q = (rho, rho u, rho v, rho E).
   Vec4 conservative(const Vec4& w) const {
     const double rho = density(w);
@@ -46,9 +48,9 @@ struct GasModel {
     const double k = 0.5 * (u * u + v * v);
     const double h = cp() * T + k;
     Mat4 m;
-    m << theta, 0, 0, rho_t,                    //
-        theta * u, rho, 0, rho_t * u,           //
-        theta * v, 0, rho, rho_t * v,           //
+    m << theta, 0, 0, rho_t,           //
+        theta * u, rho, 0, rho_t * u,  //
+        theta * v, 0, rho, rho_t * v,  //
         theta * h - 1.0, rho * u, rho * v, rho_t * h + rho * cp();
     return m;
   }

@@ -223,11 +223,13 @@ bool BlockIluGmres::Level::factorize_ilu() {
   const int parts = int(part_start.size()) - 1;
   int failed = 0;
 #pragma omp parallel for schedule(static) reduction(+ : failed)
-  for (int p = 0; p < parts; ++p) failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
+  for (int p = 0; p < parts; ++p)
+    failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
   lu_f.resize(lu.size());
   diag_inverse_f.resize(diag_inverse.size());
   for (size_t q = 0; q < lu.size(); ++q) lu_f[q] = lu[q].cast<float>();
-  for (size_t i = 0; i < diag_inverse.size(); ++i) diag_inverse_f[i] = diag_inverse[i].cast<float>();
+  for (size_t i = 0; i < diag_inverse.size(); ++i)
+    diag_inverse_f[i] = diag_inverse[i].cast<float>();
   return failed == 0;
 }
 

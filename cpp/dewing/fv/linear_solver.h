@@ -22,8 +22,8 @@ namespace dewing::fv {
 /// remove the smooth, globally coupled error (the acoustic pressure modes of a low-Mach time
 /// step) that ILU(0) alone damps slowly. `levels` = 1 is plain ILU(0).
 struct MultigridOptions {
-  int levels = 8;           ///< most levels, the matrix included (1: ILU(0) only)
-  int coarsest_rows = 48;   ///< stop coarsening at this many block rows (solved by dense LU)
+  int levels = 8;             ///< most levels, the matrix included (1: ILU(0) only)
+  int coarsest_rows = 48;     ///< stop coarsening at this many block rows (solved by dense LU)
   bool pre_smoothing = true;  ///< ILU(0) before the coarse correction too (post: always)
   /// The finest level's ILU(0) (and that of any coarse level of >= 2000 rows) drops the
   /// couplings between this many contiguous blocks of rows, which are then factorised and
@@ -38,8 +38,8 @@ struct GmresOptions {
   /// ||b - A x|| <= tol ||b|| (inexact Newton). 0.01 is robust for steady solves (0.1
   /// stagnates on the 48k-cell membrane mesh); physical steps converge with 0.1.
   double relative_tolerance = 0.01;
-  int restart = 40;                  ///< Krylov vectors per cycle
-  int max_iterations = 200;          ///< total GMRES iterations
+  int restart = 40;          ///< Krylov vectors per cycle
+  int max_iterations = 200;  ///< total GMRES iterations
 };
 
 class BlockIluGmres {
@@ -76,9 +76,9 @@ public:
 private:
   using Block = Eigen::Matrix4d;
   struct Level {
-    int n = 0;                          // block rows
-    std::vector<int> row_start, col;    // block CSR
-    std::vector<int> diag;              // index of the diagonal block in each row
+    int n = 0;                        // block rows
+    std::vector<int> row_start, col;  // block CSR
+    std::vector<int> diag;            // index of the diagonal block in each row
     std::vector<Block> a, lu, diag_inverse;
     // Single-precision copies the V-cycle works with: a preconditioner needs no more, and
     // the triangular solves and products are memory-bound.
@@ -88,7 +88,7 @@ private:
     std::vector<int> part_start, lower_begin, upper_end;
     // Restriction to the next level: aggregate of each row, coarse block of each block.
     std::vector<int> aggregate, coarse_block;
-    void multiply(const VecX& x, VecX& y) const;        // y = A x
+    void multiply(const VecX& x, VecX& y) const;  // y = A x
     void multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const;
     void ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const;  // x = (LU)^-1 b
     bool factorize_ilu();

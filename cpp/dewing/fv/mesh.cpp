@@ -60,8 +60,8 @@ Mesh::Mesh(Eigen::MatrixX2d nodes, std::vector<std::vector<int>> cells,
       throw InvalidArgument("mesh: boundary edge " + std::to_string(e) + " has group index " +
                             std::to_string(g) + " out of range");
     if (!bgroup.emplace(std::make_pair(std::min(a, b), std::max(a, b)), g).second)
-      throw InvalidArgument("mesh: boundary edge (" + std::to_string(a) + ", " +
-                            std::to_string(b) + ") is tagged twice");
+      throw InvalidArgument("mesh: boundary edge (" + std::to_string(a) + ", " + std::to_string(b) +
+                            ") is tagged twice");
   }
   std::vector<Face> interior, boundary;
   std::vector<std::pair<int, int>> boundary_key;
@@ -79,8 +79,8 @@ Mesh::Mesh(Eigen::MatrixX2d nodes, std::vector<std::vector<int>> cells,
       auto it = bgroup.find(key);
       if (it == bgroup.end())
         throw InvalidArgument("mesh: boundary edge (" + std::to_string(key.first) + ", " +
-                              std::to_string(key.second) + ") of cell " +
-                              std::to_string(f.owner) + " belongs to no boundary group");
+                              std::to_string(key.second) + ") of cell " + std::to_string(f.owner) +
+                              " belongs to no boundary group");
       f.group = it->second;
       boundary.push_back(f);
     } else {
@@ -215,15 +215,14 @@ void Mesh::check_quality() const {
     if (!(volumes_[c] > limits_.min_volume)) {
       std::ostringstream os;
       os << "mesh: cell " << c << " is inverted or degenerate (signed area " << volumes_[c]
-         << " m^2; cells must list their nodes counter-clockwise) at (" << centroids_[c](0)
-         << ", " << centroids_[c](1) << ")";
+         << " m^2; cells must list their nodes counter-clockwise) at (" << centroids_[c](0) << ", "
+         << centroids_[c](1) << ")";
       throw InvalidArgument(os.str());
     }
     if (skewness_[c] > limits_.max_skewness) {
       std::ostringstream os;
       os << "mesh: cell " << c << " has skewness " << skewness_[c] << " above the limit "
-         << limits_.max_skewness << " at (" << centroids_[c](0) << ", " << centroids_[c](1)
-         << ")";
+         << limits_.max_skewness << " at (" << centroids_[c](0) << ", " << centroids_[c](1) << ")";
       throw InvalidArgument(os.str());
     }
   }

@@ -25,8 +25,8 @@ struct Face {
 
 /// Mesh quality thresholds. Cells failing them make Mesh's constructor throw InvalidArgument.
 struct QualityLimits {
-  double min_volume = 0.0;    ///< cell areas must exceed this (m^2): catches inverted cells
-  double max_skewness = 0.95; ///< equiangle skewness in [0, 1); 1 is a degenerate cell
+  double min_volume = 0.0;     ///< cell areas must exceed this (m^2): catches inverted cells
+  double max_skewness = 0.95;  ///< equiangle skewness in [0, 1); 1 is a degenerate cell
 };
 
 /// An unstructured 2D mesh. Cells list their nodes counter-clockwise (3 or 4 of them; a

@@ -76,7 +76,7 @@ Mat3 GentMaterial::deviatoric_stress(const Kinematics& k) const {
   const Mat3& FinvT = k.FinvT;
   const double Jm23 = k.Jm23, I1 = k.I1;
   const double psi1 = 0.5 * mu / (1.0 - (k.i1bar() - 3.0) / jm);  // dW/dI1bar
-  const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);  // dI1bar/dF
+  const Mat3 D1 = Jm23 * (2.0 * F - (2.0 / 3.0) * I1 * FinvT);    // dI1bar/dF
   return psi1 * D1;
 }
 
@@ -132,9 +132,10 @@ Mat9 GentMaterial::electric_tangent(const Kinematics& k, const Vec3& E0, int dim
       for (int j = 0; j < dim; ++j)
         for (int L = 0; L < dim; ++L) {
           A(idx(i, K), idx(j, L)) =
-              c * (FinvT(j, L) * e(i) * f(K) + FinvT(i, K) * e(j) * f(L) -
-                   FinvT(i, L) * e(j) * f(K) - FinvT(j, K) * e(i) * f(L) - e(i) * e(j) * Cinv(K, L) -
-                   0.5 * ee * FinvT(j, L) * FinvT(i, K) + 0.5 * ee * FinvT(i, L) * FinvT(j, K));
+              c *
+              (FinvT(j, L) * e(i) * f(K) + FinvT(i, K) * e(j) * f(L) - FinvT(i, L) * e(j) * f(K) -
+               FinvT(j, K) * e(i) * f(L) - e(i) * e(j) * Cinv(K, L) -
+               0.5 * ee * FinvT(j, L) * FinvT(i, K) + 0.5 * ee * FinvT(i, L) * FinvT(j, K));
         }
   return A;
 }

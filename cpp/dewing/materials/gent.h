@@ -35,11 +35,11 @@ struct Kinematics {
 /// Material constants, SI units. Defaults: VHB 4905 as fitted in the paper; density from the
 /// VHB 4905 datasheet (the paper gives none).
 struct GentMaterial {
-  double mu = 20.0e3;       ///< shear modulus (Pa)
-  double jm = 100.0;        ///< Gent limiting-stretch constant (-)
-  double bulk = 3.8e8;      ///< K in U = K (J - 1)^2 (Pa)
-  double eps_r = 2.7;       ///< relative permittivity (-)
-  double density = 960.0;   ///< reference mass density (kg/m^3)
+  double mu = 20.0e3;      ///< shear modulus (Pa)
+  double jm = 100.0;       ///< Gent limiting-stretch constant (-)
+  double bulk = 3.8e8;     ///< K in U = K (J - 1)^2 (Pa)
+  double eps_r = 2.7;      ///< relative permittivity (-)
+  double density = 960.0;  ///< reference mass density (kg/m^3)
 
   /// Absolute permittivity eps = eps_r eps_0 (F/m).
   double permittivity() const { return eps_r * kVacuumPermittivity; }

@@ -23,39 +23,53 @@ public:
 };
 
 void check_finite(const MatX& m, const char* name) {
-  if (!m.allFinite()) throw InvalidArgument(std::string("LinearSystem: ") + name + " holds NaN or inf");
+  if (!m.allFinite())
+    throw InvalidArgument(std::string("LinearSystem: ") + name + " holds NaN or inf");
 }
 }  // namespace
 
 LinearSystem::LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::string> input_names,
                            std::vector<std::string> output_names, std::vector<int> output_sizes,
                            VecX input_min, VecX input_max, double dt)
-    : A_(std::move(A)), B_(std::move(B)), C_(std::move(C)), D_(std::move(D)),
-      umin_(std::move(input_min)), umax_(std::move(input_max)), dt_(dt),
+    : A_(std::move(A)),
+      B_(std::move(B)),
+      C_(std::move(C)),
+      D_(std::move(D)),
+      umin_(std::move(input_min)),
+      umax_(std::move(input_max)),
+      dt_(dt),
       input_names_(std::move(input_names)) {
   const Eigen::Index n = A_.rows(), m = B_.cols(), p = C_.rows();
-  auto dims = [](const MatX& M) { return std::to_string(M.rows()) + " x " + std::to_string(M.cols()); };
+  auto dims = [](const MatX& M) {
+    return std::to_string(M.rows()) + " x " + std::to_string(M.cols());
+  };
   if (A_.cols() != n) throw InvalidArgument("LinearSystem: A must be square, got " + dims(A_));
   if (B_.rows() != n)
-    throw InvalidArgument("LinearSystem: B must have " + std::to_string(n) + " rows (A is " + dims(A_) + "), got " + dims(B_));
+    throw InvalidArgument("LinearSystem: B must have " + std::to_string(n) + " rows (A is " +
+                          dims(A_) + "), got " + dims(B_));
   if (C_.cols() != n)
-    throw InvalidArgument("LinearSystem: C must have " + std::to_string(n) + " columns (A is " + dims(A_) + "), got " + dims(C_));
+    throw InvalidArgument("LinearSystem: C must have " + std::to_string(n) + " columns (A is " +
+                          dims(A_) + "), got " + dims(C_));
   if (D_.rows() != p || D_.cols() != m)
-    throw InvalidArgument("LinearSystem: D must be " + std::to_string(p) + " x " + std::to_string(m) + ", got " + dims(D_));
+    throw InvalidArgument("LinearSystem: D must be " + std::to_string(p) + " x " +
+                          std::to_string(m) + ", got " + dims(D_));
   check_finite(A_, "A");
   check_finite(B_, "B");
   check_finite(C_, "C");
   check_finite(D_, "D");
   if (!std::isfinite(dt_) || dt_ < 0)
-    throw InvalidArgument("LinearSystem: dt must be 0 (continuous) or positive and finite, got " + std::to_string(dt_));
+    throw InvalidArgument("LinearSystem: dt must be 0 (continuous) or positive and finite, got " +
+                          std::to_string(dt_));
   if (Eigen::Index(input_names_.size()) != m)
-    throw InvalidArgument("LinearSystem: input_names must name the " + std::to_string(m) + " columns of B, got " +
-                          std::to_string(input_names_.size()) + " names");
+    throw InvalidArgument("LinearSystem: input_names must name the " + std::to_string(m) +
+                          " columns of B, got " + std::to_string(input_names_.size()) + " names");
   if (umin_.size() != m || umax_.size() != m)
-    throw InvalidArgument("LinearSystem: input_min and input_max must have " + std::to_string(m) + " entries");
+    throw InvalidArgument("LinearSystem: input_min and input_max must have " + std::to_string(m) +
+                          " entries");
   for (Eigen::Index i = 0; i < m; ++i)
     if (std::isnan(umin_(i)) || std::isnan(umax_(i)) || umin_(i) > umax_(i))
-      throw InvalidArgument("LinearSystem: input_min <= input_max is required for input '" + input_names_[size_t(i)] + "'");
+      throw InvalidArgument("LinearSystem: input_min <= input_max is required for input '" +
+                            input_names_[size_t(i)] + "'");
   if (std::set<std::string>(input_names_.begin(), input_names_.end()).size() != input_names_.size())
     throw InvalidArgument("LinearSystem: input_names are not distinct");
   if (output_names.size() != output_sizes.size())
@@ -71,8 +85,8 @@ LinearSystem::LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::stri
     total += output_sizes[i];
   }
   if (total != p)
-    throw InvalidArgument("LinearSystem: output_sizes sum to " + std::to_string(total) + ", C has " +
-                          std::to_string(p) + " rows");
+    throw InvalidArgument("LinearSystem: output_sizes sum to " + std::to_string(total) +
+                          ", C has " + std::to_string(p) + " rows");
   fields_.push_back({"state", int(n)});
   fields_.push_back({"saturated", int(m)});
 
@@ -84,7 +98,8 @@ LinearSystem::LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::stri
   for (const auto& s : input_names_) f.add(s);
   for (const auto& o : fields_) f.add(o.name).add(double(o.size));
   std::ostringstream os;
-  os << "n=" << n << ",m=" << m << ",p=" << p << (dt_ > 0 ? ",discrete" : ",continuous") << ",h=" << f.hash();
+  os << "n=" << n << ",m=" << m << ",p=" << p << (dt_ > 0 ? ",discrete" : ",continuous")
+     << ",h=" << f.hash();
   fingerprint_ = os.str();
 
   x_ = VecX::Zero(n);
@@ -97,8 +112,8 @@ LinearSystem::LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::stri
 
 void LinearSystem::set_state(const VecX& x) {
   if (x.size() != x_.size())
-    throw InvalidArgument("LinearSystem: the state must have " + std::to_string(x_.size()) + " entries, got " +
-                          std::to_string(x.size()));
+    throw InvalidArgument("LinearSystem: the state must have " + std::to_string(x_.size()) +
+                          " entries, got " + std::to_string(x.size()));
   if (!x.allFinite()) throw InvalidArgument("LinearSystem: the state holds NaN or inf");
   x_ = x;
 }
@@ -110,14 +125,15 @@ void LinearSystem::set_time(double t) {
 
 void LinearSystem::check_channel(int channel) const {
   if (channel < 0 || channel >= n_inputs())
-    throw InvalidArgument("LinearSystem: no input channel " + std::to_string(channel) + " (it has " +
-                          std::to_string(n_inputs()) + ")");
+    throw InvalidArgument("LinearSystem: no input channel " + std::to_string(channel) +
+                          " (it has " + std::to_string(n_inputs()) + ")");
 }
 
 void LinearSystem::set_input(int channel, double value) {
   check_channel(channel);
   if (!std::isfinite(value))
-    throw InvalidArgument("LinearSystem: input '" + input_names_[size_t(channel)] + "' set to a non-finite value");
+    throw InvalidArgument("LinearSystem: input '" + input_names_[size_t(channel)] +
+                          "' set to a non-finite value");
   requested_(channel) = value;
   const double applied = std::min(std::max(value, umin_(channel)), umax_(channel));
   u_(channel) = applied;
@@ -145,7 +161,8 @@ void LinearSystem::outputs(VecX& y) const {
 
 void LinearSystem::check_dt(double dt) const {
   if (!(dt > 0) || !std::isfinite(dt))
-    throw InvalidArgument("LinearSystem: dt must be positive and finite, got " + std::to_string(dt));
+    throw InvalidArgument("LinearSystem: dt must be positive and finite, got " +
+                          std::to_string(dt));
   // A discrete system has one sample time; the run loop's dt is the same double, so the
   // relative tolerance only absorbs a caller's round-off.
   if (dt_ > 0 && std::abs(dt - dt_) > 1e-12 * dt_)
@@ -209,8 +226,8 @@ void LinearSystem::restore(const time::Snapshot& snapshot) {
   const auto* s = dynamic_cast<const LinearSystemSnapshot*>(&snapshot);
   if (!s) throw InvalidArgument("LinearSystem: the snapshot belongs to another kind of model");
   if (s->fingerprint != fingerprint_)
-    throw InvalidArgument("LinearSystem: the snapshot belongs to another system (fingerprint " + s->fingerprint +
-                          ", this one's " + fingerprint_ + ")");
+    throw InvalidArgument("LinearSystem: the snapshot belongs to another system (fingerprint " +
+                          s->fingerprint + ", this one's " + fingerprint_ + ")");
   t_ = s->t;
   x_ = s->x;
   u_ = s->u;
@@ -248,8 +265,8 @@ BilinearSystem::BilinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::
                    std::move(input_max), dt),
       N_(std::move(N)) {
   if (int(N_.size()) != n_inputs())
-    throw InvalidArgument("BilinearSystem: N must hold one matrix per input (" + std::to_string(n_inputs()) +
-                          "), got " + std::to_string(N_.size()));
+    throw InvalidArgument("BilinearSystem: N must hold one matrix per input (" +
+                          std::to_string(n_inputs()) + "), got " + std::to_string(N_.size()));
   FingerprintBuilder f;
   for (const MatX& Nj : N_) {
     if (Nj.rows() != n_states() || Nj.cols() != n_states())
@@ -269,9 +286,15 @@ MatX BilinearSystem::dynamics() const {
 
 // -- LinearDynamics ---------------------------------------------------------------------------
 LinearDynamics::LinearDynamics(const LinearSystem& s)
-    : A_(s.A()), B_(s.B()), C_(s.C()), D_(s.D()), input_names_(s.input_names()),
+    : A_(s.A()),
+      B_(s.B()),
+      C_(s.C()),
+      D_(s.D()),
+      input_names_(s.input_names()),
       fingerprint_("rom.LinearDynamics/" + s.fingerprint()) {
-  if (s.is_discrete()) throw InvalidArgument("LinearDynamics: the system is discrete; CVODE integrates continuous ones");
+  if (s.is_discrete())
+    throw InvalidArgument(
+        "LinearDynamics: the system is discrete; CVODE integrates continuous ones");
   if (const auto* b = dynamic_cast<const BilinearSystem*>(&s)) N_ = b->N();
   for (const auto& f : s.output_fields())
     if (f.name != "saturated") fields_.push_back(f);

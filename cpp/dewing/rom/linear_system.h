@@ -32,8 +32,8 @@ public:
   /// InvalidArgument naming the argument on inconsistent sizes, non-finite matrices, repeated
   /// or reserved names, or min > max.
   LinearSystem(MatX A, MatX B, MatX C, MatX D, std::vector<std::string> input_names,
-               std::vector<std::string> output_names, std::vector<int> output_sizes,
-               VecX input_min, VecX input_max, double dt = 0.0);
+               std::vector<std::string> output_names, std::vector<int> output_sizes, VecX input_min,
+               VecX input_max, double dt = 0.0);
 
   int n_states() const { return int(A_.rows()); }
   int n_inputs() const { return int(B_.cols()); }

@@ -40,7 +40,8 @@ struct Reader {
   std::uint64_t u64() {
     need(8);
     std::uint64_t v = 0;
-    for (int i = 0; i < 8; ++i) v |= std::uint64_t(static_cast<unsigned char>(data[pos + i])) << (8 * i);
+    for (int i = 0; i < 8; ++i)
+      v |= std::uint64_t(static_cast<unsigned char>(data[pos + i])) << (8 * i);
     pos += 8;
     return v;
   }
@@ -137,7 +138,9 @@ void write_checkpoint(const std::string& path, const Checkpoint& c) {
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');
   const int fd = mkstemp(name.data());
-  if (fd < 0) throw Error("checkpoint " + path + ": cannot create a file in " + dir + " (" + std::strerror(errno) + ")");
+  if (fd < 0)
+    throw Error("checkpoint " + path + ": cannot create a file in " + dir + " (" +
+                std::strerror(errno) + ")");
   const std::string tmp(name.data());
   size_t done = 0;
   bool ok = true;

@@ -18,7 +18,9 @@ struct Checkpoint {
 
   void set(const std::string& name, const MatX& value) { arrays[name] = value; }
   void set_vector(const std::string& name, const VecX& value) { arrays[name] = value; }
-  void set_scalar(const std::string& name, double value) { arrays[name] = MatX::Constant(1, 1, value); }
+  void set_scalar(const std::string& name, double value) {
+    arrays[name] = MatX::Constant(1, 1, value);
+  }
   void set_string(const std::string& name, const std::string& value) { strings[name] = value; }
   bool has(const std::string& name) const { return arrays.count(name) > 0; }
 

@@ -49,8 +49,8 @@ struct CvodeStepper::Cvode {
     Eigen::Map<VecX>(NV_DATA_S(ydot), n) = c->f;
     return 0;
   }
-  static int jac(sunrealtype t, N_Vector yv, N_Vector, SUNMatrix Jm, void* data, N_Vector,
-                 N_Vector, N_Vector) {
+  static int jac(sunrealtype t, N_Vector yv, N_Vector, SUNMatrix Jm, void* data, N_Vector, N_Vector,
+                 N_Vector) {
     auto* c = static_cast<Cvode*>(data);
     const int n = int(NV_LENGTH_S(yv));
     c->x = Eigen::Map<const VecX>(NV_DATA_S(yv), n);
@@ -64,7 +64,8 @@ struct CvodeStepper::Cvode {
 
 namespace {
 void check(int flag, const char* what) {
-  if (flag < 0) throw Error(std::string("CVODE: ") + what + " failed (flag " + std::to_string(flag) + ")");
+  if (flag < 0)
+    throw Error(std::string("CVODE: ") + what + " failed (flag " + std::to_string(flag) + ")");
 }
 }  // namespace
 
@@ -92,7 +93,8 @@ CvodeStepper::CvodeStepper(const FirstOrderSystem& system, const VecX& x0, doubl
 #endif
   c.y = N_VNew_Serial(n, c.ctx);
   c.mem = CVodeCreate(opt_.stiff ? CV_BDF : CV_ADAMS, c.ctx);
-  if (!c.y || !c.mem) throw Error("CVODE: could not allocate a solver of size " + std::to_string(n));
+  if (!c.y || !c.mem)
+    throw Error("CVODE: could not allocate a solver of size " + std::to_string(n));
   Eigen::Map<VecX>(NV_DATA_S(c.y), n) = x_;
   check(CVodeInit(c.mem, &Cvode::rhs, t_, c.y), "CVodeInit");
   check(CVodeSetUserData(c.mem, &c), "CVodeSetUserData");
@@ -105,7 +107,8 @@ CvodeStepper::CvodeStepper(const FirstOrderSystem& system, const VecX& x0, doubl
     if (!c.A || !c.ls) throw Error("CVODE: could not allocate the dense solver");
     check(CVodeSetLinearSolver(c.mem, c.ls, c.A), "CVodeSetLinearSolver");
     MatX probe;
-    if (system_.jacobian(t_, x_, u_, probe)) check(CVodeSetJacFn(c.mem, &Cvode::jac), "CVodeSetJacFn");
+    if (system_.jacobian(t_, x_, u_, probe))
+      check(CVodeSetJacFn(c.mem, &Cvode::jac), "CVodeSetJacFn");
   }
   c.initialised = true;
 }

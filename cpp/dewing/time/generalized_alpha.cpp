@@ -35,7 +35,7 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
   const SpMat& M = system.mass();
   const double tol = opt_.relative_tolerance * system.force_scale();
   const double cm = (1.0 - am_) / (beta_ * dt * dt);  // d a_m / d u_{n+1}
-  const double cf = 1.0 - af_;                         // d u_f / d u_{n+1}
+  const double cf = 1.0 - af_;                        // d u_f / d u_{n+1}
 
   // Predictor: constant acceleration.
   VecX u = un + dt * vn + 0.5 * dt * dt * an;
@@ -77,9 +77,10 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
         --it;
         continue;
       }
-      throw ConvergenceError("generalized-alpha: inadmissible state (an inverted or "
-                             "over-stretched element) at t = " +
-                             std::to_string(state.time + dt) + " s; try a smaller dt");
+      throw ConvergenceError(
+          "generalized-alpha: inadmissible state (an inverted or "
+          "over-stretched element) at t = " +
+          std::to_string(state.time + dt) + " s; try a smaller dt");
     }
     backtracks = 0;
     R = M * am + r;
@@ -133,9 +134,9 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
   }
   cache_.have_factor = false;
   std::ostringstream msg;
-  msg << "generalized-alpha: Newton did not converge at t = " << state.time + dt << " s (dt = "
-      << dt << " s): residual " << rep.residual_norm << " N after " << opt_.max_iterations
-      << " iterations (tolerance " << tol << " N)";
+  msg << "generalized-alpha: Newton did not converge at t = " << state.time + dt
+      << " s (dt = " << dt << " s): residual " << rep.residual_norm << " N after "
+      << opt_.max_iterations << " iterations (tolerance " << tol << " N)";
   throw ConvergenceError(msg.str());
 }
 

@@ -33,11 +33,11 @@ public:
 };
 
 struct GeneralizedAlphaOptions {
-  double rho_inf = 0.8;       ///< spectral radius at infinite frequency, in [0, 1]
+  double rho_inf = 0.8;              ///< spectral radius at infinite frequency, in [0, 1]
   double relative_tolerance = 1e-8;  ///< converged when |R| <= this * force scale
-  int max_iterations = 25;    ///< Newton iterations per step
-  bool reuse_tangent = true;  ///< modified Newton: keep the factorised matrix while it works
-  double reuse_contraction = 0.5;   ///< refactorise when |R_k+1| / |R_k| exceeds this
+  int max_iterations = 25;           ///< Newton iterations per step
+  bool reuse_tangent = true;         ///< modified Newton: keep the factorised matrix while it works
+  double reuse_contraction = 0.5;    ///< refactorise when |R_k+1| / |R_k| exceeds this
 };
 
 /// Kinematic state of the integrator.
@@ -45,7 +45,6 @@ struct DynamicState {
   VecX u, v, a;
   double time = 0.0;
 };
-
 
 class GeneralizedAlpha {
 public:

@@ -82,7 +82,8 @@ double Signal::operator()(double t) const {
   if (t <= t_(0)) return v_(0);
   if (t >= t_(n - 1)) return v_(n - 1);
   const double* b = t_.data();
-  const Eigen::Index i = Eigen::Index(std::upper_bound(b, b + n, t) - b) - 1;  // t_(i) <= t < t_(i+1)
+  const Eigen::Index i =
+      Eigen::Index(std::upper_bound(b, b + n, t) - b) - 1;  // t_(i) <= t < t_(i+1)
   if (t == t_(i)) return v_(i);
   const double s = (t - t_(i)) / (t_(i + 1) - t_(i));
   return v_(i) + s * (v_(i + 1) - v_(i));
@@ -115,9 +116,11 @@ ControllerHook::ControllerHook(Controller& controller, std::vector<int> measured
 void ControllerHook::start(Stepper& s) {
   const int ny = s.output_size(), nu = int(s.input_names().size());
   for (int i : measured_)
-    if (i < 0 || i >= ny) throw InvalidArgument("controller hook: output index " + std::to_string(i) + " out of range");
+    if (i < 0 || i >= ny)
+      throw InvalidArgument("controller hook: output index " + std::to_string(i) + " out of range");
   for (int i : commanded_)
-    if (i < 0 || i >= nu) throw InvalidArgument("controller hook: input index " + std::to_string(i) + " out of range");
+    if (i < 0 || i >= nu)
+      throw InvalidArgument("controller hook: input index " + std::to_string(i) + " out of range");
   // A resumed run already holds the command for the next step (restored with the stepper's
   // inputs); a fresh run measures the initial state.
   if (last_u_.size() == 0) command(s);
@@ -214,8 +217,9 @@ void Recorder::save_state(Checkpoint& c) const {
 void Recorder::load_state(const Checkpoint& c) {
   const Checkpoint own = c.extract("recorder/");
   if (own.scalar("interval") != interval_)
-    throw InvalidArgument("checkpoint: it was recorded every " + std::to_string(own.scalar("interval")) +
-                          " s, this run records every " + std::to_string(interval_) + " s");
+    throw InvalidArgument("checkpoint: it was recorded every " +
+                          std::to_string(own.scalar("interval")) + " s, this run records every " +
+                          std::to_string(interval_) + " s");
   const VecX t = own.vector("time");
   const MatX out = own.get("outputs", int(t.size()));
   const MatX in = own.get("inputs", int(t.size()));
@@ -251,8 +255,9 @@ long steps_to_reach(double t0, double t_end, double dt) {
   if (!std::isfinite(t_end) || !std::isfinite(t0)) throw InvalidArgument("t_end must be finite");
   if (t_end <= t0) return 0;
   const double n = std::ceil((t_end - t0) / dt - 1e-9);
-  if (n > 1e10) throw InvalidArgument("the run would take more than 1e10 steps (t_end - t = " +
-                                      std::to_string(t_end - t0) + " s, dt = " + std::to_string(dt) + " s)");
+  if (n > 1e10)
+    throw InvalidArgument("the run would take more than 1e10 steps (t_end - t = " +
+                          std::to_string(t_end - t0) + " s, dt = " + std::to_string(dt) + " s)");
   return long(n);
 }
 
@@ -286,8 +291,9 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
     const Checkpoint c = read_checkpoint(ckpt->path());
     const double dt_file = c.scalar("run/dt");
     if (dt_file != dt)
-      throw InvalidArgument("checkpoint " + ckpt->path() + " was written with dt = " +
-                            std::to_string(dt_file) + " s, this run has dt = " + std::to_string(dt) + " s");
+      throw InvalidArgument("checkpoint " + ckpt->path() +
+                            " was written with dt = " + std::to_string(dt_file) +
+                            " s, this run has dt = " + std::to_string(dt) + " s");
     const VecX inputs = c.vector("run/inputs", int(s.input_names().size()));
     // Everything is read and checked before the stepper changes: load_checkpoint validates
     // its own part first; the observers' parts are checked on copies.

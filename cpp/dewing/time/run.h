@@ -115,7 +115,9 @@ public:
   long samples() const { return long(time_.size()); }
 
 private:
-  static VecX vec(const std::vector<double>& v) { return Eigen::Map<const VecX>(v.data(), Eigen::Index(v.size())); }
+  static VecX vec(const std::vector<double>& v) {
+    return Eigen::Map<const VecX>(v.data(), Eigen::Index(v.size()));
+  }
   void sample(const Stepper& s, const StepReport* r);
   double interval_;
   double next_ = 0;

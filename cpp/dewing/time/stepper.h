@@ -24,9 +24,9 @@ namespace dewing::time {
 
 /// What one step (or one nonlinear solve) did. Each model fills the fields that apply.
 struct StepReport {
-  int iterations = 0;         ///< nonlinear (Newton or pseudo-time) iterations
-  int linear_iterations = 0;  ///< Krylov iterations summed over them (0 with direct solvers)
-  int factorizations = 0;     ///< matrix or preconditioner factorisations
+  int iterations = 0;             ///< nonlinear (Newton or pseudo-time) iterations
+  int linear_iterations = 0;      ///< Krylov iterations summed over them (0 with direct solvers)
+  int factorizations = 0;         ///< matrix or preconditioner factorisations
   double initial_residual = 0.0;  ///< the residual the relative tolerance refers to
   double residual_norm = 0.0;     ///< final residual (the model's own norm and units)
   double update_norm = 0.0;       ///< scaled size of the last Newton update (flow)
@@ -36,8 +36,7 @@ struct StepReport {
   std::vector<int> refactored;         ///< iterations at which the tangent was refactorised
   /// Wall time (s) in residual evaluations outside the Krylov solver, Jacobian assembly,
   /// preconditioner factorisation and Krylov solves (flow).
-  double seconds_residual = 0, seconds_jacobian = 0, seconds_factorization = 0,
-         seconds_krylov = 0;
+  double seconds_residual = 0, seconds_jacobian = 0, seconds_factorization = 0, seconds_krylov = 0;
 };
 
 /// An opaque in-memory snapshot (each model derives its own).
