@@ -264,3 +264,40 @@ TEST(Run, StructuralStepperInAPythonFreeClosedLoop) {
   ts.outputs(y2);
   EXPECT_EQ(y1, y2);
 }
+
+namespace {
+// Fails its step when its input is above a threshold.
+class Fragile : public Decay {
+public:
+  using Decay::Decay;
+  StepReport step(double dt) override {
+    if (input(0) > 1.5) throw ConvergenceError("too much input");
+    return Decay::step(dt);
+  }
+};
+}  // namespace
+
+TEST(Run, AFailedStepPutsTheSignalsInputsBackAndARefusedFileChangesNothing) {
+  Fragile d(0.5);
+  SignalInput u(0, Signal(VecX::LinSpaced(2, 0.0, 1.0), VecX::LinSpaced(2, 0.0, 4.0)));  // u = 4t
+  EXPECT_THROW(run(d, 1.0, 0.1, {&u}), ConvergenceError);
+  // It failed on the step to t = 0.4 (u = 1.6): the input is that of the last good step.
+  EXPECT_NEAR(d.time(), 0.3, 1e-12);
+  EXPECT_NEAR(d.input(0), 1.2, 1e-12);
+  // A checkpoint whose observer part does not fit: refused, naming the file, the model unchanged.
+  const std::string p = temp_path("ckpt_refused.bin");
+  std::remove(p.c_str());
+  Decay a(0.5);
+  Recorder ra(0.1);
+  CheckpointWriter wa(p, 2);
+  run(a, 0.4, 0.1, {&ra}, &wa);
+  Decay b(0.5);
+  Recorder rb(0.2);  // another interval: its state is refused after the model's was loaded
+  try {
+    run(b, 1.0, 0.1, {&rb}, &wa);
+    FAIL() << "expected InvalidArgument";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(b.time(), 0.0);
+}

@@ -294,15 +294,28 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
       throw InvalidArgument("checkpoint " + ckpt->path() +
                             " was written with dt = " + std::to_string(dt_file) +
                             " s, this run has dt = " + std::to_string(dt) + " s");
-    const VecX inputs = c.vector("run/inputs", int(s.input_names().size()));
-    // Everything is read and checked before the stepper changes: load_checkpoint validates
-    // its own part first; the observers' parts are checked on copies.
-    s.load_checkpoint(c);
-    for (Eigen::Index i = 0; i < inputs.size(); ++i) s.set_input(int(i), inputs(i));
-    for (size_t i = 0; i < observers.size(); ++i)
-      observers[i]->load_state(c.extract("observer" + std::to_string(i) + "/"));
-    k = long(c.scalar("run/steps"));
-    t_start = c.scalar("run/t_start");
+    // load_checkpoint checks its own part before it changes anything; if an observer's part
+    // is refused after it, the stepper is put back from a snapshot: a refused file changes
+    // nothing, and the message names it.
+    const auto before = s.save();
+    try {
+      const VecX inputs = c.vector("run/inputs", int(s.input_names().size()));
+      const double steps = c.scalar("run/steps");
+      if (steps < 0 || steps != std::floor(steps))
+        throw InvalidArgument("checkpoint: 'run/steps' must be a non-negative integer");
+      s.load_checkpoint(c);
+      for (Eigen::Index i = 0; i < inputs.size(); ++i) s.set_input(int(i), inputs(i));
+      for (size_t i = 0; i < observers.size(); ++i)
+        observers[i]->load_state(c.extract("observer" + std::to_string(i) + "/"));
+      k = long(steps);
+      t_start = c.scalar("run/t_start");
+    } catch (const InvalidArgument& e) {
+      s.restore(*before);
+      throw InvalidArgument("checkpoint " + ckpt->path() + " does not fit this run: " + e.what());
+    } catch (...) {
+      s.restore(*before);
+      throw;
+    }
     rep.resumed = true;
   }
   rep.first_step = k;
@@ -312,10 +325,20 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
   for (Observer* o : observers)
     if (auto* p = dynamic_cast<Progress*>(o)) p->set_total(total - k);
   for (Observer* o : observers) o->start(s);
+  const int n_in = int(s.input_names().size());
+  VecX inputs_before(n_in);
   for (; k < total; ++k) {
     const double t_next = s.time() + dt;
-    for (Observer* o : observers) o->before_step(s, k, t_next);
-    const StepReport r = s.step(dt);
+    for (int i = 0; i < n_in; ++i) inputs_before(i) = s.input(i);
+    StepReport r;
+    try {
+      for (Observer* o : observers) o->before_step(s, k, t_next);
+      r = s.step(dt);
+    } catch (...) {
+      // The step left the model as it was; the inputs set for it go back too.
+      for (int i = 0; i < n_in; ++i) s.set_input(i, inputs_before(i));
+      throw;
+    }
     for (Observer* o : observers) o->after_step(s, k, r);
     ++rep.steps;
     if (ckpt && ((k + 1) % ckpt->every() == 0 || k + 1 == total))
