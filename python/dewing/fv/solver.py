@@ -459,14 +459,29 @@ class FlowSolver:
     def coefficients(self, walls=None) -> dict:
         """cl, cd, cm (and the pressure part of cd) on ``walls`` (default ``load_walls``), in
         the wind axes of the current flow angle."""
-        idx = [] if walls is None else [self.mesh.group_index(g) for g in walls]
+        idx = [] if walls is None else [self.mesh.group_index(g) for g in self._walls(walls)]
         c = self._solver.coefficients(idx)
         return {"cl": c.cl, "cd": c.cd, "cm": c.cm, "cd_pressure": c.cd_pressure}
+
+    def _walls(self, walls):
+        """A group name or a sequence of them, as a list (ValueError naming ``walls``)."""
+        if isinstance(walls, str):
+            walls = [walls]
+        try:
+            walls = list(walls)
+        except TypeError:
+            raise ValueError(f"walls must be a group name or a list of them, got {walls!r}") from None
+        if not walls or not all(isinstance(g, str) for g in walls):
+            raise ValueError(f"walls must be a group name or a non-empty list of them, got {walls!r}")
+        for g in walls:
+            if g not in self.mesh.groups:
+                raise ValueError(f"walls: unknown boundary name {g!r}; the mesh has {self.mesh.groups}")
+        return walls
 
     def wall_loads(self, walls=None, point=(0.0, 0.0)) -> dict:
         """Force (N/m, on the body: pressure and viscous parts) and z-moment (N m / m,
         counter-clockwise) about ``point`` (m) on ``walls`` (default ``load_walls``)."""
-        walls = self.load_walls if walls is None else list(walls)
+        walls = self.load_walls if walls is None else self._walls(walls)
         p = np.asarray(point, dtype=float)
         if p.shape != (2,) or not np.all(np.isfinite(p)):
             raise ValueError(f"point must be two finite coordinates, got {point!r}")
