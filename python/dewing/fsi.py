@@ -165,11 +165,15 @@ class CoupledModel:
     sides : dict of str to str, optional
         Fluid wall group -> structural face ("upper" or "lower"). Default
         ``{"upper": "upper", "lower": "lower"}``.
+    flow_options : dict, optional
+        Options of the flow's steps (those of :meth:`dewing.FlowSolver.step`: ``tolerance``,
+        ``linear_tolerance``, ...); default the flow solver's defaults.
     """
 
     def __init__(self, structure: StructuralModel, flow: FlowSolver, *, method="iqn-ils",
                  tolerance=1e-3, max_sub_iterations=30, relaxation=0.5, reuse_steps=4,
-                 rho_inf=0.8, state: Optional[StaticState] = None, sides=None):
+                 rho_inf=0.8, state: Optional[StaticState] = None, sides=None,
+                 flow_options: Optional[dict] = None):
         if not isinstance(structure, StructuralModel):
             raise ValueError("structure must be a dewing.StructuralModel")
         if not isinstance(flow, FlowSolver):
@@ -205,7 +209,7 @@ class CoupledModel:
         self.method = method
         self._sides = list(sides.items())
         self.stepper = structure.time_stepper(state, rho_inf=rho_inf)
-        flow._prepare_step()
+        flow._prepare_step(**(flow_options or {}))
         self._core = _core.fsi.CoupledModel(structure._core, self.stepper._core, flow._model,
                                             flow._solver, core_sides, fixed, opt)
         self._check_wall_match()

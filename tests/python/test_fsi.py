@@ -131,3 +131,26 @@ def test_a_coupled_run_resumes_from_its_checkpoint_bitwise(case, tmp_path):
                     checkpoint_every=3)
     for name in ("time", "cl", "deflection", "sub_iterations", "interface_residual", "voltage"):
         np.testing.assert_array_equal(getattr(h, name), getattr(h_full, name), err_msg=name)
+
+
+def test_the_coupled_step_is_second_order_in_time(case):
+    """A voltage ramp (0 -> 300 V as a quarter sine over 0.16 c/V) from the equilibrium, with
+    dt* = 0.04, 0.02, 0.01, 0.005, interface and flow converged tightly: the mid-chord
+    displacement at the end converges with observed orders 1.96 and 2.22 (measured; BDF2 fluid,
+    generalized-alpha structure). cl is not yet in its asymptotic range at these steps (its
+    pressure follows the discrete wall acceleration): docs/fsi.md."""
+    m, flow, _, state, snap = case
+    tc = flow.conditions.convective_time
+    t_end = 0.16 * tc
+    volts = lambda t: 300.0 * np.sin(0.5 * np.pi * min(1.0, t / t_end))  # noqa: E731
+    y = []
+    for n in (4, 8, 16, 32):
+        flow.restore(snap)
+        c = dewing.CoupledModel(m, flow, tolerance=1e-8, state=state, max_sub_iterations=60,
+                                flow_options=dict(tolerance=1e-10, residual_tolerance=1e-13,
+                                                  linear_tolerance=0.01))
+        h = c.run(t_end, t_end / n, voltage=volts, record_every=None)
+        y.append(h.deflection[-1, 30])
+    y = np.array(y)
+    orders = np.log2(np.abs(np.diff(y)[:-1] / np.diff(y)[1:]))
+    assert np.all(orders > 1.8), orders
