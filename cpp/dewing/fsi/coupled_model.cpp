@@ -204,16 +204,13 @@ time::StepReport CoupledModel::step(double dt) {
             W.middleCols(c, p.second.cols()) = p.second;
             c += int(p.first.cols());
           }
-          // Nearly dependent secant columns (old steps, or noise once the residual is near the
-          // solvers' own tolerances) are dropped: QR filtering at 1e-3 of the largest pivot.
-          // (The threshold is set before the decomposition: it decides the rank there.)
+          // Dependent secant columns (old steps, or noise once the residual reaches the
+          // solvers' own tolerances) are dropped by the rank-revealing decomposition; its
+          // threshold is set before it is computed (it decides the rank there).
           Eigen::CompleteOrthogonalDecomposition<MatX> cod;
-          cod.setThreshold(1e-3);
+          cod.setThreshold(1e-10);
           cod.compute(V);
-          const VecX coef = cod.solve(-r);
-          const VecX next = out + W * coef;
-          // A quasi-Newton step far longer than the residual is not to be trusted: relax.
-          d = (next - d).norm() <= 10.0 * r.norm() ? next : VecX(d + opt_.relaxation * r);
+          d = out + W * cod.solve(-r);
         }
       }
     }
