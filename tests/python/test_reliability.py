@@ -574,24 +574,8 @@ def test_membrane_scalars_are_refused_with_their_name(name, value):
 
 
 # -- 5. files: fault injection ------------------------------------------------------------------
-def test_a_vtk_write_that_fails_midway_keeps_the_old_file(tmp_path, monkeypatch):
-    import meshio
-
-    s = small_solver()
-    path = tmp_path / "flow.vtk"
-    s.write_vtk(path)
-    good = path.read_bytes()
-
-    def fails(tmp, *args, **kwargs):
-        with open(tmp, "wb") as f:
-            f.write(good[: len(good) // 3])
-        raise OSError(28, "No space left on device")
-
-    monkeypatch.setattr(meshio, "write", fails)
-    with pytest.raises(OSError, match="space"):
-        s.write_vtk(path)
-    assert path.read_bytes() == good
-    assert sorted(os.listdir(tmp_path)) == ["flow.vtk"]  # no temporary file left
+# A VTK write that fails midway: tests/python/test_fv.py
+# (test_write_vtk_that_fails_midway_leaves_the_earlier_file).
 
 
 def test_a_checkpoint_on_a_full_disk_keeps_the_old_file(tmp_path):
