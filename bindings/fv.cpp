@@ -193,6 +193,11 @@ void init_fv(py::module_& m) {
       .def_readonly("seconds_factorization", &SolveReport::seconds_factorization)
       .def_readonly("seconds_krylov", &SolveReport::seconds_krylov);
 
+  py::class_<GustField>(m, "GustField")
+      .def(py::init<>())
+      .def_readwrite("enabled", &GustField::enabled)
+      .def_readwrite("entry", &GustField::entry);
+
   py::class_<FreeStream>(m, "FreeStream")
       .def(py::init<>())
       .def_readwrite("speed", &FreeStream::speed)
@@ -221,6 +226,10 @@ void init_fv(py::module_& m) {
       .def("set_next_nodes", &FlowSolver::set_next_nodes, py::arg("nodes"))
       .def("last_solve", &FlowSolver::last_solve)
       .def("set_free_stream", &FlowSolver::set_free_stream, py::arg("free_stream"))
+      .def("set_gust_field", &FlowSolver::set_gust_field, py::arg("gust"))
+      .def("set_wall_follows_mesh", &FlowSolver::set_wall_follows_mesh, py::arg("group"),
+           py::arg("follows") = true)
+      .def("gust_field", &FlowSolver::gust_field)
       .def("free_stream", &FlowSolver::free_stream)
       .def("set_load_reference", &FlowSolver::set_load_reference, py::arg("reference"))
       .def("coefficients", &FlowSolver::coefficients, py::arg("groups") = std::vector<int>{})

@@ -43,8 +43,10 @@ key and what is allowed.
     kind = "constant"   # (amplitude, strouhal, mean), "chirp" (amplitude, strouhal_end,
     value = 0.0         # duration, reading)
 
-    [gust]              # Eq. (16) at the far field: kind "none" or "cosine" (delta_deg, strouhal)
-    kind = "none"
+    [gust]              # Eq. (16): kind "none" or "cosine" (delta_deg, strouhal), reaching the
+    kind = "none"       # leading edge as mode "convected" (entering entry_chords upstream,
+    mode = "convected"  # docs/fsi.md) or "boundary" (the far field's angle, the paper's way)
+    entry_chords = 2.0
 """
 
 from __future__ import annotations
@@ -70,7 +72,8 @@ DEFAULT_CASE = {
     "voltage": {"kind": "constant", "value": 0.0, "at": 0.0, "amplitude": 250.0,
                 "strouhal": 0.08, "mean": 0.0, "strouhal_end": 0.4, "duration": 90.0,
                 "reading": "frequency"},
-    "gust": {"kind": "none", "delta_deg": 0.4, "strouhal": 0.02},
+    "gust": {"kind": "none", "delta_deg": 0.4, "strouhal": 0.02, "mode": "convected",
+             "entry_chords": 2.0},
 }
 
 # (type, lower, upper) for numbers; a tuple of choices for strings.
@@ -96,7 +99,8 @@ _RULES = {
                 "strouhal_end": (float, None, None), "duration": (float, 0.0, None),
                 "reading": ("frequency", "literal")},
     "gust": {"kind": ("none", "cosine"), "delta_deg": (float, -30.0, 30.0),
-             "strouhal": (float, 0.0, None)},
+             "strouhal": (float, 0.0, None), "mode": ("convected", "boundary"),
+             "entry_chords": (float, 0.0, 1e4)},
 }
 
 
@@ -235,11 +239,14 @@ def run_case(case: dict, output, *, progress=False, log=print) -> dict:
     state = model.solve_quasi_steady(voltage=v0)
     log(f"  quasi-steady: cl {flow.coefficients()['cl']:.4f}, y/c "
         f"{state.max_deflection / mem['chord']:.4f} ({model.quasi_steady_iterations} iterations)")
-    alpha = None
-    if case["gust"]["kind"] == "cosine":
-        g = case["gust"]
+    gust, g = None, case["gust"]
+    if g["kind"] == "cosine":
         alpha = dewing.signals.gust(fl["alpha_deg"], g["delta_deg"], tc, g["strouhal"])
-    hist = model.run(rn["duration"] * tc, rn["dt"] * tc, voltage=v_start, alpha_deg=alpha,
+        gust = lambda t: alpha(t) - fl["alpha_deg"]  # noqa: E731
+        if g["mode"] == "convected":
+            model.enable_convected_gust(g["entry_chords"] * mem["chord"])
+    hist = model.run(rn["duration"] * tc, rn["dt"] * tc, voltage=v_start, gust=gust,
+                     gust_mode=g["mode"],
                      record_every=rn["record_every"], checkpoint=out / "run.ckpt",
                      checkpoint_every=rn["checkpoint_every"], progress=progress)
     hist.write(out / "history.h5", case=case)

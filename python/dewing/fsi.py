@@ -41,7 +41,11 @@ __all__ = ["CoupledModel", "CoupledHistory", "coupled_mesh", "read_history", "CO
 HISTORY_UNITS = {"time": "s", "time_convective": "-", "cl": "-", "cd": "-", "cm": "-",
                  "deflection": "m", "velocity": "m/s", "acceleration": "m/s^2", "x": "m",
                  "voltage": "V", "alpha_deg": "deg", "sub_iterations": "-",
-                 "interface_residual": "thicknesses", "chord": "m"}
+                 "interface_residual": "thicknesses", "chord": "m",
+                 "pressure_upper": "Pa", "pressure_lower": "Pa", "pressure_jump": "Pa",
+                 "gust_deg": "deg"}
+#: History arrays that files written before they existed may lack (read back as None).
+_OPTIONAL = ("pressure_upper", "pressure_lower", "pressure_jump", "gust_deg")
 
 COUPLING_METHODS = ("iqn-ils", "aitken", "fixed-point")
 _METHOD = {"iqn-ils": _core.fsi.CouplingMethod.iqn_ils,
@@ -93,11 +97,20 @@ class CoupledHistory:
     x : ndarray, shape (n_chord + 1,)
         Stations (m).
     voltage, alpha_deg : ndarray, shape (n,)
+        The voltage (V) and the far field's flow angle (degrees) in force over the step ending
+        at each sample.
     sub_iterations : ndarray, shape (n,)
         Coupling sub-iterations of the step ending at each sample (0 at the start).
     interface_residual : ndarray, shape (n,)
         Its final interface residual (thicknesses).
     chord : float
+    pressure_upper, pressure_lower, pressure_jump : ndarray, shape (n, n_chord + 1)
+        Surface pressures at the stations (Pa, gauge: against the flow's reference pressure),
+        interpolated linearly in x from the wetted faces' centres, and the jump lower minus upper
+        (positive lifts).
+    gust_deg : ndarray, shape (n,)
+        The convected gust's angle reaching the reference point (the leading edge) at each
+        sample (degrees; zeros without a convected gust).
     """
 
     time: np.ndarray
@@ -114,6 +127,10 @@ class CoupledHistory:
     sub_iterations: np.ndarray
     interface_residual: np.ndarray
     chord: float
+    pressure_upper: Optional[np.ndarray] = None
+    pressure_lower: Optional[np.ndarray] = None
+    pressure_jump: Optional[np.ndarray] = None
+    gust_deg: Optional[np.ndarray] = None
 
     def write(self, path, case: Optional[dict] = None):
         """Write the history to an HDF5 file (h5py), atomically, with the units, the code
@@ -121,10 +138,16 @@ class CoupledHistory:
         from . import __version__
         from .io import atomic_write_h5
 
-        arrays = {k: getattr(self, k) for k in HISTORY_UNITS if k != "chord"}
+        arrays = {k: getattr(self, k) for k in HISTORY_UNITS
+                  if k != "chord" and getattr(self, k) is not None}
         return atomic_write_h5(path, arrays, {"units": HISTORY_UNITS, "dewing_version": __version__,
                                               "chord": self.chord, "case": case or {},
                                               "kind": "dewing.fsi.CoupledHistory"})
+
+    @property
+    def voltage_squared(self) -> np.ndarray:
+        """V^2 (V^2), the input the membrane's electrostatic load is linear in."""
+        return self.voltage ** 2
 
     @property
     def camber(self) -> np.ndarray:
@@ -303,6 +326,11 @@ class CoupledModel:
     def time(self) -> float:
         return self._core.time
 
+    def enable_convected_gust(self, entry_distance=None):
+        """Switch on the convected gust (:meth:`dewing.FlowSolver.enable_convected_gust`): it
+        enters ``entry_distance`` (m, default two chords) upstream of the leading edge."""
+        self.flow.enable_convected_gust(entry_distance)
+
     def step(self, dt, *, voltage=None, alpha_deg=None):
         """One coupled step of ``dt`` (s). Returns the step report (``history``: the interface
         residual of each sub-iteration, in thicknesses)."""
@@ -323,9 +351,9 @@ class CoupledModel:
         self._core.restore(snapshot)
         self.flow._refresh_mesh()
 
-    def run(self, t_end, dt, *, voltage=None, alpha_deg=None, record_every=0.02, checkpoint=None,
-            checkpoint_every=50, progress=False, controller=None, measured=("cl",),
-            commanded=("voltage",)) -> CoupledHistory:
+    def run(self, t_end, dt, *, voltage=None, alpha_deg=None, gust=None, gust_mode="convected",
+            record_every=0.02, checkpoint=None, checkpoint_every=50, progress=False,
+            controller=None, measured=("cl",), commanded=("voltage",)) -> CoupledHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` (s) in the C++ run loop.
 
         ``voltage`` (V) and ``alpha_deg``: constants, callables of t (sampled at the step ends
@@ -337,6 +365,12 @@ class CoupledModel:
         ``dewing._core.time.Controller`` written in Python), fed with the ``measured`` outputs
         after every step and setting the ``commanded`` inputs (default: Cl in, the voltage out;
         give the voltage command with ``to_core(command="voltage")``).
+        ``gust``: the change of the flow angle (degrees; constant, callable of t or samples)
+        reaching the leading edge at time t, as ``gust_mode`` "convected" (default: the
+        field-velocity gust entering upstream, see :meth:`enable_convected_gust`) or "boundary"
+        (the far field's angle turns, the paper's way: it reaches the wing only after crossing
+        the domain). Measured outputs for a controller may be any output field entry, e.g.
+        ``"pressure_jump[40]"`` (a pressure tap at station 40).
         """
         tc = self.flow.conditions.convective_time
         inputs = {}
@@ -344,6 +378,10 @@ class CoupledModel:
             inputs["voltage"] = voltage
         if alpha_deg is not None:
             inputs["alpha_deg"] = alpha_deg
+        for k, v in self.flow._gust_inputs(gust, gust_mode).items():
+            if k in inputs:
+                raise ValueError("give either alpha_deg or a boundary gust, not both")
+            inputs[k] = v
         res = _time_loop.run(
             self._core, t_end, dt, inputs=inputs,
             record_every=None if record_every is None else positive(record_every, "record_every") * tc,
@@ -353,12 +391,19 @@ class CoupledModel:
                                   f"{len(r.history)} sub-its")
         self.flow._refresh_mesh()
         c = self.structure.membrane.chord
+        gust_entry = res.input("gust_deg")
+        delay = self.flow.gust_delay
+        # The gust reaching the leading edge at t entered the domain at t - delay.
+        gust_le = (np.zeros_like(gust_entry) if delay is None else
+                   np.interp(res.time - delay, res.time, gust_entry, left=gust_entry[0]))
         return CoupledHistory(res.time, res.time / tc, res.output("cl"), res.output("cd"),
                               res.output("cm"), res.output("deflection"), res.output("velocity"),
                               res.output("acceleration"), np.array(self.structure.x),
                               res.input("voltage"), res.input("alpha_deg"),
                               res.output("sub_iterations").astype(int),
-                              res.output("interface_residual"), c)
+                              res.output("interface_residual"), c,
+                              res.output("pressure_upper"), res.output("pressure_lower"),
+                              res.output("pressure_jump"), gust_le)
 
     def __repr__(self):
         return (f"CoupledModel({self.structure.membrane.n_chord} elements, "
@@ -373,5 +418,9 @@ def read_history(path) -> CoupledHistory:
     arrays, attrs = read_h5(path)
     if attrs.get("kind") != "dewing.fsi.CoupledHistory":
         raise ValueError(f"{path}: not a coupled history (kind {attrs.get('kind')!r})")
-    return CoupledHistory(**{k: arrays[k] for k in HISTORY_UNITS if k != "chord"},
+    missing = [k for k in HISTORY_UNITS if k != "chord" and k not in arrays
+               and k not in _OPTIONAL]
+    if missing:
+        raise ValueError(f"{path}: the coupled history lacks {missing}")
+    return CoupledHistory(**{k: arrays.get(k) for k in HISTORY_UNITS if k != "chord"},
                           chord=float(attrs["chord"]))

@@ -154,3 +154,38 @@ def test_the_coupled_step_is_second_order_in_time(case):
     y = np.array(y)
     orders = np.log2(np.abs(np.diff(y)[:-1] / np.diff(y)[1:]))
     assert np.all(orders > 1.8), orders
+
+
+def test_the_history_records_station_pressures_whose_jump_carries_the_lift(case):
+    """pressure_jump = lower - upper at the stations (interpolated from the wetted faces):
+    its chordwise integral is the pressure force normal to the chord, to the interpolation's
+    end error (measured 1.4 % on this 64-face-a-side mesh)."""
+    m, flow, _, state, snap = case
+    flow.restore(snap)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
+    h = cm.run(0.02 * flow.conditions.convective_time, DT_STAR * flow.conditions.convective_time)
+    assert h.pressure_jump.shape == h.deflection.shape
+    np.testing.assert_array_equal(h.pressure_jump, h.pressure_lower - h.pressure_upper)
+    fy = flow.wall_loads(["upper", "lower"])["pressure_force"][1]
+    assert np.trapezoid(h.pressure_jump[-1], h.x) == pytest.approx(fy, rel=0.03)
+    # Suction on top, over-pressure below, strongest near the leading edge.
+    assert np.mean(h.pressure_upper[-1]) < 0 < np.mean(h.pressure_lower[-1])
+    assert np.argmax(h.pressure_jump[-1]) < len(h.x) // 4
+
+
+def test_a_convected_gust_raises_the_lift_once_it_reaches_the_membrane(case):
+    """A 1 degree gust front entering a quarter chord upstream (field velocity): the lift does
+    not move before the front is near, then rises by about the rigid wing's dcl/dalpha
+    (0.067 per degree on the coarse mesh, docs/fsi.md) less the membrane's own response."""
+    m, flow, _, state, snap = case
+    flow.restore(snap)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
+    cm.enable_convected_gust(0.25 * m.membrane.chord)
+    tc = flow.conditions.convective_time
+    h = cm.run(1.5 * tc, 0.02 * tc, gust=lambda t: 1.0 if t > 0.5 * tc else 0.0)
+    before = h.time_convective < 0.3
+    assert np.max(np.abs(h.cl[before] - h.cl[0])) < 2e-3
+    assert h.gust_deg[h.time_convective < 0.49].max() < 1e-12 and h.gust_deg[-1] == 1.0
+    assert 0.02 < h.cl[-1] - h.cl[0] < 0.12
+    assert np.all(h.sub_iterations[1:] <= 10)
+    flow._solver.set_gust_field(dewing._core.fv.GustField())  # leave the shared flow as it was

@@ -582,3 +582,95 @@ def test_write_vtk_that_fails_midway_leaves_the_earlier_file(tmp_path, monkeypat
         s.write_vtk(path)
     assert path.read_bytes() == good
     assert [p.name for p in tmp_path.iterdir()] == ["flow.vtu"]  # no temporary left behind
+
+
+# -- the convected gust (field-velocity method) ---------------------------------------------
+def _cylinder_flow():
+    """A steady (stable) cylinder flow at Re 20 on a small mesh."""
+    mesh = fv.cylinder_mesh(1.0, 32, 16, 15.0)
+    cond = dewing.FlowConditions(reynolds=20, velocity=1.0, chord=1.0, alpha_deg=3.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    s.solve_steady(tolerance=1e-4)
+    return s
+
+
+def test_convected_gust_keeps_a_uniform_free_stream_exactly():
+    """The gust's face grid fluxes come from a stream function at the nodes: every cell's sum is
+    zero, so a uniform flow stays uniform (the gust acts only through the walls)."""
+    mesh = square_mesh(8, distortion=0.3, seed=2)
+    cond = dewing.FlowConditions(reynolds=50, velocity=1.0, chord=1.0, alpha_deg=10.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {g: "far_field" for g in mesh.groups})
+    w0 = s.state.copy()
+    s.enable_convected_gust(entry_distance=0.3, reference_point=(0.5, 0.5))
+    s.run(0.6, 0.05, gust=lambda t: 5.0 * np.sin(7.0 * t), record_every=None)
+    assert np.max(np.abs(s.state[:, 0] - w0[:, 0])) / cond.dynamic_pressure < 1e-9
+    assert np.max(np.abs(s.state[:, 1:3] - w0[:, 1:3])) / cond.velocity < 1e-10
+
+
+def test_a_uniform_convected_gust_is_the_equivalent_plunge_to_round_off():
+    """Once a steady gust covers the whole domain, the field velocity -v_g on every face is the
+    grid velocity of the mesh translating at -v_g: the run equals the ALE plunge of the same
+    mesh (the wall then moving with it), step for step."""
+    delta = 2.0
+    a = np.radians(3.0)
+    w = 1.0 * np.tan(np.radians(delta)) * np.array([-np.sin(a), np.cos(a)])
+    field = _cylinder_flow()
+    field.enable_convected_gust(entry_distance=100.0, initial_deg=delta)  # over every node
+    h_field = field.run(0.5, 0.1, gust=delta, record_every=None, tolerance=1e-9)
+    plunge = _cylinder_flow()
+    plunge._solver.set_wall_follows_mesh(plunge.mesh.group_index("wall"), True)
+    x0 = plunge.mesh.nodes.copy()
+    h_plunge = plunge.run(0.5, 0.1, nodes=lambda t: x0 - w * t, record_every=None,
+                          tolerance=1e-9)
+    # Two floating-point paths, each Newton-converged to 1e-9: agreement to ~1e-12.
+    np.testing.assert_allclose(h_field.cl, h_plunge.cl, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(h_field.cd, h_plunge.cd, rtol=0, atol=1e-11)
+    assert abs(h_field.cl[-1] - h_field.cl[0]) > 1e-3  # the gust did act
+
+
+def test_convected_gust_reaches_the_body_after_its_delay_and_resumes_bitwise(tmp_path):
+    """A gust entering 5 diameters upstream barely moves the lift until it arrives; a run with
+    it resumed from a checkpoint equals the uninterrupted one bitwise (the gust's history is in
+    the snapshot and the checkpoint)."""
+    s, base = _cylinder_flow(), _cylinder_flow()
+    s.enable_convected_gust(entry_distance=5.0)
+    assert s.gust_delay == pytest.approx(5.0)
+    h = s.run(6.0, 0.25, gust=lambda t: 2.0 if t > 0 else 0.0, record_every=None)
+    h0 = base.run(6.0, 0.25, record_every=None)
+    # The front enters at x = -5.5 at t = 0.5 (the gust at the centre shifted by 5 s) and
+    # reaches the cylinder's upstream face (x = -0.5) at t = 5.5.
+    effect = np.abs(h.cl - h0.cl)
+    # A front (a shear layer of the gust velocity) acts on the body from a distance, as a real
+    # one would, but only weakly while it is still four diameters upstream.
+    early = h.time <= 1.5
+    assert np.max(effect[early]) < 0.01 * effect[-1], (effect[early].max(), effect[-1])
+    assert effect[-1] > 1e-2
+    ckpt = tmp_path / "gust.ckpt"
+    full = _cylinder_flow()
+    full.enable_convected_gust(entry_distance=0.5)
+    g = lambda t: 3.0 * np.sin(2.0 * t)  # noqa: E731
+    hf = full.run(1.2, 0.2, gust=g, checkpoint=tmp_path / "full.ckpt", checkpoint_every=3,
+                  record_every=None)
+    first = _cylinder_flow()
+    first.enable_convected_gust(entry_distance=0.5)
+    first.run(0.6, 0.2, gust=g, checkpoint=ckpt, checkpoint_every=3, record_every=None)
+    again = _cylinder_flow()
+    again.enable_convected_gust(entry_distance=0.5)
+    hr = again.run(1.2, 0.2, gust=g, checkpoint=ckpt, checkpoint_every=3, record_every=None)
+    assert np.array_equal(hr.cl, hf.cl) and np.array_equal(again.state, full.state)
+    assert abs(hf.cl[-1] - hf.cl[0]) > 1e-3
+
+
+def test_convected_gust_input_is_refused_until_enabled_and_checked():
+    s = _cylinder_flow()
+    with pytest.raises(ValueError, match="gust_deg"):
+        s._solver.set_input(1, 1.0)
+    with pytest.raises(ValueError, match="gust_mode"):
+        s.run(0.1, 0.1, gust=1.0, gust_mode="inlet")
+    with pytest.raises(ValueError, match="entry_distance"):
+        s.enable_convected_gust(entry_distance=-1.0)
+    s.enable_convected_gust()
+    with pytest.raises(ValueError, match="follow the mesh"):
+        s._solver.set_wall_follows_mesh(s.mesh.group_index("wall"), False)
+    with pytest.raises(ValueError, match="gust_deg"):
+        s._solver.set_input(1, 95.0)

@@ -323,12 +323,14 @@ void CoupledModel::load_checkpoint(const time::Checkpoint& c) {
 void CoupledModel::set_input(int channel, double value) {
   if (channel == 0) return structure_.set_input(0, value);
   if (channel == 1) return flow_.set_input(0, value);
+  if (channel == 2) return flow_.set_input(1, value);
   Stepper::set_input(channel, value);
 }
 
 double CoupledModel::input(int channel) const {
   if (channel == 0) return structure_.input(0);
   if (channel == 1) return flow_.input(0);
+  if (channel == 2) return flow_.input(1);
   return Stepper::input(channel);
 }
 
@@ -337,15 +339,59 @@ std::vector<time::OutputField> CoupledModel::output_fields() const {
   for (const auto& s : structure_.output_fields()) f.push_back(s);
   f.push_back({"sub_iterations", 1});
   f.push_back({"interface_residual", 1});
+  const int ns = model_.n_elements() + 1;
+  f.push_back({"pressure_upper", ns});
+  f.push_back({"pressure_lower", ns});
+  f.push_back({"pressure_jump", ns});
   return f;
+}
+
+VecX CoupledModel::station_pressures(int face) const {
+  // The wetted faces' gauge pressures (Pa, against the flow's reference pressure) on the sides
+  // of this structural face, interpolated linearly in x from the face centres to the face's
+  // stations (their current x), the end values held beyond the outermost centres.
+  const int ns = model_.n_elements() + 1;
+  std::vector<std::pair<double, double>> xp;
+  for (size_t k = 0; k < sides_.size(); ++k) {
+    if (sides_[k].structural_face != face) continue;
+    VecX p;
+    Eigen::MatrixX2d t;
+    flow_model_.wall_distribution(flow_.state(), sides_[k].fluid_group, 0.0, p, t);
+    const auto& fs = flow_model_.mesh().group_faces(sides_[k].fluid_group);
+    for (size_t j = 0; j < fs.size(); ++j)
+      xp.emplace_back(flow_model_.mesh().faces()[fs[j]].centre(0), p(long(j)));
+  }
+  VecX out = VecX::Zero(ns);
+  if (xp.empty()) return out;
+  std::sort(xp.begin(), xp.end());
+  for (size_t k = 0; k < sides_.size(); ++k) {
+    if (sides_[k].structural_face != face) continue;
+    for (int i = 0; i < ns; ++i) {
+      const double x = d_(2 * (long(k) * ns + i));
+      const auto it = std::lower_bound(xp.begin(), xp.end(), std::make_pair(x, -1e300));
+      if (it == xp.begin())
+        out(i) = xp.front().second;
+      else if (it == xp.end())
+        out(i) = xp.back().second;
+      else {
+        const auto& a = *(it - 1);
+        const auto& b = *it;
+        const double w = b.first > a.first ? (x - a.first) / (b.first - a.first) : 0.0;
+        out(i) = a.second + w * (b.second - a.second);
+      }
+    }
+    break;
+  }
+  return out;
 }
 
 void CoupledModel::outputs(VecX& y) const {
   VecX a, b;
   flow_.outputs(a);
   structure_.outputs(b);
-  y.resize(a.size() + b.size() + 2);
-  y << a, b, double(sub_iterations_), residual_;
+  const VecX pu = station_pressures(1), pl = station_pressures(0);
+  y.resize(a.size() + b.size() + 2 + 3 * pu.size());
+  y << a, b, double(sub_iterations_), residual_, pu, pl, pl - pu;
 }
 
 }  // namespace dewing::fsi

@@ -10,9 +10,12 @@
 /// quasi-Newton method with an inverse Jacobian from least squares, Degroote et al. 2009,
 /// reusing the secant pairs of earlier steps).
 ///
-/// Inputs: "voltage" (V) and "alpha_deg" (the free stream's angle). Outputs: "cl", "cd", "cm",
+/// Inputs: "voltage" (V), "alpha_deg" (the free stream's angle) and "gust_deg" (the convected
+/// gust's angle at its entry line, fv::GustField). Outputs: "cl", "cd", "cm",
 /// the structure's "deflection", "velocity", "acceleration" (stations), and the step's
-/// "sub_iterations" and "interface_residual".
+/// "sub_iterations" and "interface_residual", and the surface pressures at the stations
+/// "pressure_upper", "pressure_lower" (Pa, gauge) and "pressure_jump" (lower minus upper: positive
+/// lifts).
 #include <array>
 #include <deque>
 #include <memory>
@@ -68,7 +71,9 @@ public:
   time::Checkpoint checkpoint() override;
   void load_checkpoint(const time::Checkpoint& checkpoint) override;
   std::string fingerprint() const override;
-  std::vector<std::string> input_names() const override { return {"voltage", "alpha_deg"}; }
+  std::vector<std::string> input_names() const override {
+    return {"voltage", "alpha_deg", "gust_deg"};
+  }
   void set_input(int channel, double value) override;
   double input(int channel) const override;
   std::vector<time::OutputField> output_fields() const override;
@@ -88,6 +93,7 @@ public:
 private:
   VecX structural_interface() const;  // the wetted face nodes' positions now
   Eigen::MatrixX2d fluid_nodes(const VecX& d) const;
+  VecX station_pressures(int structural_face) const;  // 0 lower, 1 upper
 
   const fe::StructuralModel& model_;
   fe::TimeStepper& structure_;

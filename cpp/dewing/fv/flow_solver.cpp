@@ -303,8 +303,83 @@ void FlowSolver::set_wall_follows_mesh(int group, bool follows) {
   if (group < 0 || group >= int(model_.mesh().group_names().size()) ||
       model_.boundary(group).kind != BoundaryKind::Wall)
     throw InvalidArgument("flow solver: group " + std::to_string(group) + " is not a wall");
+  if (!follows && gust_.enabled)
+    throw InvalidArgument("flow solver: wall '" + model_.mesh().group_names()[group] +
+                          "' must follow the mesh while the convected gust is enabled");
   grid_walls_.erase(std::remove(grid_walls_.begin(), grid_walls_.end(), group), grid_walls_.end());
   if (follows) grid_walls_.push_back(group);
+}
+
+void FlowSolver::set_gust_field(const GustField& gust) {
+  if (!std::isfinite(gust.entry))
+    throw InvalidArgument("flow solver: the gust's entry position must be finite");
+  if (gust.enabled)
+    for (int g = 0; g < int(model_.mesh().group_names().size()); ++g)
+      if (model_.boundary(g).kind == BoundaryKind::Wall &&
+          std::find(grid_walls_.begin(), grid_walls_.end(), g) == grid_walls_.end())
+        throw InvalidArgument(
+            "flow solver: the convected gust needs every wall to follow the "
+            "mesh; wall '" +
+            model_.mesh().group_names()[g] + "' does not");
+  gust_ = gust;
+  // The history starts now, with the angle in force.
+  gust_times_.assign(1, time_);
+  gust_tan_.assign(1, std::tan(gust_deg_ * (M_PI / 180.0)));
+  gust_integral_.assign(1, 0.0);
+  if (!gust.enabled) {
+    gust_deg_ = 0;
+    gust_times_.clear();
+    gust_tan_.clear();
+    gust_integral_.clear();
+  }
+}
+
+void FlowSolver::add_gust_field(double t, const std::vector<double>& times,
+                                const std::vector<double>& tans,
+                                const std::vector<double>& integral, VecX& grid_flux,
+                                Eigen::MatrixX2d& face_velocity) const {
+  const Mesh& mesh = model_.mesh();
+  const double speed = free_stream_.speed, a = free_stream_.alpha_deg * (M_PI / 180.0);
+  const Eigen::Vector2d e_inf(std::cos(a), std::sin(a)), e_perp(-std::sin(a), std::cos(a));
+  // tan of the gust angle at the entry line at time tau (linear between samples, the first
+  // sample's before them), and its integral from times[0].
+  const auto sample = [&](double tau) -> size_t {
+    if (tau <= times.front()) return 0;
+    const auto it = std::upper_bound(times.begin(), times.end(), tau);
+    return size_t(it - times.begin()) - 1;
+  };
+  const auto tan_at = [&](double tau) {
+    if (tau <= times.front()) return tans.front();
+    const size_t k = sample(tau);
+    if (k + 1 >= times.size()) return tans.back();
+    const double s = (tau - times[k]) / (times[k + 1] - times[k]);
+    return tans[k] + s * (tans[k + 1] - tans[k]);
+  };
+  const auto integral_at = [&](double tau) {
+    if (tau <= times.front()) return tans.front() * (tau - times.front());
+    const size_t k = sample(tau);
+    if (k + 1 >= times.size()) return integral.back() + tans.back() * (tau - times.back());
+    const double h = times[k + 1] - times[k], s = tau - times[k];
+    return integral[k] + tans[k] * s + 0.5 * (tans[k + 1] - tans[k]) / h * s * s;
+  };
+  // The gust's stream function is -W, W(xi) = int_entry^xi w ds = V^2 (I(t) - I(t - d / V))
+  // with d = xi - entry > 0 (zero upstream); a face's grid flux -int v_g . n ds is W1 - W0
+  // along the face's orientation (n to the right of n0 -> n1).
+  const double it = integral_at(t);
+  const auto& x = mesh.nodes();
+  VecX w(mesh.n_nodes());
+  for (int i = 0; i < mesh.n_nodes(); ++i) {
+    const double d = x.row(i).dot(e_inf) - gust_.entry;
+    w(i) = d > 0 ? speed * speed * (it - integral_at(t - d / speed)) : 0.0;
+  }
+  for (int i = 0; i < mesh.n_faces(); ++i) {
+    const Face& f = mesh.faces()[i];
+    const Eigen::Vector2d along = x.row(f.n1) - x.row(f.n0);
+    const double sign = f.normal.dot(Eigen::Vector2d(along(1), -along(0))) >= 0 ? 1.0 : -1.0;
+    grid_flux(i) += sign * (w(f.n1) - w(f.n0));
+    const double d = f.centre.dot(e_inf) - gust_.entry;
+    if (d > 0) face_velocity.row(i) -= speed * tan_at(t - d / speed) * e_perp.transpose();
+  }
 }
 
 void FlowSolver::set_next_nodes(const Eigen::MatrixX2d& nodes) {
@@ -318,6 +393,8 @@ void FlowSolver::set_next_nodes(const Eigen::MatrixX2d& nodes) {
 time::StepReport FlowSolver::step(double dt) {
   if (!(dt > 0) || !std::isfinite(dt))
     throw InvalidArgument("flow solver: dt must be positive and finite");
+  if (gust_.enabled && !(free_stream_.speed > 0))
+    throw InvalidArgument("flow solver: the convected gust needs a free stream speed > 0");
   const PseudoTimeOptions& opt = step_options_;
   const Mesh& mesh = model_.mesh();
   const State q_now = conservative_times_volume(w_);
@@ -354,6 +431,17 @@ time::StepReport FlowSolver::step(double dt) {
     // a0 V^{n+1} + a1 V^n + a2 V^{n-1} = a0 dV^{n+1} - a2 dV^n: the discrete GCL.
     grid_flux = a0 * swept - a2 * swept_prev_;
     wall_velocity = a0 * shift - a2 * shift_prev_;
+  }
+  // The convected gust: the history with this step's end sample (committed on success).
+  std::vector<double> gust_times = gust_times_, gust_tan = gust_tan_,
+                      gust_integral = gust_integral_;
+  if (gust_.enabled) {
+    const double t1 = time_ + dt, tn = std::tan(gust_deg_ * (M_PI / 180.0));
+    gust_integral.push_back(gust_integral.back() +
+                            0.5 * (gust_tan.back() + tn) * (t1 - gust_times.back()));
+    gust_times.push_back(t1);
+    gust_tan.push_back(tn);
+    add_gust_field(t1, gust_times, gust_tan, gust_integral, grid_flux, wall_velocity);
   }
   model_.set_grid_flux(grid_flux);
   // Walls that follow the mesh: the no-slip velocity is the face's own grid velocity, its
@@ -409,6 +497,21 @@ time::StepReport FlowSolver::step(double dt) {
   shift_prev_ = shift;
   dt_prev_ = dt;
   time_ += dt;
+  if (gust_.enabled) {
+    // Keep the history back to the oldest time a node can see (with one chord-length of the
+    // mesh's extent as margin for its motion), plus the sample before it.
+    const double a = free_stream_.alpha_deg * (M_PI / 180.0);
+    const Eigen::Vector2d e(std::cos(a), std::sin(a));
+    const auto& x = mesh.nodes();
+    const double xi_max = (x * e).maxCoeff(), xi_min = (x * e).minCoeff();
+    const double oldest =
+        time_ - (xi_max - gust_.entry + 0.1 * (xi_max - xi_min)) / free_stream_.speed;
+    size_t k = 0;
+    while (k + 1 < gust_times.size() && gust_times[k + 1] <= oldest) ++k;
+    gust_times_.assign(gust_times.begin() + long(k), gust_times.end());
+    gust_tan_.assign(gust_tan.begin() + long(k), gust_tan.end());
+    gust_integral_.assign(gust_integral.begin() + long(k), gust_integral.end());
+  }
   ++step_;
   next_nodes_.resize(0, 2);
   last_solve_ = rep;
@@ -456,6 +559,14 @@ void FlowSolver::apply_free_stream() {
 }
 
 void FlowSolver::set_input(int channel, double value) {
+  if (channel == 1) {
+    if (!std::isfinite(value) || std::abs(value) >= 90)
+      throw InvalidArgument("gust_deg must be finite and within (-90, 90) degrees");
+    if (!gust_.enabled && value != 0)
+      throw InvalidArgument("gust_deg: the convected gust is not enabled (set_gust_field)");
+    gust_deg_ = value;
+    return;
+  }
   if (channel != 0) return Stepper::set_input(channel, value);
   if (!std::isfinite(value)) throw InvalidArgument("alpha_deg must be finite");
   free_stream_.alpha_deg = value;
@@ -463,6 +574,7 @@ void FlowSolver::set_input(int channel, double value) {
 }
 
 double FlowSolver::input(int channel) const {
+  if (channel == 1) return gust_deg_;
   if (channel != 0) return Stepper::input(channel);
   return free_stream_.alpha_deg;
 }
@@ -549,6 +661,11 @@ std::unique_ptr<time::Snapshot> FlowSolver::save() const {
   s->grid_flux = model_.grid_flux();
   s->boundary_data = model_.boundary_data();
   s->free_stream = free_stream_;
+  s->gust = gust_;
+  s->gust_deg = gust_deg_;
+  s->gust_times = gust_times_;
+  s->gust_tan = gust_tan_;
+  s->gust_integral = gust_integral_;
   s->geometry = std::make_shared<const FlowModel::Geometry>(model_.geometry());
   s->next_nodes = next_nodes_;
   s->preconditioner = pc_;
@@ -575,6 +692,11 @@ void FlowSolver::restore(const time::Snapshot& base) {
   swept_prev_ = s->swept_prev;
   shift_prev_ = s->shift_prev;
   free_stream_ = s->free_stream;
+  gust_ = s->gust;
+  gust_deg_ = s->gust_deg;
+  gust_times_ = s->gust_times;
+  gust_tan_ = s->gust_tan;
+  gust_integral_ = s->gust_integral;
   next_nodes_ = s->next_nodes;
   pc_ = s->preconditioner;
 }
@@ -602,6 +724,15 @@ time::Checkpoint FlowSolver::checkpoint() {
   const auto bd = model_.boundary_data();
   for (size_t g = 0; g < bd.size(); ++g) c.set("boundary/" + model_.mesh().group_names()[g], bd[g]);
   c.set("source", model_.source());
+  c.set_scalar("gust_enabled", gust_.enabled ? 1.0 : 0.0);
+  c.set_scalar("gust_entry", gust_.entry);
+  c.set_scalar("gust_deg", gust_deg_);
+  if (gust_.enabled) {
+    MatX h(long(gust_times_.size()), 3);
+    for (size_t k = 0; k < gust_times_.size(); ++k)
+      h.row(long(k)) << gust_times_[k], gust_tan_[k], gust_integral_[k];
+    c.set("gust_history", h);
+  }
   return c;
 }
 
@@ -633,6 +764,29 @@ void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
   for (size_t g = 0; g < m.group_names().size(); ++g)
     bd.push_back(c.get("boundary/" + m.group_names()[g], int(m.group_faces(int(g)).size()), 4));
   const State source = c.get("source", nc, 4);
+  GustField gust;
+  double gust_deg = 0;
+  std::vector<double> gust_times, gust_tan, gust_integral;
+  if (c.has("gust_enabled")) {  // files written before the convected gust have none
+    gust.enabled = c.scalar("gust_enabled") != 0;
+    gust.entry = c.scalar("gust_entry");
+    gust_deg = c.scalar("gust_deg");
+    if (gust.enabled) {
+      const MatX& h = c.get("gust_history", -1, 3);
+      if (h.rows() < 1) throw InvalidArgument("checkpoint: 'gust_history' is empty");
+      for (long k = 0; k < h.rows(); ++k) {
+        if (k > 0 && !(h(k, 0) > h(k - 1, 0)))
+          throw InvalidArgument("checkpoint: 'gust_history' times must increase");
+        gust_times.push_back(h(k, 0));
+        gust_tan.push_back(h(k, 1));
+        gust_integral.push_back(h(k, 2));
+      }
+    }
+    if (gust.enabled != gust_.enabled)
+      throw InvalidArgument(std::string("checkpoint: the convected gust is ") +
+                            (gust.enabled ? "enabled" : "disabled") + " in the file but " +
+                            (gust_.enabled ? "enabled" : "disabled") + " in this solver");
+  }
   for (int i = 0; i < nc; ++i)
     if (!(w(i, 3) > 0) || !(model_.gas().pressure(w.row(i).transpose()) > 0))
       throw InvalidArgument("checkpoint: non-positive temperature or pressure in cell " +
@@ -650,6 +804,13 @@ void FlowSolver::load_checkpoint(const time::Checkpoint& c) {
   model_.set_grid_flux(gf);
   model_.set_source(source);
   free_stream_ = fs;
+  if (c.has("gust_enabled")) {
+    gust_ = gust;
+    gust_deg_ = gust_deg;
+    gust_times_ = gust_times;
+    gust_tan_ = gust_tan;
+    gust_integral_ = gust_integral;
+  }
   time_ = t;
   step_ = step;
   dt_prev_ = dtp;

@@ -78,6 +78,20 @@ struct FreeStream {
   double temperature = 288.15;  ///< K
 };
 
+/// The convected gust (field-velocity method, as SU2's gust option): a vertical gust that enters
+/// at a line across the free stream and convects with it. The gust's velocity relative to the
+/// free stream is v_g = V tan(a(t - (xi - entry) / V)) e_perp downstream of the entry line
+/// (xi = x . e_inf > entry) and zero upstream, with e_inf = (cos alpha, sin alpha) the free
+/// stream's direction, e_perp = (-sin alpha, cos alpha), and a(t) the input "gust_deg" (the
+/// gust's angle at the entry line, linear in tan a between step ends, its first value before
+/// them). It enters the flow as the grid velocity -v_g on every face (the mesh does not move):
+/// face fluxes from a stream function at the nodes, so each cell's sum is exactly zero and the
+/// discrete GCL is kept, and on every wall that follows the mesh as the no-slip velocity.
+struct GustField {
+  bool enabled = false;
+  double entry = 0.0;  ///< the entry line's position along e_inf, xi = x . e_inf (m)
+};
+
 /// What the coefficient outputs refer to.
 struct LoadReference {
   std::vector<int> groups;          ///< wall groups whose loads count
@@ -113,6 +127,9 @@ struct FlowSnapshot : time::Snapshot {
   VecX grid_flux;
   std::vector<State> boundary_data;
   FreeStream free_stream;
+  GustField gust;
+  double gust_deg = 0;
+  std::vector<double> gust_times, gust_tan, gust_integral;
   std::shared_ptr<const FlowModel::Geometry> geometry;
   Eigen::MatrixX2d next_nodes;
   PreconditionerState preconditioner;
@@ -120,9 +137,10 @@ struct FlowSnapshot : time::Snapshot {
 };
 
 /// Dual-time BDF2 integration of a FlowModel behind the stepping protocol (time/stepper.h).
-/// Inputs: "alpha_deg" (the free stream's angle). Outputs: "cl", "cd", "cm" on the load
-/// reference's walls. The step's options (set_step_options) and the mesh at the end of the
-/// next step (set_next_nodes, ALE; consumed by the step) are set before step().
+/// Inputs: "alpha_deg" (the free stream's angle), "gust_deg" (the convected gust's angle at its
+/// entry line, see GustField; refused unless set_gust_field enabled it). Outputs: "cl", "cd", "cm"
+/// on the load reference's walls. The step's options (set_step_options) and the mesh at the end of
+/// the next step (set_next_nodes, ALE; consumed by the step) are set before step().
 class FlowSolver : public time::Stepper {
 public:
   /// \param model  lent: must outlive the solver, which moves its mesh and sets its grid flux
@@ -145,7 +163,7 @@ public:
   time::Checkpoint checkpoint() override;
   void load_checkpoint(const time::Checkpoint& checkpoint) override;
   std::string fingerprint() const override;
-  std::vector<std::string> input_names() const override { return {"alpha_deg"}; }
+  std::vector<std::string> input_names() const override { return {"alpha_deg", "gust_deg"}; }
   void set_input(int channel, double value) override;
   double input(int channel) const override;
   std::vector<time::OutputField> output_fields() const override {
@@ -163,6 +181,11 @@ public:
   void set_wall_follows_mesh(int group, bool follows = true);
   /// The pseudo-time report of the last step (Newton residual and update histories).
   const SolveReport& last_solve() const { return last_solve_; }
+
+  /// Enables (or with enabled = false disables) the convected gust. Every wall must follow
+  /// the mesh (set_wall_follows_mesh) while it is enabled. Steady solves ignore it.
+  void set_gust_field(const GustField& gust);
+  const GustField& gust_field() const { return gust_; }
 
   /// Sets the free stream on every inlet, far-field and free-stream boundary.
   void set_free_stream(const FreeStream& fs);
@@ -191,6 +214,12 @@ private:
   double norm(const State& r) const;
   State conservative_times_volume(const State& w) const;
   void apply_free_stream();
+  /// Adds the gust's grid flux and wall velocity at time t (the end of the step) to the
+  /// step's face grid fluxes and face velocities; `times`, `tans`, `integral` are the gust
+  /// history with the step's end sample.
+  void add_gust_field(double t, const std::vector<double>& times, const std::vector<double>& tans,
+                      const std::vector<double>& integral, VecX& grid_flux,
+                      Eigen::MatrixX2d& face_velocity) const;
   std::string compute_fingerprint() const;
 
   FlowModel& model_;
@@ -215,6 +244,11 @@ private:
   VecX swept_prev_;              // swept area per face over the previous step
   Eigen::MatrixX2d shift_prev_;  // face midpoint displacement over the previous step
   std::vector<int> grid_walls_;  // walls that follow the mesh
+  // The convected gust: its input and its history at the step ends (time, tan of the angle,
+  // the time integral of tan from the first sample).
+  GustField gust_;
+  double gust_deg_ = 0;
+  std::vector<double> gust_times_, gust_tan_, gust_integral_;
 };
 
 /// Area swept by each face moving from `x0` to `x1` (positive along the face normal).

@@ -13,7 +13,9 @@ from .conditions import FlowConditions, gas_model
 from .mesh import Mesh, check_convex, quadrilaterals
 from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 
-__all__ = ["FlowSolver", "BOUNDARY_KINDS", "LINEAR_SOLVERS"]
+__all__ = ["FlowSolver", "BOUNDARY_KINDS", "LINEAR_SOLVERS", "GUST_MODES"]
+
+GUST_MODES = ("convected", "boundary")
 
 LINEAR_SOLVERS = ("gmres", "direct")
 BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "free_stream",
@@ -139,6 +141,75 @@ class FlowSolver:
     def set_flow_angle(self, alpha_deg: float):
         """Set the free-stream angle (degrees) on the inlets and far fields (a gust)."""
         self._solver.set_input(0, finite(alpha_deg, "alpha_deg"))
+
+    # -- gusts ------------------------------------------------------------------------------
+    def enable_convected_gust(self, entry_distance: Optional[float] = None,
+                              reference_point=(0.0, 0.0), initial_deg: float = 0.0):
+        """Switch on the convected gust (the field-velocity method, docs/fluid.md "Gusts").
+
+        A vertical gust enters at a line across the free stream ``entry_distance`` (m; default
+        two chords) upstream of ``reference_point`` (m; default the membrane's leading edge at
+        the origin) and convects with the free stream: its velocity V tan(a) normal to the free
+        stream enters every face as a grid velocity, and every wall follows the mesh (a fixed
+        wall then moves with the gust's apparent velocity, as a plunging wing would). The input
+        channel "gust_deg" is the angle at the entry line; :meth:`run` takes the gust as it
+        reaches the reference point and shifts it by :attr:`gust_delay`. ``initial_deg``: the
+        gust angle already present everywhere downstream of the entry line when it is enabled
+        (default 0: the gust's history starts at zero, so a gust that is not zero up to the
+        run's start plus ``gust_delay`` reaches the wing late). Steady solves ignore the gust.
+        """
+        c = self.conditions.chord
+        d = 2.0 * c if entry_distance is None else positive(entry_distance, "entry_distance")
+        p = float_array(reference_point, "reference_point", (2,))
+        if not (self.conditions.velocity > 0):
+            raise ValueError("enable_convected_gust: the free stream velocity must be positive")
+        for group, kind in self.boundaries.items():
+            if kind == "wall":
+                self._solver.set_wall_follows_mesh(self.mesh.group_index(group), True)
+        a = np.radians(self.alpha_deg)
+        g = _core.fv.GustField()
+        g.enabled = True
+        g.entry = float(p @ np.array([np.cos(a), np.sin(a)])) - d
+        initial = finite(initial_deg, "initial_deg")
+        if abs(initial) >= 90:
+            raise ValueError(f"initial_deg must lie within (-90, 90) degrees, got {initial_deg!r}")
+        self._solver.set_gust_field(g)
+        if initial != 0:  # the history starts from the angle in force when it is enabled
+            self._solver.set_input(1, initial)
+            self._solver.set_gust_field(g)
+        self._gust_delay = d / self.conditions.velocity
+
+    @property
+    def gust_delay(self) -> Optional[float]:
+        """Time (s) the convected gust takes from its entry line to the reference point (None
+        while the convected gust is off)."""
+        return getattr(self, "_gust_delay", None) if self._solver.gust_field().enabled else None
+
+    def _gust_inputs(self, gust, mode, name="gust"):
+        """The input-channel signals of a gust ``gust`` (degrees: a constant, a callable of t or
+        samples (times, values)), the change of the flow angle reaching the reference point at
+        time t: ``mode`` "boundary" turns the far field's angle to alpha_0 + gust(t) (the
+        paper's reading: the change reaches the wing through the domain), "convected" feeds the
+        convected gust (enabled with defaults if it is off) gust(t + gust_delay) at its entry."""
+        if gust is None:
+            return {}
+        if mode not in GUST_MODES:
+            raise ValueError(f"gust_mode must be one of {GUST_MODES}, got {mode!r}")
+        if mode == "boundary":
+            a0 = self.alpha_deg
+            if callable(gust):
+                return {"alpha_deg": lambda t: a0 + float(gust(t))}
+            if isinstance(gust, tuple) and len(gust) == 2:
+                return {"alpha_deg": (gust[0], a0 + np.asarray(gust[1], dtype=float))}
+            return {"alpha_deg": a0 + finite(gust, name)}
+        if self.gust_delay is None:
+            self.enable_convected_gust()
+        delay = self.gust_delay
+        if callable(gust):
+            return {"gust_deg": lambda t: float(gust(t + delay))}
+        if isinstance(gust, tuple) and len(gust) == 2:
+            return {"gust_deg": (np.asarray(gust[0], dtype=float) - delay, gust[1])}
+        return {"gust_deg": finite(gust, name)}
 
     def _set_boundary_velocity(self, group, kind, what, velocity):
         gi = self.mesh.group_index(group)
@@ -411,7 +482,7 @@ class FlowSolver:
 
     def run(self, t_end, dt, *, alpha_deg=None, nodes: Optional[Callable[[float], np.ndarray]] = None,
             callback=None, checkpoint=None, checkpoint_every=100, progress=False,
-            record_every=0.02, **step_options) -> FlowHistory:
+            record_every=0.02, gust=None, gust_mode="convected", **step_options) -> FlowHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` in the C++ run loop; returns the
         coefficient histories (one entry per recorded step, the start excluded).
 
@@ -426,6 +497,9 @@ class FlowSolver:
         else a line every 10 % (time, c/V, cl, Newton iterations). ``record_every``: the
         sampling interval in convective times c / V (default 0.02, the paper's; None: every
         step); a sample is taken at the first step ending at or after each multiple.
+        ``gust``: a change of the flow angle (degrees; constant, callable of t or samples)
+        reaching the reference point at time t, imposed as ``gust_mode`` "convected" (default:
+        see :meth:`enable_convected_gust`) or "boundary" (the far field's angle).
         ``step_options`` are those of :meth:`step`.
         """
         t_end = positive(t_end, "t_end")
@@ -441,9 +515,14 @@ class FlowSolver:
             def after(k, rep):
                 callback(self, self._report(rep))
         tc = self.conditions.convective_time
+        inputs = {} if alpha_deg is None else {"alpha_deg": alpha_deg}
+        for k, v in self._gust_inputs(gust, gust_mode).items():
+            if k in inputs:
+                raise ValueError("give either alpha_deg or a boundary gust, not both")
+            inputs[k] = v
         res = _time_loop.run(
             self._solver, t_end, dt,
-            inputs={} if alpha_deg is None else {"alpha_deg": alpha_deg},
+            inputs=inputs,
             record_every=None if record_every is None else
             positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every,
