@@ -20,7 +20,8 @@ void init_fsi(py::module_& m) {
       .def_readwrite("max_sub_iterations", &CouplingOptions::max_sub_iterations)
       .def_readwrite("relaxation", &CouplingOptions::relaxation)
       .def_readwrite("reuse_steps", &CouplingOptions::reuse_steps)
-      .def_readwrite("warm_start", &CouplingOptions::warm_start);
+      .def_readwrite("warm_start", &CouplingOptions::warm_start)
+      .def_readwrite("max_backtracks", &CouplingOptions::max_backtracks);
 
   py::class_<CouplingSide>(m, "CouplingSide")
       .def(py::init<>())

@@ -63,6 +63,7 @@ void init_time(py::module_& m) {
       .def_readonly("residual_norm", &StepReport::residual_norm)
       .def_readonly("update_norm", &StepReport::update_norm)
       .def_readonly("converged", &StepReport::converged)
+      .def_readonly("substeps", &StepReport::substeps)
       .def_readonly("history", &StepReport::history)
       .def_readonly("update_history", &StepReport::update_history)
       .def_readonly("refactored", &StepReport::refactored)

@@ -510,14 +510,15 @@ class StructuralModel:
     # -- dynamics ---------------------------------------------------------------------------
     def time_stepper(self, state: Optional[StaticState] = None, *, rho_inf=0.8,
                      relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
-                     reuse_contraction=0.5, check_slack=True, rtol=None) -> "TimeStepper":
+                     reuse_contraction=0.5, check_slack=True, max_substeps=8,
+                     rtol=None) -> "TimeStepper":
         """An implicit (generalized-alpha) time stepper starting at rest in ``state``
         (default: the prestressed state). See :class:`TimeStepper`."""
         relative_tolerance = _renamed(rtol, "rtol", relative_tolerance, "relative_tolerance")
         return TimeStepper(self, state, rho_inf=rho_inf, relative_tolerance=relative_tolerance,
                            reuse_tangent=reuse_tangent,
                            max_iterations=max_iterations, reuse_contraction=reuse_contraction,
-                           check_slack=check_slack)
+                           check_slack=check_slack, max_substeps=max_substeps)
 
 
 class TimeStepper:
@@ -538,11 +539,17 @@ class TimeStepper:
     raises :class:`~dewing.InstabilityError` (its message gives the voltage and the time) and
     leaves the stepper unchanged. ``check_slack=False`` lets the membrane carry compression
     (a model of a slack membrane that it cannot represent: for studies of the limit only).
+
+    ``max_substeps`` (default 8): a step whose Newton iterations do not converge (a sudden load
+    on the light membrane can take the iterate out of Newton's reach: measured, a 300 -> 250 V
+    drop on 100 elements at dt* = 0.01 under aerodynamic load) is retried as 2, 4, ... up to
+    this many sub-steps over the same interval, the loads linear in between (V^2 linear); the
+    step report's ``substeps`` says how many it took. 1 turns sub-stepping off.
     """
 
     def __init__(self, model: StructuralModel, state: Optional[StaticState] = None, *,
                  rho_inf=0.8, relative_tolerance=1e-8, reuse_tangent=True, max_iterations=25,
-                 reuse_contraction=0.5, check_slack=True):
+                 reuse_contraction=0.5, check_slack=True, max_substeps=8):
         if not isinstance(model, StructuralModel):
             raise ValueError(f"model must be a dewing.StructuralModel, got {type(model).__name__}")
         if state is not None:
@@ -564,6 +571,7 @@ class TimeStepper:
             raise ValueError(f"reuse_contraction must lie in (0, 1), got {reuse_contraction!r}")
         opt.reuse_contraction = rc
         self._core = _core.fe.TimeStepper(model._core, state.u, np.zeros(0), state._actuation, opt)
+        self._core.max_substeps = integer(max_substeps, "max_substeps", minimum=1, maximum=1024)
         self._core.set_reference_deflection(model.prestressed.position[:, 1])
         tension = float(np.median(model.prestressed.tension_element))
         limit = model.SLACK_TENSION_RATIO * tension

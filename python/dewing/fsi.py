@@ -176,6 +176,11 @@ class CoupledModel:
         out minus in) is below ``tolerance`` times the thickness. Default 1e-3.
     max_sub_iterations : int
         Default 30; a step that does not converge raises ConvergenceError and changes nothing.
+    max_backtracks : int
+        A sub-iteration whose interface a solver refuses (an inverted fluid cell or structural
+        element, a flow step that does not converge: a quasi-Newton guess too far off) backs
+        off halfway to the last interface both took, and the earlier steps' secant pairs are
+        dropped; this many times a step at most (default 3), then the step fails.
     relaxation : float
         The first sub-iteration's relaxation (and Aitken's start), in (0, 1]. Default 0.5.
     reuse_steps : int
@@ -194,7 +199,8 @@ class CoupledModel:
     """
 
     def __init__(self, structure: StructuralModel, flow: FlowSolver, *, method="iqn-ils",
-                 tolerance=1e-3, max_sub_iterations=30, relaxation=0.5, reuse_steps=4,
+                 tolerance=1e-3, max_sub_iterations=30, max_backtracks=3, relaxation=0.5,
+                 reuse_steps=4,
                  rho_inf=0.8, state: Optional[StaticState] = None, sides=None,
                  flow_options: Optional[dict] = None):
         if not isinstance(structure, StructuralModel):
@@ -223,6 +229,7 @@ class CoupledModel:
         opt.tolerance = positive(tolerance, "tolerance")
         opt.max_sub_iterations = integer(max_sub_iterations, "max_sub_iterations", minimum=1,
                                          maximum=1000)
+        opt.max_backtracks = integer(max_backtracks, "max_backtracks", minimum=0, maximum=100)
         r = positive(relaxation, "relaxation")
         if r > 1.0:
             raise ValueError(f"relaxation must lie in (0, 1], got {relaxation!r}")

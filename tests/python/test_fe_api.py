@@ -197,3 +197,35 @@ def test_time_stepper_state_carries_its_loads(small):
     same = dewing.StaticState(small, state.u, small.actuation(pressure_jump=0.3))
     np.testing.assert_allclose(np.abs(small.residual(state)).max(),
                                np.abs(small.residual(same)).max())
+
+
+def test_a_step_newton_cannot_reach_is_taken_in_sub_steps():
+    """A cambered membrane (0.6 Pa, 100 elements) held at 300 V, then dropped to 250 V at
+    dt* = 0.01: Newton diverges at the step after the drop (measured). With sub-steps (the
+    default) the step is taken in 2 or more parts, and equals those parts taken one by one
+    (the loads linear in V^2 in between); max_substeps=1 reports the failure and changes
+    nothing."""
+    m = dewing.StructuralModel(dewing.Membrane(n_chord=100, supports="end_faces"))
+    s0 = m.solve_static(pressure_jump=0.6, voltage=250.0)
+    dt = 0.01 * 0.03 / 1.445
+
+    def drive(ts):
+        for k in range(11):
+            ts.step(dt, pressure_jump=0.6, voltage=300.0 if k < 10 else 250.0)
+        return ts
+
+    ts = drive(m.time_stepper(s0))
+    snap = ts.save()
+    rep = ts.step(dt, pressure_jump=0.6, voltage=250.0)
+    assert rep.substeps >= 2
+    ref = np.array(ts.state.u)
+    ts.restore(snap)
+    parts = [ts.step(dt / rep.substeps, pressure_jump=0.6, voltage=250.0).substeps
+             for _ in range(rep.substeps)]
+    assert parts == [1] * rep.substeps, (rep.substeps, parts)
+    np.testing.assert_array_equal(np.array(ts.state.u), ref)  # the same arithmetic
+    plain = drive(m.time_stepper(s0, max_substeps=1))
+    before = np.array(plain.state.u)
+    with pytest.raises(dewing.ConvergenceError, match="sub-steps"):
+        plain.step(dt, pressure_jump=0.6, voltage=250.0)
+    np.testing.assert_array_equal(np.array(plain.state.u), before)

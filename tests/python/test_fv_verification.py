@@ -333,3 +333,32 @@ def test_vortex_leaving_through_the_far_field_reflects_less_than_with_free_strea
     assert du < 0.025, reflection
     (du, dp), (du0, dp0) = reflection["far_field", 0.75], reflection["free_stream", 0.75]
     assert du < 0.85 * du0 and dp < 0.85 * dp0, reflection
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode, tolerance", [("boundary", 0.002), ("convected", 0.01)])
+def test_a_slow_gust_gives_the_quasi_steady_lift_of_the_rigid_wing(mode, tolerance):
+    """A 1 degree gust raised over 60 c/V (a half cosine) and held, on the rigid membrane
+    (coarse mesh, far field at 20 c): the lift settles on the steady cl at alpha + 1 degree.
+    Measured (dt* = 0.05): boundary 0.4858 against the steady 0.4860 (the far field then is the
+    steady problem's); convected 0.4875 (+0.3 %: the flow upstream of the entry line, two chords
+    ahead, keeps alpha). Both overshoot to 0.492 at the end of the ramp before settling: a slow,
+    lightly damped mode of the separated flow (period ~15 c/V), not of the gust model."""
+    mesh = fv.membrane_mesh("coarse", far_field_chords=20)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+
+    def flow(alpha):
+        cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=alpha)
+        s = dewing.FlowSolver(mesh, cond, bcs)
+        s.solve_steady(tolerance=1e-6)
+        return s
+
+    target = flow(5.0).coefficients()["cl"]
+    s = flow(4.0)
+    tc = s.conditions.convective_time
+    ramp = 60 * tc
+    h = s.run(110 * tc, 0.1 * tc, gust=lambda t: 0.5 * (1 - np.cos(np.pi * min(t / ramp, 1.0))),
+              gust_mode=mode)
+    assert h.cl[-1] == pytest.approx(target, rel=tolerance)
+    assert abs(h.cl[-1] - h.cl[-50]) < 2e-3  # settled over the last 5 c/V

@@ -159,12 +159,53 @@ void TimeStepper::set_slack_tension(double tension) {
   slack_tension_ = tension;
 }
 
+void TimeStepper::set_max_substeps(int n) {
+  if (n < 1) throw InvalidArgument("max_substeps must be >= 1");
+  max_substeps_ = n;
+}
+
 time::StepReport TimeStepper::step(double dt) {
   const Actuation next = applied_target();
-  System sys(model_, actuation_, next);
   time::DynamicState s = state_;
   const time::GeneralizedAlpha::Cache cache = integrator_.cache();
-  const time::StepReport rep = integrator_.step(sys, s, dt);
+  time::StepReport rep;
+  try {
+    System sys(model_, actuation_, next);
+    rep = integrator_.step(sys, s, dt);
+  } catch (const ConvergenceError& whole) {
+    // Newton's reach is too short for this step (a sudden load on a light membrane): the same
+    // interval in 2, 4, ... sub-steps, each from the state the last one reached.
+    bool done = false;
+    std::string last = whole.what();
+    for (int n = 2; n <= max_substeps_ && !done; n *= 2) {
+      s = state_;
+      integrator_.set_cache(cache);
+      time::StepReport sum;
+      try {
+        for (int j = 0; j < n; ++j) {
+          // System keeps references: the end actuations must outlive it.
+          const Actuation a0 = blend_actuation(actuation_, next, double(j) / n);
+          const Actuation a1 = blend_actuation(actuation_, next, double(j + 1) / n);
+          System sub(model_, a0, a1);
+          const time::StepReport r = integrator_.step(sub, s, dt / n);
+          sum.iterations += r.iterations;
+          sum.factorizations += r.factorizations;
+          sum.residual_norm = r.residual_norm;
+          sum.history.insert(sum.history.end(), r.history.begin(), r.history.end());
+        }
+        sum.substeps = n;
+        rep = sum;
+        done = true;
+      } catch (const ConvergenceError& e) {
+        last = e.what();
+      }
+    }
+    if (!done) {
+      integrator_.set_cache(cache);
+      throw ConvergenceError(last + " (also in " + std::to_string(max_substeps_) + " sub-steps)");
+    }
+    s.time = state_.time + dt;  // the sub-steps' sum, without its round-off
+  }
   if (std::isfinite(slack_tension_)) {
     // The static solver's slack test, on the converged step: a slack membrane wrinkles into a
     // shape of arbitrary sign, which the model cannot represent.
@@ -198,7 +239,7 @@ std::string TimeStepper::fingerprint() const {
       .add(o.rho_inf)
       .add(o.relative_tolerance)
       .add(double(o.max_iterations));
-  f.add(double(o.reuse_tangent)).add(o.reuse_contraction);
+  f.add(double(o.reuse_tangent)).add(o.reuse_contraction).add(double(max_substeps_));
   return f.hash();
 }
 

@@ -73,6 +73,11 @@ public:
   /// does. Default -inf (no check); Python sets SLACK_TENSION_RATIO times the prestress.
   void set_slack_tension(double tension);
   double slack_tension() const { return slack_tension_; }
+  /// A step whose Newton iterations fail (ConvergenceError) is retried as 2, 4, ... up to this
+  /// many sub-steps (the loads interpolated linearly between the step's ends, V^2 linear), the
+  /// state and factorisation left as before a failure; 1: no sub-steps. Default 8.
+  void set_max_substeps(int n);
+  int max_substeps() const { return max_substeps_; }
 
   TimeStepperSnapshot snapshot() const;
   const time::DynamicState& state() const { return state_; }
@@ -92,6 +97,7 @@ private:
   double load_factor_ = 1.0;
   VecX reference_y_;
   double slack_tension_ = -std::numeric_limits<double>::infinity();
+  int max_substeps_ = 8;
 };
 
 }  // namespace dewing::fe

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include <Eigen/QR>
@@ -145,22 +146,40 @@ time::StepReport CoupledModel::step(double dt) {
   bool converged = false;
   VecX out, r;
   double omega = aitken_omega_;
+  // The last interface both solvers accepted in this step (the step's start until one has).
+  VecX d_good = d0;
+  int backtracks = 0;
   try {
     for (int k = 0; k < opt_.max_sub_iterations; ++k) {
       if (k > 0) {
         flow_.restore(*f0);
         structure_.restore(*s0);
       }
-      flow_.set_next_nodes(fluid_nodes(d));
-      const time::StepReport fr = flow_.step(dt);
-      rep.linear_iterations += fr.linear_iterations;
-      rep.factorizations += fr.factorizations;
-      d_ = d;  // the interface the flow saw: the loads are distributed over it
-      fe::Actuation a = structure_.target();
-      a.loads.nodal = nodal_forces();
-      structure_.set_actuation(a);
-      const time::StepReport sr = structure_.step(dt);
-      rep.iterations += fr.iterations + sr.iterations;
+      try {
+        flow_.set_next_nodes(fluid_nodes(d));
+        const time::StepReport fr = flow_.step(dt);
+        rep.linear_iterations += fr.linear_iterations;
+        rep.factorizations += fr.factorizations;
+        d_ = d;  // the interface the flow saw: the loads are distributed over it
+        fe::Actuation a = structure_.target();
+        a.loads.nodal = nodal_forces();
+        structure_.set_actuation(a);
+        const time::StepReport sr = structure_.step(dt);
+        rep.iterations += fr.iterations + sr.iterations;
+      } catch (const Error&) {
+        // A guess one of the solvers cannot take (an inverted fluid cell or structural element,
+        // a flow step that does not converge): back off halfway to the last interface they
+        // took, and forget the secant pairs of earlier steps (they predicted it). Beyond
+        // max_backtracks in a step, the step fails and changes nothing.
+        if (++backtracks > opt_.max_backtracks) throw;
+        past_.clear();
+        rs.clear();
+        outs.clear();
+        history_.push_back(std::numeric_limits<double>::infinity());
+        d = d_good + 0.5 * (d - d_good);
+        continue;
+      }
+      d_good = d;
       out = structural_interface();
       r = out - d;
       const double res = r.lpNorm<Eigen::Infinity>() / thickness_;
@@ -177,17 +196,18 @@ time::StepReport CoupledModel::step(double dt) {
       if (opt_.method == CouplingMethod::FixedPoint) {
         d = d + opt_.relaxation * r;
       } else if (opt_.method == CouplingMethod::Aitken) {
-        if (k > 0) {
-          const VecX dr = r - rs[k - 1];
+        if (rs.size() >= 2) {
+          const VecX& r_prev = rs[rs.size() - 2];
+          const VecX dr = r - r_prev;
           const double den = dr.squaredNorm();
-          if (den > 0) omega = -omega * rs[k - 1].dot(dr) / den;
+          if (den > 0) omega = -omega * r_prev.dot(dr) / den;
           omega = std::clamp(omega, -2.0, 2.0);
         } else {
           omega = opt_.relaxation;
         }
         d = d + omega * r;
       } else {  // IQN-ILS: x^{k+1} = xt^k + W c, c = argmin |V c + r^k|
-        const int cols_now = k;
+        const int cols_now = int(rs.size()) - 1;
         int cols = cols_now;
         for (const auto& p : past_) cols += int(p.first.cols());
         if (cols == 0) {
@@ -195,7 +215,7 @@ time::StepReport CoupledModel::step(double dt) {
         } else {
           MatX V(r.size(), cols), W(r.size(), cols);
           int c = 0;
-          for (int j = k; j >= 1; --j, ++c) {  // newest first
+          for (int j = cols_now; j >= 1; --j, ++c) {  // newest first
             V.col(c) = rs[j] - rs[j - 1];
             W.col(c) = outs[j] - outs[j - 1];
           }

@@ -39,6 +39,10 @@ struct CouplingOptions {
   double relaxation = 0.5;  ///< the first sub-iteration's (and Aitken's starting) factor
   int reuse_steps = 4;      ///< IQN-ILS: steps whose secant pairs are kept
   bool warm_start = true;   ///< start each step's interface from the extrapolated motion
+  /// Sub-iterations whose interface a solver refuses (an inverted cell or element, a flow
+  /// step that does not converge) back off halfway to the last accepted interface, this many
+  /// times a step at most (then the step fails, changing nothing).
+  int max_backtracks = 3;
 };
 
 /// One wetted side: a fluid wall group and the structural face it lies on (0 lower, 1 upper).
