@@ -1,11 +1,14 @@
-"""Analysis of time histories, shared by the user API, the tests and the benchmarks: zero
-crossings, periods and the statistics of periodic signals over whole periods."""
+"""Analysis shared by the user API, the tests and the benchmarks: zero crossings, periods and
+the statistics of periodic signals over whole periods, and the grid-convergence index of a
+mesh-refinement study."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["zero_crossings", "periodic_statistics"]
+__all__ = ["zero_crossings", "periodic_statistics", "grid_convergence"]
 
 
 def zero_crossings(t, y, direction: str = "up") -> np.ndarray:
@@ -80,3 +83,64 @@ def periodic_statistics(t, y, other=None) -> dict:
         out["other_mean"] = float(o[sel].mean())
         out["other_amplitude"] = float(0.5 * np.ptp(o[sel]))
     return out
+
+
+def grid_convergence(spacing, values, safety_factor: float = 1.25, max_iterations: int = 100
+                     ) -> dict:
+    """Observed order, Richardson extrapolation and grid-convergence index of three solutions
+    (Roache's three-grid GCI, in the form of Celik et al., J. Fluids Eng. 130, 078001, 2008).
+
+    Parameters
+    ----------
+    spacing : array_like, shape (3,)
+        Representative cell sizes h1 < h2 < h3 (fine, medium, coarse; any unit, e.g.
+        N^(-1/2) in 2D, N the cell count).
+    values : array_like, shape (3,)
+        The quantity f1, f2, f3 on those meshes.
+    safety_factor : float
+        Fs of the GCI: 1.25 (Roache's value for three grids), 3 for two.
+
+    Returns
+    -------
+    dict with ``order`` p (from |e32 / e21|, solved by fixed-point iteration when the
+    refinement ratios r21 = h2 / h1 and r32 = h3 / h2 differ), ``extrapolated``
+    f1 + (f1 - f2) / (r21^p - 1), ``gci_fine`` and ``gci_medium`` (relative uncertainty bands
+    Fs |e| / (r^p - 1), e the relative change), ``asymptotic_ratio`` GCI_32 / (r21^p GCI_21)
+    (near 1 in the asymptotic range), ``ratio`` (r21, r32) and ``convergence``: "monotone"
+    (e32 / e21 > 0), "oscillatory" (< 0; the order then uses |e32 / e21|) or "converged" (a
+    change below round-off; order nan, the fine value returned).
+
+    Raises ValueError when the spacings are not strictly increasing or not positive.
+    """
+    h = np.asarray(spacing, dtype=float)
+    f = np.asarray(values, dtype=float)
+    if h.shape != (3,) or f.shape != (3,):
+        raise ValueError(f"spacing and values must have three entries, got {h.shape} and {f.shape}")
+    if not (np.all(h > 0) and h[0] < h[1] < h[2]):
+        raise ValueError(f"spacing must be positive and increasing (fine to coarse), got {h}")
+    if not safety_factor >= 1.0:
+        raise ValueError(f"safety_factor must be >= 1, got {safety_factor!r}")
+    r21, r32 = h[1] / h[0], h[2] / h[1]
+    e21, e32 = f[1] - f[0], f[2] - f[1]
+    scale = max(np.max(np.abs(f)), np.finfo(float).tiny)
+    if abs(e21) <= 64 * np.finfo(float).eps * scale or abs(e32) <= 64 * np.finfo(float).eps * scale:
+        return {"order": float("nan"), "extrapolated": float(f[0]), "gci_fine": 0.0,
+                "gci_medium": 0.0, "asymptotic_ratio": float("nan"), "ratio": (r21, r32),
+                "convergence": "converged"}
+    s = np.sign(e32 / e21)
+    p = abs(math.log(abs(e32 / e21))) / math.log(r21)  # exact for r21 == r32
+    for _ in range(max_iterations):
+        q = math.log((r21**p - s) / (r32**p - s)) if r21 != r32 else 0.0
+        p_new = abs(math.log(abs(e32 / e21)) + q) / math.log(r21)
+        if abs(p_new - p) < 1e-12:
+            p = p_new
+            break
+        p = p_new
+    rp21, rp32 = r21**p, r32**p
+    extrapolated = f[0] + (f[0] - f[1]) / (rp21 - 1.0)
+    gci21 = safety_factor * abs(e21 / f[0]) / (rp21 - 1.0)
+    gci32 = safety_factor * abs(e32 / f[1]) / (rp32 - 1.0)
+    return {"order": float(p), "extrapolated": float(extrapolated), "gci_fine": float(gci21),
+            "gci_medium": float(gci32), "asymptotic_ratio": float(gci32 / (rp21 * gci21)),
+            "ratio": (float(r21), float(r32)),
+            "convergence": "monotone" if s > 0 else "oscillatory"}

@@ -48,3 +48,26 @@ def test_plots_draw_the_result_data():
                                np.zeros(3), np.ones(3, dtype=int))
     ax = fh.plot()
     np.testing.assert_array_equal(ax.lines[1].get_ydata(), fh.cd)
+
+
+def test_grid_convergence_recovers_order_and_limit_of_a_power_law():
+    """f = 0.4 + 0.3 h^1.7 on h = 1, 1.5, 2.25 (constant ratio) and on 1, 1.3, 2.1 (the
+    fixed-point branch of Celik et al.): order and limit exact to the iteration's 1e-12, the
+    GCI is Fs times the true relative error, and the asymptotic ratio is 1 (to f1 / f2)."""
+    from dewing.analysis import grid_convergence
+    for h in ([1.0, 1.5, 2.25], [1.0, 1.3, 2.1]):
+        h = 0.01 * np.array(h)
+        f = 0.4 + 0.3 * h**1.7
+        g = grid_convergence(h, f)
+        assert g["convergence"] == "monotone"
+        assert g["order"] == pytest.approx(1.7, rel=1e-9)
+        assert g["extrapolated"] == pytest.approx(0.4, rel=1e-12)
+        assert g["gci_fine"] == pytest.approx(1.25 * abs(f[0] - 0.4) / f[0], rel=1e-9)
+        # exactly f1 / f2 (each GCI is relative to its own fine value)
+        assert g["asymptotic_ratio"] == pytest.approx(f[0] / f[1], rel=1e-9)
+    # An oscillatory sequence is flagged; a converged one returns the fine value.
+    assert grid_convergence([1, 2, 4], [1.0, 1.1, 0.7])["convergence"] == "oscillatory"
+    g = grid_convergence([1, 2, 4], [0.5, 0.5, 0.5])
+    assert g["convergence"] == "converged" and g["extrapolated"] == 0.5
+    with pytest.raises(ValueError, match="spacing"):
+        grid_convergence([2, 1, 4], [1, 2, 3])

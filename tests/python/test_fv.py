@@ -195,11 +195,14 @@ def test_membrane_mesh_geometry(topology):
     """The paper's body (flat membrane between semicircular supports) and its grid, measured."""
     c, t = MEMBRANE["chord"], MEMBRANE["thickness"]
     r = t / 2
-    preset = fv.MEMBRANE_PRESETS["coarse"]
-    m = fv.membrane_mesh("coarse", topology=topology)
+    # 96 faces round the body, so that the polygon's segments stay small against the area
+    # (the presets are checked in test_membrane_mesh_presets_have_the_documented_cells_...).
+    preset = dict(n_around=96, cap_cells=6, n_across=40, first_cell_height=300e-6,
+                  far_field_chords=20.0, n_wake=32)
+    m = fv.membrane_mesh(None, topology=topology, **preset)
     n_around, n_across, h1 = preset["n_around"], preset["n_across"], preset["first_cell_height"]
     far = preset["far_field_chords"] * c
-    cap_cells = 6  # the default for n_around = 96
+    cap_cells = preset["cap_cells"]
     n_wake = preset["n_wake"] if topology == "c" else 0
     assert m.groups == ["upper", "lower", "leading_edge", "trailing_edge", "far_field"]
     assert m.n_cells == (n_around + 2 * n_wake) * n_across
@@ -284,13 +287,39 @@ def test_membrane_mesh_geometry(topology):
         assert geo[g]["length"][flat].sum() == pytest.approx(2 * 0.02 * c, rel=1e-12)
 
 
+# The presets chosen by the refinement study (docs/fluid.md, "Mesh presets"): cells of the O-
+# and C-grids, and the measured max skewness (O / C) each must stay below (+0.01).
+PRESET_CELLS = {"paper": (25920, 36288), "quick": (3456, 5184), "coarse": (2400, 3600)}
+PRESET_SKEWNESS = {"paper": (0.44, 0.58), "quick": (0.48, 0.61), "coarse": (0.48, 0.61)}
+
+
+@pytest.mark.parametrize("preset", sorted(PRESET_CELLS))
+def test_membrane_mesh_presets_have_the_documented_cells_and_quality(preset):
+    p = fv.MEMBRANE_PRESETS[preset]
+    for k, topology in enumerate(("o", "c")):
+        for support_length in (None, 0.0):  # the default supports and the coupled model's
+            m = fv.membrane_mesh(preset, topology=topology, support_length=support_length)
+            assert m.n_cells == PRESET_CELLS[preset][k]
+            assert m.skewness.max() < PRESET_SKEWNESS[preset][k]
+            walls = [m.face_geometry(g) for g in ("upper", "lower", "leading_edge",
+                                                  "trailing_edge")]
+            assert sum(len(w["length"]) for w in walls) == p["n_around"]
+            le = m.face_geometry("leading_edge")
+            assert np.sum(le["centre"][:, 0] < 0) == p["cap_cells"]
+    # The flat-side faces grow from the caps' face length by at most wall_growth to a uniform
+    # middle, or (too few faces to reach it: quick) by one larger ratio all the way.
+    m = fv.membrane_mesh(preset, support_length=0.0)
+    length = m.face_geometry("upper")["length"]
+    cap = np.pi * 0.025e-3 / p["cap_cells"]
+    assert length[0] == pytest.approx(cap, rel=1e-9)
+    half = length[: len(length) // 2]
+    ratio = half[1:] / half[:-1]
+    assert np.all(ratio >= 1 - 1e-9)
+    if ratio.max() > p["wall_growth"] * (1 + 1e-9):
+        assert np.ptp(ratio) < 1e-6 * ratio.max()
+
+
 def test_membrane_mesh_presets_and_options():
-    n = {p: fv.membrane_mesh(p).n_cells for p in fv.MEMBRANE_PRESETS}
-    assert n == {"paper": 48000, "quick": 10240, "coarse": 3840}
-    paper = fv.membrane_mesh("paper")
-    walls = [paper.face_geometry(g) for g in ("upper", "lower", "leading_edge", "trailing_edge")]
-    assert sum(len(w["length"]) for w in walls) == 400
-    assert paper.skewness.max() < 0.45  # 0.42 measured
     # The benchmark's ~20k-cell mesh.
     assert fv.membrane_mesh("quick", n_around=256, n_across=80).n_cells == 256 * 80
     # growth_ratio instead of n_across: the count follows, the ratio is matched to 1 %.

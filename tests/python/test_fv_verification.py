@@ -189,23 +189,26 @@ def test_rigid_membrane_o_and_c_grids_agree():
     assert abs(o.cd - c.cd) / o.cd < 0.03
 
 
+# Richardson-extrapolated cl and cd of the rigid membrane (Re 2500, alpha 4 deg,
+# characteristic far field at 100 chords, support_length 0) from the three finest O-grids
+# (38 880 to 87 480 cells; observed orders 0.63 and 1.08, GCI 0.37 % and 0.25 %) of
+# benchmarks/study_mesh_refinement.py --part membrane-o (docs/fluid.md, "Mesh presets").
+MEMBRANE_CL_EXTRAPOLATED = 0.38931
+MEMBRANE_CD_EXTRAPOLATED = 0.064148
+
+
 @pytest.mark.slow
-def test_rigid_membrane_mesh_convergence():
-    """Lift and drag of the rigid membrane (Re 2500, alpha 4 deg) on the three O-grid presets
-    (about 1 min on an idle machine; the measured values, with both far-field kinds and the
-    paper-resolution C-grid, are in docs/fluid.md). The drag is converged to 0.2 %; the lift is
-    not yet in the asymptotic range, so only its trend is asserted."""
-    res = {}
-    for preset in ("coarse", "quick", "paper"):
-        mesh, r = _rigid_membrane(preset)
-        res[preset] = (mesh.n_cells, r.cl, r.cd, r.cm)
-        print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.4f}, cd {r.cd:.5f}, "
-              f"cm {r.cm:.5f}, {r.iterations} iterations")
-    cl = np.array([v[1] for v in res.values()])
-    cd = np.array([v[2] for v in res.values()])
-    assert np.all(np.diff(cl) < 0)  # falling with the resolution
-    assert abs(cl[1] - cl[2]) / cl[2] < 0.06
-    assert abs(cd[1] - cd[2]) / cd[2] < 0.01
+@pytest.mark.parametrize("preset, bound", [("quick", 0.02), ("paper", 0.005)])
+def test_rigid_membrane_presets_against_the_extrapolated_lift_and_drag(preset, bound):
+    """The issue's targets: quick within 2 %, paper within 0.5 % of the extrapolated cl and cd
+    (measured +0.78 % / -0.11 % and +0.33 % / -0.15 %; about 5 s and 1 min). The paper bound
+    is as tight as the extrapolation's own GCI (0.37 % in cl): it checks that the preset stays
+    where the study put it."""
+    mesh, r = _rigid_membrane(preset, support_length=0.0)
+    print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.5f}, cd {r.cd:.6f}, "
+          f"{r.iterations} iterations")
+    assert abs(r.cl / MEMBRANE_CL_EXTRAPOLATED - 1) < bound
+    assert abs(r.cd / MEMBRANE_CD_EXTRAPOLATED - 1) < bound
 
 
 def _poiseuille(nx, ny):

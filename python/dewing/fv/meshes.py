@@ -91,15 +91,19 @@ def cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30
 
 
 MEMBRANE_PRESETS = {
-    # cells along the walls (around), across, first cell (m), far field (chords), wake cells
-    # per side (C-grid only). "paper": the paper's 400 wall and 400 wake cells and 50 um first
-    # cell at 100 chords; 120 cells across converge the steady coefficients to 0.2 % (docs).
-    "paper": dict(n_around=400, n_across=120, first_cell_height=50e-6, far_field_chords=100.0,
-                  n_wake=400),
-    "quick": dict(n_around=160, n_across=64, first_cell_height=150e-6, far_field_chords=30.0,
-                  n_wake=48),
-    "coarse": dict(n_around=96, n_across=40, first_cell_height=300e-6, far_field_chords=20.0,
-                   n_wake=32),
+    # Chosen by the refinement study (benchmarks/study_mesh_refinement.py, docs/fluid.md):
+    # errors against the Richardson-extrapolated cl 0.3893, cd 0.06415 of the paper's
+    # 100-chord domain (rigid membrane, Re 2500, alpha 4 deg), O-grid: paper +0.33 % / -0.15 %,
+    # quick +0.78 % / -0.11 %, coarse +0.42 % / +0.73 % (its 50-chord domain lowers cl by
+    # about 0.5 %, the coarse wall raises it). What drives the error: the first cell (it must
+    # be well below the 50 um of the paper's mesh: cl -3.4 % from 150 to 50 um, -0.3 % more
+    # to 15 um), the faces on the caps, the wall-normal growth (cd) and the far field.
+    "paper": dict(n_around=240, cap_cells=24, n_across=108, first_cell_height=13e-6,
+                  wall_growth=1.24, far_field_chords=100.0, n_wake=48),
+    "quick": dict(n_around=96, cap_cells=10, n_across=36, first_cell_height=25e-6,
+                  wall_growth=1.4, far_field_chords=100.0, n_wake=24),
+    "coarse": dict(n_around=80, cap_cells=8, n_across=30, first_cell_height=30e-6,
+                   wall_growth=1.5, far_field_chords=50.0, n_wake=20),
 }
 
 MEMBRANE_TOPOLOGIES = ("o", "c")
@@ -115,7 +119,7 @@ _BLEND_END_CHORDS = 2.0
 _WAKE_ASPECT = 20.0
 
 
-def _wall_stations(chord, r, n_around, cap_cells, support_length):
+def _wall_stations(chord, r, n_around, cap_cells, support_length, wall_growth):
     """Normal parameters (a, b) of the wall nodes (s = a + b R on the offset of half-thickness
     R, see ``_membrane_geometry``) and the index of the node at the support end on the flat
     sides: counter-clockwise from the trailing-edge tip, ``cap_cells`` faces on each cap and
@@ -123,7 +127,7 @@ def _wall_stations(chord, r, n_around, cap_cells, support_length):
     n_flat = n_around // 2 - cap_cells
     # Flat-side stations clustered towards both ends, where the first and last faces match the
     # cap faces (pi r / cap_cells): the supports are resolved and the spacing is continuous.
-    x = geometry.two_sided_spacing(n_flat, chord, math.pi * r / cap_cells)
+    x = geometry.two_sided_spacing(n_flat, chord, math.pi * r / cap_cells, wall_growth)
     # Move the station nearest the support end onto it exactly (and its mirror image), by the
     # affine maps of [0, x_k] onto [0, ls] and of [x_k, c/2] onto [ls, c/2]: monotone, and the
     # support groups then cover exactly support_length of flat surface.
@@ -279,7 +283,7 @@ def _structured_c_grid(x, n_wake, n_body, wall_groups, outer_name):
 def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05e-3,
                   support_length=None, n_around=None, n_across=None, first_cell_height=None,
                   growth_ratio=None, far_field_chords=None, topology="o", n_wake=None,
-                  cap_cells=None):
+                  cap_cells=None, wall_growth=None):
     """Structured quadrilateral mesh about the undeformed membrane wing on its rigid supports.
 
     **Body.** A flat membrane of uniform thickness t from x = 0 (leading edge) to x = chord
@@ -309,9 +313,12 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     Parameters
     ----------
     preset : {"paper", "quick", "coarse"} or None
-        Defaults for the resolution (see ``MEMBRANE_PRESETS``): "paper" has 400 wall faces
-        and a 50 um first cell at 100 chords (48 000 cells as an O-grid), "quick" 10 240 and
-        "coarse" 3 840 cells. Explicit arguments override it.
+        Defaults for the resolution (see ``MEMBRANE_PRESETS``), chosen by a refinement study
+        (docs/fluid.md): "paper" (25 920 cells as an O-grid, far field at the paper's 100
+        chords) is within 0.5 % of the mesh-converged cl and cd, "quick" (3 456 cells, 100
+        chords) within 1 %, "coarse" (2 400 cells, 50 chords) within 1 %. Explicit arguments
+        override it. The paper's own mesh (400 wall faces, a 50 um first cell) is 1 % high in
+        cl: its first cell is too tall for the 25 um radius of the supports' noses.
     chord, thickness : float
         Membrane chord c and thickness t (m). Defaults 0.03 and 0.05e-3 (the paper's membrane,
         stress free).
@@ -337,8 +344,12 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     n_wake : int, optional
         C-grid only: cells along the wake cut on each side, the first as long as a cap face.
     cap_cells : int, optional
-        Faces on each semicircular cap (even). Default max(6, 2 round(n_around / 50)), 16 on
-        the paper preset.
+        Faces on each semicircular cap (even). Default: the preset's, else
+        max(6, 2 round(n_around / 50)).
+    wall_growth : float, optional
+        Largest ratio of neighbouring face lengths on the flat sides, from the cap faces at
+        both ends to the uniform middle (raised only when there are too few faces to reach the
+        middle spacing). Default: the preset's, else 1.15.
 
     Groups: ``"upper"`` and ``"lower"`` (the membrane's surfaces, faces ordered from the leading
     to the trailing edge), ``"leading_edge"`` and ``"trailing_edge"`` (the supports, faces
@@ -355,7 +366,8 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
         raise ValueError(f"topology must be one of {MEMBRANE_TOPOLOGIES}, got {topology!r}")
     p = dict(MEMBRANE_PRESETS[preset]) if preset is not None else {}
     for k, v in dict(n_around=n_around, n_across=n_across, first_cell_height=first_cell_height,
-                     far_field_chords=far_field_chords, n_wake=n_wake).items():
+                     far_field_chords=far_field_chords, n_wake=n_wake, cap_cells=cap_cells,
+                     wall_growth=wall_growth).items():
         if v is not None:
             p[k] = v
     if growth_ratio is not None:
@@ -371,6 +383,7 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     n_around = integer(p["n_around"], "n_around")
     if n_around % 2:
         raise ValueError(f"n_around must be even, got {n_around}")
+    cap_cells = p.get("cap_cells")
     if cap_cells is None:
         cap_cells = max(6, 2 * round(n_around / 50))
     cap_cells = integer(cap_cells, "cap_cells", minimum=2)
@@ -380,6 +393,9 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
         raise ValueError(f"n_around must be >= 2 cap_cells + 16 = {2 * cap_cells + 16} (8 faces "
                          f"on each flat side at least), got {n_around}")
     h1 = positive(p["first_cell_height"], "first_cell_height")
+    wg = finite(p.get("wall_growth", 1.15), "wall_growth")
+    if not 1.0 < wg <= 2.0:
+        raise ValueError(f"wall_growth must be in (1, 2], got {wg!r}")
     far = positive(p["far_field_chords"], "far_field_chords")
     distance = far * c
     if support_length is None:
@@ -406,7 +422,7 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
         raise ValueError(f"first_cell_height ({h1} m) x n_across ({n}) reaches past the far "
                          f"field at {distance} m: lower one of them or raise far_field_chords")
     d = _layers(h1, distance, n)
-    a, b, k_support = _wall_stations(c, r, n_around, cap_cells, ls)
+    a, b, k_support = _wall_stations(c, r, n_around, cap_cells, ls, wg)
     groups = _wall_groups(n_around, cap_cells, k_support)
     d_start = _BLEND_START * max(h1, t)
     w = _blend_weights(d, d_start, max(_BLEND_END_CHORDS * c, 10.0 * d_start))
