@@ -54,7 +54,7 @@ def _camber(model):
 def reference(a):
     rows = []
     for preset in a.presets:
-        model, flow, _ = build(preset, a.n_chord)
+        model, flow, _ = build(preset, a.n_chord, tolerance=a.coupling_tolerance)
         t0 = time.perf_counter()
         model.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
         camber, xc = _camber(model)
@@ -111,7 +111,7 @@ def pulse(a):
     from dewing.rom.statespace import modal_table
     from dewing.rom.baselines import era
 
-    model, flow, structure = build(a.preset, a.n_chord)
+    model, flow, structure = build(a.preset, a.n_chord, tolerance=a.coupling_tolerance)
     model.solve_quasi_steady(voltage=a.voltage, tolerance=1e-4)
     tc = flow.conditions.convective_time
     v0, width = a.voltage, a.width * tc
@@ -139,7 +139,7 @@ def pulse(a):
 
 
 def fig5(a):
-    model, flow, _ = build(a.preset, a.n_chord)
+    model, flow, _ = build(a.preset, a.n_chord, tolerance=a.coupling_tolerance)
     model.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
     tc = flow.conditions.convective_time
     volts = dewing.signals.harmonic(250.0, tc, 0.08)
@@ -171,6 +171,8 @@ def main(argv=None):
     ap.add_argument("--order", type=int, default=8, help="ERA order")
     ap.add_argument("--hankel", type=int, default=200)
     ap.add_argument("--record-every", type=float, default=0.02)
+    ap.add_argument("--coupling-tolerance", type=float, default=1e-5,
+                    help="interface tolerance (thicknesses) of reference, pulse and fig5")
     a = ap.parse_args(argv)
     defaults = {"reference": ([0.02, 0.01], 10.0, 0.0), "tolerance": ([0.01], 1.0, 300.0),
                 "pulse": ([0.01], 25.0, 250.0), "fig5": ([0.01], 30.0, 250.0)}[a.part]

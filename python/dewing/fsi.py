@@ -227,6 +227,8 @@ class CoupledModel:
         opt = _core.fsi.CouplingOptions()
         opt.method = _METHOD[method]
         opt.tolerance = positive(tolerance, "tolerance")
+        if opt.tolerance > 1.0:
+            raise ValueError(f"tolerance must lie in (0, 1] thicknesses, got {tolerance!r}")
         opt.max_sub_iterations = integer(max_sub_iterations, "max_sub_iterations", minimum=1,
                                          maximum=1000)
         opt.max_backtracks = integer(max_backtracks, "max_backtracks", minimum=0, maximum=100)
@@ -291,10 +293,14 @@ class CoupledModel:
         state = self.stepper.state
         u = np.array(state.u)
         r_prev = None
+        # Each steady solve starts from the last one's flow: its residual is converged by
+        # flow_tolerance relative to the first solve's start (relative to its own warm start,
+        # already small, it would ask for more than the solver can give).
+        absolute = None
         for it in range(n_max):
             self._core.place_mesh()
             self.flow._refresh_mesh()
-            self.flow.solve_steady(tolerance=flow_tolerance)
+            absolute = self._steady(flow_tolerance, absolute)
             f = np.asarray(self._core.nodal_forces())
             s = model.solve_static(voltage=v, nodal_forces=f, initial=state)
             r = np.asarray(s.u) - u
@@ -317,11 +323,32 @@ class CoupledModel:
         self.stepper._core.reset_state(np.asarray(state.u), state._actuation)
         self._core.place_mesh()
         self.flow._refresh_mesh()
-        self.flow.solve_steady(tolerance=flow_tolerance)
+        self._steady(flow_tolerance, absolute)
         act = model.actuation(voltage=v, nodal_forces=np.asarray(self._core.nodal_forces()))
         self.stepper._core.reset_actuation(act)
         self.quasi_steady_iterations = it + 1
         return self.stepper.state
+
+    def _steady(self, tolerance, absolute):
+        """A steady flow solve to ``tolerance`` relative, or to ``absolute`` (the first
+        solve's start times ``tolerance``); returns that absolute level."""
+        first = absolute is None
+        start = float(self.flow.residual_norm())
+        if first:
+            absolute = max(tolerance * start, 1e-13)
+        r = self.flow.solve_steady(tolerance=tolerance, absolute_tolerance=absolute,
+                                   require_convergence=False)
+        # A solve from a nearly converged flow that stalls (measured on the 3 456-cell quick
+        # mesh about the cambered membrane: from 4e-5 to 1e-5 in 300 iterations, 2.7 orders
+        # below the first solve's start) is kept once it is 2.5 orders below that start: the
+        # structure's fixed point, converged on the displacement, decides, and the dynamic
+        # steps that follow converge each step's flow tightly.
+        final = float(r.residual_history[-1]) if len(r.residual_history) else start
+        first_start = absolute / tolerance
+        if not r.converged and (first or final > 10 ** -2.5 * first_start):
+            raise ConvergenceError(f"quasi-steady start: the steady flow did not converge "
+                                   f"(residual {final:.3g}, target {absolute:.3g})")
+        return absolute
 
     def nodal_forces(self) -> np.ndarray:
         """The fluid's loads on the wetted faces now, as structural nodal forces (full vector,

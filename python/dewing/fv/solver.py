@@ -160,6 +160,9 @@ class FlowSolver:
         """
         c = self.conditions.chord
         d = 2.0 * c if entry_distance is None else positive(entry_distance, "entry_distance")
+        if d > 1e3 * c:
+            raise ValueError(f"entry_distance must be at most 1000 chords ({1e3 * c:g} m), got "
+                             f"{entry_distance!r}")
         p = float_array(reference_point, "reference_point", (2,))
         if not (self.conditions.velocity > 0):
             raise ValueError("enable_convected_gust: the free stream velocity must be positive")
@@ -316,7 +319,8 @@ class FlowSolver:
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
-                     linear_tolerance=0.01, multigrid_levels=1) -> SteadyResult:
+                     linear_tolerance=0.01, multigrid_levels=1,
+                     require_convergence=True) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
@@ -334,7 +338,9 @@ class FlowSolver:
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
         ``tolerance`` or is below ``absolute_tolerance``. Raises ConvergenceError otherwise,
-        giving the iteration and the residual, with the solver as it was before the call.
+        giving the iteration and the residual, with the solver as it was before the call;
+        with ``require_convergence=False`` the last iterate is kept instead and the result's
+        ``converged`` is False (a divergence still raises).
         """
         opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
                             linear_solver, linear_tolerance, multigrid_levels)
@@ -342,7 +348,7 @@ class FlowSolver:
         # The core iterates in place: a failed solve goes back to where it started.
         snapshot = self._solver.save()
         try:
-            rep = self._solver.solve_steady(opt)
+            rep = self._solver.solve_steady(opt, bool(require_convergence))
         except BaseException:
             self.restore(snapshot)
             raise
