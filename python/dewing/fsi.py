@@ -387,7 +387,8 @@ class CoupledModel:
 
     def run(self, t_end, dt, *, voltage=None, alpha_deg=None, gust=None, gust_mode="convected",
             record_every=0.02, checkpoint=None, checkpoint_every=50, progress=False,
-            controller=None, measured=("cl",), commanded=("voltage",)) -> CoupledHistory:
+            controller=None, measured=("cl",), commanded=("voltage",), vtk_every=None,
+            vtk_folder=None) -> CoupledHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` (s) in the C++ run loop.
 
         ``voltage`` (V) and ``alpha_deg``: constants, callables of t (sampled at the step ends
@@ -405,6 +406,9 @@ class CoupledModel:
         (the far field's angle turns, the paper's way: it reaches the wing only after crossing
         the domain). Measured outputs for a controller may be any output field entry, e.g.
         ``"pressure_jump[40]"`` (a pressure tap at station 40).
+        ``vtk_every`` (convective times) with ``vtk_folder``: the flow fields on the moving mesh
+        written to ``vtk_folder/flow_NNNNNN.vtk`` (the step number) at the first step ending at
+        or after each multiple (a Python call after each step: slower by microseconds a step).
         """
         tc = self.flow.conditions.convective_time
         inputs = {}
@@ -416,11 +420,28 @@ class CoupledModel:
             if k in inputs:
                 raise ValueError("give either alpha_deg or a boundary gust, not both")
             inputs[k] = v
+        after = None
+        if (vtk_every is None) != (vtk_folder is None):
+            raise ValueError("give both vtk_every and vtk_folder, or neither")
+        if vtk_every is not None:
+            from pathlib import Path
+
+            interval = positive(vtk_every, "vtk_every") * tc
+            folder = Path(vtk_folder)
+            folder.mkdir(parents=True, exist_ok=True)
+            last = [np.floor(self.time / interval + 1e-9)]
+
+            def after(k, rep):
+                slot = np.floor(self._core.time / interval + 1e-9)
+                if slot > last[0]:
+                    last[0] = slot
+                    self.flow._refresh_mesh()
+                    self.flow.write_vtk(folder / f"flow_{self.flow._solver.step_count:06d}.vtk")
         res = _time_loop.run(
             self._core, t_end, dt, inputs=inputs,
             record_every=None if record_every is None else positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every, progress=progress,
-            controller=controller, measured=measured, commanded=commanded,
+            controller=controller, measured=measured, commanded=commanded, after_step=after,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{len(r.history)} sub-its")
         self.flow._refresh_mesh()

@@ -82,12 +82,19 @@ def test_run_records_the_coupled_history(case, tmp_path):
     flow.restore(snap)
     cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
     tc = flow.conditions.convective_time
-    h = cm.run(0.04 * tc, DT_STAR * tc, voltage=lambda t: 250.0 * min(1.0, t / (0.02 * tc)))
+    h = cm.run(0.04 * tc, DT_STAR * tc, voltage=lambda t: 250.0 * min(1.0, t / (0.02 * tc)),
+               vtk_every=0.02, vtk_folder=tmp_path / "vtk")
     assert h.time.shape == (3,)  # the start and every 0.02 c/V
     assert h.deflection.shape == (3, 61)
     assert h.voltage[-1] == pytest.approx(250.0)
     assert np.all(h.sub_iterations[1:] >= 1) and np.all(h.interface_residual[1:] <= 1e-4)
     assert h.camber.shape == (3, 2)
+    # Flow fields on request: one file per 0.02 c/V, on the moved mesh, readable by meshio.
+    import meshio
+
+    files = sorted((tmp_path / "vtk").glob("flow_*.vtk"))
+    assert [f.name for f in files] == ["flow_000002.vtk", "flow_000004.vtk"]
+    assert meshio.read(files[-1]).points.shape[0] == flow.mesh.n_nodes
     path = h.write(tmp_path / "run.h5", case={"voltage": "ramp to 250 V"})
     back = fsi.read_history(path)
     np.testing.assert_array_equal(back.deflection, h.deflection)
