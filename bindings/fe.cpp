@@ -157,6 +157,7 @@ void init_fe(py::module_& m) {
       .def("set_reference_deflection", &TimeStepper::set_reference_deflection, py::arg("y"))
       .def_property("slack_tension", &TimeStepper::slack_tension, &TimeStepper::set_slack_tension)
       .def_property("max_substeps", &TimeStepper::max_substeps, &TimeStepper::set_max_substeps)
+      .def_property("min_substeps", &TimeStepper::min_substeps, &TimeStepper::set_min_substeps)
       .def_property_readonly("u", [](const TimeStepper& t) { return t.displacement(); })
       .def_property_readonly("v", [](const TimeStepper& t) { return t.state().v; })
       .def_property_readonly("a", [](const TimeStepper& t) { return t.state().a; })

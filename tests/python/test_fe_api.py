@@ -224,6 +224,12 @@ def test_a_step_newton_cannot_reach_is_taken_in_sub_steps():
              for _ in range(rep.substeps)]
     assert parts == [1] * rep.substeps, (rep.substeps, parts)
     np.testing.assert_array_equal(np.array(ts.state.u), ref)  # the same arithmetic
+    # A floor on the sub-steps (what strong coupling sets within a step) goes straight there.
+    ts.restore(snap)
+    ts._core.min_substeps = rep.substeps
+    assert ts.step(dt, pressure_jump=0.6, voltage=250.0).substeps == rep.substeps
+    np.testing.assert_array_equal(np.array(ts.state.u), ref)
+    ts._core.min_substeps = 1
     plain = drive(m.time_stepper(s0, max_substeps=1))
     before = np.array(plain.state.u)
     with pytest.raises(dewing.ConvergenceError, match="sub-steps"):

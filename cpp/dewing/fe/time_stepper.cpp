@@ -164,12 +164,20 @@ void TimeStepper::set_max_substeps(int n) {
   max_substeps_ = n;
 }
 
+void TimeStepper::set_min_substeps(int n) {
+  if (n < 1) throw InvalidArgument("min_substeps must be >= 1");
+  min_substeps_ = n;
+}
+
 time::StepReport TimeStepper::step(double dt) {
   const Actuation next = applied_target();
   time::DynamicState s = state_;
   const time::GeneralizedAlpha::Cache cache = integrator_.cache();
   time::StepReport rep;
+  int n0 = 2;
+  while (n0 < min_substeps_) n0 *= 2;
   try {
+    if (min_substeps_ > 1) throw ConvergenceError("structure: sub-steps requested");
     System sys(model_, actuation_, next);
     rep = integrator_.step(sys, s, dt);
   } catch (const ConvergenceError& whole) {
@@ -177,7 +185,8 @@ time::StepReport TimeStepper::step(double dt) {
     // interval in 2, 4, ... sub-steps, each from the state the last one reached.
     bool done = false;
     std::string last = whole.what();
-    for (int n = 2; n <= max_substeps_ && !done; n *= 2) {
+    const int n_max = min_substeps_ > 1 ? std::max(max_substeps_, n0) : max_substeps_;
+    for (int n = n0; n <= n_max && !done; n *= 2) {
       s = state_;
       integrator_.set_cache(cache);
       time::StepReport sum;

@@ -78,6 +78,11 @@ public:
   /// state and factorisation left as before a failure; 1: no sub-steps. Default 8.
   void set_max_substeps(int n);
   int max_substeps() const { return max_substeps_; }
+  /// Take steps in at least this many sub-steps (rounded up to a power of two; 1: try the whole
+  /// step first). Not part of a snapshot: strong coupling sets it within a time step, so that
+  /// every sub-iteration integrates the structure the same way once one has needed sub-steps.
+  void set_min_substeps(int n);
+  int min_substeps() const { return min_substeps_; }
 
   TimeStepperSnapshot snapshot() const;
   const time::DynamicState& state() const { return state_; }
@@ -98,6 +103,7 @@ private:
   VecX reference_y_;
   double slack_tension_ = -std::numeric_limits<double>::infinity();
   int max_substeps_ = 8;
+  int min_substeps_ = 1;
 };
 
 }  // namespace dewing::fe

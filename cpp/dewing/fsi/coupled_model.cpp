@@ -136,6 +136,12 @@ void CoupledModel::place_mesh() {
 
 time::StepReport CoupledModel::step(double dt) {
   if (!(dt > 0) || !std::isfinite(dt)) throw InvalidArgument("dt must be positive and finite");
+  // The structure's sub-step floor lives for this step only, whatever its outcome.
+  struct SubstepFloor {
+    fe::TimeStepper& s;
+    ~SubstepFloor() { s.set_min_substeps(1); }
+  } floor_guard{structure_};
+  structure_.set_min_substeps(1);
   const auto s0 = structure_.save();
   const auto f0 = flow_.save();
   const VecX d0 = d_;
@@ -166,6 +172,10 @@ time::StepReport CoupledModel::step(double dt) {
         structure_.set_actuation(a);
         const time::StepReport sr = structure_.step(dt);
         rep.iterations += fr.iterations + sr.iterations;
+        // Once the structure has needed sub-steps, every later sub-iteration of this step takes
+        // as many: the interface map must be one function for the quasi-Newton to converge.
+        if (sr.substeps > structure_.min_substeps()) structure_.set_min_substeps(sr.substeps);
+        rep.substeps = std::max(rep.substeps, sr.substeps);
       } catch (const Error&) {
         // A guess one of the solvers cannot take (an inverted fluid cell or structural element,
         // a flow step that does not converge): back off halfway to the last interface they
