@@ -29,7 +29,7 @@ def main(argv=None):
     ap.add_argument("--t-star", type=float, default=0.5, help="convective times timed per run")
     ap.add_argument("--amplitude", type=float, default=250.0)
     ap.add_argument("--method", default="iqn-ils")
-    ap.add_argument("--tolerance", type=float, default=1e-3)
+    ap.add_argument("--tolerance", type=float, default=1e-5)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
@@ -49,7 +49,8 @@ def main(argv=None):
     for _ in range(a.repeats):
         model.restore(snap)
         t0 = time.perf_counter()
-        h = model.run(a.t_star * tc, a.dt_star * tc, voltage=chirp, record_every=None)
+        h = model.run(a.t_star * tc, a.dt_star * tc, voltage=lambda t: abs(chirp(t)),
+                      record_every=None)
         walls.append(time.perf_counter() - t0)
         subits.append(float(np.mean(h.sub_iterations[1:])))
     wall = statistics.median(walls)

@@ -144,7 +144,7 @@ def fig5(a):
     tc = flow.conditions.convective_time
     volts = dewing.signals.harmonic(250.0, tc, 0.08)
     t0 = time.perf_counter()
-    h = model.run(a.t_star * tc, a.dt_star * tc, voltage=volts)
+    h = model.run(a.t_star * tc, a.dt_star * tc, voltage=lambda t: abs(volts(t)))
     h.write(Path(a.out) / "fig5_history.h5", case={"voltage": "250 sin(2 pi 0.08 t*)",
                                                     "preset": a.preset, "n_chord": a.n_chord})
     late = h.time_convective > a.t_star / 2
@@ -171,6 +171,7 @@ def main(argv=None):
     ap.add_argument("--order", type=int, default=8, help="ERA order")
     ap.add_argument("--hankel", type=int, default=200)
     ap.add_argument("--record-every", type=float, default=0.02)
+    ap.add_argument("--tag", default="", help="suffix of the result file's name")
     ap.add_argument("--coupling-tolerance", type=float, default=1e-5,
                     help="interface tolerance (thicknesses) of reference, pulse and fig5")
     a = ap.parse_args(argv)
@@ -184,7 +185,7 @@ def main(argv=None):
     Path(a.out).mkdir(parents=True, exist_ok=True)
     res = {"reference": reference, "tolerance": tolerance, "pulse": pulse, "fig5": fig5}[a.part](a)
     res["dewing_version"] = dewing.__version__
-    path = Path(a.out) / f"study_coupled_{a.part}.json"
+    path = Path(a.out) / f"study_coupled_{a.part}{a.tag}.json"
     atomic_write_json(path, res)
     print("wrote", path)
     return res

@@ -31,7 +31,7 @@ key and what is allowed.
 
     [coupling]          # dewing.CoupledModel
     method = "iqn-ils"
-    tolerance = 1e-3
+    tolerance = 1e-5    # thicknesses (docs/fsi.md: cl noise ~ 2 (h/c) tolerance / dt*^2)
 
     [run]
     duration = 1.0      # convective times c / V
@@ -66,7 +66,7 @@ DEFAULT_CASE = {
     "flow": {"reynolds": 2500.0, "velocity": 1.445, "alpha_deg": 4.0},
     "mesh": {"preset": "quick", "topology": "o", "n_around": 0, "n_across": 0,
              "first_cell_height": 0.0, "far_field_chords": 0.0},
-    "coupling": {"method": "iqn-ils", "tolerance": 1e-3, "max_sub_iterations": 30,
+    "coupling": {"method": "iqn-ils", "tolerance": 1e-5, "max_sub_iterations": 30,
                  "relaxation": 0.5, "reuse_steps": 4},
     "run": {"duration": 1.0, "dt": 0.01, "record_every": 0.02, "checkpoint_every": 50},
     "voltage": {"kind": "constant", "value": 0.0, "at": 0.0, "amplitude": 250.0,

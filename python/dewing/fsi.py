@@ -173,7 +173,10 @@ class CoupledModel:
         ``reuse_steps`` steps).
     tolerance : float
         Sub-iterations stop when the largest interface residual (structural face-node position
-        out minus in) is below ``tolerance`` times the thickness. Default 1e-3.
+        out minus in) is below ``tolerance`` times the thickness. Default 1e-5, chosen by the
+        study in docs/fsi.md: the flow feels an interface error δ as a wall acceleration δ/dt²,
+        so cl carries noise of about 2 (h/c) tolerance / dt*² (0.3 % of cl at dt* = 0.01 and
+        1e-5; 3 % at 1e-4, 30 % at 1e-3).
     max_sub_iterations : int
         Default 30; a step that does not converge raises ConvergenceError and changes nothing.
     max_backtracks : int
@@ -199,7 +202,7 @@ class CoupledModel:
     """
 
     def __init__(self, structure: StructuralModel, flow: FlowSolver, *, method="iqn-ils",
-                 tolerance=1e-3, max_sub_iterations=30, max_backtracks=3, relaxation=0.5,
+                 tolerance=1e-5, max_sub_iterations=30, max_backtracks=3, relaxation=0.5,
                  reuse_steps=4,
                  rho_inf=0.8, state: Optional[StaticState] = None, sides=None,
                  flow_options: Optional[dict] = None):
