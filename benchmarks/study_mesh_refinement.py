@@ -259,6 +259,13 @@ def main():
                 print(f"| {r['what']} | {r['cells']} | {r['cl']:.5f} | {r['cd']:.6f} | "
                       f"{100 * (r['cl'] / base['cl'] - 1):+.2f} % | "
                       f"{100 * (r['cd'] / base['cd'] - 1):+.2f} % |")
+            # The domain's own error: Richardson in 1 / D over the 200, 100, 50 c far fields.
+            far = {r["name"]: r for r in res}
+            tri = [far["far_field_200"], base, far["far_field_50"]]
+            for k in ("cl", "cd"):
+                g = grid_convergence([1 / 200, 1 / 100, 1 / 50], [r[k] for r in tri])
+                print(f"\nunbounded domain, {k}: {g['extrapolated']:.5g} (order {g['order']:.2f} "
+                      f"in 1/D; {100 * (g['extrapolated'] / base[k] - 1):+.2f} % from 100 c)")
         elif part == "presets":
             res = study_presets()
             ref = None
@@ -269,8 +276,8 @@ def main():
             print("|---|---|---|---|---|---|---|---|")
             for r in res:
                 err = ["", ""]
-                if ref:
-                    g = ref[f"membrane-{r['topology']}"]["gci"][0]
+                if ref:  # each topology against its own study if there is one, else the O-grid's
+                    g = ref.get(f"membrane-{r['topology']}", ref.get("membrane-o"))["gci"][0]
                     err = [f"{100 * (r[k] / g[k]['extrapolated'] - 1):+.2f} %" for k in ("cl", "cd")]
                 print(f"| {r['preset']} | {r['topology']} | {r['cells']} | {r['skewness']:.2f} | "
                       f"{r['cl']:.5f} | {r['cd']:.6f} | {err[0]} | {err[1]} |")

@@ -176,11 +176,14 @@ def test_rigid_membrane_re2500_alpha4_coarse():
 
 def test_rigid_membrane_o_and_c_grids_agree():
     """The O-grid and the C-grid (wake cut) of the quick preset give the same flow to 5 % in cl
-    and 3 % in cd; the gap closes with the resolution (the measured values are in
-    docs/fluid.md; about 20 s)."""
+    and 3 % in cd (measured 2.0 % and 0.5 %); the gap closes with the resolution (the measured
+    values are in docs/fluid.md; about 25 s)."""
     res = {}
     for topology in ("o", "c"):
-        mesh, r = _rigid_membrane("quick", topology=topology)
+        # support_length 0, the coupled model's supports (as the refinement study): with the
+        # default 2 % supports the quick C-grid's steady solve stalls at a residual drop of
+        # ~7e-4 (docs/fluid.md, "Mesh presets").
+        mesh, r = _rigid_membrane("quick", topology=topology, support_length=0.0)
         res[topology] = r
         assert 0.35 < r.cl < 0.44 and 0.05 < r.cd < 0.08, (topology, r.cl, r.cd)
         assert r.iterations < 40
