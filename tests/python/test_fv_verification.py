@@ -181,8 +181,8 @@ def test_rigid_membrane_o_and_c_grids_agree():
     res = {}
     for topology in ("o", "c"):
         # support_length 0, the coupled model's supports (as the refinement study): with the
-        # default 2 % supports the quick C-grid's steady solve stalls at a residual drop of
-        # ~7e-4 (docs/fluid.md, "Mesh presets").
+        # default 2 % supports the quick C-grid's steady solve does not converge in 300
+        # iterations (docs/fluid.md, "Mesh presets": a known problem, reported).
         mesh, r = _rigid_membrane("quick", topology=topology, support_length=0.0)
         res[topology] = r
         assert 0.35 < r.cl < 0.44 and 0.05 < r.cd < 0.08, (topology, r.cl, r.cd)
