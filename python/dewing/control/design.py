@@ -489,11 +489,15 @@ class LQG:
         import control
 
         nm = self._C.shape[0]
+        # QN = noise_ratio on G as G' = sqrt(noise_ratio) G with QN' = 1: python-control forms
+        # G QN G^T as (G QN) G^T, which for QN != 1 can lose symmetry in the last bit and be
+        # refused by its Riccati check; G' 1 G'^T is exactly symmetric.
+        g = np.sqrt(self.noise_ratio)
         if dt is None:
-            L, _, _ = control.lqe(self._A, self._B, self._C, [[self.noise_ratio]], np.eye(nm))
+            L, _, _ = control.lqe(self._A, g * self._B, self._C, [[1.0]], np.eye(nm))
         else:
             Phi, Gam = self.held_plant(dt)
-            L, _, _ = control.dlqe(Phi, Gam, self._C, [[self.noise_ratio]], np.eye(nm))
+            L, _, _ = control.dlqe(Phi, g * Gam, self._C, [[1.0]], np.eye(nm))
         return np.asarray(L)
 
     def _input_names(self):

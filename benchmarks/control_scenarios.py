@@ -1,0 +1,324 @@
+"""The paper's control study (section IV.C) end to end, rerunnable: train, design, run, report.
+
+    python benchmarks/control_scenarios.py train  [--t-star 8]        a short coupled chirp run
+    python benchmarks/control_scenarios.py design [--history H.h5]    ROM, sweeps, bandwidths
+    python benchmarks/control_scenarios.py fom --scenarios step --controllers open,pid,lqg
+    python benchmarks/control_scenarios.py report                     table and figures
+
+Everything goes to ``--out`` (default /work/shared-data/ctl, or a temporary folder with
+DEWING_QUICK=1, which also shrinks the case to seconds). The full-order model is the reference
+case (Re 2500, 1.445 m/s, alpha 4 deg) on the **coarse** coupled mesh (3 840 cells) about a
+membrane of ``--n-chord`` elements, started at its quasi-steady state at 0 V. The aeroelastic
+ROM is identified (dewing.rom.AeroelasticROM, two structural and two pressure modes) from a
+coupled chirp history: ``--history`` (a dewing.fsi history file; its pressure jump from
+``--pressure`` or a ``pressure_jump`` dataset) or the ``train`` run's. Run the full-order
+scenarios one at a time (OMP_NUM_THREADS=1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import dewing
+from dewing import fsi, rom, signals
+from dewing.control import (LQG, PAPER_Q_INTEGRAL, PAPER_Q_INTEGRAL_SWEEP, PID, closed_loop,
+                            gain_sweep, paper_q_states)
+from dewing.control import scenarios as sc
+from dewing.io import atomic_write_h5, atomic_write_json, read_h5
+
+QUICK = bool(int(os.environ.get("DEWING_QUICK", "0")))
+VELOCITY, CHORD = 1.445, 0.03
+TC = CHORD / VELOCITY
+#: The paper's PID read as squared field (docs/control.md): K_p 5.4e13, K_i 8e15 (V/m)^2.
+PAPER_PID_FIELD = (5.4e13, 8e15)
+
+
+def build(n_chord, preset):
+    """(structure, model, snapshot at the quasi-steady start, cl0)."""
+    structure = dewing.StructuralModel(dewing.Membrane(n_chord=n_chord, supports="end_faces"))
+    if QUICK:
+        mesh = fsi.coupled_mesh(structure, None, n_around=48, n_across=16, first_cell_height=4e-4,
+                                far_field_chords=8.0)
+    else:
+        mesh = fsi.coupled_mesh(structure, preset)
+    cond = dewing.FlowConditions(reynolds=2500, velocity=VELOCITY, chord=CHORD, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    flow = dewing.FlowSolver(mesh, cond, bcs)
+    model = dewing.CoupledModel(structure, flow, tolerance=1e-3)
+    model.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
+    cl0 = float(model._core.outputs()[model._core.output_index("cl")])
+    print(f"coupled model: {mesh.n_cells} cells, {n_chord} elements, cl0 {cl0:.4f} at 0 V",
+          flush=True)
+    return structure, model, model.save(), cl0
+
+
+def train(a):
+    """A chirp V = V0 sin(2 pi St_v t*), St_v rising to ``--st-end`` over ``--t-star``,
+    recorded every ``--record`` c/V with the pressure jump at the stations."""
+    structure, model, _, _ = build(a.n_chord, a.preset)
+    chirp = signals.chirp(a.amplitude, TC, a.st_end, a.t_star)
+    dt, every = a.dt * TC, max(1, round(a.record / a.dt))
+    parts, pressure = [], [model.pressure_jump()]
+    n = round(a.t_star / a.dt / every)
+    t0 = time.perf_counter()
+    for k in range(n):
+        # Chunks of one record interval: the C++ loop steps, the pressure is read at the ends.
+        h = model.run((k + 1) * every * dt, dt, voltage=chirp, record_every=None)
+        parts.append(_rows(h, [0, -1] if k == 0 else [-1]))
+        pressure.append(model.pressure_jump())
+    hist = _concat(parts)
+    case = {"kind": "chirp", "amplitude": a.amplitude, "strouhal_end": a.st_end,
+            "duration": a.t_star, "dt_star": a.dt, "n_chord": a.n_chord, "preset": a.preset,
+            "quick": QUICK, "wall_seconds": time.perf_counter() - t0}
+    path = Path(a.out) / "train_chirp.h5"
+    hist.write(path, case=case)
+    atomic_write_h5(Path(a.out) / "train_chirp_pressure.h5",
+                    {"pressure_jump": np.array(pressure), "x": np.asarray(structure.x)},
+                    {"units": {"pressure_jump": "Pa", "x": "m"}})
+    print(f"train: {len(hist.time)} samples over t* = {a.t_star:g} in {case['wall_seconds']:.0f} s "
+          f"-> {path}")
+
+
+def _rows(h, rows):
+    return fsi.CoupledHistory(**{k: (getattr(h, k) if k in ("x", "chord") else getattr(h, k)[rows])
+                                 for k in fsi.HISTORY_UNITS})
+
+
+def _concat(parts):
+    return fsi.CoupledHistory(**{k: (getattr(parts[0], k) if k in ("x", "chord") else
+                                     np.concatenate([getattr(p, k) for p in parts]))
+                                 for k in fsi.HISTORY_UNITS})
+
+
+def identify(structure, hist, pressure, n_modes=2):
+    """The aeroelastic ROM (Eqs. 9-12) of the history: the string model of the prestressed
+    membrane, the first ``n_modes`` vacuum modes and pressure POD modes."""
+    pre = structure.prestressed
+    mat = structure.membrane.material
+    string = rom.StringModel(pre.x, pre.tension_element, pre.thickness_element, mat.density,
+                             mat.permittivity)
+    dt = float(np.median(np.diff(hist.time)))
+    return rom.AeroelasticROM.identify(
+        string, hist.deflection.T, hist.velocity.T, hist.acceleration.T, pressure.T,
+        hist.voltage**2, hist.cl, dt=dt, n_modes=n_modes, chord=CHORD, velocity_inf=VELOCITY,
+        taps=[0.25 * CHORD, 0.5 * CHORD],
+        training_case={"history_samples": int(hist.time.size), "dt": dt})
+
+
+def designs(plant):
+    """The chosen designs: the paper's PID (gains read as squared field) and its LQG (Q by
+    state names, Q_i = 1e10); the LQG is None, with the reason printed, if the ROM refuses it
+    (an unstable mode it cannot reach, ...)."""
+    pid = PID.from_field_gains(*PAPER_PID_FIELD)
+    try:
+        lqg = LQG(plant, paper_q_states(plant), PAPER_Q_INTEGRAL)
+    except ValueError as e:
+        print(f"LQG refused on this ROM: {e}", flush=True)
+        lqg = None
+    return pid, lqg
+
+
+def design(a):
+    out = Path(a.out)
+    hist_path = Path(a.history) if a.history else out / "train_chirp.h5"
+    hist = fsi.read_history(hist_path)
+    arrays, _ = read_h5(a.pressure) if a.pressure else _pressure_of(hist_path, out)
+    structure = dewing.StructuralModel(dewing.Membrane(n_chord=hist.x.size - 1, supports="end_faces"))
+    model = identify(structure, hist, arrays["pressure_jump"])
+    model.save(out / "rom.h5")
+    print(model.modal_table())
+    plant = model.to_statespace()
+    st = np.logspace(-3, np.log10(0.5), 300)
+    pid, lqg = designs(plant)
+    kp = pid.kp
+    kis = pid.ki * np.array([0.25, 0.5, 1.0, 2.0, 4.0, 8.0])
+    pid_sweep = gain_sweep(plant, lambda ki: PID(kp, ki), kis, name="K_i (V^2/s)", strouhal=st)
+    q = paper_q_states(plant)
+    lqg_sweep = None
+    if lqg is not None:
+        lqg_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi), PAPER_Q_INTEGRAL_SWEEP,
+                               name="Q_i", strouhal=st)
+    chosen = {"pid": closed_loop(plant, pid)}
+    if lqg is not None:
+        chosen["lqg"] = closed_loop(plant, lqg)
+    res = {"rom": str(out / "rom.h5"), "history": str(hist_path),
+           "modal_table": str(model.modal_table()),
+           "dc_gain_cl_per_v2": float(np.real(plant.dcgain()[0, 0])), "cl0_rom": float(model.output_offset[0]),
+           "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": PAPER_PID_FIELD},
+           "lqg": {"q_integral": PAPER_Q_INTEGRAL, "q_states": q.tolist(), "refused": lqg is None}}
+    for name, cl in chosen.items():
+        r = cl.frequency_response(st)
+        m = cl.margins()
+        res[name].update({"stable": bool(cl.stable), "tracking_bandwidth_st": r.tracking_bandwidth,
+                          "rejection_bandwidth_st": r.rejection_bandwidth,
+                          "gain_margin": m[0], "phase_margin_deg": m[1],
+                          "gain_crossover_st": m[2], "phase_crossover_st": m[3]})
+    for key, sw in (("pid_sweep", pid_sweep), ("lqg_sweep", lqg_sweep)):
+        if sw is not None:
+            res[key] = {"name": sw.name, "values": sw.values.tolist(), "stable": sw.stable.tolist(),
+                        "bandwidths_st": sw.bandwidths().tolist(), "stability_limit": sw.stability_limit}
+    atomic_write_json(out / "design.json", res)
+    print(json.dumps({k: v for k, v in res.items() if k != "modal_table"}, indent=1, default=str))
+    _sweep_figures(out, pid_sweep, lqg_sweep, pid.ki)
+
+
+def _pressure_of(hist_path, out):
+    import h5py
+
+    with h5py.File(hist_path, "r") as f:
+        if "pressure_jump" in f:
+            return {"pressure_jump": np.asarray(f["pressure_jump"])}, {}
+    return read_h5(out / "train_chirp_pressure.h5")
+
+
+def _sweep_figures(out, pid_sweep, lqg_sweep, ki):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dewing.io import atomic_savefig
+
+    for name, sw, sel in (("fig8_pid_ki_sweep", pid_sweep, ki), ("fig9_lqg_qi_sweep", lqg_sweep,
+                                                                   PAPER_Q_INTEGRAL)):
+        if sw is None:
+            continue
+        axes = sw.plot(selected=sel)
+        axes[0, 0].legend(fontsize=6)
+        fig = axes[0, 0].figure
+        fig.suptitle(f"{name}: {sw.name} (stability limit {sw.stability_limit:.3g})")
+        atomic_savefig(fig, out / f"{name}.png", dpi=110)
+        plt.close(fig)
+
+
+def fom(a):
+    out = Path(a.out)
+    model_rom = rom.StateSpaceROM.load(out / "rom.h5")
+    plant = model_rom.to_statespace()
+    cl0_rom = float(model_rom.output_offset[0])
+    pid, lqg = designs(plant)
+    by_name = {"open": None, "pid": pid, "lqg": lqg}
+    structure, model, snap, cl0 = build(a.n_chord, a.preset)
+    for name in a.scenarios.split(","):
+        s = sc.PAPER_SCENARIOS[name]
+        if a.t_star:
+            s = sc.Scenario(s.name, s.kind, a.t_star, s.fraction, s.strouhal, s.delta_deg)
+        for c in a.controllers.split(","):
+            design_ = by_name[c]
+            if c != "open" and design_ is None:
+                print(f"{name} {c}: skipped (no design on this ROM)")
+                continue
+            step_v2 = sc.open_loop_v2(plant, s.fraction * cl0) if s.kind == "step" else None
+            if s.kind != "gust" or model_rom.B.shape[1] > 1:
+                r = sc.run_rom(plant, cl0_rom, s, design_, dt_convective=a.dt,
+                               open_loop_step=None if step_v2 is None else
+                               sc.open_loop_v2(plant, s.fraction * cl0_rom))
+                r.write(out / f"rom_{name}_{c}.h5")
+            model.restore(snap)
+            t0 = time.perf_counter()
+            r = sc.run_coupled(model, s, design_, dt_convective=a.dt, cl0=cl0, open_loop_step=step_v2,
+                               progress=a.progress)
+            r.model = f"full-order ({a.preset} mesh, {a.n_chord} elements)"
+            r.write(out / f"fom_{name}_{c}.h5")
+            print(f"{name} {c}: {time.perf_counter() - t0:.0f} s, {json.dumps(r.summary())}", flush=True)
+
+
+def report(a):
+    out = Path(a.out)
+    rows = []
+    for path in sorted(out.glob("fom_*.h5")):
+        r = sc.read_result(path)
+        rp = out / path.name.replace("fom_", "rom_")
+        rr = sc.read_result(rp) if rp.exists() else None
+        row = r.summary()
+        row["rom_amplitude"] = rr.amplitude() if rr else None
+        rows.append(row)
+    opens = {r["scenario"]: r for r in rows if r["controller"] == "open"}
+    for r in rows:
+        o = opens.get(r["scenario"])
+        r["reduction"] = (1 - r["amplitude"] / o["amplitude"]) if o and r["scenario"].startswith("gust") else None
+    atomic_write_json(out / "report.json", rows)
+    for r in rows:
+        print(r)
+    _scenario_figures(out)
+
+
+def _scenario_figures(out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dewing.io import atomic_savefig
+
+    names = sorted({p.name.split("_", 1)[1].rsplit("_", 1)[0] for p in out.glob("fom_*.h5")})
+    for name in names:
+        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(6, 5))
+        for path in sorted(out.glob(f"fom_{name}_*.h5")):
+            r = sc.read_result(path)
+            (ln,) = ax1.plot(r.time_convective, r.cl, label=f"{r.controller} full-order")
+            ax2.plot(r.time_convective, r.voltage, color=ln.get_color())
+            rp = out / path.name.replace("fom_", "rom_")
+            if rp.exists():
+                rr = sc.read_result(rp)
+                ax1.plot(rr.time_convective, rr.cl, "--", color=ln.get_color(), lw=0.9,
+                         label=f"{r.controller} ROM")
+            if np.any(np.isfinite(r.cl_ref)):
+                ax1.plot(r.time_convective, r.cl_ref, "k:", lw=0.8)
+        ax1.set_ylabel("Cl")
+        ax2.set_ylabel("V (V)")
+        ax2.set_xlabel("t*")
+        ax1.legend(fontsize=7)
+        ax1.set_title(name)
+        atomic_savefig(fig, out / f"scenario_{name}.png", dpi=110)
+        plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("command", choices=("train", "design", "fom", "report", "all"))
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--preset", default="coarse")
+    ap.add_argument("--n-chord", type=int, default=10 if QUICK else 40)
+    ap.add_argument("--dt", type=float, default=0.02, help="time step in c/V")
+    ap.add_argument("--t-star", type=float, default=None)
+    ap.add_argument("--amplitude", type=float, default=250.0)
+    ap.add_argument("--st-end", type=float, default=0.4)
+    ap.add_argument("--record", type=float, default=0.02)
+    ap.add_argument("--history", default=None)
+    ap.add_argument("--pressure", default=None)
+    ap.add_argument("--scenarios", default="step")
+    ap.add_argument("--controllers", default="open,pid,lqg")
+    ap.add_argument("--progress", action="store_true")
+    a = ap.parse_args(argv)
+    if a.out is None:
+        a.out = tempfile.mkdtemp(prefix="dewing_ctl_") if QUICK else "/work/shared-data/ctl"
+    Path(a.out).mkdir(parents=True, exist_ok=True)
+    if a.command in ("train", "all"):
+        b = argparse.Namespace(**vars(a))
+        b.t_star = a.t_star or (0.4 if QUICK else 8.0)
+        b.dt = 0.02 if QUICK else 0.01
+        train(b)
+    if a.command in ("design", "all"):
+        design(a)
+    if a.command in ("fom", "all"):
+        b = argparse.Namespace(**vars(a))
+        if QUICK:
+            b.t_star = b.t_star or 0.2
+        fom(b)
+    if a.command in ("report", "all"):
+        report(a)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,339 @@
+"""The paper's closed-loop scenarios (section IV.C.3) on a linear ROM and in the full-order
+coupled model, with the same scenario definitions and the same discrete laws.
+
+* **step** (Fig. 10): Cl_ref = Cl0 (1 + fraction), fraction 5 %.
+* **sine** (Eq. 15, Fig. 11): Cl_ref = Cl0 {1 + dCl [1 - cos(2 pi St_Cl t*)]} (the reading of
+  :func:`~dewing.control.sine_reference`), dCl 2.5 %, St_Cl 0.02 and 0.04.
+* **gust** (Eq. 16, Fig. 12): alpha = alpha0 - dalpha [1 - cos(2 pi St_alpha t*)], Cl_ref = Cl0.
+  **Reading: the gust lowers the angle.** As printed (+dalpha) the gust raises the lift, which
+  the paper's actuator (V^2 >= 0 only relaxes the membrane, raising the lift) cannot oppose;
+  the paper describes the controllers relaxing the membrane "to compensate for the reduction
+  of lift due to the gust" with a non-zero mean voltage, which is the lowering gust.
+
+Cl0 is the lift of the model at hand at V = 0 (the ROM's output offset, the full-order model's
+quasi-steady lift), so each model tracks its own 5 % step. The designs are built about V = 0
+with deviations (``cl0 = 0``); :func:`law_about` moves a law to a model whose measurements are
+absolute. Open loop is the ROM's inverse DC gain for the step (a constant V^2 that the ROM
+says gives the step) and V = 0 for the gusts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+import numpy as np
+
+from .._validate import finite, positive
+from ..materials import V_MAX
+from .design import LQG, PID
+from .references import sine_reference, step_reference
+
+__all__ = ["SCENARIO_KINDS", "PAPER_SCENARIOS", "Scenario", "ScenarioResult", "law_about",
+           "open_loop_v2", "run_rom", "run_coupled", "oscillation_amplitude", "reduction"]
+
+SCENARIO_KINDS = ("step", "sine", "gust")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop scenario.
+
+    Attributes
+    ----------
+    name : str
+    kind : {"step", "sine", "gust"}
+    duration : float
+        Length of the run in convective times c / V.
+    fraction : float
+        step: the raise of Cl_ref (0.05); sine: dCl (0.025). Fractions of Cl0.
+    strouhal : float
+        sine: St_Cl; gust: St_alpha.
+    delta_deg : float
+        gust: dalpha (deg), > 0 lowers the angle (see the module docstring).
+    """
+
+    name: str
+    kind: str
+    duration: float
+    fraction: float = 0.0
+    strouhal: float = 0.0
+    delta_deg: float = 0.0
+
+    def __post_init__(self):
+        if self.kind not in SCENARIO_KINDS:
+            raise ValueError(f"kind must be one of {SCENARIO_KINDS}, got {self.kind!r}")
+        positive(self.duration, "duration")
+        finite(self.fraction, "fraction")
+        finite(self.delta_deg, "delta_deg")
+        if self.kind in ("sine", "gust"):
+            positive(self.strouhal, "strouhal")
+
+    def reference(self, cl0, offset, dt, tc):
+        """Cl_ref in the model's terms: ``offset`` plus the scenario's lift above Cl0 = ``cl0``
+        (the base of the fractions): a constant or (times, values) samples at every dt (s);
+        ``tc`` = c / V (s)."""
+        if self.kind == "step":
+            return offset + step_reference(cl0, self.fraction) - cl0
+        if self.kind == "gust":
+            return float(offset)
+        t, v = sine_reference(cl0, self.fraction, self.strouhal, t_end=self.duration * tc, dt=dt,
+                              velocity=1.0, chord=tc)
+        return t, offset + v - cl0
+
+    def alpha(self, alpha0_deg, tc):
+        """The far-field angle (deg) against t (s): None except for gusts."""
+        if self.kind != "gust":
+            return None
+        from ..signals import gust
+
+        return gust(alpha0_deg, -self.delta_deg, tc, self.strouhal)
+
+    def alpha_deviation(self, t_convective):
+        """alpha - alpha0 (deg) at t* (the gust's input to a ROM with a gust channel)."""
+        ts = np.asarray(t_convective, dtype=float)
+        if self.kind != "gust":
+            return np.zeros_like(ts)
+        return -self.delta_deg * (1.0 - np.cos(2 * np.pi * self.strouhal * ts))
+
+    @property
+    def window(self):
+        """(t*_start, t*_end) over which oscillation amplitudes are measured: the last gust or
+        sine period."""
+        if self.kind == "step":
+            return 0.0, self.duration
+        return max(0.0, self.duration - 1.0 / self.strouhal), self.duration
+
+
+#: The paper's cases (Figs. 10-12). The paper does not give the slowest gust's St_alpha and
+#: dalpha: St_alpha = 0.01 and 0.4 deg are this reproduction's choice. Durations are the
+#: full-order runs' (a sine needs a period after its transient).
+PAPER_SCENARIOS = {
+    "step": Scenario("step", "step", 40.0, fraction=0.05),
+    "sine_st0.02": Scenario("sine_st0.02", "sine", 75.0, fraction=0.025, strouhal=0.02),
+    "sine_st0.04": Scenario("sine_st0.04", "sine", 50.0, fraction=0.025, strouhal=0.04),
+    "gust_slow": Scenario("gust_slow", "gust", 100.0, strouhal=0.01, delta_deg=0.4),
+    "gust_st0.02_0.1deg": Scenario("gust_st0.02_0.1deg", "gust", 75.0, strouhal=0.02, delta_deg=0.1),
+    "gust_st0.02_0.4deg": Scenario("gust_st0.02_0.4deg", "gust", 75.0, strouhal=0.02, delta_deg=0.4),
+}
+
+
+@dataclass
+class ScenarioResult:
+    """One run of a scenario: arrays at every step (the start included).
+
+    ``voltage_squared`` is the command in force over the step that ends at each sample (the
+    recorder's convention), ``cl_ref`` the reference at each sample (NaN for open loop).
+    ``saturated`` is the number of controller updates at which the command was clipped.
+    """
+
+    scenario: Scenario
+    controller: str
+    model: str
+    time_convective: np.ndarray
+    cl: np.ndarray
+    cl_ref: np.ndarray
+    alpha_deg: np.ndarray
+    voltage_squared: np.ndarray
+    saturated: int
+    updates: int
+    cl0: float
+
+    @property
+    def voltage(self):
+        return np.sqrt(np.maximum(self.voltage_squared, 0.0))
+
+    @property
+    def saturated_time(self):
+        """Convective time spent with the command clipped (0 <= V^2 <= V_max^2)."""
+        dt = float(np.diff(self.time_convective[:2])[0]) if self.time_convective.size > 1 else 0.0
+        return self.saturated * dt
+
+    def amplitude(self):
+        """Half the peak-to-peak lift over the scenario's window."""
+        return oscillation_amplitude(self.time_convective, self.cl, self.scenario.window)
+
+    def summary(self) -> dict:
+        t0, t1 = self.scenario.window
+        sel = (self.time_convective >= t0 - 1e-9)
+        return {"scenario": self.scenario.name, "controller": self.controller, "model": self.model,
+                "cl0": self.cl0, "cl_final": float(self.cl[-1]),
+                "amplitude": self.amplitude(), "voltage_max": float(np.max(self.voltage)),
+                "voltage_mean_window": float(np.mean(self.voltage[sel])),
+                "saturated_updates": int(self.saturated),
+                "saturated_time_convective": self.saturated_time, "updates": int(self.updates)}
+
+    def write(self, path):
+        """HDF5 (atomic): the arrays and the summary as attributes."""
+        from ..io import atomic_write_h5
+
+        arrays = {k: getattr(self, k) for k in ("time_convective", "cl", "cl_ref", "alpha_deg",
+                                                 "voltage_squared")}
+        return atomic_write_h5(path, arrays, {"kind": "dewing.control.ScenarioResult",
+                                              "scenario": dataclasses.asdict(self.scenario),
+                                              "summary": self.summary()})
+
+
+def read_result(path) -> ScenarioResult:
+    """A :class:`ScenarioResult` from a file of :meth:`ScenarioResult.write`."""
+    from ..io import read_h5
+
+    arrays, attrs = read_h5(path)
+    if attrs.get("kind") != "dewing.control.ScenarioResult":
+        raise ValueError(f"{path}: not a scenario result (kind {attrs.get('kind')!r})")
+    s = attrs["summary"]
+    return ScenarioResult(Scenario(**attrs["scenario"]), s["controller"], s["model"],
+                          saturated=s["saturated_updates"], updates=s["updates"], cl0=s["cl0"],
+                          **arrays)
+
+
+def oscillation_amplitude(t_convective, cl, window):
+    """Half the peak-to-peak of ``cl`` for t* in ``window`` (t0, t1)."""
+    t = np.asarray(t_convective, dtype=float)
+    sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    if not np.any(sel):
+        raise ValueError(f"window {window}: no samples in it")
+    c = np.asarray(cl, dtype=float)[sel]
+    return 0.5 * float(np.max(c) - np.min(c))
+
+
+def reduction(open_loop: ScenarioResult, closed: ScenarioResult):
+    """1 - amplitude(closed) / amplitude(open): the paper's reduction of the lift oscillation."""
+    return 1.0 - closed.amplitude() / open_loop.amplitude()
+
+
+def law_about(law, offset):
+    """The same law for a model whose measured Cl and reference are ``offset`` above the
+    terms it was designed in (the first measurement and every reference shifted): for the PID
+    e = Cl_ref - Cl is unchanged, for the LQG the operating point moves with them."""
+    shift = np.zeros_like(law.w_op)
+    shift[0] = offset
+    shift[law.n_measurements:] = offset
+    return dataclasses.replace(law, w_op=law.w_op + shift)
+
+
+def open_loop_v2(plant, lift_change):
+    """The constant V^2 (V^2) that the linear plant (input 0 V^2, output 0 Cl deviations) says
+    raises Cl by ``lift_change``: V^2 = dCl / G(0)."""
+    from ._plant import as_statespace
+
+    g0 = float(np.real(np.atleast_2d(as_statespace(plant).dcgain())[0, 0]))
+    if g0 <= 0:
+        raise ValueError(f"plant: DC gain dCl/dV^2 = {g0:g} is not positive")
+    v2 = finite(lift_change, "lift_change") / g0
+    if not 0 <= v2 <= V_MAX**2:
+        raise ValueError(f"lift_change: a lift change of {lift_change:g} needs V^2 = {v2:g} V^2, outside "
+                         f"[0, V_max^2]")
+    return v2
+
+
+def _controller(design, dt, reference, offset, command, scenario=None, tc=None, feedforward=None):
+    if design is None:
+        if feedforward is not None:
+            raise ValueError("feedforward: needs a feedback design (PID or LQG) to add to")
+        return None
+    if not isinstance(design, (PID, LQG)):
+        raise ValueError("design must be a dewing.control.PID, LQG or None (open loop)")
+    if feedforward is None:
+        return law_about(design.law(dt), offset).to_core(reference, command=command)
+    from .disturbance import with_feedforward
+
+    gain, lead = feedforward
+    lead = finite(lead, "feedforward lead")
+    law = law_about(with_feedforward(design, dt, gain), offset)
+    t = dt * np.arange(int(np.ceil(scenario.duration * tc / dt - 1e-9)) + 1)
+    probe = (t, scenario.alpha_deviation((t + lead * tc) / tc))
+    return law.to_core([reference, probe], command=command)
+
+
+def _label(design, feedforward=None):
+    name = "open" if design is None else type(design).__name__.lower()
+    return name + ("+ff" if feedforward is not None else "")
+
+
+def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, chord=0.03,
+            velocity=1.445, open_loop_step=None, feedforward=None):
+    """The scenario on a linear ROM in the C++ run loop (``dewing.rom.LinearSystem``, exact
+    zero-order hold, V^2 clipped into [0, V_max^2]).
+
+    ``plant``: continuous ``control.StateSpace`` (or a ROM with ``to_statespace()``), input 0
+    V^2 (V^2), optional input 1 the gust alpha - alpha0 (deg), output 0 Cl deviations from
+    ``cl0`` (the ROM's lift at V = 0). ``design``: PID, LQG (built with cl0 = 0) or None;
+    ``open_loop_step``: the constant V^2 of the open-loop step (default :func:`open_loop_v2`).
+    ``feedforward``: (gain, lead) adds gust feed-forward (:mod:`dewing.control.disturbance`):
+    -gain (V^2 per deg) times the gust measured ``lead`` convective times ahead of the wing.
+    """
+    from ..rom import LinearSystem
+    from ..time import run
+    from ._plant import as_statespace
+
+    sys = as_statespace(plant)
+    tc = positive(chord, "chord") / positive(velocity, "velocity")
+    dt = positive(dt_convective, "dt_convective") * tc
+    if scenario.kind == "gust" and sys.ninputs < 2:
+        raise ValueError("plant: a gust scenario needs a gust input (input 1, alpha - alpha0 in deg)")
+    inputs = ["V2"] + (["alpha"] if sys.ninputs > 1 else [])
+    stepper = LinearSystem(np.asarray(sys.A), np.asarray(sys.B)[:, :len(inputs)], np.asarray(sys.C)[[0]],
+                           np.asarray(sys.D)[[0], :len(inputs)], inputs=inputs, outputs={"cl": 1},
+                           input_limits={"V2": (0.0, V_MAX**2)})
+    t_end = scenario.duration * tc
+    ref = scenario.reference(cl0, 0.0, dt, tc)
+    ins = {}
+    if len(inputs) > 1:
+        ins["alpha"] = (lambda t: float(scenario.alpha_deviation(t / tc)))
+    ctl = _controller(design, dt, ref, 0.0, "voltage_squared", scenario, tc, feedforward)
+    if ctl is None:
+        ins["V2"] = (open_loop_v2(sys, scenario.fraction * cl0) if open_loop_step is None
+                     else open_loop_step) if scenario.kind == "step" else 0.0
+    res = run(stepper, t_end, dt, inputs=ins, controller=ctl,
+              measured=["cl"] if ctl else None, commanded=["V2"] if ctl else None)
+    t = res.time / tc
+    return ScenarioResult(scenario, _label(design, feedforward), "rom", t, res.output("cl") + cl0,
+                          _ref_at(ref, res.time, cl0, ctl), scenario.alpha_deviation(t),
+                          res.input("V2"), ctl.saturated_updates if ctl else 0,
+                          ctl.updates if ctl else 0, float(cl0))
+
+
+def _ref_at(ref, t, offset, ctl):
+    if ctl is None:
+        return np.full(t.shape, np.nan)
+    if isinstance(ref, tuple):
+        return np.interp(t, ref[0], ref[1]) + offset
+    return np.full(t.shape, float(ref) + offset)
+
+
+def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, cl0=None,
+                open_loop_step=None, alpha0_deg=None, checkpoint=None, progress=False,
+                feedforward=None):
+    """The scenario in the full-order coupled model (``dewing.CoupledModel`` at its
+    quasi-steady start at 0 V), the law in the C++ run loop commanding the voltage.
+
+    ``cl0``: the model's lift at V = 0 (default: its Cl now). ``open_loop_step``: V^2 (V^2)
+    of the open-loop step (required for an open-loop step: the ROM's :func:`open_loop_v2`).
+    ``feedforward``: as in :func:`run_rom`.
+    """
+    if model.time != 0.0:
+        raise ValueError(f"model: a scenario starts at t = 0 (the quasi-steady start), the model is "
+                         f"at t = {model.time:g} s")
+    tc = model.flow.conditions.convective_time
+    dt = positive(dt_convective, "dt_convective") * tc
+    if cl0 is None:
+        cl0 = float(model._core.outputs()[model._core.output_index("cl")])
+    t_end = scenario.duration * tc
+    ref = scenario.reference(cl0, cl0, dt, tc)
+    ctl = _controller(design, dt, ref, cl0, "voltage", scenario, tc, feedforward)
+    voltage = None
+    if ctl is None:
+        if scenario.kind == "step":
+            if open_loop_step is None:
+                raise ValueError("open_loop_step: an open-loop step needs its V^2 (open_loop_v2)")
+            voltage = math.sqrt(positive(open_loop_step, "open_loop_step"))
+        else:
+            voltage = 0.0
+    a0 = model.flow.conditions.alpha_deg if alpha0_deg is None else alpha0_deg
+    h = model.run(t_end, dt, voltage=voltage, alpha_deg=scenario.alpha(a0, tc), record_every=None,
+                  controller=ctl, checkpoint=checkpoint, progress=progress)
+    return ScenarioResult(scenario, _label(design, feedforward), "full-order", h.time_convective, h.cl,
+                          _ref_at(ref, h.time, 0.0, ctl), h.alpha_deg - a0, h.voltage**2,
+                          ctl.saturated_updates if ctl else 0, ctl.updates if ctl else 0,
+                          float(cl0))

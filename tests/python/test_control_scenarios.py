@@ -1,0 +1,141 @@
+"""The paper's scenarios (dewing.control.scenarios) on a linear ROM, against python-control's
+simulation of the same discrete closed loop, and a short closed-loop run of the coupled
+full-order model: the command stays within 0 <= V <= V_max and Cl moves toward the reference."""
+
+import numpy as np
+import pytest
+
+control = pytest.importorskip("control")
+
+import dewing  # noqa: E402
+from dewing.control import LQG, PID, closed_loop  # noqa: E402
+from dewing.control import scenarios as sc  # noqa: E402
+
+TC = 0.03 / 1.445
+CL0 = 0.47
+
+
+def plant():
+    """A lightly damped aeroelastic-like mode (St 0.5, 10 % damping) and a slow fluid lag
+    (St 0.1), DC gain 2e-6 per V^2 (0.5 of lift at V_max^2), time in s, states scaled alike
+    (q, q' / w1 in Cl units, the lagged lift)."""
+    w1, w2 = 2 * np.pi * 0.5 / TC, 2 * np.pi * 0.1 / TC
+    A = [[0.0, w1, 0.0], [-w1, -0.2 * w1, 0.0], [w2, 0.0, -w2]]
+    return control.ss(A, [[0.0], [w1 * 2e-6], [0.0]], [[0.0, 0.0, 1.0]], [[0.0]])
+
+
+def lqg():
+    p = plant()
+    return LQG(p, 1.0, 1e3)
+
+
+@pytest.mark.parametrize("design", [PID(2e4, 5e6), lqg()], ids=["pid", "lqg"])
+@pytest.mark.parametrize("name", ["step", "sine_st0.04"])
+def test_rom_scenario_is_the_discrete_closed_loop_of_python_control(design, name):
+    s = sc.Scenario(name, sc.PAPER_SCENARIOS[name].kind, 30.0, sc.PAPER_SCENARIOS[name].fraction,
+                    sc.PAPER_SCENARIOS[name].strouhal)
+    dt_c = 0.02
+    r = sc.run_rom(plant(), CL0, s, design, dt_convective=dt_c)
+    dt = dt_c * TC
+    # No saturation here (V^2 within limits): the loop is linear, H1 of closed_loop(dt).
+    assert r.saturated == 0 and np.all(r.voltage_squared >= 0)
+    h1 = closed_loop(plant(), design, dt=dt).H1
+    t = np.arange(r.time_convective.size) * dt
+    ref = r.cl_ref - CL0
+    y = control.forced_response(h1, t, ref).outputs
+    # The recorder's Cl at sample k is the plant's output after step k - 1, the same as the
+    # sampled system's y_k; round-off of 400-1500 steps of an exact ZOH.
+    np.testing.assert_allclose(r.cl - CL0, y, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+    if name == "step":
+        assert abs(r.cl[-1] - CL0 * 1.05) < 0.02 * CL0 * 0.05  # settled within 2 % of the step
+
+
+def test_rom_open_loop_step_is_the_dc_gain_step():
+    s = sc.Scenario("step", "step", 60.0, fraction=0.05)
+    r = sc.run_rom(plant(), CL0, s, None, dt_convective=0.05)
+    assert r.controller == "open" and r.saturated == 0
+    assert r.voltage_squared[-1] == pytest.approx(0.05 * CL0 / 2e-6, rel=1e-12)
+    assert r.cl[-1] == pytest.approx(CL0 * 1.05, rel=1e-6)  # 60 c/V: the fluid lag decayed
+
+
+def test_saturation_respected_and_reductions_on_a_rom_gust_channel():
+    """A plant with a gust input (deg): the lowering gust of Eq. 16 against open loop and PID."""
+    p = plant()
+    w2 = 2 * np.pi * 0.1 / TC
+    gust = control.ss(control.tf([0.05 * w2], [1.0, w2]))  # 0.05 Cl per deg through the fluid lag
+    both = control.append(p, gust)
+    both = control.ss(both.A, both.B, both.C[[0]] + both.C[[1]], [[0.0, 0.0]])
+    s = sc.Scenario("gust", "gust", 100.0, strouhal=0.01, delta_deg=0.4)
+    ol = sc.run_rom(both, CL0, s, None, dt_convective=0.05)
+    cl = sc.run_rom(both, CL0, s, PID(2e4, 5e6), dt_convective=0.05)
+    # Open loop: the lift follows the gust, 0.05 per deg * 0.4 deg amplitude (slow: quasi-steady).
+    assert ol.amplitude() == pytest.approx(0.05 * 0.4, rel=0.02)
+    assert np.all((cl.voltage_squared >= 0) & (cl.voltage_squared <= 500.0**2))
+    red = sc.reduction(ol, cl)
+    assert 0.5 < red < 1.0
+    # The integral winds the command up against the gust's lift loss; nothing clipped here.
+    assert cl.voltage_squared.max() > 0 and cl.saturated == 0
+
+
+def test_rom_scenario_refuses_a_gust_without_a_gust_input():
+    with pytest.raises(ValueError, match="gust input"):
+        sc.run_rom(plant(), CL0, sc.PAPER_SCENARIOS["gust_slow"], PID(1.0, 1.0))
+
+
+def test_result_round_trips_through_its_file(tmp_path):
+    r = sc.run_rom(plant(), CL0, sc.Scenario("step", "step", 5.0, fraction=0.05), PID(2e4, 5e6))
+    r.write(tmp_path / "r.h5")
+    back = sc.read_result(tmp_path / "r.h5")
+    assert back.scenario == r.scenario and back.controller == "pid"
+    for k in ("time_convective", "cl", "cl_ref", "voltage_squared"):
+        assert np.array_equal(getattr(back, k), getattr(r, k))
+    assert back.summary() == r.summary()
+
+
+def test_closed_loop_coupled_step_respects_the_limits_and_raises_the_lift(coupled_case):
+    # conftest.coupled_case: 1 536 cells about a 60-element membrane at its equilibrium.
+    m, flow, _, state, snapshot = coupled_case
+    flow.restore(snapshot)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
+    s = sc.Scenario("step", "step", 0.6, fraction=0.05)
+    # An aggressive PI: the initial error alone asks for V^2 well above V_max^2 (saturates).
+    r = sc.run_coupled(cm, s, PID(2e7, 1e8), dt_convective=0.02)
+    v = r.voltage
+    assert np.all((v >= 0) & (v <= 500.0)) and r.saturated > 0
+    assert r.cl_ref[-1] == pytest.approx(1.05 * r.cl0, rel=1e-12)
+    # Cl moves toward the reference.
+    assert r.cl[-1] - r.cl0 > 0.1 * (r.cl_ref[-1] - r.cl0)
+    with pytest.raises(ValueError, match="t = 0"):
+        sc.run_coupled(cm, s, PID(1.0, 1.0))
+
+
+def gust_plant():
+    """plant() with a gust input: 0.05 Cl per deg through the fluid lag's state."""
+    p = plant()
+    w2 = 2 * np.pi * 0.1 / TC
+    B = np.column_stack([np.asarray(p.B)[:, 0], [0.0, 0.0, 0.05 * w2]])
+    return control.ss(p.A, B, p.C, [[0.0, 0.0]])
+
+
+def test_gust_channel_identified_from_a_gust_run_and_feedforward_helps():
+    from dewing.control.disturbance import feedforward_gain, identify_gust_channel
+
+    truth = gust_plant()
+    s = sc.Scenario("gust", "gust", 100.0, strouhal=0.02, delta_deg=0.4)
+    run = sc.run_rom(truth, CL0, s, PID(2e4, 5e6), dt_convective=0.05)
+    # The recorded V^2 and angle at sample k held over step k - 1: shift to "held from k".
+    dt = 0.05 * TC
+    g = identify_gust_channel(plant(), dt, run.voltage_squared[1:], run.alpha_deg[1:],
+                              run.cl[:-1] - CL0)
+    np.testing.assert_allclose(g.b_gust, np.asarray(truth.B)[:, 1], rtol=1e-6,
+                               atol=1e-6 * np.max(np.abs(np.asarray(truth.B)[:, 1])))
+    assert abs(g.d_gust) < 1e-8 and g.relative_residual < 1e-8
+    k = feedforward_gain(g.plant)
+    assert k == pytest.approx(0.05 / 2e-6, rel=1e-6)  # V^2 per deg
+    fb = sc.run_rom(g.plant, CL0, s, PID(2e4, 5e6), dt_convective=0.05)
+    ff = sc.run_rom(g.plant, CL0, s, PID(2e4, 5e6), dt_convective=0.05, feedforward=(k, 1.0))
+    ol = sc.run_rom(g.plant, CL0, s, None, dt_convective=0.05)
+    assert sc.reduction(ol, ff) > sc.reduction(ol, fb) + 0.1
+    assert ff.controller == "pid+ff" and np.all(ff.voltage_squared >= 0)
+    with pytest.raises(ValueError, match="no gust"):
+        identify_gust_channel(plant(), dt, run.voltage_squared, 0 * run.alpha_deg, run.cl)
