@@ -41,8 +41,12 @@ TC = CHORD / VELOCITY
 PAPER_PID_FIELD = (5.4e13, 8e15)
 
 
-def build(n_chord, preset):
-    """(structure, model, snapshot at the quasi-steady start, cl0)."""
+def build(n_chord, preset, tolerance=1e-4):
+    """(structure, model, snapshot at the quasi-steady start, cl0). ``tolerance``: the
+    coupling's interface tolerance in thicknesses. Cl follows the wall acceleration, whose error
+    is the interface error over dt^2: at the default 1e-3 and dt* = 0.01 the coarse case's Cl
+    scatters by +-0.1 from step to step (one sub-iteration a step), at 1e-4 and dt* = 0.02 by
+    about 1e-3."""
     structure = dewing.StructuralModel(dewing.Membrane(n_chord=n_chord, supports="end_faces"))
     if QUICK:
         mesh = fsi.coupled_mesh(structure, None, n_around=48, n_across=16, first_cell_height=4e-4,
@@ -53,7 +57,7 @@ def build(n_chord, preset):
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
     flow = dewing.FlowSolver(mesh, cond, bcs)
-    model = dewing.CoupledModel(structure, flow, tolerance=1e-3)
+    model = dewing.CoupledModel(structure, flow, tolerance=tolerance)
     model.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
     cl0 = float(model._core.outputs()[model._core.output_index("cl")])
     print(f"coupled model: {mesh.n_cells} cells, {n_chord} elements, cl0 {cl0:.4f} at 0 V",
@@ -64,8 +68,12 @@ def build(n_chord, preset):
 def train(a):
     """A chirp V = V0 sin(2 pi St_v t*), St_v rising to ``--st-end`` over ``--t-star``,
     recorded every ``--record`` c/V with the pressure jump at the stations."""
-    structure, model, _, _ = build(a.n_chord, a.preset)
-    chirp = signals.chirp(a.amplitude, TC, a.st_end, a.t_star)
+    structure, model, _, _ = build(a.n_chord, a.preset, a.tolerance)
+    v = signals.chirp(a.amplitude, TC, a.st_end, a.t_star)
+
+    def chirp(t):  # the structure takes V >= 0; the Maxwell stress sees V^2 alike
+        return abs(v(t))
+
     dt, every = a.dt * TC, max(1, round(a.record / a.dt))
     parts, pressure = [], [model.pressure_jump()]
     n = round(a.t_star / a.dt / every)
@@ -75,9 +83,13 @@ def train(a):
         h = model.run((k + 1) * every * dt, dt, voltage=chirp, record_every=None)
         parts.append(_rows(h, [0, -1] if k == 0 else [-1]))
         pressure.append(model.pressure_jump())
+        if k % max(1, n // 20) == 0:
+            print(f"  t* = {(k + 1) * every * a.dt:.2f}: cl {h.cl[-1]:.4f}, "
+                  f"{time.perf_counter() - t0:.0f} s", flush=True)
     hist = _concat(parts)
     case = {"kind": "chirp", "amplitude": a.amplitude, "strouhal_end": a.st_end,
             "duration": a.t_star, "dt_star": a.dt, "n_chord": a.n_chord, "preset": a.preset,
+            "tolerance": a.tolerance,
             "quick": QUICK, "wall_seconds": time.perf_counter() - t0}
     path = Path(a.out) / "train_chirp.h5"
     hist.write(path, case=case)
@@ -104,8 +116,10 @@ def identify(structure, hist, pressure, n_modes=2):
     membrane, the first ``n_modes`` vacuum modes and pressure POD modes."""
     pre = structure.prestressed
     mat = structure.membrane.material
+    # The voltage's load psi V^2 of Eq. 8 acts through the deflection it relaxes: the
+    # reference deflection is the quasi-steady one at 0 V (the history's first sample).
     string = rom.StringModel(pre.x, pre.tension_element, pre.thickness_element, mat.density,
-                             mat.permittivity)
+                             mat.permittivity, reference_deflection=hist.deflection[0])
     dt = float(np.median(np.diff(hist.time)))
     return rom.AeroelasticROM.identify(
         string, hist.deflection.T, hist.velocity.T, hist.acceleration.T, pressure.T,
@@ -114,13 +128,23 @@ def identify(structure, hist, pressure, n_modes=2):
         training_case={"history_samples": int(hist.time.size), "dt": dt})
 
 
-def designs(plant):
-    """The chosen designs: the paper's PID (gains read as squared field) and its LQG (Q by
-    state names, Q_i = 1e10); the LQG is None, with the reason printed, if the ROM refuses it
-    (an unstable mode it cannot reach, ...)."""
-    pid = PID.from_field_gains(*PAPER_PID_FIELD)
+#: The chosen designs on the coupled model's ROM, by the paper's own criteria (section IV.C):
+#: PID, the largest K_i of the sweep whose |H1| stays <= 1 (no step overshoot) at a tenth of
+#: the paper's K_p (read as squared field: 1.35e5 V^2 gives |H1| peaks >= 2 at the aeroelastic
+#: mode for every stable K_i); LQG, the paper's Q on the states, Q_i where the rejection
+#: bandwidth is St ~ 0.04 (the paper's 1e10 under its normalisation is 1e8 here: the paper's
+#: sweep 0.6e10 ... 1.6e10 is shown scaled by 1e-2), LQR discrete (dlqr at the run's sample
+#: time; the continuous gain applied at dt* = 0.02 destabilises the discrete loop).
+PID_KP, PID_KI = 1.35e4, 5e6
+LQG_Q_SCALE = 1e-2
+
+
+def designs(plant, dt=None):
+    """The chosen designs (PID, LQG); the LQG is None, with the reason printed, if the ROM
+    refuses it (an unstable mode it cannot reach, ...)."""
+    pid = PID(PID_KP, PID_KI)
     try:
-        lqg = LQG(plant, paper_q_states(plant), PAPER_Q_INTEGRAL)
+        lqg = LQG(plant, paper_q_states(plant), PAPER_Q_INTEGRAL * LQG_Q_SCALE, lqr="discrete")
     except ValueError as e:
         print(f"LQG refused on this ROM: {e}", flush=True)
         lqg = None
@@ -138,37 +162,49 @@ def design(a):
     print(model.modal_table())
     plant = model.to_statespace()
     st = np.logspace(-3, np.log10(0.5), 300)
+    dt = a.dt * TC
     pid, lqg = designs(plant)
-    kp = pid.kp
-    kis = pid.ki * np.array([0.25, 0.5, 1.0, 2.0, 4.0, 8.0])
-    pid_sweep = gain_sweep(plant, lambda ki: PID(kp, ki), kis, name="K_i (V^2/s)", strouhal=st)
+    kis = np.array([1e6, 2e6, 5e6, 1e7, 2e7, 4e7])
+    pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki), kis, name="K_i (V^2/s)", strouhal=st,
+                           dt=dt)
     q = paper_q_states(plant)
     lqg_sweep = None
     if lqg is not None:
-        lqg_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi), PAPER_Q_INTEGRAL_SWEEP,
-                               name="Q_i", strouhal=st)
-    chosen = {"pid": closed_loop(plant, pid)}
+        lqg_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),
+                               np.asarray(PAPER_Q_INTEGRAL_SWEEP) * LQG_Q_SCALE, name="Q_i", strouhal=st, dt=dt)
+        paper_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),
+                                 PAPER_Q_INTEGRAL_SWEEP, name="Q_i (paper's values)", strouhal=st,
+                                 dt=dt)
+    chosen = {"pid": closed_loop(plant, pid, dt=dt)}
     if lqg is not None:
-        chosen["lqg"] = closed_loop(plant, lqg)
+        chosen["lqg"] = closed_loop(plant, lqg, dt=dt)
     res = {"rom": str(out / "rom.h5"), "history": str(hist_path),
            "modal_table": str(model.modal_table()),
            "dc_gain_cl_per_v2": float(np.real(plant.dcgain()[0, 0])), "cl0_rom": float(model.output_offset[0]),
-           "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": PAPER_PID_FIELD},
-           "lqg": {"q_integral": PAPER_Q_INTEGRAL, "q_states": q.tolist(), "refused": lqg is None}}
+           "dt_star": a.dt,
+           "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": list(pid.field_gains()),
+                   "paper_field_gains": PAPER_PID_FIELD},
+           "lqg": {"q_integral": PAPER_Q_INTEGRAL * LQG_Q_SCALE, "q_states": q.tolist(),
+                   "refused": lqg is None}}
     for name, cl in chosen.items():
         r = cl.frequency_response(st)
         m = cl.margins()
         res[name].update({"stable": bool(cl.stable), "tracking_bandwidth_st": r.tracking_bandwidth,
                           "rejection_bandwidth_st": r.rejection_bandwidth,
+                          "h1_peak": float(np.max(np.abs(r.H1))),
                           "gain_margin": m[0], "phase_margin_deg": m[1],
                           "gain_crossover_st": m[2], "phase_crossover_st": m[3]})
-    for key, sw in (("pid_sweep", pid_sweep), ("lqg_sweep", lqg_sweep)):
+    sweeps = [("pid_sweep", pid_sweep), ("lqg_sweep", lqg_sweep)]
+    if lqg is not None:
+        sweeps.append(("lqg_paper_sweep", paper_sweep))
+    for key, sw in sweeps:
         if sw is not None:
             res[key] = {"name": sw.name, "values": sw.values.tolist(), "stable": sw.stable.tolist(),
-                        "bandwidths_st": sw.bandwidths().tolist(), "stability_limit": sw.stability_limit}
+                        "bandwidths_st": sw.bandwidths().tolist(), "stability_limit": sw.stability_limit,
+                        "h1_peak": [float(np.max(np.abs(r.H1))) for r in sw.responses]}
     atomic_write_json(out / "design.json", res)
     print(json.dumps({k: v for k, v in res.items() if k != "modal_table"}, indent=1, default=str))
-    _sweep_figures(out, pid_sweep, lqg_sweep, pid.ki)
+    _sweep_figures(out, pid_sweep, lqg_sweep, pid.ki, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
 
 
 def _pressure_of(hist_path, out):
@@ -180,7 +216,7 @@ def _pressure_of(hist_path, out):
     return read_h5(out / "train_chirp_pressure.h5")
 
 
-def _sweep_figures(out, pid_sweep, lqg_sweep, ki):
+def _sweep_figures(out, pid_sweep, lqg_sweep, ki, qi):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,8 +224,7 @@ def _sweep_figures(out, pid_sweep, lqg_sweep, ki):
 
     from dewing.io import atomic_savefig
 
-    for name, sw, sel in (("fig8_pid_ki_sweep", pid_sweep, ki), ("fig9_lqg_qi_sweep", lqg_sweep,
-                                                                   PAPER_Q_INTEGRAL)):
+    for name, sw, sel in (("fig8_pid_ki_sweep", pid_sweep, ki), ("fig9_lqg_qi_sweep", lqg_sweep, qi)):
         if sw is None:
             continue
         axes = sw.plot(selected=sel)
@@ -205,9 +240,10 @@ def fom(a):
     model_rom = rom.StateSpaceROM.load(out / "rom.h5")
     plant = model_rom.to_statespace()
     cl0_rom = float(model_rom.output_offset[0])
+    stable = bool(np.max(np.linalg.eigvals(model_rom.A).real) < 0)
     pid, lqg = designs(plant)
     by_name = {"open": None, "pid": pid, "lqg": lqg}
-    structure, model, snap, cl0 = build(a.n_chord, a.preset)
+    structure, model, snap, cl0 = build(a.n_chord, a.preset, a.tolerance)
     for name in a.scenarios.split(","):
         s = sc.PAPER_SCENARIOS[name]
         if a.t_star:
@@ -218,7 +254,9 @@ def fom(a):
                 print(f"{name} {c}: skipped (no design on this ROM)")
                 continue
             step_v2 = sc.open_loop_v2(plant, s.fraction * cl0) if s.kind == "step" else None
-            if s.kind != "gust" or model_rom.B.shape[1] > 1:
+            if not stable:
+                print(f"{name} {c}: no ROM prediction (the ROM is unstable)")
+            elif s.kind != "gust" or model_rom.B.shape[1] > 1:
                 r = sc.run_rom(plant, cl0_rom, s, design_, dt_convective=a.dt,
                                open_loop_step=None if step_v2 is None else
                                sc.open_loop_v2(plant, s.fraction * cl0_rom))
@@ -294,6 +332,8 @@ def main(argv=None):
     ap.add_argument("--amplitude", type=float, default=250.0)
     ap.add_argument("--st-end", type=float, default=0.4)
     ap.add_argument("--record", type=float, default=0.02)
+    ap.add_argument("--tolerance", type=float, default=1e-4,
+                    help="coupling interface tolerance (thicknesses)")
     ap.add_argument("--history", default=None)
     ap.add_argument("--pressure", default=None)
     ap.add_argument("--scenarios", default="step")
@@ -305,15 +345,14 @@ def main(argv=None):
     Path(a.out).mkdir(parents=True, exist_ok=True)
     if a.command in ("train", "all"):
         b = argparse.Namespace(**vars(a))
-        b.t_star = a.t_star or (0.4 if QUICK else 8.0)
-        b.dt = 0.02 if QUICK else 0.01
+        b.t_star = a.t_star or (4.0 if QUICK else 16.0)
         train(b)
     if a.command in ("design", "all"):
         design(a)
     if a.command in ("fom", "all"):
         b = argparse.Namespace(**vars(a))
         if QUICK:
-            b.t_star = b.t_star or 0.2
+            b.t_star = b.t_star or 1.0
         fom(b)
     if a.command in ("report", "all"):
         report(a)

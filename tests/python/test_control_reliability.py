@@ -153,3 +153,30 @@ def test_open_loop_step_refuses_what_the_actuator_cannot_give():
         open_loop_v2(plant, -0.01)
     with pytest.raises(ValueError, match="DC gain"):
         open_loop_v2(plant2(-2e-6), 0.1)
+
+
+@pytest.mark.parametrize("error", [ArithmeticError("H cannot be ordered"),
+                                   np.linalg.LinAlgError("singular matrix")])
+def test_a_riccati_failure_is_a_value_error_naming_the_plant(monkeypatch, error):
+    # The solver's failure (slycot's SlycotArithmeticError is an ArithmeticError; scipy raises
+    # LinAlgError) stood in for by a patched control.lqr.
+    def failing(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(control, "lqr", failing)
+    with pytest.raises(ValueError, match="^plant: the LQR has no stabilising Riccati"):
+        LQG(plant2(), 1.0, 1e10)
+
+
+def test_the_integral_gain_is_the_closed_form_on_an_identified_like_plant():
+    # States scaled 1e-6 to 1e3 apart (as an aeroelastic ROM's modal amplitudes and pressure
+    # modes are): with Q = 0 on the states the integral gain is sqrt(Q_i / R) for any stable
+    # plant (the LQR of z' = -Cl with the plant's dynamics unweighted). slycot's solver gave
+    # -43.7 for 100 on the coupled model's ROM; scipy's (RICCATI_METHOD) gives the closed form.
+    T = np.diag([1e-6, 1e-3, 1.0, 1e3])
+    A = np.array([[-0.5, 20.0, 0, 0], [-20.0, -0.5, 0, 0], [0, 0, -3.0, 0], [0, 0, 0, -40.0]])
+    B = np.array([[0.0], [1.0], [1.0], [1.0]]) * 1e-6
+    C = np.array([[1.0, 0.0, 1.0, 1.0]])
+    p = control.ss(np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T, [[0.0]])
+    for qi in (1e2, 1e4, 1e6):
+        assert abs(LQG(p, 0.0, qi).Ki) == pytest.approx(np.sqrt(qi), rel=1e-8)

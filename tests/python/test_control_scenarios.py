@@ -139,3 +139,15 @@ def test_gust_channel_identified_from_a_gust_run_and_feedforward_helps():
     assert ff.controller == "pid+ff" and np.all(ff.voltage_squared >= 0)
     with pytest.raises(ValueError, match="no gust"):
         identify_gust_channel(plant(), dt, run.voltage_squared, 0 * run.alpha_deg, run.cl)
+
+
+def test_pressure_jump_integrates_to_the_walls_pressure_lift(coupled_case):
+    m, flow, _, state, snapshot = coupled_case
+    flow.restore(snapshot)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
+    dp = cm.pressure_jump()
+    assert dp.shape == (len(m.x),)
+    lift = np.trapezoid(dp, m.x) if hasattr(np, "trapezoid") else np.trapz(dp, m.x)
+    fy = flow.wall_loads(["upper", "lower"])["pressure_force"][1]
+    # Linear interpolation of 64-face pressures to the stations and the ends held: ~1 %.
+    assert lift == pytest.approx(fy, rel=0.02)

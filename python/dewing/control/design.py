@@ -303,6 +303,33 @@ def paper_q_states(plant, *, structural=1.0, pressure=(1e2, 1.2e2)):
     return np.array(q)
 
 
+#: The Riccati solver behind python-control's lqr / lqe / dlqr / dlqe. "scipy" (scipy.linalg's
+#: solve_continuous_are / solve_discrete_are, with balancing): on an aeroelastic ROM identified
+#: from the coupled model (states from 1e-6 modal amplitudes to pressure modes in Pa) slycot's
+#: sb02md failed ("H cannot be ordered") or returned a wrong gain (integral gain -43.7 where
+#: the closed form sqrt(Q_i / R) is 100, float32 eigenvalues) for Q_i from 1e2 to 1e10, where
+#: scipy's gives the closed form to 1e-9.
+RICCATI_METHOD = "scipy"
+
+
+def _riccati(solve, what, *args):
+    """A python-control Riccati-based design (method :data:`RICCATI_METHOD`); its failures (no
+    stabilising solution: a mode the PBH test passed as reachable but numerically is not, or
+    weights the solver cannot balance) become a ValueError naming the plant and the weights."""
+    try:
+        return solve(*args, method=RICCATI_METHOD)
+    except (ArithmeticError, np.linalg.LinAlgError, ValueError) as e:
+        raise ValueError(f"plant: {what} has no stabilising Riccati solution ({type(e).__name__}: "
+                         f"{str(e).strip().splitlines()[0] if str(e).strip() else e!r}); check the "
+                         f"plant's unstable modes and the weights q_states, q_integral, r") from None
+    except Exception as e:  # python-control's and slycot's own exception classes
+        if type(e).__module__.split(".")[0] in ("control", "slycot"):
+            raise ValueError(f"plant: {what} failed in python-control ({type(e).__name__}: "
+                             f"{' '.join(str(e).split())}); check the plant's unstable modes and "
+                             f"the weights q_states, q_integral, r") from None
+        raise
+
+
 class LQG:
     """LQG with integral action on the lift error (the paper's Eq. 14).
 
@@ -401,7 +428,7 @@ class LQG:
         # Augmented plant [x; z], z' = r - Cl = -(C_cl x + D_cl u) (r enters outside the design).
         Aa = np.block([[A, np.zeros((n, 1))], [-Cm[[0], :], np.zeros((1, 1))]])
         Ba = np.vstack([Bn, -Dm[[0], :]])
-        K, _, _ = control.lqr(Aa, Ba, self._weights(), [[self.r]])
+        K, _, _ = _riccati(control.lqr, "the LQR", Aa, Ba, self._weights(), [[self.r]])
         self.K = np.asarray(K)  # (1, n + 1): u = -K [x_hat; z], the continuous design
         self.Kx, self.Ki = self.K[:, :n], float(self.K[0, n])
 
@@ -423,7 +450,8 @@ class LQG:
         Phi, Gam = self.held_plant(dt)
         Ad = np.block([[Phi, np.zeros((n, 1))], [-dt * self._C[[0], :], np.ones((1, 1))]])
         Bd = np.vstack([Gam, -dt * self._D[[0], :]])
-        K, _, _ = control.dlqr(Ad, Bd, self._weights() * dt, [[self.r * dt]])
+        K, _, _ = _riccati(control.dlqr, "the discrete LQR", Ad, Bd, self._weights() * dt,
+                           [[self.r * dt]])
         return np.asarray(K)
 
     def _check_plant(self):
@@ -494,10 +522,12 @@ class LQG:
         # refused by its Riccati check; G' 1 G'^T is exactly symmetric.
         g = np.sqrt(self.noise_ratio)
         if dt is None:
-            L, _, _ = control.lqe(self._A, g * self._B, self._C, [[1.0]], np.eye(nm))
+            L, _, _ = _riccati(control.lqe, "the Kalman filter", self._A, g * self._B, self._C,
+                               [[1.0]], np.eye(nm))
         else:
             Phi, Gam = self.held_plant(dt)
-            L, _, _ = control.dlqe(Phi, g * Gam, self._C, [[1.0]], np.eye(nm))
+            L, _, _ = _riccati(control.dlqe, "the Kalman filter", Phi, g * Gam, self._C, [[1.0]],
+                               np.eye(nm))
         return np.asarray(L)
 
     def _input_names(self):

@@ -110,8 +110,8 @@ class Scenario:
 #: full-order runs' (a sine needs a period after its transient).
 PAPER_SCENARIOS = {
     "step": Scenario("step", "step", 40.0, fraction=0.05),
-    "sine_st0.02": Scenario("sine_st0.02", "sine", 75.0, fraction=0.025, strouhal=0.02),
-    "sine_st0.04": Scenario("sine_st0.04", "sine", 50.0, fraction=0.025, strouhal=0.04),
+    "sine_st0.02": Scenario("sine_st0.02", "sine", 60.0, fraction=0.025, strouhal=0.02),
+    "sine_st0.04": Scenario("sine_st0.04", "sine", 40.0, fraction=0.025, strouhal=0.04),
     "gust_slow": Scenario("gust_slow", "gust", 100.0, strouhal=0.01, delta_deg=0.4),
     "gust_st0.02_0.1deg": Scenario("gust_st0.02_0.1deg", "gust", 75.0, strouhal=0.02, delta_deg=0.1),
     "gust_st0.02_0.4deg": Scenario("gust_st0.02_0.4deg", "gust", 75.0, strouhal=0.02, delta_deg=0.4),
