@@ -10,8 +10,8 @@ DEWING_QUICK=1, which also shrinks the case to seconds). The full-order model is
 case (Re 2500, 1.445 m/s, alpha 4 deg) on the **coarse** coupled mesh (3 840 cells) about a
 membrane of ``--n-chord`` elements, started at its quasi-steady state at 0 V. The aeroelastic
 ROM is identified (dewing.rom.AeroelasticROM, two structural and two pressure modes) from a
-coupled chirp history: ``--history`` (a dewing.fsi history file; its pressure jump from
-``--pressure`` or a ``pressure_jump`` dataset) or the ``train`` run's. Run the full-order
+coupled chirp history: ``--history`` (a dewing.fsi history file with its station pressures, or
+``--pressure`` a file with them) or the ``train`` run's. Run the full-order
 scenarios one at a time (OMP_NUM_THREADS=1).
 """
 
@@ -32,7 +32,7 @@ from dewing import fsi, rom, signals
 from dewing.control import (LQG, PAPER_Q_INTEGRAL, PAPER_Q_INTEGRAL_SWEEP, PID, closed_loop,
                             gain_sweep, paper_q_states)
 from dewing.control import scenarios as sc
-from dewing.io import atomic_write_h5, atomic_write_json, read_h5
+from dewing.io import atomic_write_json, read_h5
 
 QUICK = bool(int(os.environ.get("DEWING_QUICK", "0")))
 VELOCITY, CHORD = 1.445, 0.03
@@ -66,49 +66,24 @@ def build(n_chord, preset, tolerance=1e-4):
 
 
 def train(a):
-    """A chirp V = V0 sin(2 pi St_v t*), St_v rising to ``--st-end`` over ``--t-star``,
-    recorded every ``--record`` c/V with the pressure jump at the stations."""
-    structure, model, _, _ = build(a.n_chord, a.preset, a.tolerance)
+    """A chirp V = V0 |sin(2 pi St_v t*)|, St_v rising to ``--st-end`` over ``--t-star``,
+    recorded every ``--record`` c/V (the history holds the station pressures)."""
+    _, model, _, _ = build(a.n_chord, a.preset, a.tolerance)
     v = signals.chirp(a.amplitude, TC, a.st_end, a.t_star)
 
     def chirp(t):  # the structure takes V >= 0; the Maxwell stress sees V^2 alike
         return abs(v(t))
 
-    dt, every = a.dt * TC, max(1, round(a.record / a.dt))
-    parts, pressure = [], [model.pressure_jump()]
-    n = round(a.t_star / a.dt / every)
     t0 = time.perf_counter()
-    for k in range(n):
-        # Chunks of one record interval: the C++ loop steps, the pressure is read at the ends.
-        h = model.run((k + 1) * every * dt, dt, voltage=chirp, record_every=None)
-        parts.append(_rows(h, [0, -1] if k == 0 else [-1]))
-        pressure.append(model.pressure_jump())
-        if k % max(1, n // 20) == 0:
-            print(f"  t* = {(k + 1) * every * a.dt:.2f}: cl {h.cl[-1]:.4f}, "
-                  f"{time.perf_counter() - t0:.0f} s", flush=True)
-    hist = _concat(parts)
+    hist = model.run(a.t_star * TC, a.dt * TC, voltage=chirp, record_every=a.record,
+                     progress=a.progress)
     case = {"kind": "chirp", "amplitude": a.amplitude, "strouhal_end": a.st_end,
             "duration": a.t_star, "dt_star": a.dt, "n_chord": a.n_chord, "preset": a.preset,
-            "tolerance": a.tolerance,
-            "quick": QUICK, "wall_seconds": time.perf_counter() - t0}
+            "tolerance": a.tolerance, "quick": QUICK, "wall_seconds": time.perf_counter() - t0}
     path = Path(a.out) / "train_chirp.h5"
     hist.write(path, case=case)
-    atomic_write_h5(Path(a.out) / "train_chirp_pressure.h5",
-                    {"pressure_jump": np.array(pressure), "x": np.asarray(structure.x)},
-                    {"units": {"pressure_jump": "Pa", "x": "m"}})
     print(f"train: {len(hist.time)} samples over t* = {a.t_star:g} in {case['wall_seconds']:.0f} s "
           f"-> {path}")
-
-
-def _rows(h, rows):
-    return fsi.CoupledHistory(**{k: (getattr(h, k) if k in ("x", "chord") else getattr(h, k)[rows])
-                                 for k in fsi.HISTORY_UNITS})
-
-
-def _concat(parts):
-    return fsi.CoupledHistory(**{k: (getattr(parts[0], k) if k in ("x", "chord") else
-                                     np.concatenate([getattr(p, k) for p in parts]))
-                                 for k in fsi.HISTORY_UNITS})
 
 
 def identify(structure, hist, pressure, n_modes=2):
@@ -155,9 +130,11 @@ def design(a):
     out = Path(a.out)
     hist_path = Path(a.history) if a.history else out / "train_chirp.h5"
     hist = fsi.read_history(hist_path)
-    arrays, _ = read_h5(a.pressure) if a.pressure else _pressure_of(hist_path, out)
+    pressure = hist.pressure_jump
+    if pressure is None:  # a history written before the coupled model recorded pressures
+        pressure = read_h5(a.pressure or out / "train_chirp_pressure.h5")[0]["pressure_jump"]
     structure = dewing.StructuralModel(dewing.Membrane(n_chord=hist.x.size - 1, supports="end_faces"))
-    model = identify(structure, hist, arrays["pressure_jump"])
+    model = identify(structure, hist, pressure)
     model.save(out / "rom.h5")
     print(model.modal_table())
     plant = model.to_statespace()
@@ -207,15 +184,6 @@ def design(a):
     _sweep_figures(out, pid_sweep, lqg_sweep, pid.ki, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
 
 
-def _pressure_of(hist_path, out):
-    import h5py
-
-    with h5py.File(hist_path, "r") as f:
-        if "pressure_jump" in f:
-            return {"pressure_jump": np.asarray(f["pressure_jump"])}, {}
-    return read_h5(out / "train_chirp_pressure.h5")
-
-
 def _sweep_figures(out, pid_sweep, lqg_sweep, ki, qi):
     import matplotlib
 
@@ -235,6 +203,36 @@ def _sweep_figures(out, pid_sweep, lqg_sweep, ki, qi):
         plt.close(fig)
 
 
+def _gust_plant(out):
+    """The ROM with the gust channel identified from the open-loop gust run (None before)."""
+    path = out / "gust_channel.h5"
+    if not path.exists():
+        return None
+    import control
+
+    arrays, _ = read_h5(path)
+    return control.ss(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
+
+
+def _identify_gust(out, plant, r, dt):
+    """Fit the gust channel to an open-loop gust run (V = 0) and save it."""
+    from dewing.control.disturbance import feedforward_gain, identify_gust_channel
+
+    # The recorded inputs at sample k are those held over the step ending there.
+    g = identify_gust_channel(plant, dt, r.voltage_squared[1:], r.alpha_deg[1:], r.cl[:-1] - r.cl0)
+    from dewing.io import atomic_write_h5
+
+    p = g.plant
+    atomic_write_h5(out / "gust_channel.h5", {"A": np.asarray(p.A), "B": np.asarray(p.B),
+                                              "C": np.asarray(p.C), "D": np.asarray(p.D)},
+                    {"relative_residual": g.relative_residual, "d_gust": g.d_gust,
+                     "feedforward_gain_v2_per_deg": feedforward_gain(p),
+                     "dc_gain_cl_per_deg": float(np.real(np.atleast_2d(p.dcgain())[0, 1])),
+                     "from": r.scenario.name})
+    print(f"gust channel: relative residual {g.relative_residual:.3g}, dCl/dalpha "
+          f"{float(np.real(np.atleast_2d(p.dcgain())[0, 1])):.4g} per deg", flush=True)
+
+
 def fom(a):
     out = Path(a.out)
     model_rom = rom.StateSpaceROM.load(out / "rom.h5")
@@ -244,6 +242,7 @@ def fom(a):
     pid, lqg = designs(plant)
     by_name = {"open": None, "pid": pid, "lqg": lqg}
     structure, model, snap, cl0 = build(a.n_chord, a.preset, a.tolerance)
+    dt = a.dt * TC
     for name in a.scenarios.split(","):
         s = sc.PAPER_SCENARIOS[name]
         if a.t_star:
@@ -253,21 +252,24 @@ def fom(a):
             if c != "open" and design_ is None:
                 print(f"{name} {c}: skipped (no design on this ROM)")
                 continue
-            step_v2 = sc.open_loop_v2(plant, s.fraction * cl0) if s.kind == "step" else None
-            if not stable:
-                print(f"{name} {c}: no ROM prediction (the ROM is unstable)")
-            elif s.kind != "gust" or model_rom.B.shape[1] > 1:
-                r = sc.run_rom(plant, cl0_rom, s, design_, dt_convective=a.dt,
-                               open_loop_step=None if step_v2 is None else
-                               sc.open_loop_v2(plant, s.fraction * cl0_rom))
-                r.write(out / f"rom_{name}_{c}.h5")
             model.restore(snap)
             t0 = time.perf_counter()
+            step_v2 = sc.open_loop_v2(plant, s.fraction * cl0) if s.kind == "step" else None
             r = sc.run_coupled(model, s, design_, dt_convective=a.dt, cl0=cl0, open_loop_step=step_v2,
                                progress=a.progress)
             r.model = f"full-order ({a.preset} mesh, {a.n_chord} elements)"
             r.write(out / f"fom_{name}_{c}.h5")
             print(f"{name} {c}: {time.perf_counter() - t0:.0f} s, {json.dumps(r.summary())}", flush=True)
+            if s.kind == "gust" and c == "open" and stable:
+                _identify_gust(out, plant, r, dt)
+            rom_plant = _gust_plant(out) if s.kind == "gust" else plant
+            if not stable or rom_plant is None:
+                print(f"{name} {c}: no ROM prediction ({'unstable ROM' if not stable else 'no gust channel yet'})")
+                continue
+            rr = sc.run_rom(rom_plant, cl0_rom, s, design_, dt_convective=a.dt,
+                            open_loop_step=None if step_v2 is None else
+                            sc.open_loop_v2(plant, s.fraction * cl0_rom))
+            rr.write(out / f"rom_{name}_{c}.h5")
 
 
 def report(a):
@@ -284,10 +286,46 @@ def report(a):
     for r in rows:
         o = opens.get(r["scenario"])
         r["reduction"] = (1 - r["amplitude"] / o["amplitude"]) if o and r["scenario"].startswith("gust") else None
-    atomic_write_json(out / "report.json", rows)
+    gust = _gust_report(out, a.dt)
+    atomic_write_json(out / "report.json", {"runs": rows, "gust": gust})
     for r in rows:
-        print(r)
+        print({k: (round(v, 5) if isinstance(v, float) else v) for k, v in r.items()})
+    print(json.dumps(gust, indent=1))
     _scenario_figures(out)
+
+
+def _gust_report(out, dt_star):
+    """With the identified gust channel: H2 through it (rejection bandwidths) and the ROM's
+    gust responses with feed-forward (a probe 2 c/V upstream of a frozen gust)."""
+    gp = _gust_plant(out)
+    if gp is None:
+        return None
+    from dewing.control.disturbance import feedforward_gain
+
+    model_rom = rom.StateSpaceROM.load(out / "rom.h5")
+    plant = model_rom.to_statespace()
+    pid, lqg = designs(plant)
+    st = np.logspace(-3, np.log10(0.5), 300)
+    k = feedforward_gain(gp)
+    res = {"feedforward_gain_v2_per_deg": k}
+    for name, d in (("pid", pid), ("lqg", lqg)):
+        if d is None:
+            continue
+        cl = closed_loop(gp, d, dt=dt_star * TC, disturbance=1)
+        res[f"{name}_gust_rejection_bandwidth_st"] = cl.frequency_response(st).rejection_bandwidth
+    for path in sorted(out.glob("fom_gust*_open.h5")):
+        s = sc.read_result(path).scenario
+        ol = sc.run_rom(gp, float(model_rom.output_offset[0]), s, None, dt_convective=dt_star)
+        for name, d in (("pid", pid), ("lqg", lqg)):
+            if d is None:
+                continue
+            fb = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star)
+            ff = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star,
+                            feedforward=(k, 2.0))
+            ff.write(out / f"rom_{s.name}_{name}+ff.h5")
+            res[f"{s.name}_{name}_rom_reduction"] = sc.reduction(ol, fb)
+            res[f"{s.name}_{name}+ff_rom_reduction"] = sc.reduction(ol, ff)
+    return res
 
 
 def _scenario_figures(out):

@@ -321,21 +321,6 @@ class CoupledModel:
         4 (n_chord + 1) entries, N per metre of span)."""
         return np.asarray(self._core.nodal_forces())
 
-    def pressure_jump(self) -> np.ndarray:
-        """p_lower - p_upper (Pa) at the structure's stations now (shape (n_chord + 1,)), the
-        aeroelastic ROM's fluid snapshot (Eq. 10): each wetted side's face pressures
-        (:meth:`dewing.FlowSolver.surface`) interpolated linearly in x to the stations, held
-        constant beyond the outermost face centres."""
-        x = np.asarray(self.structure.x, dtype=float)
-        p = {}
-        for group, face in self._sides:
-            s = self.flow.surface(group)
-            order = np.argsort(s.centre[:, 0])
-            p[face] = np.interp(x, s.centre[order, 0], s.pressure[order])
-        if set(p) != {"upper", "lower"}:
-            raise ValueError("pressure_jump needs a wetted upper and a lower side (sides=)")
-        return p["lower"] - p["upper"]
-
     # -- stepping -------------------------------------------------------------------------
     @property
     def time(self) -> float:

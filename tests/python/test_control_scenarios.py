@@ -89,7 +89,10 @@ def test_result_round_trips_through_its_file(tmp_path):
     assert back.scenario == r.scenario and back.controller == "pid"
     for k in ("time_convective", "cl", "cl_ref", "voltage_squared"):
         assert np.array_equal(getattr(back, k), getattr(r, k))
-    assert back.summary() == r.summary()
+    a, b = back.summary(), r.summary()
+    assert a.keys() == b.keys()
+    for k in a:  # nan (a rise time not reached in 5 c/V) compares unequal to itself
+        assert a[k] == b[k] or (a[k] != a[k] and b[k] != b[k])
 
 
 def test_closed_loop_coupled_step_respects_the_limits_and_raises_the_lift(coupled_case):
@@ -141,13 +144,20 @@ def test_gust_channel_identified_from_a_gust_run_and_feedforward_helps():
         identify_gust_channel(plant(), dt, run.voltage_squared, 0 * run.alpha_deg, run.cl)
 
 
-def test_pressure_jump_integrates_to_the_walls_pressure_lift(coupled_case):
+def test_coupled_gust_scenario_feeds_the_lowering_gust_of_eq16(coupled_case):
     m, flow, _, state, snapshot = coupled_case
     flow.restore(snapshot)
     cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
-    dp = cm.pressure_jump()
-    assert dp.shape == (len(m.x),)
-    lift = np.trapezoid(dp, m.x) if hasattr(np, "trapezoid") else np.trapz(dp, m.x)
-    fy = flow.wall_loads(["upper", "lower"])["pressure_force"][1]
-    # Linear interpolation of 64-face pressures to the stations and the ends held: ~1 %.
-    assert lift == pytest.approx(fy, rel=0.02)
+    cm.enable_convected_gust(0.1 * 0.03)  # enters a tenth of a chord upstream: 0.1 c/V delay
+    s = sc.Scenario("gust", "gust", 0.3, strouhal=0.5, delta_deg=0.4)
+    try:
+        r = sc.run_coupled(cm, s, PID(1e4, 1e6), dt_convective=0.02)
+    finally:  # the flow solver is the session fixture's: switch its gust off again
+        flow._solver.set_gust_field(dewing._core.fv.GustField())
+        flow.restore(snapshot)
+    # The angle reaching the leading edge once the gust has crossed the 0.1 c/V from its entry:
+    # alpha - alpha0 = -0.4 [1 - cos(2 pi St t*)], the lowering reading of Eq. 16.
+    late = r.time_convective >= 0.1 + 1e-9
+    expected = -0.4 * (1 - np.cos(2 * np.pi * 0.5 * r.time_convective))
+    np.testing.assert_allclose(r.alpha_deg[late], expected[late], atol=1e-9)
+    assert np.all((r.voltage >= 0) & (r.voltage <= 500.0))

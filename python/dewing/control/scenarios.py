@@ -81,13 +81,12 @@ class Scenario:
                               velocity=1.0, chord=tc)
         return t, offset + v - cl0
 
-    def alpha(self, alpha0_deg, tc):
-        """The far-field angle (deg) against t (s): None except for gusts."""
+    def gust(self, tc):
+        """The gust: the change of the flow angle (deg) reaching the leading edge at t (s), the
+        ``gust`` of :meth:`dewing.CoupledModel.run`; None except for gusts."""
         if self.kind != "gust":
             return None
-        from ..signals import gust
-
-        return gust(alpha0_deg, -self.delta_deg, tc, self.strouhal)
+        return lambda t: float(self.alpha_deviation(t / tc))
 
     def alpha_deviation(self, t_convective):
         """alpha - alpha0 (deg) at t* (the gust's input to a ROM with a gust channel)."""
@@ -154,14 +153,25 @@ class ScenarioResult:
         return oscillation_amplitude(self.time_convective, self.cl, self.scenario.window)
 
     def summary(self) -> dict:
-        t0, t1 = self.scenario.window
-        sel = (self.time_convective >= t0 - 1e-9)
-        return {"scenario": self.scenario.name, "controller": self.controller, "model": self.model,
-                "cl0": self.cl0, "cl_final": float(self.cl[-1]),
-                "amplitude": self.amplitude(), "voltage_max": float(np.max(self.voltage)),
-                "voltage_mean_window": float(np.mean(self.voltage[sel])),
-                "saturated_updates": int(self.saturated),
-                "saturated_time_convective": self.saturated_time, "updates": int(self.updates)}
+        t0, _ = self.scenario.window
+        sel = self.time_convective >= t0 - 1e-9
+        out = {"scenario": self.scenario.name, "controller": self.controller, "model": self.model,
+               "cl0": self.cl0, "cl_final": float(self.cl[-1]),
+               "amplitude": self.amplitude(), "voltage_max": float(np.max(self.voltage)),
+               "voltage_mean_window": float(np.mean(self.voltage[sel])),
+               "saturated_updates": int(self.saturated),
+               "saturated_time_convective": self.saturated_time, "updates": int(self.updates)}
+        if self.scenario.kind == "step":
+            target = self.cl0 * (1.0 + self.scenario.fraction)
+            rise = (self.cl - self.cl0) / (target - self.cl0)
+            hit = np.nonzero(rise >= 0.9)[0]
+            out["rise_time_90"] = float(self.time_convective[hit[0]]) if hit.size else float("nan")
+            out["overshoot"] = float(max(0.0, np.max(rise) - 1.0))
+            out["final_error"] = float(self.cl[-1] / target - 1.0)
+        if np.any(np.isfinite(self.cl_ref)):
+            e = (self.cl - self.cl_ref)[sel]
+            out["rms_error_window"] = float(np.sqrt(np.mean(e * e)))
+        return out
 
     def write(self, path):
         """HDF5 (atomic): the arrays and the summary as attributes."""
@@ -303,13 +313,15 @@ def _ref_at(ref, t, offset, ctl):
 
 
 def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, cl0=None,
-                open_loop_step=None, alpha0_deg=None, checkpoint=None, progress=False,
+                open_loop_step=None, gust_mode="convected", checkpoint=None, progress=False,
                 feedforward=None):
     """The scenario in the full-order coupled model (``dewing.CoupledModel`` at its
     quasi-steady start at 0 V), the law in the C++ run loop commanding the voltage.
 
     ``cl0``: the model's lift at V = 0 (default: its Cl now). ``open_loop_step``: V^2 (V^2)
     of the open-loop step (required for an open-loop step: the ROM's :func:`open_loop_v2`).
+    ``gust_mode``: "convected" (default: the gust reaches the leading edge as Eq. 16 from t = 0)
+    or "boundary" (the paper's far-field angle, arriving after crossing the domain).
     ``feedforward``: as in :func:`run_rom`.
     """
     if model.time != 0.0:
@@ -330,10 +342,15 @@ def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, c
             voltage = math.sqrt(positive(open_loop_step, "open_loop_step"))
         else:
             voltage = 0.0
-    a0 = model.flow.conditions.alpha_deg if alpha0_deg is None else alpha0_deg
-    h = model.run(t_end, dt, voltage=voltage, alpha_deg=scenario.alpha(a0, tc), record_every=None,
-                  controller=ctl, checkpoint=checkpoint, progress=progress)
+    h = model.run(t_end, dt, voltage=voltage, gust=scenario.gust(tc), gust_mode=gust_mode,
+                  record_every=None, controller=ctl, checkpoint=checkpoint, progress=progress)
+    if scenario.kind != "gust":
+        gust = np.zeros_like(h.time)
+    elif gust_mode == "convected":
+        gust = h.gust_deg
+    else:
+        gust = h.alpha_deg - h.alpha_deg[0]
     return ScenarioResult(scenario, _label(design, feedforward), "full-order", h.time_convective, h.cl,
-                          _ref_at(ref, h.time, 0.0, ctl), h.alpha_deg - a0, h.voltage**2,
+                          _ref_at(ref, h.time, 0.0, ctl), gust, h.voltage**2,
                           ctl.saturated_updates if ctl else 0, ctl.updates if ctl else 0,
                           float(cl0))
