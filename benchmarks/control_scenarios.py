@@ -338,23 +338,26 @@ def _scenario_figures(out):
 
     names = sorted({p.name.split("_", 1)[1].rsplit("_", 1)[0] for p in out.glob("fom_*.h5")})
     for name in names:
-        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(6, 5))
+        # Lift relative to each model's own Cl0 (the ROM's 0.514, the coupled model's 0.495).
+        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
         for path in sorted(out.glob(f"fom_{name}_*.h5")):
             r = sc.read_result(path)
-            (ln,) = ax1.plot(r.time_convective, r.cl, label=f"{r.controller} full-order")
+            (ln,) = ax1.plot(r.time_convective, 100 * (r.cl / r.cl0 - 1), lw=0.8,
+                             label=f"{r.controller} full-order")
             ax2.plot(r.time_convective, r.voltage, color=ln.get_color())
             rp = out / path.name.replace("fom_", "rom_")
             if rp.exists():
                 rr = sc.read_result(rp)
-                ax1.plot(rr.time_convective, rr.cl, "--", color=ln.get_color(), lw=0.9,
-                         label=f"{r.controller} ROM")
+                ax1.plot(rr.time_convective, 100 * (rr.cl / rr.cl0 - 1), "--", color=ln.get_color(),
+                         lw=1.2, label=f"{r.controller} ROM")
+                ax2.plot(rr.time_convective, rr.voltage, "--", color=ln.get_color(), lw=1.0)
             if np.any(np.isfinite(r.cl_ref)):
-                ax1.plot(r.time_convective, r.cl_ref, "k:", lw=0.8)
-        ax1.set_ylabel("Cl")
+                ax1.plot(r.time_convective, 100 * (r.cl_ref / r.cl0 - 1), "k:", lw=0.8)
+        ax1.set_ylabel("Cl / Cl0 - 1 (%)")
         ax2.set_ylabel("V (V)")
         ax2.set_xlabel("t*")
         ax1.legend(fontsize=7)
-        ax1.set_title(name)
+        ax1.set_title(f"{name}: coarse coupled model (solid) and ROM (dashed)")
         atomic_savefig(fig, out / f"scenario_{name}.png", dpi=110)
         plt.close(fig)
 

@@ -100,14 +100,18 @@ def test_closed_loop_coupled_step_respects_the_limits_and_raises_the_lift(couple
     m, flow, _, state, snapshot = coupled_case
     flow.restore(snapshot)
     cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
-    s = sc.Scenario("step", "step", 0.6, fraction=0.05)
-    # An aggressive PI: the initial error alone asks for V^2 well above V_max^2 (saturates).
-    r = sc.run_coupled(cm, s, PID(2e7, 1e8), dt_convective=0.02)
+    s = sc.Scenario("step", "step", 1.6, fraction=0.05)
+    # An aggressive PI: the initial error alone asks for V^2 well above the limit (saturates).
+    # The limit is 150 V: a sudden 500 V (the paper's V_max) slackens this loaded membrane,
+    # 300 V inverts an element within five steps.
+    r = sc.run_coupled(cm, s, PID(2e7, 1e8, v_max=150.0), dt_convective=0.02)
     v = r.voltage
-    assert np.all((v >= 0) & (v <= 500.0)) and r.saturated > 0
+    assert np.all((v >= 0) & (v <= 150.0)) and r.saturated > 0
     assert r.cl_ref[-1] == pytest.approx(1.05 * r.cl0, rel=1e-12)
-    # Cl moves toward the reference.
-    assert r.cl[-1] - r.cl0 > 0.1 * (r.cl_ref[-1] - r.cl0)
+    # Cl moves toward the reference: after the first dip (the membrane accelerating), over the
+    # second half of the run, when the relaxed membrane has cambered.
+    late = r.time_convective > 0.8
+    assert np.mean(r.cl[late]) - r.cl0 > 0.1 * (r.cl_ref[-1] - r.cl0)
     with pytest.raises(ValueError, match="t = 0"):
         sc.run_coupled(cm, s, PID(1.0, 1.0))
 
