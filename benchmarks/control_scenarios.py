@@ -248,15 +248,28 @@ def fom(a):
         if a.t_star:
             s = sc.Scenario(s.name, s.kind, a.t_star, s.fraction, s.strouhal, s.delta_deg)
         for c in a.controllers.split(","):
-            design_ = by_name[c]
+            # "pid+ff", "lqg+ff": with gust feed-forward from a probe 2 c/V upstream (the gain
+            # of the gust channel identified from the open-loop gust run).
+            base, ff = (c[:-3], True) if c.endswith("+ff") else (c, False)
+            design_ = by_name[base]
             if c != "open" and design_ is None:
                 print(f"{name} {c}: skipped (no design on this ROM)")
                 continue
+            feedforward = None
+            if ff:
+                _, attrs = read_h5(out / "gust_channel.h5")
+                feedforward = (float(attrs["feedforward_gain_v2_per_deg"]), 2.0)
             model.restore(snap)
             t0 = time.perf_counter()
             step_v2 = sc.open_loop_v2(plant, s.fraction * cl0) if s.kind == "step" else None
-            r = sc.run_coupled(model, s, design_, dt_convective=a.dt, cl0=cl0, open_loop_step=step_v2,
-                               progress=a.progress)
+            try:
+                r = sc.run_coupled(model, s, design_, dt_convective=a.dt, cl0=cl0,
+                                   open_loop_step=step_v2, progress=a.progress,
+                                   feedforward=feedforward)
+            except (ValueError, RuntimeError) as e:  # dewing's solver errors; the next run goes on
+                print(f"{name} {c}: FAILED after {time.perf_counter() - t0:.0f} s: "
+                      f"{type(e).__name__}: {e}", flush=True)
+                continue
             r.model = f"full-order ({a.preset} mesh, {a.n_chord} elements)"
             r.write(out / f"fom_{name}_{c}.h5")
             print(f"{name} {c}: {time.perf_counter() - t0:.0f} s, {json.dumps(r.summary())}", flush=True)
@@ -268,7 +281,7 @@ def fom(a):
                 continue
             rr = sc.run_rom(rom_plant, cl0_rom, s, design_, dt_convective=a.dt,
                             open_loop_step=None if step_v2 is None else
-                            sc.open_loop_v2(plant, s.fraction * cl0_rom))
+                            sc.open_loop_v2(plant, s.fraction * cl0_rom), feedforward=feedforward)
             rr.write(out / f"rom_{name}_{c}.h5")
 
 
