@@ -298,7 +298,9 @@ def report(a):
     opens = {r["scenario"]: r for r in rows if r["controller"] == "open"}
     for r in rows:
         o = opens.get(r["scenario"])
-        r["reduction"] = (1 - r["amplitude"] / o["amplitude"]) if o and r["scenario"].startswith("gust") else None
+        gust = o is not None and r["scenario"].startswith("gust")
+        r["reduction"] = (1 - r["amplitude"] / o["amplitude"]) if gust else None
+        r["reduction_max_deviation"] = (1 - r["max_deviation"] / o["max_deviation"]) if gust else None
     gust = _gust_report(out, a.dt)
     atomic_write_json(out / "report.json", {"runs": rows, "gust": gust})
     for r in rows:
@@ -336,8 +338,9 @@ def _gust_report(out, dt_star):
             ff = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star,
                             feedforward=(k, 2.0))
             ff.write(out / f"rom_{s.name}_{name}+ff.h5")
-            res[f"{s.name}_{name}_rom_reduction"] = sc.reduction(ol, fb)
-            res[f"{s.name}_{name}+ff_rom_reduction"] = sc.reduction(ol, ff)
+            for m in ("amplitude", "max_deviation"):
+                res[f"{s.name}_{name}_rom_reduction_{m}"] = sc.reduction(ol, fb, m)
+                res[f"{s.name}_{name}+ff_rom_reduction_{m}"] = sc.reduction(ol, ff, m)
     return res
 
 

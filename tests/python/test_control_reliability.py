@@ -180,3 +180,16 @@ def test_the_integral_gain_is_the_closed_form_on_an_identified_like_plant():
     p = control.ss(np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T, [[0.0]])
     for qi in (1e2, 1e4, 1e6):
         assert abs(LQG(p, 0.0, qi).Ki) == pytest.approx(np.sqrt(qi), rel=1e-8)
+
+
+@FAST
+@given(offset=st.floats(-2.0, 2.0), probe=st.floats(-1.0, 1.0), y=st.floats(-1, 1))
+def test_feedforward_law_about_an_offset_does_not_shift_the_gust_probe(offset, probe, y):
+    from dewing.control.disturbance import with_feedforward
+
+    law = with_feedforward(PID(1e4, 1e5), 1e-3, 2e4)
+    moved = law_about(law, offset, n_lift_references=1)
+    a = law.to_core([0.5, probe]).update(0.0, np.array([y]))
+    b = moved.to_core([0.5 + offset, probe]).update(0.0, np.array([y + offset]))
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-6)
+    assert moved.w_op[-1] == law.w_op[-1] == 0.0

@@ -171,7 +171,16 @@ class ScenarioResult:
         if np.any(np.isfinite(self.cl_ref)):
             e = (self.cl - self.cl_ref)[sel]
             out["rms_error_window"] = float(np.sqrt(np.mean(e * e)))
+        out["max_deviation"] = self.max_deviation()
         return out
+
+    def max_deviation(self):
+        """The largest |Cl - Cl0| over the window (for a gust: the worst lift change the
+        regulation to Cl0 left; open loop and closed loop alike)."""
+        t0, t1 = self.scenario.window
+        t = self.time_convective
+        sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        return float(np.max(np.abs(self.cl[sel] - self.cl0)))
 
     def write(self, path):
         """HDF5 (atomic): the arrays and the summary as attributes."""
@@ -207,18 +216,25 @@ def oscillation_amplitude(t_convective, cl, window):
     return 0.5 * float(np.max(c) - np.min(c))
 
 
-def reduction(open_loop: ScenarioResult, closed: ScenarioResult):
-    """1 - amplitude(closed) / amplitude(open): the paper's reduction of the lift oscillation."""
-    return 1.0 - closed.amplitude() / open_loop.amplitude()
+def reduction(open_loop: ScenarioResult, closed: ScenarioResult, measure="amplitude"):
+    """1 - measure(closed) / measure(open): with "amplitude" (half the peak-to-peak lift, the
+    paper's reduction of the lift oscillation) or "max_deviation" (the largest |Cl - Cl0|)."""
+    if measure not in ("amplitude", "max_deviation"):
+        raise ValueError(f"measure must be 'amplitude' or 'max_deviation', got {measure!r}")
+    return 1.0 - getattr(closed, measure)() / getattr(open_loop, measure)()
 
 
-def law_about(law, offset):
+def law_about(law, offset, n_lift_references=None):
     """The same law for a model whose measured Cl and reference are ``offset`` above the
-    terms it was designed in (the first measurement and every reference shifted): for the PID
-    e = Cl_ref - Cl is unchanged, for the LQG the operating point moves with them."""
+    terms it was designed in (the first measurement and the first ``n_lift_references``
+    references, default all, shifted): for the PID e = Cl_ref - Cl is unchanged, for the LQG
+    the operating point moves with them. Inputs after them (a gust probe) are not lifts."""
     shift = np.zeros_like(law.w_op)
     shift[0] = offset
-    shift[law.n_measurements:] = offset
+    m = law.n_measurements
+    shift[m:] = offset if n_lift_references is None else 0.0
+    if n_lift_references is not None:
+        shift[m:m + n_lift_references] = offset
     return dataclasses.replace(law, w_op=law.w_op + shift)
 
 
@@ -250,7 +266,7 @@ def _controller(design, dt, reference, offset, command, scenario=None, tc=None, 
 
     gain, lead = feedforward
     lead = finite(lead, "feedforward lead")
-    law = law_about(with_feedforward(design, dt, gain), offset)
+    law = law_about(with_feedforward(design, dt, gain), offset, n_lift_references=1)
     t = dt * np.arange(int(np.ceil(scenario.duration * tc / dt - 1e-9)) + 1)
     probe = (t, scenario.alpha_deviation((t + lead * tc) / tc))
     return law.to_core([reference, probe], command=command)
