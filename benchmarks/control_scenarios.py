@@ -270,7 +270,7 @@ def fom(a):
                 print(f"{name} {c}: FAILED after {time.perf_counter() - t0:.0f} s: "
                       f"{type(e).__name__}: {e}", flush=True)
                 continue
-            r.model = f"full-order ({a.preset} mesh, {a.n_chord} elements)"
+            r.model = f"full-order ({'quick' if QUICK else a.preset} mesh, {a.n_chord} elements)"
             r.write(out / f"fom_{name}_{c}.h5")
             print(f"{name} {c}: {time.perf_counter() - t0:.0f} s, {json.dumps(r.summary())}", flush=True)
             if s.kind == "gust" and c == "open" and stable:
