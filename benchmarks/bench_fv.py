@@ -9,6 +9,7 @@ time per convective time unit c / V, and the peak resident memory.
     python benchmarks/bench_fv.py --preset quick --steps 20 --repeats 3
     python benchmarks/bench_fv.py --n-around 256 --n-across 80     # ~20 000 cells (the target)
     python benchmarks/bench_fv.py --multigrid-levels 1              # ILU(0) alone, for the ratio
+    python benchmarks/bench_fv.py --cycle V --strength 0            # the V-cycle of issue 3
 """
 
 import argparse
@@ -22,7 +23,7 @@ import time
 
 
 def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
-            steady_tolerance=1e-2):
+            steady_tolerance=1e-2, cycle="W", strength=0.25):
     import resource
 
     import dewing
@@ -44,7 +45,8 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
     for k in range(steps):
         t_star = (k + 1) * dt_star
         alpha = 4.0 + 2.0 * math.sin(2 * math.pi * 0.5 * t_star)
-        rep = solver.step(dt, alpha_deg=alpha, multigrid_levels=levels)
+        rep = solver.step(dt, alpha_deg=alpha, multigrid_levels=levels, multigrid_cycle=cycle,
+                          multigrid_strength=strength)
         iters.append(rep.iterations)
         krylov.append(rep.linear_iterations)
         for key, v in rep.seconds.items():
@@ -77,11 +79,14 @@ def main():
     p.add_argument("--n-across", type=int, default=None, help="override the preset")
     p.add_argument("--multigrid-levels", type=int, default=8,
                    help="preconditioner levels (1: ILU(0) only)")
+    p.add_argument("--cycle", default="W", help="multigrid cycle, V or W")
+    p.add_argument("--strength", type=float, default=0.25,
+                   help="aggregation strength threshold (0: every neighbour)")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across,
-                                 a.multigrid_levels)))
+                                 a.multigrid_levels, cycle=a.cycle, strength=a.strength)))
         return
     print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
           f"{a.steps} steps, median of {a.repeats} runs")
@@ -93,7 +98,8 @@ def main():
         for _ in range(a.repeats):
             cmd = [sys.executable, __file__, "--child", "--preset", a.preset,
                    "--steps", str(a.steps), "--dt-star", str(a.dt_star),
-                   "--multigrid-levels", str(a.multigrid_levels)]
+                   "--multigrid-levels", str(a.multigrid_levels), "--cycle", a.cycle,
+                   "--strength", str(a.strength)]
             if a.n_around:
                 cmd += ["--n-around", str(a.n_around)]
             if a.n_across:

@@ -175,7 +175,9 @@ void init_fv(py::module_& m) {
       .def_readwrite("levels", &MultigridOptions::levels)
       .def_readwrite("coarsest_rows", &MultigridOptions::coarsest_rows)
       .def_readwrite("pre_smoothing", &MultigridOptions::pre_smoothing)
-      .def_readwrite("smoother_partitions", &MultigridOptions::smoother_partitions);
+      .def_readwrite("smoother_partitions", &MultigridOptions::smoother_partitions)
+      .def_readwrite("cycle", &MultigridOptions::cycle)
+      .def_readwrite("strength", &MultigridOptions::strength);
 
   py::class_<SolveReport>(m, "SolveReport")
       .def_readonly("iterations", &SolveReport::iterations)

@@ -333,3 +333,57 @@ def test_vortex_leaving_through_the_far_field_reflects_less_than_with_free_strea
     assert du < 0.025, reflection
     (du, dp), (du0, dp0) = reflection["far_field", 0.75], reflection["free_stream", 0.75]
     assert du < 0.85 * du0 and dp < 0.85 * dp0, reflection
+
+
+def _dfg_solve(h, quads=False, **options):
+    """DFG 2D-1 (Re 20, channel with a cylinder) on a Gmsh mesh: (mesh, steady result)."""
+    mesh = fv.dfg_mesh(h, quads=quads)
+    cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=0.01)
+    s = dewing.FlowSolver(mesh, cond, {"inlet": "velocity_inlet", "outlet": "pressure_outlet",
+                                       "walls": "wall", "cylinder": "wall"},
+                          load_walls=["cylinder"])
+    s.set_inlet_velocity("inlet", fv.dfg_inlet_profile(mesh))
+    return mesh, s.solve_steady(**options)
+
+
+def test_dfg_steady_multigrid_converges_on_triangles_and_quads():
+    """The steady path on an unstructured triangle mesh (~4 200 cells): converged to a 1e-8
+    residual drop by the multigrid-preconditioned Newton-Krylov iteration, in fewer than
+    half the Krylov iterations of plain ILU(0), to the same flow; and on quadrilaterals."""
+    mesh, r = _dfg_solve(0.03)
+    _, r1 = _dfg_solve(0.03, multigrid_levels=1)
+    _, rq = _dfg_solve(0.04, quads=True, multigrid_levels=8)
+    ref = fv.DFG_2D1_REFERENCE
+    print(f"DFG 2D-1, {mesh.n_cells} triangles: multigrid {r.iterations} Newton / "
+          f"{r.linear_iterations} Krylov, ILU(0) {r1.iterations} / {r1.linear_iterations}; "
+          f"cD {r.cd:.5f} ({100 * (r.cd / ref['cd'] - 1):+.2f} %), cL {r.cl:.5f}; quads: "
+          f"{rq.iterations} / {rq.linear_iterations}, cD {rq.cd:.4f}")
+    assert r.converged and r1.converged and rq.converged
+    assert r.iterations <= 20 and rq.iterations <= 20  # 15 and 14 measured
+    assert r.linear_iterations < 0.6 * r1.linear_iterations  # 364 against 822 measured
+    assert abs(r.cd - r1.cd) < 1e-5 * r.cd  # the same steady state
+    # A coarse mesh (h/5 = 6 mm on the cylinder): cD within 1.5 % (-0.8 % measured).
+    assert abs(r.cd / ref["cd"] - 1) < 0.015
+    assert abs(rq.cd / ref["cd"] - 1) < 0.03  # 1 181 quadrilaterals: -2.1 % measured
+
+
+@pytest.mark.slow
+def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
+    """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000, ~20 000 and
+    ~45 000 cells: cD and cL within 1 % of the reference on the two finer meshes, and the
+    Newton and Krylov counts of the steady solve independent of the mesh (within 1.5x)."""
+    ref = fv.DFG_2D1_REFERENCE
+    out = {}
+    for h in (0.0192, 0.0136, 0.009):
+        mesh, r = _dfg_solve(h)
+        out[h] = r
+        print(f"DFG 2D-1, {mesh.n_cells} triangles: cD {r.cd:.5f} "
+              f"({100 * (r.cd / ref['cd'] - 1):+.3f} %), cL {r.cl:.6f} "
+              f"({100 * (r.cl / ref['cl'] - 1):+.2f} %), {r.iterations} Newton, "
+              f"{r.linear_iterations} Krylov")
+        assert r.converged
+    for h in (0.0136, 0.009):  # measured: cD -0.17 %, -0.06 %; cL -0.56 %, +0.28 %
+        assert abs(out[h].cd / ref["cd"] - 1) < 0.01
+        assert abs(out[h].cl / ref["cl"] - 1) < 0.01
+    assert out[0.009].iterations <= 1.5 * out[0.0192].iterations
+    assert out[0.009].linear_iterations <= 1.5 * out[0.0192].linear_iterations

@@ -59,10 +59,11 @@ void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
 }  // namespace
 
 BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
-    : pre_smoothing_(mg.pre_smoothing) {
+    : pre_smoothing_(mg.pre_smoothing), cycle_(mg.cycle) {
   if (p.rows() % 4 != 0 || p.rows() != p.cols())
     throw InvalidArgument("block ILU: the matrix must be square with 4x4 blocks");
   if (mg.levels < 1) throw InvalidArgument("block ILU: multigrid levels must be >= 1");
+  if (mg.cycle < 1 || mg.cycle > 2) throw InvalidArgument("block ILU: the cycle must be 1 or 2");
   Level l0;
   l0.n = int(p.rows() / 4);
   const int n = l0.n;
@@ -94,12 +95,21 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
       value_map_[k] = 16 * find(int(it.row() / 4), c / 4) + 4 * (c % 4) + int(it.row() % 4);
     }
   l0.a.assign(l0.col.size(), Block::Zero());
+  if (mg.strength > 0) {  // the values decide the aggregates
+    const double* v = p.valuePtr();
+    for (size_t k = 0; k < value_map_.size(); ++k)
+      l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
+  }
   levels_.push_back(std::move(l0));
   while (int(levels_.size()) < mg.levels && levels_.back().n > mg.coarsest_rows) {
-    Level next = coarsen(levels_.back());
+    Level next = coarsen(levels_.back(), mg.strength);
     if (next.n >= levels_.back().n) {  // nothing left to aggregate (no neighbours)
       levels_.back().aggregate.clear();
       break;
+    }
+    if (mg.strength > 0) {  // the Galerkin values the next coarsening measures
+      const Level& f = levels_.back();
+      for (size_t q = 0; q < f.a.size(); ++q) next.a[f.coarse_block[q]] += f.a[q];
     }
     levels_.push_back(std::move(next));
   }
@@ -115,15 +125,36 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
   work_b_.resize(levels_.size());
   work_x_.resize(levels_.size());
   work_r_.resize(levels_.size());
+  work_d_.resize(levels_.size());
+  work_e_.resize(levels_.size());
+  work_c_.resize(levels_.size());
 }
 
-BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine) {
+BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine, double strength) {
   const int n = fine.n;
   std::vector<int> group(n, -1);
   int ng = 0;
+  // Strong couplings (all of them when strength is 0 or the row has no values).
+  std::vector<char> strong(fine.col.size(), 1);
+  auto coupling = [&](int i, int q) {  // max_k |A_ij(k,k) / A_ii(k,k)|
+    const Block& d = fine.a[fine.diag[i]];
+    double s = 0;
+    for (int k = 0; k < 4; ++k)
+      if (d(k, k) != 0) s = std::max(s, std::abs(fine.a[q](k, k) / d(k, k)));
+    return s;
+  };
+  if (strength > 0)
+    for (int i = 0; i < n; ++i) {
+      double smax = 0;
+      for (int q = fine.row_start[i]; q < fine.row_start[i + 1]; ++q)
+        if (fine.col[q] != i) smax = std::max(smax, coupling(i, q));
+      if (!(smax > 0)) continue;
+      for (int q = fine.row_start[i]; q < fine.row_start[i + 1]; ++q)
+        if (fine.col[q] != i) strong[q] = coupling(i, q) >= strength * smax;
+    }
   auto neighbours = [&](int i, auto&& f) {
     for (int q = fine.row_start[i]; q < fine.row_start[i + 1]; ++q)
-      if (fine.col[q] != i) f(fine.col[q]);
+      if (fine.col[q] != i && strong[q]) f(fine.col[q]);
   };
   for (int i = 0; i < n; ++i) {  // a row with all its neighbours still free
     if (group[i] >= 0) continue;
@@ -139,6 +170,8 @@ BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine) {
     neighbours(i, [&](int j) {
       if (group[i] < 0 && group[j] >= 0) group[i] = group[j];
     });
+    for (int q = fine.row_start[i]; q < fine.row_start[i + 1] && group[i] < 0; ++q)
+      if (group[fine.col[q]] >= 0) group[i] = group[fine.col[q]];  // else any neighbour's
     if (group[i] < 0) group[i] = ng++;
   }
   Level c;
@@ -352,11 +385,19 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
   bc.setZero(4 * nc);
   for (int i = 0; i < f.n; ++i) bc.segment<4>(4 * f.aggregate[i]) += r.segment<4>(4 * i);
   vcycle(l + 1, bc, xc);
+  if (cycle_ > 1 && l + 2 < int(levels_.size())) {  // W-cycle: once more on the coarse residual
+    Eigen::VectorXf& rc = work_c_[l + 1];
+    Eigen::VectorXf& ec = work_e_[l + 1];
+    levels_[l + 1].multiply(xc, rc);
+    rc = bc - rc;
+    vcycle(l + 1, rc, ec);
+    xc += ec;
+  }
   for (int i = 0; i < f.n; ++i) x.segment<4>(4 * i) += xc.segment<4>(4 * f.aggregate[i]);
   // Post-smoothing on what the coarse levels left.
   f.multiply(x, r);
   r = b - r;
-  Eigen::VectorXf& d = work_b_[l];
+  Eigen::VectorXf& d = work_d_[l];
   f.ilu_solve(r, d);
   x += d;
 }

@@ -32,6 +32,18 @@ struct MultigridOptions {
   /// the number of threads. Only with coarse levels (levels > 1), which carry what is dropped
   /// (steady membrane solve, plain ILU(0): 1430 Krylov iterations whole, 1825 in two halves).
   int smoother_partitions = 2;
+  /// Coarse corrections per level: 1 is a V-cycle, 2 a W-cycle (each coarse level is visited
+  /// twice from the one above, the second time on what the first left). With aggregation's
+  /// piecewise-constant prolongation a V-cycle weakens as levels are added (the Krylov count
+  /// grows with the mesh); a W-cycle keeps it nearly mesh-independent at ~1.5x the work of
+  /// the coarse levels.
+  int cycle = 1;
+  /// Strength of connection for the aggregation: block row i aggregates with a neighbour j
+  /// only if s_ij >= strength * max_k s_ik, s_ij = max over the four unknowns of
+  /// |A_ij(k,k) / A_ii(k,k)|, from the values of the matrix the hierarchy is built with (the
+  /// first one factorised). 0 aggregates every neighbour. On stretched boundary-layer cells
+  /// the strong couplings are across the layer: the aggregates follow them (semi-coarsening).
+  double strength = 0.0;
 };
 
 struct GmresOptions {
@@ -95,14 +107,17 @@ private:
     void set_partitions(int parts);
     bool factorize_rows(int begin, int end);
   };
-  static Level coarsen(Level& fine);
+  static Level coarsen(Level& fine, double strength);
   void vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const;
 
   std::vector<Level> levels_;
   std::vector<int> value_map_;  // SpMat value k -> 16 * block + 4 * col_local + row_local
   bool pre_smoothing_ = false;
+  int cycle_ = 1;
   Eigen::PartialPivLU<MatX> coarsest_lu_;  // the coarsest level (when there are two or more)
-  mutable std::vector<Eigen::VectorXf> work_b_, work_x_, work_r_;  // per-level V-cycle scratch
+  // Per-level V-cycle scratch: right-hand side, solution, residual, post-smoothing update,
+  // and the W-cycle's second coarse residual and correction.
+  mutable std::vector<Eigen::VectorXf> work_b_, work_x_, work_r_, work_d_, work_c_, work_e_;
   mutable Eigen::VectorXf bf_, xf_;
   // Residual-norm scaling (see set_unknown_scales): L = S^-1 D^-1 per block and its inverse.
   bool scale_next_ = false;  // requested for the next factorize()

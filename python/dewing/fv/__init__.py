@@ -29,6 +29,7 @@ from .meshes import MEMBRANE_PRESETS, MEMBRANE_TOPOLOGIES, cylinder_mesh, membra
 from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 from .solver import BOUNDARY_KINDS, LINEAR_SOLVERS, FlowSolver
 from .io import write_vtk
+from .dfg import DFG_2D1_GEOMETRY, DFG_2D1_REFERENCE, dfg_inlet_profile, dfg_mesh
 
 __all__ = [
     "FlowConditions",
@@ -50,4 +51,8 @@ __all__ = [
     "GAMMA",
     "PRANDTL",
     "gas_model",
+    "dfg_mesh",
+    "dfg_inlet_profile",
+    "DFG_2D1_REFERENCE",
+    "DFG_2D1_GEOMETRY",
 ]

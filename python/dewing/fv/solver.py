@@ -16,6 +16,7 @@ from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 __all__ = ["FlowSolver", "BOUNDARY_KINDS", "LINEAR_SOLVERS"]
 
 LINEAR_SOLVERS = ("gmres", "direct")
+MULTIGRID_CYCLES = ("V", "W")
 BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "free_stream",
                   "symmetry")
 
@@ -226,11 +227,24 @@ class FlowSolver:
     # -- solves ------------------------------------------------------------------------------
     @staticmethod
     def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
-                 linear_tolerance, multigrid_levels=1):
+                 linear_tolerance, multigrid_levels=1, multigrid_cycle="V", multigrid_strength=0.0,
+                 cfl_growth=2.0):
         if not isinstance(linear_solver, str) or linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
+        if not isinstance(multigrid_cycle, str) or multigrid_cycle not in MULTIGRID_CYCLES:
+            raise ValueError(f"multigrid_cycle must be one of {MULTIGRID_CYCLES}, got "
+                             f"{multigrid_cycle!r}")
+        strength = finite(multigrid_strength, "multigrid_strength")
+        if not 0.0 <= strength < 1.0:
+            raise ValueError(f"multigrid_strength must lie in [0, 1), got {multigrid_strength!r}")
+        growth = finite(cfl_growth, "cfl_growth")
+        if not 1.0 < growth <= 100.0:
+            raise ValueError(f"cfl_growth must lie in (1, 100], got {cfl_growth!r}")
         o = _core.fv.PseudoTimeOptions()
         o.multigrid.levels = integer(multigrid_levels, "multigrid_levels", minimum=1, maximum=64)
+        o.multigrid.cycle = MULTIGRID_CYCLES.index(multigrid_cycle) + 1
+        o.multigrid.strength = strength
+        o.cfl_growth = growth
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
         o.max_iterations = integer(max_iterations, "max_iterations", minimum=1, maximum=10**6)
@@ -245,28 +259,36 @@ class FlowSolver:
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
-                     linear_tolerance=0.01, multigrid_levels=1) -> SteadyResult:
+                     linear_tolerance=0.01, multigrid_levels=None, multigrid_cycle="V",
+                     multigrid_strength=0.25, cfl_growth=2.0) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
         preconditioner Gamma and a local pseudo-time step at CFL number ``cfl``, which grows
         2x per iteration that lowers the residual (up to ``cfl_max``; 1e8 is in effect Newton's
-        method). ``linear_solver``: "gmres" (default: block-ILU(0) GMRES to the relative
-        ``linear_tolerance``: 0.01 converges the paper's 48 000-cell membrane mesh in 18 iterations,
-        where 0.1 stagnates) or "direct" (sparse LU; exact, but slow beyond ~10^3 cells).
-        ``multigrid_levels`` > 1 adds aggregation coarse levels to the ILU(0) preconditioner
-        (see ``step``); for steady solves the default is 1, plain ILU(0): at large CFL the
-        operator is convection-dominated and the piecewise-constant coarse levels cost more
-        than they save (quick membrane mesh: 1535 Krylov iterations with ILU(0), 2048 with
-        eight levels).
+        method), by ``cfl_growth`` (default 2) per iteration that lowers the residual and
+        halved after one that raises it. ``linear_solver``: "gmres" (default: GMRES to the relative
+        ``linear_tolerance``, 0.01: 0.1 stagnates on the paper's membrane mesh) or "direct"
+        (sparse LU; exact, but slow beyond ~10^3 cells). GMRES is preconditioned by an
+        aggregation multigrid cycle (``multigrid_levels``; 1 is plain block ILU(0)) whose
+        aggregates follow the strong couplings (``multigrid_strength``, see ``step``). The
+        default (None) is 8 levels on meshes with triangles and plain ILU(0) on meshes of
+        quadrilaterals only, as measured: on Gmsh triangles (DFG 2D-1, 10 000 to 45 000 cells)
+        the coarse levels keep ~10 Krylov iterations per Newton iteration on every mesh,
+        against ~80 with ILU(0) on 10 000 (benchmarks/README.md); on the stretched
+        quadrilateral O-grid of the membrane at Re 2500 they are slower than ILU(0) (quick
+        mesh: ~13 s against ~8 s). ``multigrid_cycle``: "V" (default) or "W".
 
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
         ``tolerance`` or is below ``absolute_tolerance``. Raises ConvergenceError otherwise,
         giving the iteration and the residual, with the solver as it was before the call.
         """
+        if multigrid_levels is None:
+            multigrid_levels = 1 if len(self._quads[1]) == self.mesh.n_cells else 8
         opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
-                            linear_solver, linear_tolerance, multigrid_levels)
+                            linear_solver, linear_tolerance, multigrid_levels, multigrid_cycle,
+                            multigrid_strength, cfl_growth)
         opt.scaled_linear_residual = False
         # The core iterates in place: a failed solve goes back to where it started.
         snapshot = self._solver.save()
@@ -283,7 +305,7 @@ class FlowSolver:
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
                 cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
                 reuse_preconditioner=True, preconditioner_steps=8, update_norm="rms",
-                multigrid_levels=8) -> StepReport:
+                multigrid_levels=8, multigrid_cycle="W", multigrid_strength=0.25) -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
         Each step is converged by Newton-Krylov pseudo-time iterations until the Newton update
@@ -305,7 +327,13 @@ class FlowSolver:
         (``multigrid_levels``; 1 is plain ILU(0)) smoothed by block ILU(0) of the first-order
         Jacobian: the coarse levels carry the globally coupled acoustic pressure error of a
         low-Mach time step, which ILU(0) alone damps slowly (quick mesh: ~15 instead of ~100
-        Krylov iterations a step).
+        Krylov iterations a step). ``multigrid_cycle`` "W" (default) visits each coarse level
+        twice, "V" once: with piecewise-constant aggregation a V-cycle weakens as the mesh
+        grows (membrane, 10 240 / 48 000 cells: 22 / 30 Krylov iterations a step; W-cycle with
+        the strength threshold: 17 / 19). ``multigrid_strength`` (default 0.25): a cell joins a
+        neighbour's aggregate only if their coupling is at least this fraction of its
+        strongest one, so that on stretched boundary-layer cells the aggregates run across the
+        layer (0: every neighbour).
         ``reuse_preconditioner`` keeps the preconditioner of the step's first iteration for the
         others, and for up to ``preconditioner_steps - 1`` further steps: rebuilt after any
         failure or change of the time step, and as soon as a step needs 1.5x the Krylov
@@ -322,7 +350,7 @@ class FlowSolver:
         self._prepare_step(alpha_deg, nodes, tolerance, residual_tolerance, max_iterations, cfl,
                            absolute_tolerance, cfl_max, linear_solver, linear_tolerance,
                            reuse_preconditioner, preconditioner_steps, update_norm,
-                           multigrid_levels)
+                           multigrid_levels, multigrid_cycle, multigrid_strength)
         try:
             rep = self._solver.step(dt)
         except BaseException:
@@ -343,7 +371,8 @@ class FlowSolver:
     def _prepare_step(self, alpha_deg=None, nodes=None, tolerance=1e-4, residual_tolerance=1e-8,
                       max_iterations=60, cfl=1e8, absolute_tolerance=1e-13, cfl_max=1e8,
                       linear_solver="gmres", linear_tolerance=0.1, reuse_preconditioner=True,
-                      preconditioner_steps=8, update_norm="rms", multigrid_levels=8):
+                      preconditioner_steps=8, update_norm="rms", multigrid_levels=8,
+                      multigrid_cycle="W", multigrid_strength=0.25):
         """Validate a step's options and set them, the flow angle and the next mesh, in the
         core; nothing is changed if any is invalid."""
         if alpha_deg is not None:
@@ -356,7 +385,8 @@ class FlowSolver:
         if not isinstance(update_norm, str) or update_norm not in ("rms", "max"):
             raise ValueError(f"update_norm must be 'rms' or 'max', got {update_norm!r}")
         opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
-                            cfl_max, linear_solver, linear_tolerance, multigrid_levels)
+                            cfl_max, linear_solver, linear_tolerance, multigrid_levels,
+                            multigrid_cycle, multigrid_strength)
         opt.update_tolerance = positive(tolerance, "tolerance")
         opt.update_max_norm = update_norm == "max"
         opt.scaled_linear_residual = True

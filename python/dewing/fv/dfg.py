@@ -1,0 +1,133 @@
+"""The DFG 2D-1 benchmark (Schäfer and Turek 1996): steady flow at Re = 20 past a cylinder in a
+channel, on unstructured Gmsh triangle meshes.
+
+The geometry: channel 0 <= x <= 2.2 m, 0 <= y <= 0.41 m; cylinder of diameter D = 0.1 m
+centred at (0.2, 0.2) m (slightly off the centre line, so that the lift is not zero); parabolic
+inflow u = 4 U_max y (H - y) / H^2 with U_max = 0.3 m/s (mean 0.2 m/s); no slip on the channel
+walls and the cylinder; the outlet at x = 2.2 m at a fixed pressure. Re = U_mean D / nu = 20.
+The drag and lift coefficients use U_mean and D: c = 2 F / (rho U_mean^2 D).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from .._validate import positive
+from .mesh import Mesh, read_mesh
+
+__all__ = ["DFG_2D1_REFERENCE", "DFG_2D1_GEOMETRY", "dfg_mesh", "dfg_inlet_profile"]
+
+#: Reference values of DFG 2D-1 (John and Matthies 2001 / Nabh's high-accuracy values, the
+#: benchmark's converged numbers): drag and lift coefficients, pressure difference
+#: p(0.15, 0.2) - p(0.25, 0.2) (Pa, for rho = 1).
+DFG_2D1_REFERENCE = {"cd": 5.57953523384, "cl": 0.010618948146, "delta_p": 0.11752016697}
+
+#: Channel length and height, cylinder centre and diameter (m), U_max (m/s).
+DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diameter": 0.1,
+                    "u_max": 0.3}
+
+
+def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False) -> Mesh:
+    """A Gmsh (Frontal-Delaunay) triangle mesh of the DFG 2D-1 channel.
+
+    Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
+    linearly with the distance from the cylinder's surface over 0.15 m (1.5 D) and kept at most
+    ``2 h / 3`` in the near wake (0.25 <= x <= 1.0). The cell count is about 3.7 / h^2
+    (h = 0.009: ~46 000 triangles). ``quads``: recombine into quadrilaterals (Blossom), for
+    comparison. Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0 and 0.41),
+    "cylinder". Needs the gmsh Python package (``pip install gmsh``).
+    """
+    h = positive(h, "h")
+    ref = positive(cylinder_refinement, "cylinder_refinement")
+    if not 1.0 <= ref <= 100.0:
+        raise ValueError(f"cylinder_refinement must lie in [1, 100], got {cylinder_refinement!r}")
+    if not 1e-4 <= h <= 0.2:
+        raise ValueError(f"h must lie in [1e-4, 0.2] m, got {h!r}")
+    try:
+        import gmsh
+    except ImportError as e:  # pragma: no cover
+        raise ImportError("dewing.fv.dfg_mesh needs gmsh (pip install gmsh)") from e
+    g = DFG_2D1_GEOMETRY
+    L, H, (xc, yc), D = g["length"], g["height"], g["centre"], g["diameter"]
+    initialised = gmsh.isInitialized()
+    if not initialised:
+        gmsh.initialize(["-noenv"])
+    path = None
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("dfg_2d1")
+        occ = gmsh.model.occ
+        box = occ.addRectangle(0.0, 0.0, 0.0, L, H)
+        disk = occ.addDisk(xc, yc, 0.0, D / 2, D / 2)
+        out, _ = occ.cut([(2, box)], [(2, disk)])
+        occ.synchronize()
+        surf = out[0][1]
+        groups = {"inlet": [], "outlet": [], "walls": [], "cylinder": []}
+        for _, tag in gmsh.model.getBoundary([(2, surf)], oriented=False):
+            x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(1, tag)
+            # (gmsh pads bounding boxes by ~1e-7)
+            if x1 - x0 < 1e-5 and abs(x0) < 1e-5:
+                groups["inlet"].append(tag)
+            elif x1 - x0 < 1e-5:
+                groups["outlet"].append(tag)
+            elif y1 - y0 < 1e-5:
+                groups["walls"].append(tag)
+            else:
+                groups["cylinder"].append(tag)
+        for name, tags in groups.items():
+            gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, tags), name)
+        gmsh.model.addPhysicalGroup(2, [surf])
+        f = gmsh.model.mesh.field
+        dist = f.add("Distance")
+        f.setNumbers(dist, "CurvesList", groups["cylinder"])
+        f.setNumber(dist, "Sampling", 400)
+        near = f.add("Threshold")
+        f.setNumber(near, "InField", dist)
+        f.setNumber(near, "SizeMin", h / ref)
+        f.setNumber(near, "SizeMax", h)
+        f.setNumber(near, "DistMin", 0.0)
+        f.setNumber(near, "DistMax", 0.15)
+        wake = f.add("Box")
+        f.setNumber(wake, "VIn", 2 * h / 3)
+        f.setNumber(wake, "VOut", h)
+        f.setNumber(wake, "XMin", xc + D / 2)
+        f.setNumber(wake, "XMax", 1.0)
+        f.setNumber(wake, "YMin", 0.0)
+        f.setNumber(wake, "YMax", H)
+        both = f.add("Min")
+        f.setNumbers(both, "FieldsList", [near, wake])
+        f.setAsBackgroundMesh(both)
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        gmsh.option.setNumber("Mesh.Algorithm", 6)  # Frontal-Delaunay
+        gmsh.option.setNumber("Mesh.RandomSeed", 1.0)
+        if quads:
+            gmsh.option.setNumber("Mesh.RecombineAll", 1)
+            gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)
+        gmsh.model.mesh.generate(2)
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        fd, path = tempfile.mkstemp(suffix=".msh")
+        os.close(fd)
+        gmsh.write(path)
+    finally:
+        if initialised:
+            gmsh.model.remove()
+        else:
+            gmsh.finalize()
+    try:
+        return read_mesh(path)
+    finally:
+        os.remove(path)
+
+
+def dfg_inlet_profile(mesh: Mesh) -> np.ndarray:
+    """The parabolic inflow velocity (u, v) on the faces of the mesh's "inlet" group."""
+    g = DFG_2D1_GEOMETRY
+    y = mesh.face_geometry("inlet")["centre"][:, 1]
+    H = g["height"]
+    u = 4.0 * g["u_max"] * y * (H - y) / H**2
+    return np.column_stack([u, np.zeros_like(u)])
