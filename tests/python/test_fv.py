@@ -162,6 +162,25 @@ def test_divergence_raises_convergence_error_with_step_and_residual():
         s.solve_steady(max_iterations=2)
 
 
+@pytest.mark.parametrize("kw, word", [
+    ({"multigrid_cycle": "F"}, "multigrid_cycle"),
+    ({"multigrid_strength": 1.0}, "multigrid_strength"),
+    ({"multigrid_strength": -0.1}, "multigrid_strength"),
+    ({"cfl_growth": 1.0}, "cfl_growth"),
+    ({"multigrid_levels": 0}, "multigrid_levels"),
+])
+def test_solver_options_are_checked_and_named(kw, word):
+    mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    with pytest.raises(ValueError, match=word):
+        s.solve_steady(**kw)
+    if word != "cfl_growth":
+        with pytest.raises(ValueError, match=word):
+            s.step(0.1, **kw)
+    assert s.time == 0.0
+
+
 def _stadium_distance(p, chord=0.03, thickness=0.05e-3):
     """Distance (m) of points (n, 2) from the stadium body (outside it)."""
     xs = np.clip(p[:, 0], 0.0, chord)

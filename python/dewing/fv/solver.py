@@ -265,9 +265,8 @@ class FlowSolver:
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
         preconditioner Gamma and a local pseudo-time step at CFL number ``cfl``, which grows
-        2x per iteration that lowers the residual (up to ``cfl_max``; 1e8 is in effect Newton's
-        method), by ``cfl_growth`` (default 2) per iteration that lowers the residual and
-        halved after one that raises it. ``linear_solver``: "gmres" (default: GMRES to the relative
+        by ``cfl_growth`` (default 2) per iteration that lowers the residual (up to
+        ``cfl_max``; 1e8 is in effect Newton's method) and is halved after one that raises it. ``linear_solver``: "gmres" (default: GMRES to the relative
         ``linear_tolerance``, 0.01: 0.1 stagnates on the paper's membrane mesh) or "direct"
         (sparse LU; exact, but slow beyond ~10^3 cells). GMRES is preconditioned by an
         aggregation multigrid cycle (``multigrid_levels``; 1 is plain block ILU(0)) whose
