@@ -41,7 +41,7 @@ __all__ = ["CoupledModel", "CoupledHistory", "coupled_mesh", "read_history", "CO
 HISTORY_UNITS = {"time": "s", "time_convective": "-", "cl": "-", "cd": "-", "cm": "-",
                  "deflection": "m", "velocity": "m/s", "acceleration": "m/s^2", "x": "m",
                  "voltage": "V", "alpha_deg": "deg", "sub_iterations": "-",
-                 "interface_residual": "thicknesses", "chord": "m"}
+                 "interface_residual": "thicknesses", "station_force": "N/m", "chord": "m"}
 
 COUPLING_METHODS = ("iqn-ils", "aitken", "fixed-point")
 _METHOD = {"iqn-ils": _core.fsi.CouplingMethod.iqn_ils,
@@ -98,6 +98,10 @@ class CoupledHistory:
     interface_residual : ndarray, shape (n,)
         Its final interface residual (thicknesses).
     chord : float
+    station_force : ndarray, shape (n, n_chord + 1), optional
+        The fluid's vertical nodal force at each station, both faces summed (N per metre of
+        span): the consistent load of the pressure jump, F dp (the ROMs' pressure data; None in
+        files written before it was recorded).
     """
 
     time: np.ndarray
@@ -114,6 +118,7 @@ class CoupledHistory:
     sub_iterations: np.ndarray
     interface_residual: np.ndarray
     chord: float
+    station_force: Optional[np.ndarray] = None
 
     def write(self, path, case: Optional[dict] = None):
         """Write the history to an HDF5 file (h5py), atomically, with the units, the code
@@ -121,7 +126,8 @@ class CoupledHistory:
         from . import __version__
         from .io import atomic_write_h5
 
-        arrays = {k: getattr(self, k) for k in HISTORY_UNITS if k != "chord"}
+        arrays = {k: getattr(self, k) for k in HISTORY_UNITS
+                  if k != "chord" and getattr(self, k) is not None}
         return atomic_write_h5(path, arrays, {"units": HISTORY_UNITS, "dewing_version": __version__,
                                               "chord": self.chord, "case": case or {},
                                               "kind": "dewing.fsi.CoupledHistory"})
@@ -358,7 +364,7 @@ class CoupledModel:
                               res.output("acceleration"), np.array(self.structure.x),
                               res.input("voltage"), res.input("alpha_deg"),
                               res.output("sub_iterations").astype(int),
-                              res.output("interface_residual"), c)
+                              res.output("interface_residual"), c, res.output("station_force"))
 
     def __repr__(self):
         return (f"CoupledModel({self.structure.membrane.n_chord} elements, "
@@ -373,5 +379,6 @@ def read_history(path) -> CoupledHistory:
     arrays, attrs = read_h5(path)
     if attrs.get("kind") != "dewing.fsi.CoupledHistory":
         raise ValueError(f"{path}: not a coupled history (kind {attrs.get('kind')!r})")
-    return CoupledHistory(**{k: arrays[k] for k in HISTORY_UNITS if k != "chord"},
-                          chord=float(attrs["chord"]))
+    return CoupledHistory(**{k: arrays[k] for k in HISTORY_UNITS
+                             if k not in ("chord", "station_force")},
+                          chord=float(attrs["chord"]), station_force=arrays.get("station_force"))

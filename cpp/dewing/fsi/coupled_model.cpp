@@ -337,6 +337,7 @@ std::vector<time::OutputField> CoupledModel::output_fields() const {
   for (const auto& s : structure_.output_fields()) f.push_back(s);
   f.push_back({"sub_iterations", 1});
   f.push_back({"interface_residual", 1});
+  f.push_back({"station_force", model_.n_elements() + 1});
   return f;
 }
 
@@ -344,8 +345,14 @@ void CoupledModel::outputs(VecX& y) const {
   VecX a, b;
   flow_.outputs(a);
   structure_.outputs(b);
-  y.resize(a.size() + b.size() + 2);
-  y << a, b, double(sub_iterations_), residual_;
+  // The fluid's vertical load at each station (both faces' nodes), N per metre of span: the
+  // pressure data of the ROMs (the consistent load of the pressure jump, docs/fsi.md).
+  const int ns = model_.n_elements() + 1;
+  const VecX f = nodal_forces();
+  VecX fy(ns);
+  for (int i = 0; i < ns; ++i) fy(i) = f(4 * i + 1) + f(4 * i + 3);
+  y.resize(a.size() + b.size() + 2 + ns);
+  y << a, b, double(sub_iterations_), residual_, fy;
 }
 
 }  // namespace dewing::fsi

@@ -12,7 +12,8 @@
 ///
 /// Inputs: "voltage" (V) and "alpha_deg" (the free stream's angle). Outputs: "cl", "cd", "cm",
 /// the structure's "deflection", "velocity", "acceleration" (stations), and the step's
-/// "sub_iterations" and "interface_residual".
+/// "sub_iterations" and "interface_residual", and "station_force": the fluid's vertical nodal
+/// force at each station (both faces summed, N/m).
 #include <array>
 #include <deque>
 #include <memory>
