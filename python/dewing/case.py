@@ -41,7 +41,7 @@ key and what is allowed.
 
     [voltage]           # kind: "constant" (value), "step" (value, at), "harmonic"
     kind = "constant"   # (amplitude, strouhal, mean), "chirp" (amplitude, strouhal_end,
-    value = 0.0         # duration, reading)
+    value = 0.0         # duration, reading); harmonic and chirp apply |V| (only V^2 acts)
 
     [gust]              # Eq. (16) at the far field: kind "none" or "cosine" (delta_deg, strouhal)
     kind = "none"
@@ -56,7 +56,7 @@ import sys
 import time as _walltime
 from pathlib import Path
 
-__all__ = ["DEFAULT_CASE", "load_case", "validate_case", "run_case", "main"]
+__all__ = ["DEFAULT_CASE", "load_case", "validate_case", "run_case", "structure_from_case", "main"]
 
 DEFAULT_CASE = {
     "membrane": {"chord": 0.03, "thickness": 5e-5, "prestretch": 1.02, "n_chord": 200,
@@ -168,9 +168,12 @@ def _voltage_signal(v, tc):
         return v["value"]
     if v["kind"] == "step":
         return signals.step(v["value"], v["at"] * tc)
+    # Only V^2 acts (the structure refuses V < 0): signals that change sign apply |V|.
     if v["kind"] == "harmonic":
-        return signals.harmonic(v["amplitude"], tc, v["strouhal"], v["mean"])
-    return signals.chirp(v["amplitude"], tc, v["strouhal_end"], v["duration"], v["reading"])
+        f = signals.harmonic(v["amplitude"], tc, v["strouhal"], v["mean"])
+    else:
+        f = signals.chirp(v["amplitude"], tc, v["strouhal_end"], v["duration"], v["reading"])
+    return lambda t: abs(f(t))
 
 
 def _largest_voltage(v):
@@ -179,6 +182,20 @@ def _largest_voltage(v):
     if v["kind"] == "harmonic":
         return abs(v["mean"]) + abs(v["amplitude"])
     return abs(v["amplitude"])
+
+
+def structure_from_case(case: dict):
+    """The structural model (``dewing.StructuralModel``) of a case's ``[membrane]`` section
+    (the case is validated first): e.g. to rebuild a history's structure from its ``case``
+    attribute."""
+    import dewing
+
+    mem = validate_case(case)["membrane"]
+    membrane = dewing.Membrane(chord=mem["chord"], thickness=mem["thickness"],
+                               prestretch=mem["prestretch"], n_chord=mem["n_chord"],
+                               supports=mem["supports"], prestretch_mode=mem["prestretch_mode"],
+                               electrode=None if mem["electrode"] == "full" else mem["electrode"])
+    return dewing.StructuralModel(membrane)
 
 
 def run_case(case: dict, output, *, progress=False, log=print) -> dict:
@@ -196,11 +213,8 @@ def run_case(case: dict, output, *, progress=False, log=print) -> dict:
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     mem, fl, cp, rn = case["membrane"], case["flow"], case["coupling"], case["run"]
-    membrane = dewing.Membrane(chord=mem["chord"], thickness=mem["thickness"],
-                               prestretch=mem["prestretch"], n_chord=mem["n_chord"],
-                               supports=mem["supports"], prestretch_mode=mem["prestretch_mode"],
-                               electrode=None if mem["electrode"] == "full" else mem["electrode"])
-    structure = dewing.StructuralModel(membrane)
+    structure = structure_from_case(case)
+    membrane = structure.membrane
     # Refused before any flow work: a voltage above the slack voltage h sqrt(sigma0 / eps).
     pre = structure.prestressed
     h = float(np.median(pre.thickness_element))

@@ -151,15 +151,18 @@ def pod_energy_plot(basis, ax=None, n=None, label=None):
     return ax
 
 
-def frequency_response_plot(response, ax=None, label=None, scale=1.0):
+def frequency_response_plot(response, ax=None, label=None, scale=1.0, unit=None):
     """|response| * scale against the forcing St of a :class:`~dewing.rom.FrequencyResponse`
-    (the paper's Fig. 3: scale 1e12 for Cl per 1e12 V^2)."""
+    (the paper's Fig. 3: :meth:`~dewing.rom.FrequencyResponse.plot` gives the scale and
+    ``unit``, the text of Phi's unit on the axis)."""
     plt = _pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(5, 3.5))
     ax.plot(response.strouhal, scale * response.magnitude, label=label)
     ax.set_xlabel("St")
-    ax.set_ylabel(f"|{response.output} / Phi|" + ("" if scale == 1.0 else f" (Phi in {scale:g} V^2)"))
+    if unit is None:
+        unit = "" if scale == 1.0 else f"{scale:g} V^2"
+    ax.set_ylabel(f"|{response.output} / Phi|" + (f" (Phi in {unit})" if unit else ""))
     ax.grid(True, alpha=0.3)
     if label is not None:
         ax.legend()

@@ -53,16 +53,19 @@ class AmplitudeStudy:
             rows.append(f"{v0:6.0f}  " + "        ".join(cells))
         return "\n".join(rows)
 
-    def plot(self, scale=1e12):
-        """Fig. 2b (cumulative energies) and Fig. 3 (|Cl / Phi|, Phi in ``scale`` V^2) side by
-        side; returns the two axes."""
+    def plot(self, scale=1e12, phi="field", thickness=None):
+        """Fig. 2b (cumulative energies) and Fig. 3 (|Cl / Phi|, Phi in ``scale`` units) side
+        by side; returns the two axes. ``phi``: "field" (default: Phi = (V/h)^2 in (V/m)^2,
+        the reading of docs/control.md) or "voltage" (Phi = V^2 in V^2); see
+        :meth:`FrequencyResponse.plot`."""
         from ..plots import _pyplot
 
         plt = _pyplot()
         _, (ax_e, ax_f) = plt.subplots(1, 2, figsize=(10, 3.5))
         for v0 in self.amplitudes:
             self.bases[v0].plot(ax=ax_e, n=5, label=f"{v0:g} V")
-            self.responses[v0].plot(ax=ax_f, label=f"{v0:g} V", scale=scale)
+            self.responses[v0].plot(ax=ax_f, label=f"{v0:g} V", scale=scale, phi=phi,
+                                    thickness=thickness)
         return ax_e, ax_f
 
 

@@ -188,7 +188,12 @@ def simulate_era(result: ERAResult, t, v2):
     return (x @ np.asarray(sys.C).T)[:, 0] + np.asarray(sys.D)[0, 0] * v2 + result.y0
 
 
-def prediction_error(y_model, y_data):
-    """max |y_model - y_data| / (max y_data - min y_data): the error norm of the comparisons."""
+def prediction_error(y_model, y_data, norm="max"):
+    """The error norms of the comparisons: ``norm="max"``: max |y_model - y_data| / (max y_data
+    - min y_data); ``"rms"``: ||y_model - y_data||_2 / ||y_data - mean(y_data)||_2."""
     y_model, y_data = np.asarray(y_model, dtype=float), np.asarray(y_data, dtype=float)
-    return float(np.max(np.abs(y_model - y_data)) / np.ptp(y_data))
+    if norm == "max":
+        return float(np.max(np.abs(y_model - y_data)) / np.ptp(y_data))
+    if norm == "rms":
+        return float(np.linalg.norm(y_model - y_data) / np.linalg.norm(y_data - y_data.mean()))
+    raise ValueError(f"norm must be 'max' or 'rms', got {norm!r}")

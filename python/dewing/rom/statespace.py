@@ -77,11 +77,36 @@ class FrequencyResponse:
     def phase_deg(self):
         return np.degrees(np.unwrap(np.angle(self.response)))
 
-    def plot(self, ax=None, label=None, scale=1.0):
-        """|response| * scale against St (the paper's Fig. 3 uses scale = 1e12, Phi in 1e12 V^2)."""
+    def plot(self, ax=None, label=None, scale=1.0, phi="voltage", thickness=None):
+        """The output per ``scale`` units of Phi against St. ``phi="voltage"`` (default): Phi =
+        V^2 in V^2, |response| * scale; ``"field"``: Phi = (V/h)^2 in (V/m)^2, the reading of
+        the paper's Fig. 3 ("Phi in 1e12 V^2") and gains in docs/control.md: |response| * h^2 *
+        scale, h = ``thickness`` (default the paper's 0.05 mm). Fig. 3: scale 1e12."""
         from ..plots import frequency_response_plot
 
-        return frequency_response_plot(self, ax=ax, label=label, scale=scale)
+        factor, unit = phi_scale(phi, scale, thickness)
+        return frequency_response_plot(self, ax=ax, label=label, scale=factor,
+                                       unit=f"{scale:g} {unit}")
+
+
+#: How Phi (the input of the transfer functions) is counted: "voltage" (V^2, the ROMs' own
+#: input) or "field" ((V/h)^2 in (V/m)^2, the paper's Fig. 3 and gains, docs/control.md).
+PHI_UNITS = ("voltage", "field")
+
+
+def phi_scale(phi="field", scale=1.0, thickness=None):
+    """(factor, unit): |Cl / V^2| * factor is the output per ``scale`` units of Phi counted as
+    ``phi`` (see :data:`PHI_UNITS`); for "field", factor = scale h^2 (h = ``thickness``,
+    default the paper's 0.05 mm)."""
+    from ..control.units import PAPER_THICKNESS, field_squared_to_voltage_squared
+
+    if phi not in PHI_UNITS:
+        raise ValueError(f"phi must be one of {PHI_UNITS}, got {phi!r}")
+    scale = positive(scale, "scale")
+    if phi == "voltage":
+        return scale, "V^2"
+    h = PAPER_THICKNESS if thickness is None else thickness
+    return field_squared_to_voltage_squared(scale, h), "(V/m)^2"
 
 
 @dataclass
