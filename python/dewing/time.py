@@ -165,9 +165,11 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
     for f in core.output_fields():
         fields[f.name] = slice(off, off + f.size)
         off += f.size
-    return RunResult(np.array(recorder.time()), np.array(recorder.outputs()),
-                     np.array(recorder.inputs()), np.array(recorder.iterations()).astype(int),
-                     np.array(recorder.linear_iterations()).astype(int), fields, names,
+    # The recorder's getters return fresh arrays (pybind11 hands over the C++ copy): asarray,
+    # not a second copy (np.array of the record cost more than a 17-state ROM run itself).
+    return RunResult(np.asarray(recorder.time()), np.asarray(recorder.outputs()),
+                     np.asarray(recorder.inputs()), np.asarray(recorder.iterations()).astype(int),
+                     np.asarray(recorder.linear_iterations()).astype(int), fields, names,
                      bool(rep.resumed))
 
 

@@ -177,13 +177,13 @@ class AeroelasticROM(StateSpaceROM):
         if projection not in PROJECTIONS:
             raise ValueError(f"projection must be one of {PROJECTIONS}, got {projection!r}")
         m = string.n_stations
-        W = snapshot_matrix(displacement, "displacement", m)
+        W = snapshot_matrix(displacement, "displacement", m, like="string")
         N = W.shape[1]
-        Wd = snapshot_matrix(velocity, "velocity", m, N)
-        Wdd = snapshot_matrix(acceleration, "acceleration", m, N)
-        P = snapshot_matrix(pressure_jump, "pressure_jump", m, N)
-        history(v2, "v2", N)
-        y = history(cl, "cl", N)
+        Wd = snapshot_matrix(velocity, "velocity", m, N, like="displacement")
+        Wdd = snapshot_matrix(acceleration, "acceleration", m, N, like="displacement")
+        P = snapshot_matrix(pressure_jump, "pressure_jump", m, N, like="displacement")
+        history(v2, "v2", N, like="displacement")
+        y = history(cl, "cl", N, like="displacement")
         if fluid_basis is None:
             fluid_basis = pod(P, energy, n_modes=n_modes, name="pressure_jump")
         Phi_f = fluid_basis.modes
@@ -197,7 +197,7 @@ class AeroelasticROM(StateSpaceROM):
         a_s, ad_s, add_s = PtM @ W, PtM @ Wd, PtM @ Wdd
         a_f = Phi_f.T @ P
         if pressure_rate is not None:
-            ad_f = Phi_f.T @ snapshot_matrix(pressure_rate, "pressure_rate", m, N)
+            ad_f = Phi_f.T @ snapshot_matrix(pressure_rate, "pressure_rate", m, N, like="displacement")
         else:
             if dt is None:
                 raise ValueError("dt: the sampling interval is needed to differentiate the pressure "

@@ -88,7 +88,7 @@ def era(v2, y, dt, order, *, arx_order=None, hankel_size=100, regularization="gc
 
     u = np.asarray(v2, dtype=float)
     u = history(u, "v2", u.size)
-    y = history(y, "y", u.size)
+    y = history(y, "y", u.size, like="v2")
     dt = positive(dt, "dt")
     order = integer(order, "order", minimum=1)
     p = integer(order if arx_order is None else arx_order, "arx_order", minimum=order)

@@ -29,25 +29,28 @@ from .statespace import StateSpaceROM, register_kind
 __all__ = ["StructureBasedROM", "snapshot_matrix"]
 
 
-def snapshot_matrix(value, name, m=None, n=None):
+def snapshot_matrix(value, name, m=None, n=None, like=None):
     """``value`` as a float array of shape (m, n) (one snapshot per column), or ValueError
-    naming ``name``."""
+    naming ``name`` (and ``like``, the argument the shape came from)."""
     X = np.asarray(value, dtype=float)
     if X.ndim != 2:
         raise ValueError(f"{name} must be a 2-D array with one snapshot per column, got shape {X.shape}")
     if (m is not None and X.shape[0] != m) or (n is not None and X.shape[1] != n):
         want = f"({m if m is not None else 'm'}, {n if n is not None else 'n_snapshots'})"
-        raise ValueError(f"{name} must have shape {want}, got {X.shape}")
+        src = f" (that of {like})" if like else ""
+        raise ValueError(f"{name} must have shape {want}{src}, got {X.shape}")
     if not np.all(np.isfinite(X)):
         raise ValueError(f"{name} holds NaN or inf")
     return X
 
 
-def history(value, name, n):
-    """A scalar history of ``n`` samples, or ValueError naming ``name``."""
+def history(value, name, n, like=None):
+    """A scalar history of ``n`` samples, or ValueError naming ``name`` (and ``like``, the
+    argument whose snapshots set n)."""
     v = np.asarray(value, dtype=float)
     if v.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},) (one value per snapshot), got {v.shape}")
+        src = f" of {like}" if like else ""
+        raise ValueError(f"{name} must have shape ({n},) (one value per snapshot{src}), got {v.shape}")
     if not np.all(np.isfinite(v)):
         raise ValueError(f"{name} holds NaN or inf")
     return v
@@ -115,10 +118,10 @@ class StructureBasedROM(StateSpaceROM):
         """
         W = snapshot_matrix(displacement, "displacement")
         m, N = W.shape
-        Wd = snapshot_matrix(velocity, "velocity", m, N)
-        Wdd = snapshot_matrix(acceleration, "acceleration", m, N)
-        u = history(v2, "v2", N)
-        y = history(cl, "cl", N)
+        Wd = snapshot_matrix(velocity, "velocity", m, N, like="displacement")
+        Wdd = snapshot_matrix(acceleration, "acceleration", m, N, like="displacement")
+        u = history(v2, "v2", N, like="displacement")
+        y = history(cl, "cl", N, like="displacement")
         if basis is None:
             basis = pod(W, energy, n_modes=n_modes, name="displacement")
         elif basis.modes.shape[0] != m:

@@ -1,0 +1,212 @@
+"""The amplitude study of the paper's section IV.A and the aeroelastic ROM of IV.B on coupled
+full-order data (issue 9; the numbers and figures are in docs/rom.md).
+
+Reads the histories of benchmarks/make_coupled_data.py (COARSE-mesh data, see docs/rom.md):
+
+* ``chirp_V0{150,250,500}_coarse.h5``: training (the structure-based ROM per amplitude: POD
+  mode counts and energies, Fig. 2b; Cl / Phi, Fig. 3; St and xi, Table 1), and at 250 V the
+  aeroelastic ROM (linear and nonlinear);
+* ``harmonic_V250_St008_coarse.h5`` (Fig. 5) and ``harmonic_V250_St008_half_coarse.h5``
+  (Fig. 6, half-chord electrode): held out, the ROMs against the full-order Cl.
+
+    python benchmarks/rom_from_coupled_data.py [--data /work/shared-data] [--out DIR]
+
+Files that are missing are skipped. ``DEWING_QUICK=1`` (or ``--quick``): a coarse frequency
+grid and no figures (the test suite runs it on short files).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dewing import rom
+from dewing.case import structure_from_case
+from dewing.fsi import read_history
+from dewing.io import atomic_write_json, read_h5
+from dewing.rom.baselines import prediction_error
+
+TRAINING = {150.0: "chirp_V0150_coarse.h5", 250.0: "chirp_V0250_coarse.h5",
+            500.0: "chirp_V0500_coarse.h5"}
+FIG5 = "harmonic_V250_St008_coarse.h5"
+FIG6 = "harmonic_V250_St008_half_coarse.h5"
+#: The paper's Table 1: St and xi (%) of modes 1-3.
+PAPER_TABLE1 = {150.0: [(0.35, 5.53), (0.88, 2.03), (1.42, 1.02)],
+                250.0: [(0.34, 5.15), (0.84, 2.04), (1.36, 1.15)],
+                500.0: [(0.30, 3.48), (0.75, 0.07), (1.21, 1.04)]}
+
+
+def load(path):
+    """A history file as (history, arrays of the ROMs, structure, string model, case)."""
+    hist = read_history(path)
+    case = read_h5(path)[1]["case"]
+    structure = structure_from_case(case)
+    # Eq. 8's reference deflection: the run's first sample, the quasi-steady state at 0 V.
+    string = rom.string_from_structure(structure, reference_deflection=hist.deflection[0])
+    return hist, rom.history_arrays(hist, string), structure, string, case
+
+
+def errors(model, data):
+    return {"max": prediction_error(model, data), "rms": prediction_error(model, data, "rms")}
+
+
+def empirical_response(arrays, strouhal, chord, velocity):
+    """Cl / V^2 of the full-order record at the forcing St (the ratio of the Fourier
+    transforms of the fluctuations; meaningful where the sweep excites, St <= 1.6)."""
+    u = arrays["v2"] - arrays["v2"].mean()
+    y = arrays["cl"] - arrays["cl"].mean()
+    f = np.fft.rfftfreq(u.size, arrays["dt"])
+    st = f * chord / velocity
+    h = np.fft.rfft(y) / np.where(np.abs(np.fft.rfft(u)) > 0, np.fft.rfft(u), np.inf)
+    return np.interp(strouhal, st, np.abs(h))
+
+
+def study(data, out=None, quick=False, log=print):
+    data = Path(data)
+    res = {"data": str(data), "quick": bool(quick)}
+    t_start = time.perf_counter()
+    cases = {}
+    loaded = {}
+    for v0, name in TRAINING.items():
+        if (data / name).exists():
+            loaded[v0] = load(data / name)
+            cases[v0] = loaded[v0][1]
+    if not cases:
+        raise ValueError(f"data: no training file ({list(TRAINING.values())}) in {data}")
+    hist0, _, structure, _, case = next(iter(loaded.values()))
+    chord, vel = structure.membrane.chord, case["flow"]["velocity"]
+    st = np.linspace(0.0, 1.6, 81 if quick else 321)
+
+    # -- the amplitude study (structure-based ROM per V0) -------------------------------------
+    amp = rom.amplitude_study(cases, chord=chord, velocity_inf=vel, strouhal=st)
+    res["amplitude_study"] = {}
+    for v0 in amp.amplitudes:
+        t = amp.tables[v0].oscillatory()
+        r = amp.roms[v0]
+        fit = r.simulate(cases[v0]["time"], cases[v0]["v2"])[:, 0]
+        emp = empirical_response(cases[v0], st, chord, vel)
+        res["amplitude_study"][f"{v0:g}"] = {
+            "snapshots": int(cases[v0]["v2"].size), "n_modes": amp.n_modes[v0],
+            "cumulative_energy": [float(e) for e in amp.cumulative_energy[v0]],
+            "strouhal": [float(x) for x in t.strouhal], "xi_percent": [100 * float(x) for x in t.damping_ratio],
+            "paper": PAPER_TABLE1.get(v0),
+            "training_cl_error": errors(fit, cases[v0]["cl"]),
+            "peak_st_rom": float(st[np.argmax(amp.responses[v0].magnitude)]),
+            "peak_st_data": float(st[1:][np.argmax(emp[1:])]),
+            "eq3_fit": r.settings["eq3_fit"], "eq5_fit": r.settings["eq5_fit"],
+        }
+        log(f"V0 = {v0:g} V: {amp.n_modes[v0]} POD modes, energies "
+            f"{np.round(100 * amp.cumulative_energy[v0][:5], 4)} %, training Cl error "
+            f"{res['amplitude_study'][f'{v0:g}']['training_cl_error']}")
+    log(amp.table())
+
+    # -- the aeroelastic ROM from the 250 V sweep (or the one there is) --------------------------
+    v_ae = 250.0 if 250.0 in cases else amp.amplitudes[0]
+    hist, arr, structure, string, case = loaded[v_ae]
+    ae = {}
+    variants = {"criterion": {}, "n2": {"n_modes": 2}}
+    for key, kw in variants.items():
+        try:
+            ae[key] = rom.AeroelasticROM.identify(
+                string, arr["displacement"], arr["velocity"], arr["acceleration"],
+                arr["pressure_jump"], arr["v2"], arr["cl"], dt=arr["dt"], chord=chord,
+                velocity_inf=vel, training_case={"file": TRAINING[v_ae]}, **kw)
+        except ValueError as e:
+            log(f"aeroelastic ROM ({key}): {e}")
+    res["aeroelastic"] = {}
+    for key, r in ae.items():
+        t = r.modal_table().oscillatory()
+        lin = r.simulate(arr["time"], arr["v2"])[:, 0]
+        non = r.simulate(arr["time"], arr["v2"], nonlinear=True)[:, 0]
+        res["aeroelastic"][key] = {
+            "n_structural_modes": r.settings["n_structural_modes"],
+            "n_fluid_modes": r.settings["n_fluid_modes"],
+            "pressure_energy": [float(e) for e in r.settings["pod_cumulative_energy"]],
+            "string_frequencies_hz": [float(f) for f in r.settings["string_frequencies_hz"]],
+            "strouhal": [float(x) for x in t.strouhal], "xi_percent": [100 * float(x) for x in t.damping_ratio],
+            "training_cl_error_linear": errors(lin, arr["cl"]),
+            "training_cl_error_nonlinear": errors(non, arr["cl"]),
+            "eq10_fit": r.settings["eq10_fit"], "cl_fit": r.settings["cl_fit"],
+        }
+        log(f"aeroelastic ROM ({key}, n = k = {r.settings['n_fluid_modes']}):\n{t}")
+
+    # -- held out: Fig. 5 (integral electrode) and Fig. 6 (half chord) --------------------------
+    res["validation"] = {}
+    traces = {}
+    for fig, name in (("fig5", FIG5), ("fig6", FIG6)):
+        if not (data / name).exists():
+            continue
+        h, a, s_val, _, _ = load(data / name)
+        tt, v2, cl = a["time"], a["v2"], a["cl"]
+        row, tr = {}, {"t_star": a["time"] * vel / chord, "fom": cl}
+        if fig == "fig5" and v_ae in amp.roms:
+            y = amp.roms[v_ae].simulate(tt, v2)[:, 0]
+            row["structure_based"], tr["structure_based"] = errors(y, cl), y
+        theta = rom.nodal_electrode(s_val.membrane.electrode_coverage)
+        for key, r in ae.items():
+            rv = r if fig == "fig5" else r.with_electrode(theta)
+            for nl in (False, True):
+                y = rv.simulate(tt, v2, nonlinear=nl)[:, 0]
+                label = f"aeroelastic_{key}_{'nonlinear' if nl else 'linear'}"
+                row[label], tr[label] = errors(y, cl), y
+        row["fom_cl_range"] = [float(cl.min()), float(cl.max())]
+        res["validation"][fig] = row
+        traces[fig] = tr
+        log(f"{fig}: " + ", ".join(f"{k} {v['max']:.3g} / {v['rms']:.3g}" for k, v in row.items()
+                                    if isinstance(v, dict)))
+    res["wall_seconds"] = time.perf_counter() - t_start
+
+    if out is not None:
+        out = Path(out)
+        atomic_write_json(out / "rom_from_coupled_data.json", res)
+        if not quick:
+            _figures(amp, cases, traces, st, chord, vel, out)
+    return res
+
+
+def _figures(amp, cases, traces, st, chord, vel, out):
+    from dewing.plots import _pyplot
+
+    plt = _pyplot()
+    ax_e, ax_f = amp.plot(phi="field")
+    for v0 in amp.amplitudes:
+        factor, _ = rom.phi_scale("field", 1e12)
+        ax_f.plot(st, factor * empirical_response(cases[v0], st, chord, vel), ":", lw=0.8,
+                  label=f"{v0:g} V, full order (FFT ratio)")
+    ax_f.legend(fontsize=7)
+    ax_f.figure.tight_layout()
+    ax_f.figure.savefig(out / "rom_fig2b_fig3.png", dpi=120)
+    plt.close(ax_f.figure)
+    for fig, tr in traces.items():
+        f, ax = plt.subplots(figsize=(8, 3.2))
+        ax.plot(tr["t_star"], tr["fom"], "k", lw=1.2, label="full order (coarse)")
+        for k, y in tr.items():
+            if k not in ("t_star", "fom") and ("criterion" in k or k == "structure_based"):
+                ax.plot(tr["t_star"], y, lw=0.9, label=k.replace("_criterion", ""))
+        ax.set_xlabel("t*")
+        ax.set_ylabel("Cl")
+        ax.legend(fontsize=7)
+        f.tight_layout()
+        f.savefig(out / f"rom_{fig}.png", dpi=120)
+        plt.close(f)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", default="/work/shared-data")
+    ap.add_argument("--out", default=None, help="where the JSON and figures go (default --data)")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    quick = a.quick or os.environ.get("DEWING_QUICK") == "1"
+    res = study(a.data, a.out or a.data, quick=quick)
+    print(json.dumps({k: v for k, v in res.items() if k != "amplitude_study"}, indent=1, default=str)[:4000])
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
