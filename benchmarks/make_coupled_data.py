@@ -36,14 +36,51 @@ def _commit():
         return "unknown"
 
 
+README_HEAD = """Coupled full-order histories of dewing (issue 9), written by benchmarks/make_coupled_data.py.
+
+COARSE-MESH DATA: the "coarse" coupled mesh (3,840 cells, O-grid), 80 structural elements
+(n_chord = 80, supports "end_faces"), dt* = 0.01, recorded every 0.02 c/V, IQN-ILS coupling to
+1e-5 thicknesses. Not the converged mesh (that comes from issues 8 and 11). Re 2500,
+1.445 m/s, alpha 4 deg, chord 0.03 m.
+
+Files are dewing.fsi.CoupledHistory (read them with dewing.fsi.read_history(path)): time (s),
+time_convective, cl, cd, cm, deflection / velocity / acceleration (n, 81) at the stations x (m),
+voltage (V, applied as |V|: only V^2 acts), alpha_deg, sub_iterations, interface_residual and
+station_force (n, 81): the fluid's vertical nodal force per station, N per metre of span (the
+consistent load F dp of the pressure jump; dewing.rom.history_arrays turns it into dp). The
+case (TOML in benchmarks/cases/NAME.toml) is the file's "case" attribute.
+
+The chirps: V = V0 sin(2 pi St_v(t*) t*), St_v = 0.4 t* / 90 (read literally: Phi = V^2 reaches
+St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6:
+the same with the half-chord electrode (elements whose centre lies in x < c/2).
+
+Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).
+
+Runs (one JSON line each, also in README.jsonl):
+"""
+
+
+def write_readme(out):
+    """README.txt of the data folder from its README.jsonl."""
+    out = Path(out)
+    lines = (out / "README.jsonl").read_text().splitlines() if (out / "README.jsonl").exists() else []
+    tmp = out / ".README.txt.tmp"
+    tmp.write_text(README_HEAD + "\n".join(lines) + "\n")
+    os.replace(tmp, out / "README.txt")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("names", nargs="*", default=CASES)
     ap.add_argument("--out", default="/work/shared-data")
     ap.add_argument("--work", default="/tmp/dewing_coupled_data")
+    ap.add_argument("--readme-only", action="store_true", help="rewrite README.txt and stop")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
+    commit = _commit()  # the code the runs use (loaded now)
+    if a.readme_only:
+        return write_readme(out)
     log_path = out / "README.jsonl"
     for name in a.names:
         case = load_case(HERE / "cases" / f"{name}.toml")
@@ -60,11 +97,14 @@ def main(argv=None):
             os.replace(tmp, out / f"{name}.h5")
             rec = {"name": name, "file": f"{name}.h5", "wall_seconds": round(time.perf_counter() - t0, 1),
                    "sub_iterations_mean": round(s["sub_iterations_mean"], 3),
-                   "cl_final": s["cl_final"], "cells": s["cells"]}
-        rec.update({"commit": _commit(), "case_file": f"benchmarks/cases/{name}.toml",
+                   "cl_final": s["cl_final"], "cells": s["cells"],
+                   "n_chord": case["membrane"]["n_chord"],
+                   "coupling_tolerance": case["coupling"]["tolerance"]}
+        rec.update({"commit": commit, "case_file": f"benchmarks/cases/{name}.toml",
                     "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
         with open(log_path, "a") as f:
             f.write(json.dumps(rec) + "\n")
+        write_readme(out)
         print(json.dumps(rec), flush=True)
 
 
