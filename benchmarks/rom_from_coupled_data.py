@@ -109,7 +109,10 @@ def study(data, out=None, quick=False, log=print):
     v_ae = 250.0 if 250.0 in cases else amp.amplitudes[0]
     hist, arr, structure, string, case = loaded[v_ae]
     ae = {}
-    variants = {"criterion": {}, "n2": {"n_modes": 2}}
+    # About the first sample (the quasi-steady start at 0 V, docs/rom.md), n = k by the energy
+    # criterion and the paper's n = k = 2; and with fitted intercepts instead, for comparison.
+    variants = {"criterion": {"reference": 0}, "n2": {"n_modes": 2, "reference": 0},
+                "criterion_intercept": {}}
     for key, kw in variants.items():
         try:
             ae[key] = rom.AeroelasticROM.identify(

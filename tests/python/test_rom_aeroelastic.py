@@ -220,3 +220,26 @@ def test_nonlinear_stepper_is_the_exact_zoh_of_the_bilinear_model(identified, da
     assert np.max(np.abs(y_lin[:, 0] - y[:, 0])) > 1e-3 * np.ptp(cl)
     stepper = identified.to_stepper(nonlinear=True, v2_limits=rom.V2_LIMITS)
     assert isinstance(stepper, rom.BilinearSystem) and stepper.set("V2", 1e6) == 2.5e5
+
+
+def test_identified_about_a_reference_sample(identified, truth, data):
+    # Exact data that start at rest in equilibrium: the same system as with intercepts.
+    r0 = identify(truth, data, reference=0)
+    assert r0.settings["reference"] == 0
+    assert rel(r0.A, identified.A) < 1e-8 and rel(r0.B, identified.B) < 1e-8
+    assert rel(r0.state_offset, identified.state_offset) < 1e-8
+    scale = np.abs(r0.modal_stiffness @ r0.state_offset[2:4]).max()
+    assert np.abs(r0.structural_constant).max() < 1e-8 * scale
+    # Data the string does not balance statically (a constant deflection added): the
+    # reference is still exactly the ROM's equilibrium, its Cl the ROM's Cl there.
+    d = dict(data)
+    bump = 2e-6 * np.sin(np.pi * truth["string"].x / CHORD)
+    d["displacement"] = data["displacement"] + bump[:, None]
+    r1 = identify(truth, d, reference=0)
+    s = truth["string"]
+    a_ref = r1.structural_modes.T @ s.mass() @ d["displacement"][:, 0]
+    np.testing.assert_allclose(r1.state_offset[2:4], a_ref, rtol=1e-10)
+    np.testing.assert_allclose(r1.state_offset[:2], 0.0, atol=1e-12 * np.abs(a_ref).max())
+    assert r1.output_offset[0] == pytest.approx(d["cl"][0], rel=1e-12)
+    with pytest.raises(ValueError, match="^reference "):
+        identify(truth, data, reference=len(data["v2"]))

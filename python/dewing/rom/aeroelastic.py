@@ -99,6 +99,9 @@ class AeroelasticROM(StateSpaceROM):
         Eq. 10.
     fluid_constant : ndarray, shape (k,)
         c0 (zeros without intercept).
+    structural_constant : ndarray, shape (n,)
+        s0 of a_s'' = -K_s a_s + psi V^2 + F_sf a_pf + s0: zeros, except when identified about
+        a reference sample (``reference=``), where it makes that sample the equilibrium.
     cl_structure, cl_fluid : ndarray, shape (n,), (k,)
         Cl = cl_structure a_s + cl_fluid a_pf + cl0.
     cl0 : float
@@ -119,6 +122,7 @@ class AeroelasticROM(StateSpaceROM):
     C_v: np.ndarray = None
     D_d: np.ndarray = None
     fluid_constant: np.ndarray = None
+    structural_constant: np.ndarray = None
     cl_structure: np.ndarray = None
     cl_fluid: np.ndarray = None
     cl0: float = 0.0
@@ -133,7 +137,7 @@ class AeroelasticROM(StateSpaceROM):
                  v2, cl, *, dt=None, pressure_rate=None, n_modes=None, energy=DEFAULT_ENERGY,
                  fluid_basis: POD = None, mode_voltage=0.0, projection="galerkin",
                  regularization="gcv", intercept=True, taps=None, chord=None,
-                 velocity_inf=None, training_case=None):
+                 velocity_inf=None, training_case=None, reference=None):
         """Identify Eqs. 9-12 from one full-order history.
 
         Parameters
@@ -171,6 +175,13 @@ class AeroelasticROM(StateSpaceROM):
             c (m), V_inf (m/s) for Strouhal numbers.
         training_case : dict, optional
             Stored with the ROM.
+        reference : int, optional
+            A snapshot at rest in equilibrium at V = 0 (e.g. 0, the quasi-steady start of a
+            coupled run) about which to identify: Eq. 10 and the Cl map are fitted to the
+            deviations from it (no intercept), and the constants s0, c0, Cl0 are set so that
+            it is exactly the ROM's equilibrium at V^2 = 0 (otherwise the string's static
+            balance K_s a_s = F_sf a_pf, which the full-order structure need not obey, and the
+            fitted intercepts set the equilibrium). See docs/rom.md.
         """
         if not isinstance(string, StringModel):
             raise ValueError("string must be a StringModel")  # noqa: TRY004 - bad input is a ValueError here
@@ -196,6 +207,12 @@ class AeroelasticROM(StateSpaceROM):
         PtM = Phi_s.T @ M
         a_s, ad_s, add_s = PtM @ W, PtM @ Wd, PtM @ Wdd
         a_f = Phi_f.T @ P
+        if reference is not None:
+            from .._validate import integer
+
+            j = integer(reference, "reference", minimum=0, maximum=N - 1)
+            intercept = False
+            ref_s, ref_f, ref_cl = a_s[:, j].copy(), a_f[:, j].copy(), float(y[j])
         if pressure_rate is not None:
             ad_f = Phi_f.T @ snapshot_matrix(pressure_rate, "pressure_rate", m, N, like="displacement")
         else:
@@ -207,16 +224,25 @@ class AeroelasticROM(StateSpaceROM):
             ad_f = np.gradient(a_f, float(dt), axis=1, edge_order=2)
         one = np.ones((1, N)) if intercept else np.zeros((0, N))
         # Eq. (10): a_pf' = [A_p, B_a, C_v, D_d, c0] {a_pf, a_s'', a_s', a_s, 1}
-        X = np.vstack([a_f, add_s, ad_s, a_s, one]).T
+        dv_s, dv_f = (a_s, a_f) if reference is None else (a_s - ref_s[:, None], a_f - ref_f[:, None])
+        X = np.vstack([dv_f, add_s, ad_s, dv_s, one]).T
         fit10 = regularized_lstsq(X, ad_f.T, regularization, name="pressure_jump")
         th = fit10.coefficients.T
         A_p, B_a, C_v, D_d = th[:, :k], th[:, k:k + n], th[:, k + n:k + 2 * n], th[:, k + 2 * n:k + 3 * n]
         c0 = th[:, k + 3 * n] if intercept else np.zeros(k)
         # Cl = gamma_s a_s + gamma_f a_pf + Cl0
-        Xc = np.vstack([a_s, a_f, one]).T
-        fitc = regularized_lstsq(Xc, y, regularization, name="cl")
+        Xc = np.vstack([dv_s, dv_f, one]).T
+        fitc = regularized_lstsq(Xc, y if reference is None else y - ref_cl, regularization, name="cl")
         g = fitc.coefficients
         psi, F_sf = _loads(string, Phi_s, Phi_f, None, projection)
+        K_s = Phi_s.T @ string.stiffness(0.0) @ Phi_s
+        s0 = np.zeros(n)
+        cl0 = float(g[n + k]) if intercept else 0.0
+        if reference is not None:
+            # The reference at rest is the equilibrium at V = 0: a_s'' = 0, a_pf' = 0 there.
+            s0 = K_s @ ref_s - F_sf @ ref_f
+            c0 = -(A_p @ ref_f + D_d @ ref_s)
+            cl0 = ref_cl - float(g[:n] @ ref_s + g[n:n + k] @ ref_f)
         K1 = Phi_s.T @ string.voltage_stiffness() @ Phi_s
         settings = {
             "rom": "aeroelastic (Eqs. 9-12)", "n_structural_modes": n, "n_fluid_modes": k,
@@ -225,16 +251,17 @@ class AeroelasticROM(StateSpaceROM):
             "subtract_mean": fluid_basis.subtract_mean, "mode_voltage": float(mode_voltage),
             "string_frequencies_hz": smodes.frequencies, "projection": projection,
             "intercept": bool(intercept), "n_snapshots": N,
+            "reference": None if reference is None else int(reference),
             "pressure_rate": "given" if pressure_rate is not None else "finite difference",
             "eq10_fit": fit10.as_dict(), "cl_fit": fitc.as_dict(),
             "training_case": training_case or {},
         }
         parts = {
             "structural_modes": Phi_s, "fluid_modes": Phi_f,
-            "modal_stiffness": Phi_s.T @ string.stiffness(0.0) @ Phi_s, "modal_voltage_stiffness": K1,
+            "modal_stiffness": K_s, "modal_voltage_stiffness": K1,
             "electromechanical_load": psi, "pressure_load": F_sf, "A_p": A_p, "B_a": B_a, "C_v": C_v, "D_d": D_d,
-            "fluid_constant": c0, "cl_structure": g[:n], "cl_fluid": g[n:n + k],
-            "cl0": float(g[n + k]) if intercept else 0.0,
+            "fluid_constant": c0, "structural_constant": s0, "cl_structure": g[:n],
+            "cl_fluid": g[n:n + k], "cl0": cl0,
             "taps": np.zeros(0) if taps is None else np.atleast_1d(np.asarray(taps, dtype=float)),
             "string_arrays": _string_arrays(string),
         }
@@ -259,7 +286,9 @@ class AeroelasticROM(StateSpaceROM):
     def _assemble(cls, p, chord, velocity, settings):
         n, k = p["B_a"].shape[1], p["A_p"].shape[0]
         Omega, Sigma = cls._blocks(p, p["modal_stiffness"], p["electromechanical_load"])
-        sigma0 = np.concatenate([np.zeros(2 * n), p["fluid_constant"]])
+        s0 = p.get("structural_constant")
+        s0 = np.zeros(n) if s0 is None else np.asarray(s0, dtype=float)
+        sigma0 = np.concatenate([s0, np.zeros(n), p["fluid_constant"] + p["B_a"] @ s0])
         x_eq = -np.linalg.solve(Omega, sigma0) if np.any(sigma0) else np.zeros(2 * n + k)
         x = np.asarray(p["string_arrays"]["x"])
         taps = p["taps"]
@@ -355,7 +384,9 @@ class AeroelasticROM(StateSpaceROM):
 
     @classmethod
     def _from_file(cls, kw, extra):
-        p = {f: extra[f] for f in _PART_FIELDS if f != "string_arrays"}
+        p = {f: extra[f] for f in _PART_FIELDS if f not in ("string_arrays", "structural_constant")}
+        # Files written before s0 existed: zeros.
+        p["structural_constant"] = extra.get("structural_constant", np.zeros(extra["B_a"].shape[1]))
         p["cl0"] = float(p["cl0"])
         p["string_arrays"] = {k[len("string_"):]: v for k, v in extra.items() if k.startswith("string_")}
         return cls(**kw, **p)
@@ -363,7 +394,8 @@ class AeroelasticROM(StateSpaceROM):
 
 _PART_FIELDS = ("structural_modes", "fluid_modes", "modal_stiffness", "modal_voltage_stiffness",
                 "electromechanical_load", "pressure_load", "A_p", "B_a", "C_v", "D_d",
-                "fluid_constant", "cl_structure", "cl_fluid", "cl0", "taps", "string_arrays")
+                "fluid_constant", "structural_constant", "cl_structure", "cl_fluid", "cl0", "taps",
+                "string_arrays")
 
 
 def _string_arrays(s: StringModel):
