@@ -17,6 +17,7 @@ import scipy.optimize as so
 from scipy.integrate import trapezoid
 
 import dewing
+import dewing.case
 from dewing import rom
 
 ROOT = Path(__file__).resolve().parents[2]

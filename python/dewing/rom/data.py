@@ -49,7 +49,8 @@ def history_arrays(history, string: StringModel | None = None) -> dict:
     snapshot per column), "v2" (V^2), "cl", "time" (s), "dt" (the sampling interval, s) and,
     when ``string`` is given and the history has ``station_force``, "pressure_jump" (Pa): the
     nodal pressure jump dp whose consistent load F dp (``string.pressure_load()``) is the
-    recorded vertical force at each station (viscous tractions included)."""
+    recorded vertical force at each station (viscous tractions included); else the history's
+    own ``pressure_jump`` (the face pressures interpolated to the stations), if it has one."""
     t = np.asarray(history.time, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise ValueError("history: its time must be a 1-D array of at least two samples")
@@ -68,9 +69,13 @@ def history_arrays(history, string: StringModel | None = None) -> dict:
     out["v2"] = np.asarray(history.voltage, dtype=float)[:keep] ** 2
     out["cl"] = np.asarray(history.cl, dtype=float)[:keep]
     force = getattr(history, "station_force", None)
+    jump = getattr(history, "pressure_jump", None)
     if string is not None and force is not None:
         f = np.asarray(force, dtype=float)[:keep].T
         if f.shape[0] != string.n_stations:
             raise ValueError(f"string: {string.n_stations} stations, the history has {f.shape[0]}")
         out["pressure_jump"] = np.linalg.solve(string.pressure_load(), f)
+    elif jump is not None:
+        # Without station_force: the recorded station pressures (interpolated face pressures).
+        out["pressure_jump"] = np.asarray(jump, dtype=float)[:keep].T
     return out
