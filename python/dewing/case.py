@@ -250,11 +250,7 @@ def run_case(case: dict, output, *, progress=False, log=print) -> dict:
     v0 = v_start(0.0) if callable(v_start) else v_start
     log(f"dewing run: {mesh.n_cells} cells, {mem['n_chord']} elements, quasi-steady start at "
         f"{v0:g} V")
-    # flow_tolerance 1e-5, not 1e-6: from a converged flow (the quasi-steady loop's later
-    # iterations start at residuals ~1e-7) a 1e-6 relative target lies below the 2 400-cell
-    # coarse mesh's round-off floor (~1.3e-13 against the 1e-13 absolute tolerance) and the
-    # steady solve never stops.
-    state = model.solve_quasi_steady(voltage=v0, flow_tolerance=1e-5)
+    state = model.solve_quasi_steady(voltage=v0)
     log(f"  quasi-steady: cl {flow.coefficients()['cl']:.4f}, y/c "
         f"{state.max_deflection / mem['chord']:.4f} ({model.quasi_steady_iterations} iterations)")
     gust, g = None, case["gust"]

@@ -48,6 +48,10 @@ HISTORY_UNITS = {"time": "s", "time_convective": "-", "cl": "-", "cd": "-", "cm"
 _OPTIONAL = ("pressure_upper", "pressure_lower", "pressure_jump", "gust_deg", "station_force")
 
 COUPLING_METHODS = ("iqn-ils", "aitken", "fixed-point")
+#: The quasi-steady start's absolute flow tolerance (normalised residual): its later iterations
+#: start from a converged flow (residual ~1e-8), where the relative target lies below the
+#: 2 400-cell coarse mesh's round-off floor (~1.24e-13) and 1e-13 was never reached.
+_QS_ABSOLUTE = 1e-12
 _METHOD = {"iqn-ils": _core.fsi.CouplingMethod.iqn_ils,
            "aitken": _core.fsi.CouplingMethod.aitken,
            "fixed-point": _core.fsi.CouplingMethod.fixed_point}
@@ -299,7 +303,7 @@ class CoupledModel:
         for it in range(n_max):
             self._core.place_mesh()
             self.flow._refresh_mesh()
-            self.flow.solve_steady(tolerance=flow_tolerance)
+            self.flow.solve_steady(tolerance=flow_tolerance, absolute_tolerance=_QS_ABSOLUTE)
             f = np.asarray(self._core.nodal_forces())
             s = model.solve_static(voltage=v, nodal_forces=f, initial=state)
             r = np.asarray(s.u) - u
@@ -322,7 +326,7 @@ class CoupledModel:
         self.stepper._core.reset_state(np.asarray(state.u), state._actuation)
         self._core.place_mesh()
         self.flow._refresh_mesh()
-        self.flow.solve_steady(tolerance=flow_tolerance)
+        self.flow.solve_steady(tolerance=flow_tolerance, absolute_tolerance=_QS_ABSOLUTE)
         act = model.actuation(voltage=v, nodal_forces=np.asarray(self._core.nodal_forces()))
         self.stepper._core.reset_actuation(act)
         self.quasi_steady_iterations = it + 1
