@@ -38,7 +38,7 @@ def _commit():
 
 README_HEAD = """Coupled full-order histories of dewing (issue 9), written by benchmarks/make_coupled_data.py.
 
-COARSE-MESH DATA: the "coarse" coupled mesh (3,840 cells, O-grid), 80 structural elements
+COARSE-MESH DATA: the "coarse" coupled mesh (2,400 cells, O-grid to 50 chords), 80 structural elements
 (n_chord = 80, supports "end_faces"), dt* = 0.01, recorded every 0.02 c/V, IQN-ILS coupling to
 1e-5 thicknesses. Not the converged mesh (that comes from issues 8 and 11). Re 2500,
 1.445 m/s, alpha 4 deg, chord 0.03 m.
@@ -55,6 +55,11 @@ St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* 
 the same with the half-chord electrode (elements whose centre lies in x < c/2).
 
 Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).
+NAME_partial.h5: the record of a failed run to its last checkpoint (see its "case" attribute).
+
+chirp_V0250_coarse_partial_T20.h5 is an EARLIER attempt on the OLD coarse preset (3,840 cells,
+first cell 300 um, 20 chords; commit 367b831): it failed at t* = 20.85 (the flow step did not
+converge); its record to t* = 20. Kept for reference: do not mix it with the 2,400-cell data.
 
 Runs (one JSON line each, also in README.jsonl):
 """

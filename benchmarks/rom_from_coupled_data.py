@@ -41,6 +41,14 @@ PAPER_TABLE1 = {150.0: [(0.35, 5.53), (0.88, 2.03), (1.42, 1.02)],
                 500.0: [(0.30, 3.48), (0.75, 0.07), (1.21, 1.04)]}
 
 
+def _find(data, name):
+    """The file, or the record of its failed run to the last checkpoint (NAME_partial.h5)."""
+    for cand in (data / name, data / name.replace(".h5", "_partial.h5")):
+        if cand.exists():
+            return cand
+    return None
+
+
 def load(path):
     """A history file as (history, arrays of the ROMs, structure, string model, case)."""
     hist = read_history(path)
@@ -72,10 +80,13 @@ def study(data, out=None, quick=False, log=print):
     t_start = time.perf_counter()
     cases = {}
     loaded = {}
+    res["files"] = {}
     for v0, name in TRAINING.items():
-        if (data / name).exists():
-            loaded[v0] = load(data / name)
+        path = _find(data, name)
+        if path is not None:
+            loaded[v0] = load(path)
             cases[v0] = loaded[v0][1]
+            res["files"][f"{v0:g}"] = path.name
     if not cases:
         raise ValueError(f"data: no training file ({list(TRAINING.values())}) in {data}")
     hist0, _, structure, _, case = next(iter(loaded.values()))
@@ -118,7 +129,7 @@ def study(data, out=None, quick=False, log=print):
             ae[key] = rom.AeroelasticROM.identify(
                 string, arr["displacement"], arr["velocity"], arr["acceleration"],
                 arr["pressure_jump"], arr["v2"], arr["cl"], dt=arr["dt"], chord=chord,
-                velocity_inf=vel, training_case={"file": TRAINING[v_ae]}, **kw)
+                velocity_inf=vel, training_case={"file": res["files"][f"{v_ae:g}"]}, **kw)
         except ValueError as e:
             log(f"aeroelastic ROM ({key}): {e}")
     res["aeroelastic"] = {}
@@ -142,9 +153,11 @@ def study(data, out=None, quick=False, log=print):
     res["validation"] = {}
     traces = {}
     for fig, name in (("fig5", FIG5), ("fig6", FIG6)):
-        if not (data / name).exists():
+        path = _find(data, name)
+        if path is None:
             continue
-        h, a, s_val, _, _ = load(data / name)
+        res["files"][fig] = path.name
+        h, a, s_val, _, _ = load(path)
         tt, v2, cl = a["time"], a["v2"], a["cl"]
         row, tr = {}, {"t_star": a["time"] * vel / chord, "fom": cl}
         if fig == "fig5" and v_ae in amp.roms:
