@@ -51,7 +51,7 @@ consistent load F dp of the pressure jump; dewing.rom.history_arrays turns it in
 case (TOML in benchmarks/cases/NAME.toml) is the file's "case" attribute.
 
 The chirps: V = V0 sin(2 pi St_v(t*) t*), St_v = 0.4 t* / 90 (read literally: Phi = V^2 reaches
-St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 30; Fig. 6:
+St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6:
 the same with the half-chord electrode (elements whose centre lies in x < c/2).
 
 Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).

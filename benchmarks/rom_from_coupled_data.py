@@ -185,6 +185,39 @@ def study(data, out=None, quick=False, log=print):
     return res
 
 
+def markdown(res):
+    """The tables of docs/rom.md from the results."""
+    rows = ["| V0 (V) | snapshots | POD modes (99.95 %) | cumulative energy of modes 1-3 (%) | "
+            "St, xi (%) per mode: dewing (coarse) | paper (Table 1) | training Cl error max / rms |",
+            "|---|---|---|---|---|---|---|"]
+    for v0, r in res["amplitude_study"].items():
+        modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
+        paper = "; ".join(f"{a:.2f}, {b:.2f}" for a, b in (r["paper"] or []))
+        e = r["training_cl_error"]
+        rows.append(f"| {v0} | {r['snapshots']} | {r['n_modes']} | "
+                    f"{', '.join(f'{100 * x:.4f}' for x in r['cumulative_energy'][:3])} | {modes} | "
+                    f"{paper} | {e['max']:.3f} / {e['rms']:.3f} |")
+    rows += ["", "| aeroelastic ROM | n = k | pressure POD energy (%) | St, xi (%) per mode | "
+             "training Cl error, linear max / rms | nonlinear max / rms | Eq. 10 fit residual |",
+             "|---|---|---|---|---|---|---|"]
+    for key, r in res["aeroelastic"].items():
+        modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
+        lin, non = r["training_cl_error_linear"], r["training_cl_error_nonlinear"]
+        rows.append(f"| {key} | {r['n_fluid_modes']} | "
+                    f"{', '.join(f'{100 * x:.3f}' for x in r['pressure_energy'])} | {modes} | "
+                    f"{lin['max']:.3f} / {lin['rms']:.3f} | {non['max']:.3f} / {non['rms']:.3f} | "
+                    f"{r['eq10_fit']['relative_residual']:.3f} |")
+    for fig, row in res["validation"].items():
+        rows += ["", f"| {fig}: model | Cl error max (of the full-order range) | rms (of its "
+                 "fluctuation) |", "|---|---|---|"]
+        for k, v in row.items():
+            if isinstance(v, dict):
+                rows.append(f"| {k} | {v['max']:.3f} | {v['rms']:.3f} |")
+        rows.append(f"| (full-order Cl range) | {row['fom_cl_range'][0]:.4f} to "
+                    f"{row['fom_cl_range'][1]:.4f} | |")
+    return "\n".join(rows)
+
+
 def _figures(amp, cases, traces, st, chord, vel, out):
     from dewing.plots import _pyplot
 
@@ -220,7 +253,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     quick = a.quick or os.environ.get("DEWING_QUICK") == "1"
     res = study(a.data, a.out or a.data, quick=quick)
-    print(json.dumps({k: v for k, v in res.items() if k != "amplitude_study"}, indent=1, default=str)[:4000])
+    print(markdown(res))
+    print(json.dumps({"files": res.get("files"), "wall_seconds": res["wall_seconds"]}))
     return 0
 
 
