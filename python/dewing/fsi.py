@@ -48,10 +48,6 @@ HISTORY_UNITS = {"time": "s", "time_convective": "-", "cl": "-", "cd": "-", "cm"
 _OPTIONAL = ("pressure_upper", "pressure_lower", "pressure_jump", "gust_deg", "station_force")
 
 COUPLING_METHODS = ("iqn-ils", "aitken", "fixed-point")
-#: The quasi-steady start's absolute flow tolerance (normalised residual): its later iterations
-#: start from a converged flow (residual ~1e-8), where the relative target lies below the
-#: 2 400-cell coarse mesh's round-off floor (~1.24e-13) and 1e-13 was never reached.
-_QS_ABSOLUTE = 1e-12
 _METHOD = {"iqn-ils": _core.fsi.CouplingMethod.iqn_ils,
            "aitken": _core.fsi.CouplingMethod.aitken,
            "fixed-point": _core.fsi.CouplingMethod.fixed_point}
@@ -236,6 +232,8 @@ class CoupledModel:
         opt = _core.fsi.CouplingOptions()
         opt.method = _METHOD[method]
         opt.tolerance = positive(tolerance, "tolerance")
+        if opt.tolerance > 1.0:
+            raise ValueError(f"tolerance must lie in (0, 1] thicknesses, got {tolerance!r}")
         opt.max_sub_iterations = integer(max_sub_iterations, "max_sub_iterations", minimum=1,
                                          maximum=1000)
         opt.max_backtracks = integer(max_backtracks, "max_backtracks", minimum=0, maximum=100)
@@ -300,10 +298,14 @@ class CoupledModel:
         state = self.stepper.state
         u = np.array(state.u)
         r_prev = None
+        # Each steady solve starts from the last one's flow: its residual is converged by
+        # flow_tolerance relative to the first solve's start (relative to its own warm start,
+        # already small, it would ask for more than the solver can give).
+        absolute = None
         for it in range(n_max):
             self._core.place_mesh()
             self.flow._refresh_mesh()
-            self.flow.solve_steady(tolerance=flow_tolerance, absolute_tolerance=_QS_ABSOLUTE)
+            absolute = self._steady(flow_tolerance, absolute)
             f = np.asarray(self._core.nodal_forces())
             s = model.solve_static(voltage=v, nodal_forces=f, initial=state)
             r = np.asarray(s.u) - u
@@ -326,11 +328,32 @@ class CoupledModel:
         self.stepper._core.reset_state(np.asarray(state.u), state._actuation)
         self._core.place_mesh()
         self.flow._refresh_mesh()
-        self.flow.solve_steady(tolerance=flow_tolerance, absolute_tolerance=_QS_ABSOLUTE)
+        self._steady(flow_tolerance, absolute)
         act = model.actuation(voltage=v, nodal_forces=np.asarray(self._core.nodal_forces()))
         self.stepper._core.reset_actuation(act)
         self.quasi_steady_iterations = it + 1
         return self.stepper.state
+
+    def _steady(self, tolerance, absolute):
+        """A steady flow solve to ``tolerance`` relative, or to ``absolute`` (the first
+        solve's start times ``tolerance``); returns that absolute level."""
+        first = absolute is None
+        start = float(self.flow.residual_norm())
+        if first:
+            absolute = max(tolerance * start, 1e-13)
+        r = self.flow.solve_steady(tolerance=tolerance, absolute_tolerance=absolute,
+                                   require_convergence=False)
+        # A solve from a nearly converged flow that stalls (measured on the 3 456-cell quick
+        # mesh about the cambered membrane: from 4e-5 to 1e-5 in 300 iterations, 2.7 orders
+        # below the first solve's start) is kept once it is 2.5 orders below that start: the
+        # structure's fixed point, converged on the displacement, decides, and the dynamic
+        # steps that follow converge each step's flow tightly.
+        final = float(r.residual_history[-1]) if len(r.residual_history) else start
+        first_start = absolute / tolerance
+        if not r.converged and (first or final > 10 ** -2.5 * first_start):
+            raise ConvergenceError(f"quasi-steady start: the steady flow did not converge "
+                                   f"(residual {final:.3g}, target {absolute:.3g})")
+        return absolute
 
     def nodal_forces(self) -> np.ndarray:
         """The fluid's loads on the wetted faces now, as structural nodal forces (full vector,
@@ -369,7 +392,8 @@ class CoupledModel:
 
     def run(self, t_end, dt, *, voltage=None, alpha_deg=None, gust=None, gust_mode="convected",
             record_every=0.02, checkpoint=None, checkpoint_every=50, progress=False,
-            controller=None, measured=("cl",), commanded=("voltage",)) -> CoupledHistory:
+            controller=None, measured=("cl",), commanded=("voltage",), vtk_every=None,
+            vtk_folder=None) -> CoupledHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` (s) in the C++ run loop.
 
         ``voltage`` (V) and ``alpha_deg``: constants, callables of t (sampled at the step ends
@@ -387,6 +411,9 @@ class CoupledModel:
         (the far field's angle turns, the paper's way: it reaches the wing only after crossing
         the domain). Measured outputs for a controller may be any output field entry, e.g.
         ``"pressure_jump[40]"`` (a pressure tap at station 40).
+        ``vtk_every`` (convective times) with ``vtk_folder``: the flow fields on the moving mesh
+        written to ``vtk_folder/flow_NNNNNN.vtk`` (the step number) at the first step ending at
+        or after each multiple (a Python call after each step: slower by microseconds a step).
         """
         tc = self.flow.conditions.convective_time
         inputs = {}
@@ -398,11 +425,28 @@ class CoupledModel:
             if k in inputs:
                 raise ValueError("give either alpha_deg or a boundary gust, not both")
             inputs[k] = v
+        after = None
+        if (vtk_every is None) != (vtk_folder is None):
+            raise ValueError("give both vtk_every and vtk_folder, or neither")
+        if vtk_every is not None:
+            from pathlib import Path
+
+            interval = positive(vtk_every, "vtk_every") * tc
+            folder = Path(vtk_folder)
+            folder.mkdir(parents=True, exist_ok=True)
+            last = [np.floor(self.time / interval + 1e-9)]
+
+            def after(k, rep):
+                slot = np.floor(self._core.time / interval + 1e-9)
+                if slot > last[0]:
+                    last[0] = slot
+                    self.flow._refresh_mesh()
+                    self.flow.write_vtk(folder / f"flow_{self.flow._solver.step_count:06d}.vtk")
         res = _time_loop.run(
             self._core, t_end, dt, inputs=inputs,
             record_every=None if record_every is None else positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every, progress=progress,
-            controller=controller, measured=measured, commanded=commanded,
+            controller=controller, measured=measured, commanded=commanded, after_step=after,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{len(r.history)} sub-its")
         self.flow._refresh_mesh()
