@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from dewing import rom
-from dewing.case import structure_from_case
+from dewing.case import DEFAULT_CASE, structure_from_case
 from dewing.fsi import read_history
 from dewing.io import atomic_write_json, read_h5
 from dewing.rom.baselines import prediction_error
@@ -53,7 +53,8 @@ def load(path):
     """A history file as (history, arrays of the ROMs, structure, string model, case)."""
     hist = read_history(path)
     case = read_h5(path)[1]["case"]
-    structure = structure_from_case(case)
+    # A partial file's case carries a "note" beside the case's sections.
+    structure = structure_from_case({k: v for k, v in case.items() if k in DEFAULT_CASE})
     # Eq. 8's reference deflection: the run's first sample, the quasi-steady state at 0 V.
     string = rom.string_from_structure(structure, reference_deflection=hist.deflection[0])
     return hist, rom.history_arrays(hist, string), structure, string, case
