@@ -57,6 +57,10 @@ the same with the half-chord electrode (elements whose centre lies in x < c/2).
 Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).
 NAME_partial.h5: the record of a failed run to its last checkpoint (see its "case" attribute).
 
+chirp_V0250_coarse_partial.h5: the 250 V sweep on the 2,400-cell mesh (commit 2435ef3, IQN-ILS
+reusing 4 steps' secants) failed at t* = 18.71; its record to t* = 18. (A later attempt with
+reuse_steps = 0, commit 155c6a9, failed at t* = 15.2; its shorter record was not kept.)
+
 chirp_V0250_coarse_partial_T20.h5 is an EARLIER attempt on the OLD coarse preset (3,840 cells,
 first cell 300 um, 20 chords; commit 367b831): it failed at t* = 20.85 (the flow step did not
 converge); its record to t* = 20. Kept for reference: do not mix it with the 2,400-cell data.

@@ -226,8 +226,11 @@ def _figures(amp, cases, traces, st, chord, vel, out):
     ax_e, ax_f = amp.plot(phi="field")
     for v0 in amp.amplitudes:
         factor, _ = rom.phi_scale("field", 1e12)
-        ax_f.plot(st, factor * empirical_response(cases[v0], st, chord, vel), ":", lw=0.8,
-                  label=f"{v0:g} V, full order (FFT ratio)")
+        # Only where the record's sweep reached: Phi's St rises as 1.6 t* / 90 (literal chirp).
+        t_star = cases[v0]["time"][-1] * vel / chord
+        band = st <= 1.6 * min(t_star, 90.0) / 90.0
+        ax_f.plot(st[band], factor * empirical_response(cases[v0], st, chord, vel)[band], ":",
+                  lw=0.8, label=f"{v0:g} V, full order (FFT ratio, swept band)")
     ax_f.legend(fontsize=7)
     ax_f.figure.tight_layout()
     ax_f.figure.savefig(out / "rom_fig2b_fig3.png", dpi=120)
