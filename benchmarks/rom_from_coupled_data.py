@@ -141,6 +141,7 @@ def study(data, out=None, quick=False, log=print):
         res["aeroelastic"][key] = {
             "n_structural_modes": r.settings["n_structural_modes"],
             "n_fluid_modes": r.settings["n_fluid_modes"],
+            "largest_real_part": float(np.max(np.linalg.eigvals(r.A).real)),
             "pressure_energy": [float(e) for e in r.settings["pod_cumulative_energy"]],
             "string_frequencies_hz": [float(f) for f in r.settings["string_frequencies_hz"]],
             "strouhal": [float(x) for x in t.strouhal], "xi_percent": [100 * float(x) for x in t.damping_ratio],
@@ -199,21 +200,22 @@ def markdown(res):
                     f"{', '.join(f'{100 * x:.4f}' for x in r['cumulative_energy'][:3])} | {modes} | "
                     f"{paper} | {e['max']:.3f} / {e['rms']:.3f} |")
     rows += ["", "| aeroelastic ROM | n = k | pressure POD energy (%) | St, xi (%) per mode | "
-             "training Cl error, linear max / rms | nonlinear max / rms | Eq. 10 fit residual |",
-             "|---|---|---|---|---|---|---|"]
+             "largest Re(eigenvalue) (1/s) | training Cl error, linear max / rms | nonlinear "
+             "max / rms | Eq. 10 fit residual |", "|---|---|---|---|---|---|---|---|"]
     for key, r in res["aeroelastic"].items():
         modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
         lin, non = r["training_cl_error_linear"], r["training_cl_error_nonlinear"]
         rows.append(f"| {key} | {r['n_fluid_modes']} | "
                     f"{', '.join(f'{100 * x:.3f}' for x in r['pressure_energy'])} | {modes} | "
-                    f"{lin['max']:.3f} / {lin['rms']:.3f} | {non['max']:.3f} / {non['rms']:.3f} | "
+                    f"{r['largest_real_part']:.3g} | "
+                    f"{lin['max']:.3g} / {lin['rms']:.3g} | {non['max']:.3g} / {non['rms']:.3g} | "
                     f"{r['eq10_fit']['relative_residual']:.3f} |")
     for fig, row in res["validation"].items():
         rows += ["", f"| {fig}: model | Cl error max (of the full-order range) | rms (of its "
                  "fluctuation) |", "|---|---|---|"]
         for k, v in row.items():
             if isinstance(v, dict):
-                rows.append(f"| {k} | {v['max']:.3f} | {v['rms']:.3f} |")
+                rows.append(f"| {k} | {v['max']:.3g} | {v['rms']:.3g} |")
         rows.append(f"| (full-order Cl range) | {row['fom_cl_range'][0]:.4f} to "
                     f"{row['fom_cl_range'][1]:.4f} | |")
     return "\n".join(rows)
@@ -240,6 +242,10 @@ def _figures(amp, cases, traces, st, chord, vel, out):
         ax.plot(tr["t_star"], tr["fom"], "k", lw=1.2, label="full order (coarse)")
         for k, y in tr.items():
             if k not in ("t_star", "fom") and ("criterion" in k or k == "structure_based"):
+                span = np.ptp(tr["fom"])
+                if not np.all(np.isfinite(y)) or np.max(np.abs(y - tr["fom"])) > 10 * span:
+                    ax.plot([], [], lw=0.9, label=k.replace("_criterion", "") + " (diverges)")
+                    continue
                 ax.plot(tr["t_star"], y, lw=0.9, label=k.replace("_criterion", ""))
         ax.set_xlabel("t*")
         ax.set_ylabel("Cl")
