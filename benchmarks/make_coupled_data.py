@@ -47,8 +47,13 @@ Files are dewing.fsi.CoupledHistory (read them with dewing.fsi.read_history(path
 time_convective, cl, cd, cm, deflection / velocity / acceleration (n, 81) at the stations x (m),
 voltage (V, applied as |V|: only V^2 acts), alpha_deg, sub_iterations, interface_residual and
 station_force (n, 81): the fluid's vertical nodal force per station, N per metre of span (the
-consistent load F dp of the pressure jump; dewing.rom.history_arrays turns it into dp). The
-case (TOML in benchmarks/cases/NAME.toml) is the file's "case" attribute.
+consistent load F dp of the pressure jump; dewing.rom.history_arrays turns it into dp), and in
+files of the 2,400-cell runs also main's pressure_upper / pressure_lower / pressure_jump (Pa,
+face pressures interpolated to the stations) and gust_deg. The case (TOML in
+benchmarks/cases/NAME.toml) is the file's "case" attribute.
+
+NO RUN REACHED ITS END (all failed between t* = 15 and 21; docs/rom.md of branch rom2 lists
+them): the usable records are the *_partial.h5 files below.
 
 The chirps: V = V0 sin(2 pi St_v(t*) t*), St_v = 0.4 t* / 90 (read literally: Phi = V^2 reaches
 St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6:
@@ -65,7 +70,8 @@ chirp_V0250_coarse_partial_T20.h5 is an EARLIER attempt on the OLD coarse preset
 first cell 300 um, 20 chords; commit 367b831): it failed at t* = 20.85 (the flow step did not
 converge); its record to t* = 20. Kept for reference: do not mix it with the 2,400-cell data.
 
-Runs (one JSON line each, also in README.jsonl):
+Runs (one JSON line each, also in README.jsonl; in the lines before 04:50 UTC "commit" is the
+HEAD when the run ended, not always the code it ran: docs/rom.md has the code of each run):
 """
 
 
