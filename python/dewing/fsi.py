@@ -43,9 +43,9 @@ HISTORY_UNITS = {"time": "s", "time_convective": "-", "cl": "-", "cd": "-", "cm"
                  "voltage": "V", "alpha_deg": "deg", "sub_iterations": "-",
                  "interface_residual": "thicknesses", "chord": "m",
                  "pressure_upper": "Pa", "pressure_lower": "Pa", "pressure_jump": "Pa",
-                 "gust_deg": "deg"}
+                 "gust_deg": "deg", "station_force": "N/m"}
 #: History arrays that files written before they existed may lack (read back as None).
-_OPTIONAL = ("pressure_upper", "pressure_lower", "pressure_jump", "gust_deg")
+_OPTIONAL = ("pressure_upper", "pressure_lower", "pressure_jump", "gust_deg", "station_force")
 
 COUPLING_METHODS = ("iqn-ils", "aitken", "fixed-point")
 _METHOD = {"iqn-ils": _core.fsi.CouplingMethod.iqn_ils,
@@ -111,6 +111,10 @@ class CoupledHistory:
     gust_deg : ndarray, shape (n,)
         The convected gust's angle reaching the reference point (the leading edge) at each
         sample (degrees; zeros without a convected gust).
+    station_force : ndarray, shape (n, n_chord + 1)
+        The fluid's vertical nodal force at each station, both faces summed (N per metre of
+        span): the consistent load of the pressure jump, F dp (the ROMs' pressure data; None in
+        files written before it was recorded).
     """
 
     time: np.ndarray
@@ -131,6 +135,7 @@ class CoupledHistory:
     pressure_lower: Optional[np.ndarray] = None
     pressure_jump: Optional[np.ndarray] = None
     gust_deg: Optional[np.ndarray] = None
+    station_force: Optional[np.ndarray] = None
 
     def write(self, path, case: Optional[dict] = None):
         """Write the history to an HDF5 file (h5py), atomically, with the units, the code
@@ -461,7 +466,8 @@ class CoupledModel:
                               res.output("sub_iterations").astype(int),
                               res.output("interface_residual"), c,
                               res.output("pressure_upper"), res.output("pressure_lower"),
-                              res.output("pressure_jump"), gust_le)
+                              res.output("pressure_jump"), gust_le,
+                              res.output("station_force"))
 
     def __repr__(self):
         return (f"CoupledModel({self.structure.membrane.n_chord} elements, "

@@ -373,6 +373,7 @@ std::vector<time::OutputField> CoupledModel::output_fields() const {
   f.push_back({"pressure_upper", ns});
   f.push_back({"pressure_lower", ns});
   f.push_back({"pressure_jump", ns});
+  f.push_back({"station_force", ns});
   return f;
 }
 
@@ -420,8 +421,13 @@ void CoupledModel::outputs(VecX& y) const {
   flow_.outputs(a);
   structure_.outputs(b);
   const VecX pu = station_pressures(1), pl = station_pressures(0);
-  y.resize(a.size() + b.size() + 2 + 3 * pu.size());
-  y << a, b, double(sub_iterations_), residual_, pu, pl, pl - pu;
+  // The fluid's vertical load at each station (both faces' nodes), N per metre of span: the
+  // consistent load F dp of the pressure jump, the ROMs' pressure data (docs/rom.md).
+  const VecX f = nodal_forces();
+  VecX fy(pu.size());
+  for (Eigen::Index i = 0; i < fy.size(); ++i) fy(i) = f(4 * i + 1) + f(4 * i + 3);
+  y.resize(a.size() + b.size() + 2 + 4 * pu.size());
+  y << a, b, double(sub_iterations_), residual_, pu, pl, pl - pu, fy;
 }
 
 }  // namespace dewing::fsi

@@ -13,9 +13,10 @@
 /// Inputs: "voltage" (V), "alpha_deg" (the free stream's angle) and "gust_deg" (the convected
 /// gust's angle at its entry line, fv::GustField). Outputs: "cl", "cd", "cm",
 /// the structure's "deflection", "velocity", "acceleration" (stations), and the step's
-/// "sub_iterations" and "interface_residual", and the surface pressures at the stations
+/// "sub_iterations" and "interface_residual", the surface pressures at the stations
 /// "pressure_upper", "pressure_lower" (Pa, gauge) and "pressure_jump" (lower minus upper: positive
-/// lifts).
+/// lifts), and "station_force": the fluid's vertical nodal force at each station (both faces
+/// summed, N/m).
 #include <array>
 #include <deque>
 #include <memory>

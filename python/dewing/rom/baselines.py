@@ -88,7 +88,7 @@ def era(v2, y, dt, order, *, arx_order=None, hankel_size=100, regularization="gc
 
     u = np.asarray(v2, dtype=float)
     u = history(u, "v2", u.size)
-    y = history(y, "y", u.size)
+    y = history(y, "y", u.size, like="v2")
     dt = positive(dt, "dt")
     order = integer(order, "order", minimum=1)
     p = integer(order if arx_order is None else arx_order, "arx_order", minimum=order)
@@ -188,7 +188,12 @@ def simulate_era(result: ERAResult, t, v2):
     return (x @ np.asarray(sys.C).T)[:, 0] + np.asarray(sys.D)[0, 0] * v2 + result.y0
 
 
-def prediction_error(y_model, y_data):
-    """max |y_model - y_data| / (max y_data - min y_data): the error norm of the comparisons."""
+def prediction_error(y_model, y_data, norm="max"):
+    """The error norms of the comparisons: ``norm="max"``: max |y_model - y_data| / (max y_data
+    - min y_data); ``"rms"``: ||y_model - y_data||_2 / ||y_data - mean(y_data)||_2."""
     y_model, y_data = np.asarray(y_model, dtype=float), np.asarray(y_data, dtype=float)
-    return float(np.max(np.abs(y_model - y_data)) / np.ptp(y_data))
+    if norm == "max":
+        return float(np.max(np.abs(y_model - y_data)) / np.ptp(y_data))
+    if norm == "rms":
+        return float(np.linalg.norm(y_model - y_data) / np.linalg.norm(y_data - y_data.mean()))
+    raise ValueError(f"norm must be 'max' or 'rms', got {norm!r}")

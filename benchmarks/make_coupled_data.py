@@ -1,0 +1,165 @@
+"""The coupled training and validation data of the ROM study (issue 9, docs/rom.md): runs the
+case files of benchmarks/cases/ one after the other (``dewing run``'s ``run_case``) and copies
+each history atomically to the data folder as soon as it is done, with a README.txt (case, code
+commit, wall time, sub-iterations). COARSE-mesh data: not the converged mesh (issues 8 and 11).
+
+    OMP_NUM_THREADS=1 python benchmarks/make_coupled_data.py [--out /work/shared-data] [NAME ...]
+
+NAME: case names without .toml (default: all five, the 250 V chirp first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+from dewing.case import load_case, run_case
+
+HERE = Path(__file__).resolve().parent
+CASES = ["chirp_V0250_coarse", "harmonic_V250_St008_coarse", "harmonic_V250_St008_half_coarse",
+         "chirp_V0150_coarse", "chirp_V0500_coarse"]  # the order of the runs
+
+
+def _commit():
+    try:
+        rev = subprocess.run(["git", "-C", str(HERE), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(HERE), "status", "--porcelain", "--", "cpp",
+                                "python", "bindings"], capture_output=True, text=True).stdout
+        return rev + (" (+ uncommitted changes)" if dirty.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+README_HEAD = """Coupled full-order histories of dewing (issue 9), written by benchmarks/make_coupled_data.py.
+
+COARSE-MESH DATA: the "coarse" coupled mesh (2,400 cells, O-grid to 50 chords), 80 structural elements
+(n_chord = 80, supports "end_faces"), dt* = 0.01, recorded every 0.02 c/V, IQN-ILS coupling to
+1e-5 thicknesses. Not the converged mesh (that comes from issues 8 and 11). Re 2500,
+1.445 m/s, alpha 4 deg, chord 0.03 m.
+
+Files are dewing.fsi.CoupledHistory (read them with dewing.fsi.read_history(path)): time (s),
+time_convective, cl, cd, cm, deflection / velocity / acceleration (n, 81) at the stations x (m),
+voltage (V, applied as |V|: only V^2 acts), alpha_deg, sub_iterations, interface_residual and
+station_force (n, 81): the fluid's vertical nodal force per station, N per metre of span (the
+consistent load F dp of the pressure jump; dewing.rom.history_arrays turns it into dp), and in
+files of the 2,400-cell runs also main's pressure_upper / pressure_lower / pressure_jump (Pa,
+face pressures interpolated to the stations) and gust_deg. The case (TOML in
+benchmarks/cases/NAME.toml) is the file's "case" attribute.
+
+NO RUN REACHED ITS END (all failed between t* = 15 and 21; docs/rom.md of branch rom2 lists
+them): the usable records are the *_partial.h5 files below.
+
+The chirps: V = V0 sin(2 pi St_v(t*) t*), St_v = 0.4 t* / 90 (read literally: Phi = V^2 reaches
+St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6:
+the same with the half-chord electrode (elements whose centre lies in x < c/2).
+
+Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).
+NAME_partial.h5: the record of a failed run to its last checkpoint (see its "case" attribute).
+
+chirp_V0250_coarse_partial.h5: the 250 V sweep on the 2,400-cell mesh (commit 2435ef3, IQN-ILS
+reusing 4 steps' secants) failed at t* = 18.71; its record to t* = 18. (A later attempt with
+reuse_steps = 0, commit 155c6a9, failed at t* = 15.2; its shorter record was not kept.)
+
+chirp_V0250_coarse_partial_T20.h5 is an EARLIER attempt on the OLD coarse preset (3,840 cells,
+first cell 300 um, 20 chords; commit 367b831): it failed at t* = 20.85 (the flow step did not
+converge); its record to t* = 20. Kept for reference: do not mix it with the 2,400-cell data.
+
+Runs (one JSON line each, also in README.jsonl; in the lines before 04:50 UTC "commit" is the
+HEAD when the run ended, not always the code it ran: docs/rom.md has the code of each run):
+"""
+
+
+def write_readme(out):
+    """README.txt of the data folder from its README.jsonl."""
+    out = Path(out)
+    lines = (out / "README.jsonl").read_text().splitlines() if (out / "README.jsonl").exists() else []
+    tmp = out / ".README.txt.tmp"
+    tmp.write_text(README_HEAD + "\n".join(lines) + "\n")
+    os.replace(tmp, out / "README.txt")
+
+
+def _partial(case, ckpt, path, why):
+    """The record of a failed run up to its last checkpoint, as a history file; (name, t*)."""
+    import numpy as np
+
+    from dewing.case import structure_from_case
+    from dewing.fsi import CoupledHistory
+    from dewing.time import read_checkpoint
+
+    if not ckpt.exists():
+        return None
+    c = read_checkpoint(ckpt).arrays
+    key = next((k for k in c if k.endswith("recorder/outputs")), None)
+    if key is None:
+        return None
+    base = key[: -len("outputs")]
+    o, t, u = (np.asarray(c[base + k]) for k in ("outputs", "time", "inputs"))
+    t = t.ravel()
+    ns = case["membrane"]["n_chord"] + 1
+    tc = case["membrane"]["chord"] / case["flow"]["velocity"]
+    # The coupled model's output layout: cl, cd, cm, deflection, velocity, acceleration,
+    # sub_iterations, interface_residual, pressure_upper, pressure_lower, pressure_jump,
+    # station_force (cpp/dewing/fsi/coupled_model.cpp).
+    if o.shape[1] != 5 + 7 * ns:
+        return None
+    f = [o[:, 5 + 3 * ns + k * ns: 5 + 3 * ns + (k + 1) * ns] for k in range(4)]
+    h = CoupledHistory(t, t / tc, o[:, 0], o[:, 1], o[:, 2], o[:, 3:3 + ns],
+                       o[:, 3 + ns:3 + 2 * ns], o[:, 3 + 2 * ns:3 + 3 * ns],
+                       np.array(structure_from_case(case).x), u[:, 0], u[:, 1],
+                       o[:, 3 + 3 * ns].astype(int), o[:, 4 + 3 * ns], case["membrane"]["chord"],
+                       f[0], f[1], f[2], u[:, 2] if u.shape[1] > 2 else None, f[3])
+    note = dict(case, note=f"PARTIAL: the run failed ({why}); its record to the last checkpoint")
+    h.write(path, case=note)
+    return path.name, round(float(t[-1] / tc), 3)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("names", nargs="*", default=CASES)
+    ap.add_argument("--out", default="/work/shared-data")
+    ap.add_argument("--work", default="/tmp/dewing_coupled_data")
+    ap.add_argument("--readme-only", action="store_true", help="rewrite README.txt and stop")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    commit = _commit()  # the code the runs use (loaded now)
+    if a.readme_only:
+        return write_readme(out)
+    log_path = out / "README.jsonl"
+    for name in a.names:
+        case = load_case(HERE / "cases" / f"{name}.toml")
+        work = Path(a.work) / name
+        t0 = time.perf_counter()
+        try:
+            s = run_case(case, work)
+        except Exception as e:  # reported and the next case run
+            print(f"{name}: FAILED: {type(e).__name__}: {e}", flush=True)
+            rec = {"name": name, "failed": f"{type(e).__name__}: {e}"}
+            part = _partial(case, work / "run.ckpt", out / f"{name}_partial.h5", str(e))
+            if part:
+                rec["partial_file"], rec["partial_t_star"] = part
+        else:
+            tmp = out / f".{name}.h5.tmp"
+            shutil.copyfile(work / "history.h5", tmp)
+            os.replace(tmp, out / f"{name}.h5")
+            rec = {"name": name, "file": f"{name}.h5", "wall_seconds": round(time.perf_counter() - t0, 1),
+                   "sub_iterations_mean": round(s["sub_iterations_mean"], 3),
+                   "cl_final": s["cl_final"], "cells": s["cells"],
+                   "n_chord": case["membrane"]["n_chord"],
+                   "coupling_tolerance": case["coupling"]["tolerance"]}
+        rec.update({"commit": commit, "case_file": f"benchmarks/cases/{name}.toml",
+                    "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+        with open(log_path, "a") as f:
+            f.write(json.dumps(rec) + "\n")
+        write_readme(out)
+        print(json.dumps(rec), flush=True)
+
+
+if __name__ == "__main__":
+    main()
