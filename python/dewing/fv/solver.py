@@ -333,13 +333,9 @@ class FlowSolver:
 
     def solve_steady(self, tolerance=1e-8, max_iterations=300, cfl=5.0,
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
-<<<<<<< HEAD
-                     linear_tolerance=0.01, multigrid_levels=1,
-                     require_convergence=True) -> SteadyResult:
-=======
                      linear_tolerance=0.01, multigrid_levels=None, multigrid_cycle="V",
-                     multigrid_strength=0.25, cfl_growth=2.0) -> SteadyResult:
->>>>>>> flowperf
+                     multigrid_strength=0.25, cfl_growth=2.0,
+                     require_convergence=True) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
