@@ -143,7 +143,8 @@ void init_time(py::module_& m) {
       .def(py::init<Progress::Callback, double>(), py::arg("callback"), py::arg("seconds"));
 
   py::class_<CheckpointWriter>(m, "CheckpointWriter")
-      .def(py::init<std::string, long>(), py::arg("path"), py::arg("every"));
+      .def(py::init<std::string, long, std::map<std::string, std::string>>(), py::arg("path"),
+           py::arg("every"), py::arg("metadata") = std::map<std::string, std::string>{});
 
   py::class_<RunReport>(m, "RunReport")
       .def_readonly("steps", &RunReport::steps)

@@ -202,6 +202,14 @@ def structure_from_case(case: dict):
     return dewing.StructuralModel(membrane)
 
 
+def _resume_key(case: dict) -> str:
+    """The case as its checkpoint records it: everything but the run's duration (a run may be
+    extended by resuming it with a longer one)."""
+    c = copy.deepcopy(case)
+    c["run"].pop("duration", None)
+    return json.dumps(c, sort_keys=True)
+
+
 def run_case(case: dict, output, *, progress=False, log=print) -> dict:
     """Run a validated case (``validate_case``) into the folder ``output``: the quasi-steady
     start, then the coupled run, checkpointed to ``run.ckpt`` (a second call resumes), the
@@ -260,7 +268,7 @@ def run_case(case: dict, output, *, progress=False, log=print) -> dict:
         if g["mode"] == "convected":
             model.enable_convected_gust(g["entry_chords"] * mem["chord"])
     hist = model.run(rn["duration"] * tc, rn["dt"] * tc, voltage=v_start, gust=gust,
-                     gust_mode=g["mode"],
+                     gust_mode=g["mode"], metadata={"case": _resume_key(case)},
                      record_every=rn["record_every"], checkpoint=out / "run.ckpt",
                      checkpoint_every=rn["checkpoint_every"], progress=progress)
     hist.write(out / "history.h5", case=case)

@@ -396,7 +396,7 @@ class CoupledModel:
     def run(self, t_end, dt, *, voltage=None, alpha_deg=None, gust=None, gust_mode="convected",
             record_every=0.02, checkpoint=None, checkpoint_every=50, progress=False,
             controller=None, measured=("cl",), commanded=("voltage",), vtk_every=None,
-            vtk_folder=None) -> CoupledHistory:
+            vtk_folder=None, metadata=None) -> CoupledHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` (s) in the C++ run loop.
 
         ``voltage`` (V) and ``alpha_deg``: constants, callables of t (sampled at the step ends
@@ -417,6 +417,8 @@ class CoupledModel:
         ``vtk_every`` (convective times) with ``vtk_folder``: the flow fields on the moving mesh
         written to ``vtk_folder/flow_NNNNNN.vtk`` (the step number) at the first step ending at
         or after each multiple (a Python call after each step: slower by microseconds a step).
+        ``metadata`` (str -> str): recorded in the checkpoint with the code version; resuming
+        from a file with other values is refused (see :func:`dewing.time.run`).
         """
         tc = self.flow.conditions.convective_time
         inputs = {}
@@ -450,6 +452,7 @@ class CoupledModel:
             record_every=None if record_every is None else positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every, progress=progress,
             controller=controller, measured=measured, commanded=commanded, after_step=after,
+            metadata=metadata,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{len(r.history)} sub-its")
         self.flow._refresh_mesh()

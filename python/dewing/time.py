@@ -110,7 +110,8 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
         checkpoint=None, checkpoint_every: int = 100, progress: bool = False,
         describe: Optional[Callable] = None, before_step: Optional[Callable] = None,
         after_step: Optional[Callable] = None, controller=None,
-        measured: Sequence[str] = (), commanded: Sequence[str] = ()) -> RunResult:
+        measured: Sequence[str] = (), commanded: Sequence[str] = (),
+        metadata: Optional[dict] = None) -> RunResult:
     """Advance a C++ stepper (``model._core``) to ``t_end`` (s) in steps of ``dt`` (s).
 
     Parameters
@@ -122,7 +123,9 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
         Sampling interval of the recorder (s); None: every step.
     checkpoint : str or Path, optional
         Checkpoint file, written atomically every ``checkpoint_every`` steps and at the end;
-        if it exists, the run resumes from it (same model and dt).
+        if it exists, the run resumes from it (same model and dt). The file records the code
+        version and ``metadata`` (str -> str, e.g. the case); a file written with other values
+        is refused, naming them (a resumed run is bitwise the same only with the same code).
     progress : bool
         A tqdm bar (a line every 10 % without tqdm); ``describe(stepper, report)`` gives its text.
     before_step, after_step : callable, optional
@@ -156,7 +159,14 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
         observers.append(_time.Progress(lambda done, n, s, r: bar.update(done, lambda: text(s, r)), 0.2))
     writer = None
     if checkpoint is not None:
-        writer = _time.CheckpointWriter(str(Path(checkpoint)), checkpoint_every)
+        from . import __version__
+
+        meta = {"dewing_version": __version__}
+        for key, value in (metadata or {}).items():
+            if not isinstance(key, str) or not isinstance(value, str):
+                raise ValueError("metadata must map strings to strings")
+            meta[key] = value
+        writer = _time.CheckpointWriter(str(Path(checkpoint)), checkpoint_every, meta)
     try:
         rep = _time.run(core, t_end, dt, observers, writer)
     finally:

@@ -122,3 +122,29 @@ def test_cvode_stepper_agrees_with_the_exact_zero_order_hold():
     b = dtime.run(cv, 1.0, 0.005, inputs={"u": u})
     ya, yb = a.output("y"), b.output("y")
     assert np.max(np.abs(ya - yb)) < 1e-7 * np.max(np.abs(ya))
+
+
+def test_a_checkpoint_of_another_code_version_or_case_is_refused_naming_it(tmp_path):
+    """The run's checkpoint records the code version and the caller's metadata (the case of
+    `dewing run`); resuming with other values is refused, naming the key and both values, and
+    changes nothing."""
+    model = dewing.StructuralModel(dewing.Membrane(n_chord=20))
+    ckpt = tmp_path / "run.ckpt"
+    ts = model.time_stepper()
+    dtime.run(ts._core, 4e-4, 2e-4, inputs={"voltage": 100.0}, checkpoint=ckpt,
+              metadata={"case": "a"})
+    fresh = model.time_stepper()
+    with pytest.raises(ValueError, match="case a, this run has b"):
+        dtime.run(fresh._core, 8e-4, 2e-4, checkpoint=ckpt, metadata={"case": "b"})
+    assert fresh.time == 0.0
+    from dewing._core import time as core_time
+
+    c = core_time.read_checkpoint(str(ckpt))
+    strings = dict(c.strings)
+    strings["meta/dewing_version"] = "0.0.0-other"
+    c.strings = strings
+    core_time.write_checkpoint(str(ckpt), c)
+    with pytest.raises(ValueError, match="dewing_version 0.0.0-other"):
+        dtime.run(fresh._core, 8e-4, 2e-4, checkpoint=ckpt, metadata={"case": "a"})
+    with pytest.raises(ValueError, match="metadata"):
+        dtime.run(fresh._core, 8e-4, 2e-4, checkpoint=tmp_path / "x.ckpt", metadata={"case": 1})

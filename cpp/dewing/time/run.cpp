@@ -263,8 +263,9 @@ long steps_to_reach(double t0, double t_end, double dt) {
 
 namespace {
 Checkpoint run_checkpoint(Stepper& s, const std::vector<Observer*>& observers, long k, double dt,
-                          double t_start) {
+                          double t_start, const std::map<std::string, std::string>& metadata) {
   Checkpoint c = s.checkpoint();
+  for (const auto& [key, value] : metadata) c.set_string("meta/" + key, value);
   for (size_t i = 0; i < observers.size(); ++i) {
     Checkpoint o;
     observers[i]->save_state(o);
@@ -289,6 +290,13 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
   long k = 0;
   if (ckpt && std::ifstream(ckpt->path()).good()) {
     const Checkpoint c = read_checkpoint(ckpt->path());
+    for (const auto& [key, value] : ckpt->metadata()) {
+      const auto it = c.strings.find("meta/" + key);
+      const std::string got = it == c.strings.end() ? std::string("(none)") : it->second;
+      if (got != value)
+        throw InvalidArgument("checkpoint " + ckpt->path() + " was written with " + key + " " +
+                              got + ", this run has " + value);
+    }
     const double dt_file = c.scalar("run/dt");
     if (dt_file != dt)
       throw InvalidArgument("checkpoint " + ckpt->path() +
@@ -342,7 +350,8 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
     for (Observer* o : observers) o->after_step(s, k, r);
     ++rep.steps;
     if (ckpt && ((k + 1) % ckpt->every() == 0 || k + 1 == total))
-      write_checkpoint(ckpt->path(), run_checkpoint(s, observers, k + 1, dt, t_start));
+      write_checkpoint(ckpt->path(),
+                       run_checkpoint(s, observers, k + 1, dt, t_start, ckpt->metadata()));
   }
   for (Observer* o : observers) o->finish(s);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

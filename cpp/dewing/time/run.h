@@ -11,6 +11,7 @@
 /// at the step it stopped after: the same steps, bitwise, as an uninterrupted run.
 #include <chrono>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -132,13 +133,18 @@ private:
 /// observer's state and the run's step count and dt).
 class CheckpointWriter {
 public:
-  CheckpointWriter(std::string path, long every) : path_(std::move(path)), every_(every) {}
+  /// \param metadata  strings the file records (e.g. the code version, the case) and that a
+  ///                  resumed run must match: a file with other values is refused, naming them
+  CheckpointWriter(std::string path, long every, std::map<std::string, std::string> metadata = {})
+      : path_(std::move(path)), every_(every), metadata_(std::move(metadata)) {}
   const std::string& path() const { return path_; }
   long every() const { return every_; }
+  const std::map<std::string, std::string>& metadata() const { return metadata_; }
 
 private:
   std::string path_;
   long every_;
+  std::map<std::string, std::string> metadata_;
 };
 
 /// Calls `callback(done, total, stepper, report)` after a step at most every `seconds` of wall
