@@ -349,8 +349,11 @@ def test_a_slow_gust_gives_the_quasi_steady_lift_of_the_rigid_wing(mode, toleran
     Measured (dt* = 0.05): boundary 0.4858 against the steady 0.4860 (the far field then is the
     steady problem's); convected 0.4875 (+0.3 %: the flow upstream of the entry line, two chords
     ahead, keeps alpha). Both overshoot to 0.492 at the end of the ramp before settling: a slow,
-    lightly damped mode of the separated flow (period ~15 c/V), not of the gust model."""
-    mesh = fv.membrane_mesh("coarse", far_field_chords=20)
+    lightly damped mode of the separated flow (period ~15 c/V), not of the gust model. The
+    mesh is the old coarse preset (300 um first cell): on the refined presets that mode grows
+    in long runs (docs/fluid.md, open)."""
+    mesh = fv.membrane_mesh(None, n_around=96, n_across=40, first_cell_height=300e-6,
+                            far_field_chords=20.0)
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
 
