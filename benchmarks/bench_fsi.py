@@ -17,8 +17,9 @@ import time
 
 import numpy as np
 
-import dewing
-from dewing import fsi, signals
+from study_coupled import build  # the reference case on a coupled mesh preset
+
+from dewing import signals
 
 
 def main(argv=None):
@@ -33,13 +34,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    structure = dewing.StructuralModel(dewing.Membrane(n_chord=a.n_chord, supports="end_faces"))
-    mesh = fsi.coupled_mesh(structure, a.preset)
-    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
-    bcs = {g: "wall" for g in mesh.groups}
-    bcs["far_field"] = "far_field"
-    flow = dewing.FlowSolver(mesh, cond, bcs)
-    model = dewing.CoupledModel(structure, flow, method=a.method, tolerance=a.tolerance)
+    model, flow, structure = build(a.preset, a.n_chord, tolerance=a.tolerance, method=a.method)
+    mesh, cond = flow.mesh, flow.conditions
     t0 = time.perf_counter()
     state = model.solve_quasi_steady()
     t_quasi = time.perf_counter() - t0

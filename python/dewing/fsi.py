@@ -426,10 +426,7 @@ class CoupledModel:
             inputs["voltage"] = voltage
         if alpha_deg is not None:
             inputs["alpha_deg"] = alpha_deg
-        for k, v in self.flow._gust_inputs(gust, gust_mode).items():
-            if k in inputs:
-                raise ValueError("give either alpha_deg or a boundary gust, not both")
-            inputs[k] = v
+        self.flow._add_gust_inputs(inputs, gust, gust_mode)
         after = None
         if (vtk_every is None) != (vtk_folder is None):
             raise ValueError("give both vtk_every and vtk_folder, or neither")

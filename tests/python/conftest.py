@@ -34,21 +34,27 @@ def strip():
     return analytic_strip
 
 
+def small_coupled_case(n_chord, *, n_around, n_across, far_field_chords):
+    """A membrane of n_chord elements on end faces and the flow about it at the paper's
+    conditions on a small O-grid (first cell 0.3 mm): (structural model, flow solver)."""
+    from dewing import fsi
+
+    m = dewing.StructuralModel(dewing.Membrane(n_chord=n_chord, supports="end_faces"))
+    mesh = fsi.coupled_mesh(m, None, n_around=n_around, n_across=n_across,
+                            first_cell_height=3e-4, far_field_chords=far_field_chords)
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    return m, dewing.FlowSolver(mesh, cond, bcs)
+
+
 @pytest.fixture(scope="session")
 def coupled_case():
     """The paper's conditions on a small O-grid (10 chords, 1 536 cells) about a 60-element
     membrane on end-face supports, at its quasi-steady equilibrium (about 15 s): (structural
     model, flow solver, coupled model, structural state, flow snapshot). Tests that step it
     restore the flow snapshot first and build their own CoupledModel from the state."""
-    from dewing import fsi
-
-    m = dewing.StructuralModel(dewing.Membrane(n_chord=60, supports="end_faces"))
-    mesh = fsi.coupled_mesh(m, None, n_around=64, n_across=24, first_cell_height=3e-4,
-                            far_field_chords=10.0)
-    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
-    bcs = {g: "wall" for g in mesh.groups}
-    bcs["far_field"] = "far_field"
-    flow = dewing.FlowSolver(mesh, cond, bcs)
+    m, flow = small_coupled_case(60, n_around=64, n_across=24, far_field_chords=10.0)
     cm = dewing.CoupledModel(m, flow, tolerance=1e-5)
     state = cm.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
     return m, flow, cm, state, flow.save()

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dewing
-from dewing import fsi
+from conftest import small_coupled_case
 
 FAST = settings(max_examples=30, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -18,13 +18,8 @@ BAD = st.sampled_from([math.nan, math.inf, -math.inf, "x", None, [1.0], -1.0, 0.
 @pytest.fixture(scope="module")
 def tiny():
     """A 20-element membrane in a 640-cell O-grid: a coupled step takes tens of milliseconds."""
-    m = dewing.StructuralModel(dewing.Membrane(n_chord=20, supports="end_faces"))
-    mesh = fsi.coupled_mesh(m, None, n_around=32, n_across=20, first_cell_height=3e-4,
-                            far_field_chords=8.0)
-    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
-    bcs = {g: "wall" for g in mesh.groups}
-    bcs["far_field"] = "far_field"
-    flow = dewing.FlowSolver(mesh, cond, bcs)
+    m, flow = small_coupled_case(20, n_around=32, n_across=20, far_field_chords=8.0)
+    cond = flow.conditions
     flow.solve_steady(tolerance=1e-5)
     model = dewing.CoupledModel(m, flow, tolerance=1e-4)
     model.step(0.01 * cond.convective_time, voltage=100.0)

@@ -189,6 +189,15 @@ class FlowSolver:
         while the convected gust is off)."""
         return getattr(self, "_gust_delay", None) if self._solver.gust_field().enabled else None
 
+    def _add_gust_inputs(self, inputs, gust, mode):
+        """``inputs`` (channel -> signal) with the gust's channels added (see _gust_inputs);
+        ValueError if a boundary gust would also set a given alpha_deg."""
+        for k, v in self._gust_inputs(gust, mode).items():
+            if k in inputs:
+                raise ValueError("give either alpha_deg or a boundary gust, not both")
+            inputs[k] = v
+        return inputs
+
     def _gust_inputs(self, gust, mode, name="gust"):
         """The input-channel signals of a gust ``gust`` (degrees: a constant, a callable of t or
         samples (times, values)), the change of the flow angle reaching the reference point at
@@ -550,11 +559,8 @@ class FlowSolver:
             def after(k, rep):
                 callback(self, self._report(rep))
         tc = self.conditions.convective_time
-        inputs = {} if alpha_deg is None else {"alpha_deg": alpha_deg}
-        for k, v in self._gust_inputs(gust, gust_mode).items():
-            if k in inputs:
-                raise ValueError("give either alpha_deg or a boundary gust, not both")
-            inputs[k] = v
+        inputs = self._add_gust_inputs({} if alpha_deg is None else {"alpha_deg": alpha_deg},
+                                       gust, gust_mode)
         res = _time_loop.run(
             self._solver, t_end, dt,
             inputs=inputs,
