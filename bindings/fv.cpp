@@ -99,7 +99,8 @@ void init_fv(py::module_& m) {
       .def_readwrite("ausm", &FlowOptions::ausm)
       .def_readwrite("reference_velocity", &FlowOptions::reference_velocity)
       .def_readwrite("reference_length", &FlowOptions::reference_length)
-      .def_readwrite("reference_density", &FlowOptions::reference_density);
+      .def_readwrite("reference_density", &FlowOptions::reference_density)
+      .def_readwrite("far_field_speed_ratio", &FlowOptions::far_field_speed_ratio);
 
   py::class_<WallLoads>(m, "WallLoads")
       .def_readonly("pressure_force", &WallLoads::pressure_force)

@@ -20,6 +20,7 @@ key and what is allowed.
     reynolds = 2500.0
     velocity = 1.445    # m/s
     alpha_deg = 4.0
+    far_field_speed_ratio = 2.0  # dewing.FlowSolver: the far field's waves (docs/fluid.md)
 
     [mesh]              # dewing.fsi.coupled_mesh: a preset, 0 keeps the preset's value
     preset = "quick"
@@ -63,7 +64,8 @@ __all__ = ["DEFAULT_CASE", "load_case", "validate_case", "run_case", "structure_
 DEFAULT_CASE = {
     "membrane": {"chord": 0.03, "thickness": 5e-5, "prestretch": 1.02, "n_chord": 200,
                  "supports": "end_faces", "prestretch_mode": "equibiaxial", "electrode": "full"},
-    "flow": {"reynolds": 2500.0, "velocity": 1.445, "alpha_deg": 4.0},
+    "flow": {"reynolds": 2500.0, "velocity": 1.445, "alpha_deg": 4.0,
+             "far_field_speed_ratio": 2.0},
     "mesh": {"preset": "quick", "topology": "o", "n_around": 0, "n_across": 0,
              "first_cell_height": 0.0, "far_field_chords": 0.0},
     "coupling": {"method": "iqn-ils", "tolerance": 1e-5, "max_sub_iterations": 30,
@@ -84,7 +86,7 @@ _RULES = {
                  "prestretch_mode": ("equibiaxial", "chordwise"),
                  "electrode": ("full", "first_half", "second_half")},
     "flow": {"reynolds": (float, 0.0, 1e6), "velocity": (float, 0.0, 300.0),
-             "alpha_deg": (float, -30.0, 30.0)},
+             "alpha_deg": (float, -30.0, 30.0), "far_field_speed_ratio": (float, 1.0, 1e6)},
     "mesh": {"preset": ("coarse", "quick", "paper"), "topology": ("o", "c"),
              "n_around": (int, 0, 10**6), "n_across": (int, 0, 10**6),
              "first_cell_height": (float, None, 1.0), "far_field_chords": (float, None, 1e4)},
@@ -247,7 +249,7 @@ def run_case(case: dict, output, *, progress=False, log=print) -> dict:
     mesh = dewing.fsi.coupled_mesh(structure, ms["preset"], topology=ms["topology"], **overrides)
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
-    flow = dewing.FlowSolver(mesh, cond, bcs)
+    flow = dewing.FlowSolver(mesh, cond, bcs, far_field_speed_ratio=fl["far_field_speed_ratio"])
     model = dewing.CoupledModel(structure, flow, method=cp["method"], tolerance=cp["tolerance"],
                                 max_sub_iterations=cp["max_sub_iterations"],
                                 relaxation=cp["relaxation"], reuse_steps=cp["reuse_steps"])

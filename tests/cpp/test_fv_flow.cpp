@@ -132,6 +132,29 @@ TEST(FvFlow, CharacteristicFarFieldKeepsOutgoingAndRemovesIncomingWaves) {
   }
 }
 
+// The far field's wave split with U_r = min(c, k V): an outgoing acoustic wave of the
+// physical system, dp = rho c du_n, on a face along the free stream (u_n = 0) comes back with
+// the reflection coefficient (U_r - c) / (U_r + c): nearly whole for the preconditioned waves
+// (k = 1 at M = 0.004), none for the physical ones (k V >= c).
+TEST(FvFlow, FarFieldReflectsAnOutgoingAcousticWaveAsItsReferenceSpeedSays) {
+  const Mesh m = box_mesh(4, 4);
+  const double t0 = 340.0 * 340.0 / (1.4 * 287.05), speed = 1.36;  // c = 340 m/s, M = 0.004
+  const Vec4 wf(0.0, speed, 0.0, t0);
+  for (double k : {1.0, 2.0, 20.0, 1000.0}) {
+    FlowOptions o = options(speed, speed / 340.0);
+    o.far_field_speed_ratio = k;
+    FlowModel model(Mesh(m), air(0.0), uniform_far_field(m, wf), o);
+    const double rho = model.gas().density(wf), c = model.gas().sound_speed(t0);
+    const double ur = std::min(c, k * speed);
+    const double du = 1e-4 * speed, dp = rho * c * du;  // outgoing along n = (0, 1)
+    const Vec4 wb = model.characteristic_state(
+        wf + Vec4(dp, 0.0, du, dp / (rho * model.gas().cp())), wf, 0.0, 1.0, 0.0);
+    const double pb = wb(0) - wf(0), ub = wb(2) - wf(2);
+    const double reflected = (pb - rho * c * ub) / (pb + rho * c * ub);
+    EXPECT_NEAR(reflected, (ur - c) / (ur + c), 1e-12) << "far_field_speed_ratio " << k;
+  }
+}
+
 // Uniform flow on an arbitrarily moving mesh stays uniform (discrete GCL of BDF1/BDF2).
 TEST(FvFlow, GeometricConservationLawOnMovingMesh) {
   const Mesh m = box_mesh(12, 10, 1.0, 1.0, 0.25, true, 5);

@@ -22,7 +22,10 @@ def cylinder_re40():
             for mach in (0.1, 0.05, 0.01, 0.001):
                 cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0,
                                              mach=mach)
-                s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": kind})
+                # k = 1: the preconditioned waves, whose transparency to the steady flow the
+                # distance test below measures (the default k = 2 moves cd at 15 D by +1.2 %).
+                s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": kind},
+                                      far_field_speed_ratio=1.0)
                 out[kind, far, mach] = (s, s.solve_steady(tolerance=1e-8))
     return out
 
@@ -155,13 +158,14 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     assert amp > 0.25  # shedding developed (amplitude 0.33 published)
 
 
-def _rigid_membrane(preset, **mesh_options):
+def _rigid_membrane(preset, far_field_speed_ratio=2.0, **mesh_options):
     """The paper's conditions (Re 2500, V 1.445 m/s, M 0.004) on the rigid membrane."""
     mesh = fv.membrane_mesh(preset, **mesh_options)
     cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
-    return mesh, dewing.FlowSolver(mesh, cond, bcs).solve_steady(tolerance=1e-6)
+    solver = dewing.FlowSolver(mesh, cond, bcs, far_field_speed_ratio=far_field_speed_ratio)
+    return mesh, solver.solve_steady(tolerance=1e-6)
 
 
 def test_rigid_membrane_re2500_alpha4_coarse():
@@ -183,7 +187,8 @@ def test_rigid_membrane_o_and_c_grids_agree():
         # support_length 0, the coupled model's supports (as the refinement study): with the
         # default 2 % supports the quick C-grid's steady solve does not converge in 300
         # iterations (docs/fluid.md, "Mesh presets": a known problem, reported).
-        mesh, r = _rigid_membrane("quick", topology=topology, support_length=0.0)
+        # k = 1: the C-grid's steady solve takes 28 iterations, 51 with the default k = 2.
+        mesh, r = _rigid_membrane("quick", 1.0, topology=topology, support_length=0.0)
         res[topology] = r
         assert 0.35 < r.cl < 0.44 and 0.05 < r.cd < 0.08, (topology, r.cl, r.cd)
         assert r.iterations < 40
@@ -206,8 +211,9 @@ def test_rigid_membrane_presets_against_the_extrapolated_lift_and_drag(preset, b
     """The issue's targets: quick within 2 %, paper within 0.5 % of the extrapolated cl and cd
     (measured +0.78 % / -0.11 % and +0.33 % / -0.15 %; about 5 s and 1 min). The paper bound
     is as tight as the extrapolation's own GCI (0.37 % in cl): it checks that the preset stays
-    where the study put it."""
-    mesh, r = _rigid_membrane(preset, support_length=0.0)
+    where the study put it. The study's far field had k = 1 (the preconditioned waves), as
+    here; the default k = 2 raises cl by 0.1-0.3 % (docs/fluid.md)."""
+    mesh, r = _rigid_membrane(preset, 1.0, support_length=0.0)
     print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.5f}, cd {r.cd:.6f}, "
           f"{r.iterations} iterations")
     assert abs(r.cl / MEMBRANE_CL_EXTRAPOLATED - 1) < bound
@@ -297,7 +303,9 @@ def test_vortex_leaving_through_the_far_field_reflects_less_than_with_free_strea
                                  mach=0.001)
 
     def start(mesh, kind):
-        s = dewing.FlowSolver(mesh, cond, {"edges": kind})
+        # k = 1: the preconditioned waves (with the default k = 2 the far field reflects the
+        # vortex more: velocity 2.9e-2 g at t* 0.5, against 1.7e-2).
+        s = dewing.FlowSolver(mesh, cond, {"edges": kind}, far_field_speed_ratio=1.0)
         xc = mesh.centroids
         r2 = ((xc[:, 0] - 0.5) ** 2 + (xc[:, 1] - 0.5) ** 2) / rc**2
         w = np.tile(cond.free_stream_state(), (mesh.n_cells, 1))
@@ -425,3 +433,29 @@ def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
         assert abs(out[h].cl / ref["cl"] - 1) < 0.01
     assert out[0.009].iterations <= 1.5 * out[0.0192].iterations
     assert out[0.009].linear_iterations <= 1.5 * out[0.0192].linear_iterations
+
+
+def test_rigid_membrane_stays_steady_in_a_long_run_with_the_default_far_field():
+    """The steady rigid membrane (coarse preset, Re 2500, M 0.004) marched 16 c/V at dt* 0.02.
+    With the preconditioned far-field waves (k = 1) the boundary reflects an outgoing acoustic
+    wave with the coefficient -(1 - 2M): the domain's acoustic mode (nearly uniform pressure,
+    period ~0.5 c/V) grows from round-off to a cl range of ~1e-3 by t* 16 and a failed step at
+    t* ~ 18. With the default k = 2 it decays: cl stays constant to 1e-9 (docs/fluid.md; about
+    60 s)."""
+    mesh = fv.membrane_mesh("coarse", support_length=0.0)
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    tc, spread, swing = cond.convective_time, {}, {}
+    for k in (1.0, 2.0):
+        s = dewing.FlowSolver(mesh, cond, bcs, far_field_speed_ratio=k)
+        s.solve_steady(tolerance=1e-6)
+        s.run(12 * tc, 0.02 * tc)
+        h = s.run(16 * tc, 0.02 * tc)
+        spread[k] = float(h.cl.max() - h.cl.min())
+        p = s.state[:, 0] @ mesh.volumes / mesh.volumes.sum()
+        swing[k] = abs(p) / cond.dynamic_pressure
+    print(f"cl range over t* 12-16: k = 1: {spread[1.0]:.2e}, k = 2: {spread[2.0]:.2e}; "
+          f"mean gauge pressure at t* 16: {swing[1.0]:.2e} / {swing[2.0]:.2e} q")
+    assert spread[2.0] < 1e-7
+    assert spread[1.0] > 1e3 * spread[2.0] and spread[1.0] > 1e-5

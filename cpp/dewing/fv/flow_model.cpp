@@ -179,7 +179,8 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
   // temperatures: no p_abs difference is formed, so O(M^2) pressures keep their digits.
   const double rho = gas_.density(wf), c = gas_.sound_speed(wf(3)), cp = gas_.cp();
   const double un = wf(1) * nx + wf(2) * ny - grid_speed;
-  const double ur = std::min(c, std::max(std::hypot(wf(1), wf(2)), opt_.reference_velocity));
+  const double ur = std::min(
+      c, opt_.far_field_speed_ratio * std::max(std::hypot(wf(1), wf(2)), opt_.reference_velocity));
   const double alpha = 0.5 * (1.0 - ur * ur / (c * c));
   const double cprime = std::sqrt(alpha * alpha * un * un + ur * ur);
   const double zp = rho * (alpha * un + cprime), zm = rho * (alpha * un - cprime);

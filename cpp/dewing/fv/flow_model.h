@@ -46,6 +46,9 @@ struct FlowOptions {
   double reference_velocity = 1.0;  ///< U_ref (m/s): preconditioning floor, residual scale
   double reference_length = 1.0;    ///< L_ref (m): residual scale
   double reference_density = 1.0;   ///< rho_ref (kg/m^3): residual scale
+  /// FarField: the wave split's reference speed U_r as a multiple of max(|V|, U_ref) (see
+  /// characteristic_state). 1: the waves of the preconditioned system.
+  double far_field_speed_ratio = 1.0;
 };
 
 /// Forces on a set of wall faces, per unit span, by the fluid on the body.
@@ -117,7 +120,10 @@ public:
   /// FarField: the face state from locally 1D characteristics normal to the face, linearised
   /// about the free stream `w_free` (outgoing waves from `w_inner`, incoming ones from the free
   /// stream). Affine in w_inner, so smooth for the finite-difference Jacobian, and exactly
-  /// w_free when w_inner is.
+  /// w_free when w_inner is. The waves are those of the system preconditioned with
+  /// U_r = min(c, k max(|V|, U_ref)), k = far_field_speed_ratio: U_r = c gives the physical
+  /// ones; an outgoing acoustic wave of the physical system is reflected with the coefficient
+  /// -(c - U_r) / (c + U_r) on a face along the flow, nearly wholly at low Mach.
   Vec4 characteristic_state(const Vec4& w_inner, const Vec4& w_free, double nx, double ny,
                             double grid_speed) const;
   /// Per wall face of `group`: (p - p_inf) and traction on the body (tx, ty) (Pa).

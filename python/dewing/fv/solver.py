@@ -49,8 +49,9 @@ class FlowSolver:
         temperature), "pressure_outlet" (free-stream static pressure), "far_field"
         (characteristic far field: locally 1D waves normal to each face, linearised about
         the free stream at the current flow angle; the outgoing ones are taken from the
-        interior, the incoming ones from the free stream, using the wave speeds of the
-        low-Mach preconditioned system, see docs/fluid.md), "free_stream" (the free-stream
+        interior, the incoming ones from the free stream, using the waves of the system
+        preconditioned with the reference speed of ``far_field_speed_ratio``, see
+        docs/fluid.md), "free_stream" (the free-stream
         state as the outer state of the upwind flux: the earlier "far_field"), "symmetry".
     load_walls : list of str, optional
         Groups whose loads give cl, cd and cm. Default: every "wall" group.
@@ -59,10 +60,27 @@ class FlowSolver:
     second_order, limiter : bool
         Linear reconstruction (default True) and the Venkatakrishnan limiter (default False:
         the flows here are smooth).
+    far_field_speed_ratio : float
+        The "far_field" condition splits the face state into the waves of the system
+        preconditioned with U_r = min(c, k max(|V|, V_inf)), k this ratio and c the sound
+        speed. An outgoing acoustic wave is reflected with the coefficient
+        -(c - U_r) / (c + U_r). With k = 1 (U_r = V_inf, the preconditioned waves) that is
+        -(1 - 2M), nearly all of it at low Mach: the domain rings in time-accurate runs, and
+        on the membrane at M 0.004 its acoustic mode (period ~0.5 c/V) grows until a time
+        step fails at t* ~ 17 (coarse preset, dt* 0.01). With k = 2 (default) the boundary
+        loses twice as much acoustic energy, and the mode decays: cl stays constant to 1e-9
+        for 40 c/V on the coarse preset and for 30 on the paper preset. The price is a far
+        field a little less transparent to the flow: the steady cl is 0.16-0.3 % above that
+        of k = 1 on the membrane presets (43 c far field), and a C-grid's steady solve takes
+        about twice the iterations. Large k tends to the physical waves, with which a steady
+        solve at low Mach does not converge. A fixed ratio to V, not to c, keeps the results
+        Mach-independent while k M << 1. The same k holds in steady solves and time steps, so a
+        steady state is also a steady state of the time-accurate system (docs/fluid.md).
     """
 
     def __init__(self, mesh: Mesh, conditions: FlowConditions, boundaries: dict, *,
-                 load_walls=None, reference_point=None, second_order=True, limiter=False):
+                 load_walls=None, reference_point=None, second_order=True, limiter=False,
+                 far_field_speed_ratio=2.0):
         if not isinstance(mesh, Mesh):
             raise ValueError("mesh must be a dewing.fv.Mesh")
         if not isinstance(conditions, FlowConditions):
@@ -103,6 +121,12 @@ class FlowSolver:
         opt.reference_velocity = conditions.velocity
         opt.reference_length = conditions.chord
         opt.reference_density = conditions.density
+        ratio = finite(far_field_speed_ratio, "far_field_speed_ratio")
+        if not 1.0 <= ratio <= 1e6:
+            raise ValueError(f"far_field_speed_ratio must be within [1, 1e6], got "
+                             f"{far_field_speed_ratio!r}")
+        opt.far_field_speed_ratio = ratio
+        self.far_field_speed_ratio = ratio
         self._gas = gas
         self._bcs = []
         for g in mesh.groups:
