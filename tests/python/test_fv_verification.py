@@ -212,7 +212,7 @@ def test_rigid_membrane_presets_against_the_extrapolated_lift_and_drag(preset, b
     (measured +0.78 % / -0.11 % and +0.33 % / -0.15 %; about 5 s and 1 min). The paper bound
     is as tight as the extrapolation's own GCI (0.37 % in cl): it checks that the preset stays
     where the study put it. The study's far field had k = 1 (the preconditioned waves), as
-    here; the default k = 2 raises cl by 0.1-0.3 % (docs/fluid.md)."""
+    here; the default k = 2 raises cl by 0.16-0.32 % (docs/fluid.md)."""
     mesh, r = _rigid_membrane(preset, 1.0, support_length=0.0)
     print(f"membrane {preset}: {mesh.n_cells} cells, cl {r.cl:.5f}, cd {r.cd:.6f}, "
           f"{r.iterations} iterations")

@@ -70,7 +70,7 @@ class FlowSolver:
         step fails at t* ~ 17 (coarse preset, dt* 0.01). With k = 2 (default) the boundary
         loses twice as much acoustic energy, and the mode decays: cl stays constant to 1e-9
         for 40 c/V on the coarse preset and for 30 on the paper preset. The price is a far
-        field a little less transparent to the flow: the steady cl is 0.16-0.3 % above that
+        field a little less transparent to the flow: the steady cl is 0.16-0.32 % above that
         of k = 1 on the membrane presets (43 c far field), and a C-grid's steady solve takes
         about twice the iterations. Large k tends to the physical waves, with which a steady
         solve at low Mach does not converge. A fixed ratio to V, not to c, keeps the results
