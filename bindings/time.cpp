@@ -64,6 +64,7 @@ void init_time(py::module_& m) {
       .def_readonly("update_norm", &StepReport::update_norm)
       .def_readonly("converged", &StepReport::converged)
       .def_readonly("substeps", &StepReport::substeps)
+      .def_readonly("halvings", &StepReport::halvings)
       .def_readonly("history", &StepReport::history)
       .def_readonly("update_history", &StepReport::update_history)
       .def_readonly("refactored", &StepReport::refactored)
@@ -150,7 +151,8 @@ void init_time(py::module_& m) {
       .def_readonly("steps", &RunReport::steps)
       .def_readonly("first_step", &RunReport::first_step)
       .def_readonly("resumed", &RunReport::resumed)
-      .def_readonly("seconds", &RunReport::seconds);
+      .def_readonly("seconds", &RunReport::seconds)
+      .def_readonly("halved_steps", &RunReport::halved_steps);
 
   py::class_<FirstOrderSystem>(m, "FirstOrderSystem")
       .def("size", &FirstOrderSystem::size)
@@ -175,5 +177,6 @@ void init_time(py::module_& m) {
 
   m.def("steps_to_reach", &steps_to_reach, py::arg("t0"), py::arg("t_end"), py::arg("dt"));
   m.def("run", &run, py::arg("stepper"), py::arg("t_end"), py::arg("dt"), py::arg("observers"),
-        py::arg("checkpoint") = nullptr, py::call_guard<py::gil_scoped_release>());
+        py::arg("checkpoint") = nullptr, py::arg("max_halvings") = 0,
+        py::call_guard<py::gil_scoped_release>());
 }

@@ -396,7 +396,7 @@ class CoupledModel:
     def run(self, t_end, dt, *, voltage=None, alpha_deg=None, gust=None, gust_mode="convected",
             record_every=0.02, checkpoint=None, checkpoint_every=50, progress=False,
             controller=None, measured=("cl",), commanded=("voltage",), vtk_every=None,
-            vtk_folder=None, metadata=None) -> CoupledHistory:
+            vtk_folder=None, metadata=None, max_halvings=3) -> CoupledHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` (s) in the C++ run loop.
 
         ``voltage`` (V) and ``alpha_deg``: constants, callables of t (sampled at the step ends
@@ -419,6 +419,9 @@ class CoupledModel:
         or after each multiple (a Python call after each step: slower by microseconds a step).
         ``metadata`` (str -> str): recorded in the checkpoint with the code version; resuming
         from a file with other values is refused (see :func:`dewing.time.run`).
+        ``max_halvings`` (default 3): a coupled step that fails (its sub-iterations or a
+        solver do not converge) is taken again in halves, down to dt / 2**max_halvings, the
+        inputs held (see :func:`dewing.time.run`).
         """
         tc = self.flow.conditions.convective_time
         inputs = {}
@@ -449,7 +452,7 @@ class CoupledModel:
             record_every=None if record_every is None else positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every, progress=progress,
             controller=controller, measured=measured, commanded=commanded, after_step=after,
-            metadata=metadata,
+            metadata=metadata, max_halvings=max_halvings,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{len(r.history)} sub-its")
         self.flow._refresh_mesh()

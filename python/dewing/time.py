@@ -66,6 +66,8 @@ class RunResult:
     input_names : list of str
     resumed : bool
         The run started from a checkpoint file.
+    halved_steps : int
+        Steps taken again in halves after a ConvergenceError (``max_halvings``).
     """
 
     time: np.ndarray
@@ -76,6 +78,7 @@ class RunResult:
     fields: dict
     input_names: list
     resumed: bool = False
+    halved_steps: int = 0
 
     def output(self, name: str) -> np.ndarray:
         """The columns of one output field (squeezed for a scalar field)."""
@@ -111,7 +114,7 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
         describe: Optional[Callable] = None, before_step: Optional[Callable] = None,
         after_step: Optional[Callable] = None, controller=None,
         measured: Sequence[str] = (), commanded: Sequence[str] = (),
-        metadata: Optional[dict] = None) -> RunResult:
+        metadata: Optional[dict] = None, max_halvings: int = 0) -> RunResult:
     """Advance a C++ stepper (``model._core``) to ``t_end`` (s) in steps of ``dt`` (s).
 
     Parameters
@@ -134,9 +137,16 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
     controller : dewing._core.time.Controller, optional
         A controller in the loop, fed with the ``measured`` outputs, setting the ``commanded``
         inputs before every step.
+    max_halvings : int
+        A step that fails to converge (ConvergenceError) is taken again as two of dt/2, each
+        of which may be halved again, down to dt / 2**max_halvings (0, the default here: no
+        retry). The inputs are held over the parts, the observers see one step, and the
+        recorded iterations are those of all the parts. If the smallest part fails too, the
+        model is left as it was before the step and the error is raised.
     """
     t_end, dt = finite(t_end, "t_end"), positive(dt, "dt")
     checkpoint_every = integer(checkpoint_every, "checkpoint_every", minimum=1)
+    max_halvings = integer(max_halvings, "max_halvings", minimum=0, maximum=30)
     names = list(core.input_names())
     observers = []
     if before_step is not None or after_step is not None:
@@ -168,7 +178,7 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
             meta[key] = value
         writer = _time.CheckpointWriter(str(Path(checkpoint)), checkpoint_every, meta)
     try:
-        rep = _time.run(core, t_end, dt, observers, writer)
+        rep = _time.run(core, t_end, dt, observers, writer, max_halvings)
     finally:
         bar.close()
     fields, off = {}, 0
@@ -180,7 +190,7 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
     return RunResult(np.asarray(recorder.time()), np.asarray(recorder.outputs()),
                      np.asarray(recorder.inputs()), np.asarray(recorder.iterations()).astype(int),
                      np.asarray(recorder.linear_iterations()).astype(int), fields, names,
-                     bool(rep.resumed))
+                     bool(rep.resumed), int(rep.halved_steps))
 
 
 def write_checkpoint(path, checkpoint):

@@ -301,3 +301,46 @@ TEST(Run, AFailedStepPutsTheSignalsInputsBackAndARefusedFileChangesNothing) {
   }
   EXPECT_EQ(b.time(), 0.0);
 }
+
+namespace {
+// Decay whose step throws ConvergenceError (changing nothing) when dt exceeds max_dt.
+class FragileDecay : public Decay {
+public:
+  FragileDecay(double tau, double max_dt) : Decay(tau), max_dt_(max_dt) {}
+  StepReport step(double dt) override {
+    if (dt > max_dt_ * (1 + 1e-12)) throw ConvergenceError("step too large");
+    return Decay::step(dt);
+  }
+
+private:
+  double max_dt_;
+};
+}  // namespace
+
+// A step that fails is taken again in halves down to dt / 2^max_halvings: the exact solution
+// is reached (the decay is exact for any step), the observers see one step per interval with
+// the parts' iterations summed; too few halvings leave the model as before the failed step.
+TEST(TimeRun, FailedStepsAreTakenAgainInHalves) {
+  const double dt = 0.1;
+  FragileDecay model(0.5, dt / 4);  // every step needs two halvings
+  model.set_input(0, 2.0);
+  Recorder rec;
+  const RunReport rep = run(model, 1.0, dt, {&rec}, nullptr, 3);
+  EXPECT_EQ(rep.steps, 10);
+  EXPECT_EQ(rep.halved_steps, 10);
+  EXPECT_NEAR(model.time(), 1.0, 1e-12);
+  VecX y;
+  model.outputs(y);
+  EXPECT_NEAR(y(0), 0.5 * 2.0 * (1 - std::exp(-1.0 / 0.5)), 1e-12);
+  EXPECT_EQ(rec.samples(), 11);
+  EXPECT_EQ(rec.iterations()(1), 4);  // four quarter steps of one iteration each
+
+  FragileDecay stiff(0.5, dt / 8);  // needs three halvings; two allowed
+  stiff.set_input(0, 2.0);
+  EXPECT_THROW(run(stiff, 1.0, dt, {}, nullptr, 2), ConvergenceError);
+  EXPECT_EQ(stiff.time(), 0.0);
+  stiff.outputs(y);
+  EXPECT_EQ(y(0), 0.0);
+  EXPECT_THROW(run(stiff, 1.0, dt, {}, nullptr, 0), ConvergenceError);
+  EXPECT_THROW(run(stiff, 1.0, dt, {}, nullptr, -1), InvalidArgument);
+}

@@ -148,3 +148,16 @@ def test_a_checkpoint_of_another_code_version_or_case_is_refused_naming_it(tmp_p
         dtime.run(fresh._core, 8e-4, 2e-4, checkpoint=ckpt, metadata={"case": "a"})
     with pytest.raises(ValueError, match="metadata"):
         dtime.run(fresh._core, 8e-4, 2e-4, checkpoint=tmp_path / "x.ckpt", metadata={"case": 1})
+
+
+def test_max_halvings_is_checked_and_refused_with_prescribed_nodes():
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(dewing.fv.cylinder_mesh(1.0, 16, 4, 10.0), cond,
+                          {"wall": "wall", "far_field": "far_field"})
+    with pytest.raises(ValueError, match="max_halvings"):
+        s.run(0.1, 0.05, max_halvings=-1)
+    with pytest.raises(ValueError, match="max_halvings"):
+        s.run(0.1, 0.05, max_halvings=2, nodes=lambda t: s.mesh.nodes)
+    with pytest.raises(ValueError, match="max_halvings"):
+        dewing.time.run(s._solver, 0.1, 0.05, max_halvings=31)
+    assert dewing.time.run(s._solver, 0.1, 0.05, max_halvings=2).halved_steps == 0

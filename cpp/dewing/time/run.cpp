@@ -281,11 +281,46 @@ Checkpoint run_checkpoint(Stepper& s, const std::vector<Observer*>& observers, l
 }
 }  // namespace
 
+namespace {
+StepReport step_in_parts(Stepper& s, double dt, int depth);
+
+// The interval dt as two steps of dt/2 (each split again while `depth` allows): the report of
+// the second, with the counts of both summed.
+StepReport step_in_halves(Stepper& s, double dt, int depth) {
+  const StepReport a = step_in_parts(s, 0.5 * dt, depth - 1);
+  StepReport b = step_in_parts(s, 0.5 * dt, depth - 1);
+  b.iterations += a.iterations;
+  b.linear_iterations += a.linear_iterations;
+  b.factorizations += a.factorizations;
+  b.substeps += a.substeps;
+  b.halvings = 1 + std::max(a.halvings, b.halvings);
+  b.converged = a.converged && b.converged;
+  b.seconds_residual += a.seconds_residual;
+  b.seconds_jacobian += a.seconds_jacobian;
+  b.seconds_factorization += a.seconds_factorization;
+  b.seconds_krylov += a.seconds_krylov;
+  return b;
+}
+
+// The interval dt as one step, or after a ConvergenceError in halves while `depth` > 0. A
+// part that fails leaves the stepper at the start of that part (the protocol's promise).
+StepReport step_in_parts(Stepper& s, double dt, int depth) {
+  try {
+    return s.step(dt);
+  } catch (const ConvergenceError&) {
+    if (depth <= 0) throw;
+  }
+  return step_in_halves(s, dt, depth);
+}
+}  // namespace
+
 RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>& observers,
-              CheckpointWriter* ckpt) {
+              CheckpointWriter* ckpt, int max_halvings) {
   const auto t0 = std::chrono::steady_clock::now();
   RunReport rep;
   if (ckpt && ckpt->every() < 1) throw InvalidArgument("checkpoint_every must be >= 1");
+  if (max_halvings < 0 || max_halvings > 30)
+    throw InvalidArgument("max_halvings must be within [0, 30]");
   double t_start = s.time();
   long k = 0;
   if (ckpt && std::ifstream(ckpt->path()).good()) {
@@ -341,7 +376,20 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
     StepReport r;
     try {
       for (Observer* o : observers) o->before_step(s, k, t_next);
-      r = s.step(dt);
+      try {
+        r = s.step(dt);
+      } catch (const ConvergenceError&) {
+        if (max_halvings == 0) throw;
+        // The failed step left the stepper as it was: kept, for a failure of the parts.
+        const auto before = s.save();
+        try {
+          r = step_in_halves(s, dt, max_halvings);
+        } catch (...) {
+          s.restore(*before);
+          throw;
+        }
+        ++rep.halved_steps;
+      }
     } catch (...) {
       // The step left the model as it was; the inputs set for it go back too.
       for (int i = 0; i < n_in; ++i) s.set_input(i, inputs_before(i));

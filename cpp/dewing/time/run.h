@@ -166,10 +166,11 @@ private:
 };
 
 struct RunReport {
-  long steps = 0;        ///< steps taken by this call
-  long first_step = 0;   ///< step index it started at (> 0 after a resume)
-  bool resumed = false;  ///< it started from a checkpoint file
-  double seconds = 0;    ///< wall time
+  long steps = 0;         ///< steps taken by this call
+  long first_step = 0;    ///< step index it started at (> 0 after a resume)
+  bool resumed = false;   ///< it started from a checkpoint file
+  double seconds = 0;     ///< wall time
+  long halved_steps = 0;  ///< steps taken again in halves after a ConvergenceError
 };
 
 /// Number of steps of dt from t0 that reach t_end: the smallest n with t0 + n dt >= t_end
@@ -179,7 +180,12 @@ long steps_to_reach(double t0, double t_end, double dt);
 /// Advance `stepper` to `t_end` in steps of `dt`. If `checkpoint` names an existing file, the
 /// stepper and the observers resume from it first (its dt must equal `dt`). Observers are
 /// lent and called in the order given.
+/// A step that throws ConvergenceError is taken again as two steps of dt/2, each of which may
+/// be halved again, down to dt / 2^max_halvings; the observers see one step (the report of the
+/// last part, with the iterations of all the parts summed and `halvings` the depth reached),
+/// the inputs held over its parts. If even the smallest part fails, the stepper goes back to
+/// where the step started and the error propagates. 0: no retry.
 RunReport run(Stepper& stepper, double t_end, double dt, const std::vector<Observer*>& observers,
-              CheckpointWriter* checkpoint = nullptr);
+              CheckpointWriter* checkpoint = nullptr, int max_halvings = 0);
 
 }  // namespace dewing::time

@@ -31,7 +31,8 @@ struct StepReport {
   double residual_norm = 0.0;     ///< final residual (the model's own norm and units)
   double update_norm = 0.0;       ///< scaled size of the last Newton update (flow)
   bool converged = true;
-  int substeps = 1;                    ///< sub-steps the model split the step into (structure)
+  int substeps = 1;  ///< sub-steps the model split the step into (structure)
+  int halvings = 0;  ///< times the run loop halved this step after a ConvergenceError (run)
   std::vector<double> history;         ///< residual at every residual evaluation
   std::vector<double> update_history;  ///< scaled Newton update of each iteration (flow)
   std::vector<int> refactored;         ///< iterations at which the tangent was refactorised

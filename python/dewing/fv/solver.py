@@ -550,7 +550,8 @@ class FlowSolver:
 
     def run(self, t_end, dt, *, alpha_deg=None, nodes: Optional[Callable[[float], np.ndarray]] = None,
             callback=None, checkpoint=None, checkpoint_every=100, progress=False,
-            record_every=0.02, gust=None, gust_mode="convected", **step_options) -> FlowHistory:
+            record_every=0.02, gust=None, gust_mode="convected", max_halvings=None,
+            **step_options) -> FlowHistory:
         """Advance to ``t_end`` (s) in steps of ``dt`` in the C++ run loop; returns the
         coefficient histories (one entry per recorded step, the start excluded).
 
@@ -568,10 +569,19 @@ class FlowSolver:
         ``gust``: a change of the flow angle (degrees; constant, callable of t or samples)
         reaching the reference point at time t, imposed as ``gust_mode`` "convected" (default:
         see :meth:`enable_convected_gust`) or "boundary" (the far field's angle).
+        ``max_halvings``: a step whose Newton iteration fails is taken again in halves, down to
+        dt / 2**max_halvings (see :func:`dewing.time.run`); default 3, and 0 with ``nodes``
+        (the prescribed mesh is given at the step ends only).
         ``step_options`` are those of :meth:`step`.
         """
         t_end = positive(t_end, "t_end")
         dt = positive(dt, "dt")
+        if max_halvings is None:
+            max_halvings = 0 if nodes is not None else 3
+        max_halvings = integer(max_halvings, "max_halvings", minimum=0, maximum=30)
+        if nodes is not None and max_halvings > 0:
+            raise ValueError("max_halvings must be 0 with nodes (the mesh is prescribed at the "
+                             "step ends only)")
         self._prepare_step(None, None, **step_options)
         before = after = None
         if nodes is not None:
@@ -591,7 +601,7 @@ class FlowSolver:
             record_every=None if record_every is None else
             positive(record_every, "record_every") * tc,
             checkpoint=checkpoint, checkpoint_every=checkpoint_every,
-            progress=progress, before_step=before, after_step=after,
+            progress=progress, before_step=before, after_step=after, max_halvings=max_halvings,
             describe=lambda s, r: f"t* = {s.time / tc:.3f}, cl {s.outputs()[0]:.4f}, "
                                   f"{r.iterations} Newton its")
         self.mesh = Mesh._from_core(self._model.mesh)
