@@ -6,8 +6,9 @@ Parts:
 * ``reference`` -- the paper's reference case (alpha 4 deg, 0 V, Re 2500): the quasi-steady
   start on each fluid mesh preset (cl, camber y/c and where), then a dynamic run from it at two
   time steps (the long-time state against the steady one).
-* ``tolerance`` -- a 300 V step at several interface tolerances: cl and mid-chord deflection
-  after ``--t-star`` against the tightest, and sub-iterations per step.
+* ``tolerance`` -- a 300 V step (or with ``--signal harmonic`` the smooth Fig. 5 input) at
+  several interface tolerances: cl and mid-chord deflection over ``--t-star`` against the
+  tightest, and sub-iterations per step.
 * ``pulse`` -- the coupled natural frequencies and damping about the ``--voltage`` equilibrium
   from the response to a short voltage pulse (ERA of V^2 -> mid-chord deflection and cl), in the
   paper's Table 1 form (St, 100 xi).
@@ -88,7 +89,11 @@ def tolerance(a):
         model.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
         tc = flow.conditions.convective_time
         t0 = time.perf_counter()
-        h = model.run(a.t_star * tc, a.dt_star * tc, voltage=a.voltage, record_every=None)
+        volts = a.voltage
+        if a.signal == "harmonic":  # smooth: |V0 sin(2 pi 0.08 t*)|, the Fig. 5 input
+            wave = dewing.signals.harmonic(a.voltage, tc, 0.08)
+            volts = lambda t: abs(wave(t))  # noqa: E731
+        h = model.run(a.t_star * tc, a.dt_star * tc, voltage=volts, record_every=None)
         mid = h.deflection.shape[1] // 2
         rows.append({"tolerance": tol, "cl": h.cl.tolist(), "deflection_mid": h.deflection[:, mid].tolist(),
                      "sub_iterations_mean": float(np.mean(h.sub_iterations[1:])),
@@ -104,7 +109,7 @@ def tolerance(a):
               f"cl error {r['cl_error_max']:.2e}, mid deflection error "
               f"{r['deflection_error_max'] / r['deflection_scale']:.2e} relative", flush=True)
     return {"preset": a.preset, "n_chord": a.n_chord, "dt_star": a.dt_star, "voltage": a.voltage,
-            "rows": [{k: v for k, v in r.items() if k not in ("cl", "deflection_mid")} for r in rows]}
+            "signal": a.signal, "rows": [{k: v for k, v in r.items() if k not in ("cl", "deflection_mid")} for r in rows]}
 
 
 def pulse(a):
@@ -172,6 +177,8 @@ def main(argv=None):
     ap.add_argument("--hankel", type=int, default=200)
     ap.add_argument("--record-every", type=float, default=0.02)
     ap.add_argument("--tag", default="", help="suffix of the result file's name")
+    ap.add_argument("--signal", choices=["step", "harmonic"], default="step",
+                    help="tolerance: a --voltage step, or |V sin(2 pi 0.08 t*)| (smooth)")
     ap.add_argument("--coupling-tolerance", type=float, default=1e-5,
                     help="interface tolerance (thicknesses) of reference, pulse and fig5")
     a = ap.parse_args(argv)
