@@ -19,10 +19,10 @@ inline Mat42 grad_of(const Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMa
 }
 
 // Face gradient: the given gradient with its component along t = d/|d| replaced by the
-// difference quotient of the two values (second order on smooth meshes, compact stencil).
-inline Mat42 corrected_gradient(const Mat42& gavg, const Vec4& wa, const Vec4& wb, const Vec2& d) {
-  const double len = d.norm();
-  const Vec2 t = d / len;
+// difference quotient of the two values (second order on smooth meshes, compact stencil);
+// t and len = |d| from FaceGeometry.
+inline Mat42 corrected_gradient(const Mat42& gavg, const Vec4& wa, const Vec4& wb, const Vec2& t,
+                                double len) {
   const Vec4 jump = (wb - wa) / len - gavg * t;
   return gavg + jump * t.transpose();
 }
@@ -77,6 +77,43 @@ void FlowModel::build_gradient_operator() {
                             std::to_string(c) + " (its neighbours are collinear)");
     lsq_inverse_[c] = m.inverse();
   }
+  build_kernel_geometry();
+}
+
+void FlowModel::build_kernel_geometry() {
+  const int nc = mesh_.n_cells(), nf = mesh_.n_faces();
+  const auto& faces = mesh_.faces();
+  const auto& xc = mesh_.centroids();
+  face_geometry_.resize(nf);
+  for (int i = 0; i < nf; ++i) {
+    const Face& f = faces[i];
+    FaceGeometry& g = face_geometry_[i];
+    g.to_owner = f.centre - xc[f.owner];
+    const Vec2 d = f.neighbour < 0 ? g.to_owner : Vec2(xc[f.neighbour] - xc[f.owner]);
+    if (f.neighbour >= 0) g.to_neighbour = f.centre - xc[f.neighbour];
+    g.distance = d.norm();
+    g.tangent = d / g.distance;
+  }
+  cell_face_start_.assign(nc + 1, 0);
+  cell_face_.clear();
+  for (int c = 0; c < nc; ++c) {
+    for (int i : mesh_.cell_faces()[c]) {
+      const Face& f = faces[i];
+      CellFace e;
+      e.face = i;
+      e.owned = f.owner == c;
+      Vec2 d;
+      if (f.neighbour < 0) {
+        d = f.centre - xc[c];
+      } else {
+        e.other = e.owned ? f.neighbour : f.owner;
+        d = xc[e.other] - xc[c];
+      }
+      e.weight = d / d.squaredNorm();
+      cell_face_.push_back(e);
+    }
+    cell_face_start_[c + 1] = int(cell_face_.size());
+  }
 }
 
 void FlowModel::set_source(const State& source) {
@@ -108,6 +145,7 @@ void FlowModel::set_geometry(const Geometry& g) {
     throw InvalidArgument("flow model: the geometry belongs to another mesh");
   mesh_.set_geometry(g.mesh);
   lsq_inverse_ = g.lsq_inverse;
+  build_kernel_geometry();
   geometry_version_ = g.version;
 }
 
@@ -199,23 +237,12 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
 }
 
 Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) const {
-  const auto& faces = mesh_.faces();
-  const auto& xc = mesh_.centroids();
   Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
   const Vec4 wc = w.row(c).transpose();
-  for (int f : mesh_.cell_faces()[c]) {
-    const Face& fc = faces[f];
-    Vec2 d;
-    Vec4 wo;
-    if (fc.neighbour < 0) {
-      d = fc.centre - xc[c];
-      wo = boundary_state(f, wc);
-    } else {
-      const int o = fc.owner == c ? fc.neighbour : fc.owner;
-      d = xc[o] - xc[c];
-      wo = w.row(o).transpose();
-    }
-    rhs += (d / d.squaredNorm()) * (wo - wc).transpose();
+  for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
+    const CellFace& e = cell_face_[q];
+    const Vec4 wo = e.other < 0 ? boundary_state(e.face, wc) : Vec4(w.row(e.other).transpose());
+    rhs += e.weight * (wo - wc).transpose();
   }
   return lsq_inverse_[c] * rhs;
 }
@@ -284,17 +311,26 @@ Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& 
 
 void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
                             Vec4& wr) const {
+  // Without the limiter phi is one: the product is skipped (the same numbers).
   const Face& f = mesh_.faces()[face];
-  const auto& xc = mesh_.centroids();
+  const FaceGeometry& fg = face_geometry_[face];
   wl = w.row(f.owner).transpose();
-  if (opt_.second_order)
-    wl += phi.row(f.owner).transpose().cwiseProduct(grad_of(g, f.owner) * (f.centre - xc[f.owner]));
+  if (opt_.second_order) {
+    const Vec4 dl = grad_of(g, f.owner) * fg.to_owner;
+    if (opt_.limiter)
+      wl += phi.row(f.owner).transpose().cwiseProduct(dl);
+    else
+      wl += dl;
+  }
   if (f.neighbour >= 0) {
     wr = w.row(f.neighbour).transpose();
-    if (opt_.second_order)
-      wr += phi.row(f.neighbour)
-                .transpose()
-                .cwiseProduct(grad_of(g, f.neighbour) * (f.centre - xc[f.neighbour]));
+    if (opt_.second_order) {
+      const Vec4 dr = grad_of(g, f.neighbour) * fg.to_neighbour;
+      if (opt_.limiter)
+        wr += phi.row(f.neighbour).transpose().cwiseProduct(dr);
+      else
+        wr += dr;
+    }
   }
 }
 
@@ -305,8 +341,8 @@ Vec4 FlowModel::interior_flux(int face, const Vec4& wl, const Vec4& wr, const Ve
   const double vg = grid_flux_(face) / f.area;
   Vec4 flux = ausm_up_flux(gas_, opt_.ausm, wl, wr, nx, ny, vg);
   if (gas_.viscosity > 0) {
-    const auto& xc = mesh_.centroids();
-    const Mat42 gf = corrected_gradient(gavg, wcl, wcr, xc[f.neighbour] - xc[f.owner]);
+    const FaceGeometry& fg = face_geometry_[face];
+    const Mat42 gf = corrected_gradient(gavg, wcl, wcr, fg.tangent, fg.distance);
     flux -= viscous_flux(gas_, 0.5 * (wl(1) + wr(1)), 0.5 * (wl(2) + wr(2)), gf.row(1), gf.row(2),
                          gf.row(3), nx, ny);
   }
@@ -328,7 +364,8 @@ Vec4 FlowModel::boundary_flux(int face, const Vec4& wl, const Vec4& wcl, const M
     flux = ausm_up_flux(gas_, opt_.ausm, wl, wb, nx, ny, vg);
   if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
     const Vec4 wbc = boundary_state(face, wcl);
-    const Mat42 gf = corrected_gradient(gl, wcl, wbc, f.centre - mesh_.centroids()[f.owner]);
+    const FaceGeometry& fg = face_geometry_[face];
+    const Mat42 gf = corrected_gradient(gl, wcl, wbc, fg.tangent, fg.distance);
     flux -= viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3), nx, ny,
                          kind != BoundaryKind::Wall);
   }
@@ -340,8 +377,8 @@ void FlowModel::residual(const State& w, State& r) const {
   if (w.rows() != nc) throw InvalidArgument("flow model: state needs one row per cell");
   Grad g;
   gradients(w, g);
-  State phi;
-  limiters(w, g, phi);
+  State phi;  // read only with the limiter on
+  if (opt_.limiter) limiters(w, g, phi);
   State fluxes(nf, 4);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < nf; ++i) {
@@ -362,11 +399,12 @@ void FlowModel::residual(const State& w, State& r) const {
 #pragma omp parallel for schedule(static)
   for (int c = 0; c < nc; ++c) {
     Vec4 s = -source_.row(c).transpose();
-    for (int i : mesh_.cell_faces()[c]) {
-      if (mesh_.faces()[i].owner == c)
-        s += fluxes.row(i).transpose();
+    for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
+      const CellFace& e = cell_face_[q];
+      if (e.owned)
+        s += fluxes.row(e.face).transpose();
       else
-        s -= fluxes.row(i).transpose();
+        s -= fluxes.row(e.face).transpose();
     }
     r.row(c) = s.transpose();
   }
@@ -415,8 +453,8 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
   const int nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
   Grad g;
   gradients(w, g);
-  State phi;
-  limiters(w, g, phi);
+  State phi;  // read only with the limiter on
+  if (opt_.limiter) limiters(w, g, phi);
   std::vector<Mat4> da(nf), db(ni);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < nf; ++i) {
@@ -532,8 +570,8 @@ void FlowModel::wall_distribution(const State& w, int group, double p_inf, VecX&
     const BoundaryKind kind = bcs_[group].kind;
     if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
       const Vec4 wcl = w.row(f.owner).transpose();
-      const Mat42 gf = corrected_gradient(go, wcl, boundary_state(i, wcl),
-                                          f.centre - mesh_.centroids()[f.owner]);
+      const FaceGeometry& fg = face_geometry_[i];
+      const Mat42 gf = corrected_gradient(go, wcl, boundary_state(i, wcl), fg.tangent, fg.distance);
       const Vec4 fv = viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3), f.normal(0),
                                    f.normal(1), false);
       // Traction on the body, whose outward normal is -n: tau.(-n).

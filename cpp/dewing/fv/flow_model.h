@@ -144,7 +144,26 @@ public:
 
 private:
   using Grad = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
+  /// The node-dependent geometry the residual's kernels read, computed once per geometry (the
+  /// same expressions they evaluated per call, so the results are bitwise those of computing
+  /// it on the fly): per face, the offsets of its centre from the cells' centroids, and the
+  /// unit vector and distance along which the face gradient is corrected (owner centroid to
+  /// the neighbour's, or to the face centre on a boundary).
+  struct FaceGeometry {
+    Vec2 to_owner{0, 0};      // face centre - owner centroid
+    Vec2 to_neighbour{0, 0};  // face centre - neighbour centroid (interior faces)
+    Vec2 tangent{0, 0};       // unit vector of the correction
+    double distance = 0;      // its length
+  };
+  /// One face of a cell (cells' faces in CSR order, as Mesh::cell_faces lists them).
+  struct CellFace {
+    int face = -1;
+    int other = -1;      // the cell across the face, -1 on a boundary
+    bool owned = false;  // the cell owns the face (the face flux leaves it)
+    Vec2 weight{0, 0};   // least-squares weight d / |d|^2, d to the other centroid or face centre
+  };
   void build_gradient_operator();
+  void build_kernel_geometry();
   void build_boundary_map();
   void limiters(const State& w, const Grad& g, State& phi) const;
   /// Least-squares gradient of one cell (rows d/dx, d/dy; columns the variables).
@@ -170,6 +189,9 @@ private:
   long geometry_counter_ = 0;     // never decreases: a version names one geometry
   std::vector<int> face_bc_row_;  // position of a boundary face within its group
   std::vector<Eigen::Matrix2d> lsq_inverse_;
+  std::vector<FaceGeometry> face_geometry_;
+  std::vector<int> cell_face_start_;  // CSR rows of cell_face_
+  std::vector<CellFace> cell_face_;
   // Jacobian block offsets: for each face, blocks (owner,owner), (owner,nb), (nb,owner),
   // (nb,nb); for each cell its diagonal block. Each is 4 column start positions in valuePtr.
   mutable std::vector<std::array<int, 4>> diag_block_;
