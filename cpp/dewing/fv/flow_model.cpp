@@ -87,29 +87,29 @@ void FlowModel::build_kernel_geometry() {
   face_geometry_.resize(nf);
   for (int i = 0; i < nf; ++i) {
     const Face& f = faces[i];
-    FaceGeometry& g = face_geometry_[i];
-    g.to_owner = f.centre - xc[f.owner];
-    const Vec2 d = f.neighbour < 0 ? g.to_owner : Vec2(xc[f.neighbour] - xc[f.owner]);
-    if (f.neighbour >= 0) g.to_neighbour = f.centre - xc[f.neighbour];
-    g.distance = d.norm();
-    g.tangent = d / g.distance;
+    const Vec2 d =
+        f.neighbour < 0 ? Vec2(f.centre - xc[f.owner]) : Vec2(xc[f.neighbour] - xc[f.owner]);
+    const double len = d.norm();
+    const Vec2 t = d / len;
+    face_geometry_[i] = {{t(0), t(1)}, len};
   }
   cell_face_start_.assign(nc + 1, 0);
   cell_face_.clear();
   for (int c = 0; c < nc; ++c) {
     for (int i : mesh_.cell_faces()[c]) {
       const Face& f = faces[i];
-      CellFace e;
-      e.face = i;
-      e.owned = f.owner == c;
+      const bool owned = f.owner == c;
+      CellFace e{owned ? i : -1 - i, -1, {0, 0}};
       Vec2 d;
       if (f.neighbour < 0) {
         d = f.centre - xc[c];
       } else {
-        e.other = e.owned ? f.neighbour : f.owner;
+        e.other = owned ? f.neighbour : f.owner;
         d = xc[e.other] - xc[c];
       }
-      e.weight = d / d.squaredNorm();
+      const Vec2 wgt = d / d.squaredNorm();
+      e.weight[0] = wgt(0);
+      e.weight[1] = wgt(1);
       cell_face_.push_back(e);
     }
     cell_face_start_[c + 1] = int(cell_face_.size());
@@ -242,7 +242,7 @@ Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) cons
   for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
     const CellFace& e = cell_face_[q];
     const Vec4 wo = e.other < 0 ? boundary_state(e.face, wc) : Vec4(w.row(e.other).transpose());
-    rhs += e.weight * (wo - wc).transpose();
+    rhs += Vec2(e.weight[0], e.weight[1]) * (wo - wc).transpose();
   }
   return lsq_inverse_[c] * rhs;
 }
@@ -313,10 +313,10 @@ void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int
                             Vec4& wr) const {
   // Without the limiter phi is one: the product is skipped (the same numbers).
   const Face& f = mesh_.faces()[face];
-  const FaceGeometry& fg = face_geometry_[face];
+  const auto& xc = mesh_.centroids();
   wl = w.row(f.owner).transpose();
   if (opt_.second_order) {
-    const Vec4 dl = grad_of(g, f.owner) * fg.to_owner;
+    const Vec4 dl = grad_of(g, f.owner) * (f.centre - xc[f.owner]);
     if (opt_.limiter)
       wl += phi.row(f.owner).transpose().cwiseProduct(dl);
     else
@@ -325,7 +325,7 @@ void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int
   if (f.neighbour >= 0) {
     wr = w.row(f.neighbour).transpose();
     if (opt_.second_order) {
-      const Vec4 dr = grad_of(g, f.neighbour) * fg.to_neighbour;
+      const Vec4 dr = grad_of(g, f.neighbour) * (f.centre - xc[f.neighbour]);
       if (opt_.limiter)
         wr += phi.row(f.neighbour).transpose().cwiseProduct(dr);
       else
@@ -342,7 +342,8 @@ Vec4 FlowModel::interior_flux(int face, const Vec4& wl, const Vec4& wr, const Ve
   Vec4 flux = ausm_up_flux(gas_, opt_.ausm, wl, wr, nx, ny, vg);
   if (gas_.viscosity > 0) {
     const FaceGeometry& fg = face_geometry_[face];
-    const Mat42 gf = corrected_gradient(gavg, wcl, wcr, fg.tangent, fg.distance);
+    const Mat42 gf =
+        corrected_gradient(gavg, wcl, wcr, Vec2(fg.tangent[0], fg.tangent[1]), fg.distance);
     flux -= viscous_flux(gas_, 0.5 * (wl(1) + wr(1)), 0.5 * (wl(2) + wr(2)), gf.row(1), gf.row(2),
                          gf.row(3), nx, ny);
   }
@@ -365,7 +366,8 @@ Vec4 FlowModel::boundary_flux(int face, const Vec4& wl, const Vec4& wcl, const M
   if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
     const Vec4 wbc = boundary_state(face, wcl);
     const FaceGeometry& fg = face_geometry_[face];
-    const Mat42 gf = corrected_gradient(gl, wcl, wbc, fg.tangent, fg.distance);
+    const Mat42 gf =
+        corrected_gradient(gl, wcl, wbc, Vec2(fg.tangent[0], fg.tangent[1]), fg.distance);
     flux -= viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3), nx, ny,
                          kind != BoundaryKind::Wall);
   }
@@ -400,11 +402,11 @@ void FlowModel::residual(const State& w, State& r) const {
   for (int c = 0; c < nc; ++c) {
     Vec4 s = -source_.row(c).transpose();
     for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
-      const CellFace& e = cell_face_[q];
-      if (e.owned)
-        s += fluxes.row(e.face).transpose();
+      const int i = cell_face_[q].face;
+      if (i >= 0)
+        s += fluxes.row(i).transpose();
       else
-        s -= fluxes.row(e.face).transpose();
+        s -= fluxes.row(-1 - i).transpose();
     }
     r.row(c) = s.transpose();
   }
@@ -571,7 +573,8 @@ void FlowModel::wall_distribution(const State& w, int group, double p_inf, VecX&
     if (gas_.viscosity > 0 && kind != BoundaryKind::Symmetry) {
       const Vec4 wcl = w.row(f.owner).transpose();
       const FaceGeometry& fg = face_geometry_[i];
-      const Mat42 gf = corrected_gradient(go, wcl, boundary_state(i, wcl), fg.tangent, fg.distance);
+      const Mat42 gf = corrected_gradient(go, wcl, boundary_state(i, wcl),
+                                          Vec2(fg.tangent[0], fg.tangent[1]), fg.distance);
       const Vec4 fv = viscous_flux(gas_, wb(1), wb(2), gf.row(1), gf.row(2), gf.row(3), f.normal(0),
                                    f.normal(1), false);
       // Traction on the body, whose outward normal is -n: tau.(-n).

@@ -146,21 +146,18 @@ private:
   using Grad = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
   /// The node-dependent geometry the residual's kernels read, computed once per geometry (the
   /// same expressions they evaluated per call, so the results are bitwise those of computing
-  /// it on the fly): per face, the offsets of its centre from the cells' centroids, and the
-  /// unit vector and distance along which the face gradient is corrected (owner centroid to
-  /// the neighbour's, or to the face centre on a boundary).
+  /// it on the fly): per face the unit vector and distance along which the face gradient is
+  /// corrected (owner centroid to the neighbour's, or to the face centre on a boundary). Plain
+  /// doubles, no padding: the face loop streams it next to the faces.
   struct FaceGeometry {
-    Vec2 to_owner{0, 0};      // face centre - owner centroid
-    Vec2 to_neighbour{0, 0};  // face centre - neighbour centroid (interior faces)
-    Vec2 tangent{0, 0};       // unit vector of the correction
-    double distance = 0;      // its length
+    double tangent[2];  // unit vector of the correction
+    double distance;    // its length
   };
   /// One face of a cell (cells' faces in CSR order, as Mesh::cell_faces lists them).
   struct CellFace {
-    int face = -1;
-    int other = -1;      // the cell across the face, -1 on a boundary
-    bool owned = false;  // the cell owns the face (the face flux leaves it)
-    Vec2 weight{0, 0};   // least-squares weight d / |d|^2, d to the other centroid or face centre
+    int face;          // the face, or -1 - face when the cell is its neighbour (not its owner)
+    int other;         // the cell across the face, -1 on a boundary
+    double weight[2];  // least-squares weight d / |d|^2, d to the other centroid or face centre
   };
   void build_gradient_operator();
   void build_kernel_geometry();
