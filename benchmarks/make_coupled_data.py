@@ -22,7 +22,7 @@ from dewing.case import load_case, run_case
 
 HERE = Path(__file__).resolve().parent
 CASES = ["chirp_V0250_coarse", "harmonic_V250_St008_coarse", "harmonic_V250_St008_half_coarse",
-         "chirp_V0150_coarse", "chirp_V0500_coarse"]  # the order of the runs
+         "chirp_V0150_coarse", "chirp_V0450_coarse"]  # the order of the runs (500 V: docs/rom.md)
 
 
 def _commit():
@@ -52,26 +52,22 @@ files of the 2,400-cell runs also main's pressure_upper / pressure_lower / press
 face pressures interpolated to the stations) and gust_deg. The case (TOML in
 benchmarks/cases/NAME.toml) is the file's "case" attribute.
 
-NO RUN REACHED ITS END (all failed between t* = 15 and 21; docs/rom.md of branch rom2 lists
-them): the usable records are the *_partial.h5 files below.
+The folder /work/shared-data/v5/ holds the runs after the far-field fix of main c5ab0f2
+(far_field_speed_ratio = 2: the growing oscillation that ended every earlier run between t* = 14
+and 21 was the domain's acoustic mode, docs/fluid.md); the files one level up (/work/shared-data)
+are the earlier, failed attempts (*_partial.h5, records to the last checkpoint) and are kept.
 
 The chirps: V = V0 sin(2 pi St_v(t*) t*), St_v = 0.4 t* / 90 (read literally: Phi = V^2 reaches
-St 1.6, the paper's "0 to 1.6"), T* = 90. Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6:
-the same with the half-chord electrode (elements whose centre lies in x < c/2).
+St 1.6, the paper's "0 to 1.6"), T* = 90, V0 = 250, 150 and 450 V. The paper's third amplitude,
+500 V, is above this membrane's slack voltage h sqrt(sigma0 / eps) = 475 V at prestretch 1.02
+(the case check refuses it: the membrane would go slack); 450 V is the highest round amplitude
+below it (chirp_V0450_coarse). Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6: the same with
+the half-chord electrode (elements whose centre lies in x < c/2).
 
 Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).
 NAME_partial.h5: the record of a failed run to its last checkpoint (see its "case" attribute).
 
-chirp_V0250_coarse_partial.h5: the 250 V sweep on the 2,400-cell mesh (commit 2435ef3, IQN-ILS
-reusing 4 steps' secants) failed at t* = 18.71; its record to t* = 18. (A later attempt with
-reuse_steps = 0, commit 155c6a9, failed at t* = 15.2; its shorter record was not kept.)
-
-chirp_V0250_coarse_partial_T20.h5 is an EARLIER attempt on the OLD coarse preset (3,840 cells,
-first cell 300 um, 20 chords; commit 367b831): it failed at t* = 20.85 (the flow step did not
-converge); its record to t* = 20. Kept for reference: do not mix it with the 2,400-cell data.
-
-Runs (one JSON line each, also in README.jsonl; in the lines before 04:50 UTC "commit" is the
-HEAD when the run ended, not always the code it ran: docs/rom.md has the code of each run):
+Runs (one JSON line each, also in README.jsonl; "commit" is the code the run used):
 """
 
 
