@@ -86,21 +86,24 @@ def train(a):
           f"-> {path}")
 
 
-def identify(structure, hist, pressure, n_modes=2):
-    """The aeroelastic ROM (Eqs. 9-12) of the history: the string model of the prestressed
-    membrane, the first ``n_modes`` vacuum modes and pressure POD modes."""
-    pre = structure.prestressed
-    mat = structure.membrane.material
-    # The voltage's load psi V^2 of Eq. 8 acts through the deflection it relaxes: the
-    # reference deflection is the quasi-steady one at 0 V (the history's first sample).
-    string = rom.StringModel(pre.x, pre.tension_element, pre.thickness_element, mat.density,
-                             mat.permittivity, reference_deflection=hist.deflection[0])
-    dt = float(np.median(np.diff(hist.time)))
+def identify(structure, hist, pressure=None, n_modes=2, added_mass=True):
+    """The aeroelastic ROM (Eqs. 9-12) of the history, identified as the ROM study identifies
+    it (benchmarks/rom_from_coupled_data.py, docs/rom.md): the string model of the prestressed
+    membrane with the history's first sample (the quasi-steady state at 0 V) as the reference
+    deflection of Eq. 8 and as the equilibrium (``reference=0``), the pressure jump from the
+    recorded station forces (``rom.history_arrays``), the first ``n_modes`` vacuum modes and
+    pressure POD modes, and the added mass (``added_mass``: Eq. 10 as printed gives unstable
+    ROMs on the T* = 90 sweep, docs/rom.md). ``pressure`` (m, N): the pressure jump of a history written before the
+    coupled model recorded its station forces."""
+    string = rom.string_from_structure(structure, reference_deflection=hist.deflection[0])
+    arr = rom.history_arrays(hist, string)
+    if pressure is not None:
+        arr["pressure_jump"] = np.asarray(pressure, dtype=float)[:arr["cl"].size].T
     return rom.AeroelasticROM.identify(
-        string, hist.deflection.T, hist.velocity.T, hist.acceleration.T, pressure.T,
-        hist.voltage**2, hist.cl, dt=dt, n_modes=n_modes, chord=CHORD, velocity_inf=VELOCITY,
-        taps=[0.25 * CHORD, 0.5 * CHORD],
-        training_case={"history_samples": int(hist.time.size), "dt": dt})
+        string, arr["displacement"], arr["velocity"], arr["acceleration"], arr["pressure_jump"],
+        arr["v2"], arr["cl"], dt=arr["dt"], n_modes=n_modes, chord=CHORD,
+        velocity_inf=VELOCITY, taps=[0.25 * CHORD, 0.5 * CHORD], reference=0, added_mass=added_mass,
+        training_case={"history_samples": int(arr["cl"].size), "dt": arr["dt"]})
 
 
 #: The chosen designs on the coupled model's ROM, by the paper's own criteria (section IV.C):
@@ -130,8 +133,9 @@ def design(a):
     out = Path(a.out)
     hist_path = Path(a.history) if a.history else out / "train_chirp.h5"
     hist = fsi.read_history(hist_path)
-    pressure = hist.pressure_jump
-    if pressure is None:  # a history written before the coupled model recorded pressures
+    pressure = None
+    if getattr(hist, "station_force", None) is None and hist.pressure_jump is None:
+        # a history written before the coupled model recorded pressures
         pressure = read_h5(a.pressure or out / "train_chirp_pressure.h5")[0]["pressure_jump"]
     structure = dewing.StructuralModel(dewing.Membrane(n_chord=hist.x.size - 1, supports="end_faces"))
     model = identify(structure, hist, pressure)

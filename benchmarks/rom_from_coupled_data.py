@@ -3,7 +3,7 @@ full-order data (issue 9; the numbers and figures are in docs/rom.md).
 
 Reads the histories of benchmarks/make_coupled_data.py (COARSE-mesh data, see docs/rom.md):
 
-* ``chirp_V0{150,250,500}_coarse.h5``: training (the structure-based ROM per amplitude: POD
+* ``chirp_V0{150,250,450}_coarse.h5``: training (the structure-based ROM per amplitude: POD
   mode counts and energies, Fig. 2b; Cl / Phi, Fig. 3; St and xi, Table 1), and at 250 V the
   aeroelastic ROM (linear and nonlinear);
 * ``harmonic_V250_St008_coarse.h5`` (Fig. 5) and ``harmonic_V250_St008_half_coarse.h5``
@@ -31,14 +31,17 @@ from dewing.fsi import read_history
 from dewing.io import atomic_write_json, read_h5
 from dewing.rom.baselines import prediction_error
 
+# The paper's third amplitude, 500 V, is above this membrane's slack voltage (475 V): 450 V
+# is run instead and set beside the paper's 500 V row (docs/rom.md).
 TRAINING = {150.0: "chirp_V0150_coarse.h5", 250.0: "chirp_V0250_coarse.h5",
-            500.0: "chirp_V0500_coarse.h5"}
+            450.0: "chirp_V0450_coarse.h5"}
 FIG5 = "harmonic_V250_St008_coarse.h5"
 FIG6 = "harmonic_V250_St008_half_coarse.h5"
-#: The paper's Table 1: St and xi (%) of modes 1-3.
+#: The paper's Table 1: St and xi (%) of modes 1-3 (its 500 V row beside the 450 V run).
 PAPER_TABLE1 = {150.0: [(0.35, 5.53), (0.88, 2.03), (1.42, 1.02)],
                 250.0: [(0.34, 5.15), (0.84, 2.04), (1.36, 1.15)],
-                500.0: [(0.30, 3.48), (0.75, 0.07), (1.21, 1.04)]}
+                450.0: [(0.30, 3.48), (0.75, 0.07), (1.21, 1.04)]}
+PAPER_AMPLITUDE = {150.0: 150.0, 250.0: 250.0, 450.0: 500.0}
 
 
 def _find(data, name):
@@ -106,7 +109,7 @@ def study(data, out=None, quick=False, log=print):
             "snapshots": int(cases[v0]["v2"].size), "n_modes": amp.n_modes[v0],
             "cumulative_energy": [float(e) for e in amp.cumulative_energy[v0]],
             "strouhal": [float(x) for x in t.strouhal], "xi_percent": [100 * float(x) for x in t.damping_ratio],
-            "paper": PAPER_TABLE1.get(v0),
+            "paper": PAPER_TABLE1.get(v0), "paper_amplitude": PAPER_AMPLITUDE.get(v0),
             "training_cl_error": errors(fit, cases[v0]["cl"]),
             "peak_st_rom": float(st[np.argmax(amp.responses[v0].magnitude)]),
             "peak_st_data": float(st[1:][np.argmax(emp[1:])]),
@@ -122,9 +125,12 @@ def study(data, out=None, quick=False, log=print):
     hist, arr, structure, string, case = loaded[v_ae]
     ae = {}
     # About the first sample (the quasi-steady start at 0 V, docs/rom.md), n = k by the energy
-    # criterion and the paper's n = k = 2; and with fitted intercepts instead, for comparison.
+    # criterion and the paper's n = k = 2, Eq. 10 as printed and with the added mass
+    # (added_mass=True, docs/rom.md); and with fitted intercepts instead, for comparison.
     variants = {"criterion": {"reference": 0}, "n2": {"n_modes": 2, "reference": 0},
-                "criterion_intercept": {}}
+                "criterion_intercept": {},
+                "criterion_added_mass": {"reference": 0, "added_mass": True},
+                "n2_added_mass": {"n_modes": 2, "reference": 0, "added_mass": True}}
     for key, kw in variants.items():
         try:
             ae[key] = rom.AeroelasticROM.identify(
@@ -195,6 +201,8 @@ def markdown(res):
     for v0, r in res["amplitude_study"].items():
         modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
         paper = "; ".join(f"{a:.2f}, {b:.2f}" for a, b in (r["paper"] or []))
+        if r.get("paper_amplitude") and float(r["paper_amplitude"]) != float(v0):
+            paper += f" (its {r['paper_amplitude']:g} V)"
         e = r["training_cl_error"]
         rows.append(f"| {v0} | {r['snapshots']} | {r['n_modes']} | "
                     f"{', '.join(f'{100 * x:.4f}' for x in r['cumulative_energy'][:3])} | {modes} | "
@@ -221,6 +229,11 @@ def markdown(res):
     return "\n".join(rows)
 
 
+#: The models drawn in the Fig. 5 and 6 comparisons.
+FIGURE_MODELS = ("structure_based", "aeroelastic_criterion_linear",
+                 "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear")
+
+
 def _figures(amp, cases, traces, st, chord, vel, out):
     from dewing.plots import _pyplot
 
@@ -241,7 +254,7 @@ def _figures(amp, cases, traces, st, chord, vel, out):
         f, ax = plt.subplots(figsize=(8, 3.2))
         ax.plot(tr["t_star"], tr["fom"], "k", lw=1.2, label="full order (coarse)")
         for k, y in tr.items():
-            if k not in ("t_star", "fom") and ("criterion" in k or k == "structure_based"):
+            if k in FIGURE_MODELS:
                 span = np.ptp(tr["fom"])
                 if not np.all(np.isfinite(y)) or np.max(np.abs(y - tr["fom"])) > 10 * span:
                     ax.plot([], [], lw=0.9, label=k.replace("_criterion", "") + " (diverges)")

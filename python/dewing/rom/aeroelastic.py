@@ -102,6 +102,9 @@ class AeroelasticROM(StateSpaceROM):
     structural_constant : ndarray, shape (n,)
         s0 of a_s'' = -K_s a_s + psi V^2 + F_sf a_pf + s0: zeros, except when identified about
         a reference sample (``reference=``), where it makes that sample the equilibrium.
+    added_mass : ndarray, shape (k, n)
+        E of a_pf = E a_s'' + a~_pf (zeros unless identified with ``added_mass=True``; the
+        fluid states are then a~_pf).
     cl_structure, cl_fluid : ndarray, shape (n,), (k,)
         Cl = cl_structure a_s + cl_fluid a_pf + cl0.
     cl0 : float
@@ -123,6 +126,7 @@ class AeroelasticROM(StateSpaceROM):
     D_d: np.ndarray = None
     fluid_constant: np.ndarray = None
     structural_constant: np.ndarray = None
+    added_mass: np.ndarray = None
     cl_structure: np.ndarray = None
     cl_fluid: np.ndarray = None
     cl0: float = 0.0
@@ -137,7 +141,7 @@ class AeroelasticROM(StateSpaceROM):
                  v2, cl, *, dt=None, pressure_rate=None, n_modes=None, energy=DEFAULT_ENERGY,
                  fluid_basis: POD = None, mode_voltage=0.0, projection="galerkin",
                  regularization="gcv", intercept=True, taps=None, chord=None,
-                 velocity_inf=None, training_case=None, reference=None):
+                 velocity_inf=None, training_case=None, reference=None, added_mass=False):
         """Identify Eqs. 9-12 from one full-order history.
 
         Parameters
@@ -182,6 +186,13 @@ class AeroelasticROM(StateSpaceROM):
             it is exactly the ROM's equilibrium at V^2 = 0 (otherwise the string's static
             balance K_s a_s = F_sf a_pf, which the full-order structure need not obey, and the
             fitted intercepts set the equilibrium). See docs/rom.md.
+        added_mass : bool
+            Beyond the paper: split the pressure amplitudes into a part proportional to the
+            structural acceleration and a lagged part, a_pf = E a_s'' + a~_pf, with Eq. 10
+            acting on a~_pf. E is identified with Eq. 10 (the jerk, the finite difference of
+            the recorded acceleration, is then one more regressor) and moves into the
+            structural mass, (I - F_sf E) a_s'' = -K_s a_s + psi V^2 + F_sf a~_pf. Eq. 10 as
+            printed (False, default) has no term for it; see docs/rom.md.
         """
         if not isinstance(string, StringModel):
             raise ValueError("string must be a StringModel")  # noqa: TRY004 - bad input is a ValueError here
@@ -225,11 +236,26 @@ class AeroelasticROM(StateSpaceROM):
         one = np.ones((1, N)) if intercept else np.zeros((0, N))
         # Eq. (10): a_pf' = [A_p, B_a, C_v, D_d, c0] {a_pf, a_s'', a_s', a_s, 1}
         dv_s, dv_f = (a_s, a_f) if reference is None else (a_s - ref_s[:, None], a_f - ref_f[:, None])
-        X = np.vstack([dv_f, add_s, ad_s, dv_s, one]).T
+        if added_mass:
+            if dt is None:
+                raise ValueError("dt: the sampling interval is needed to differentiate the "
+                                 "acceleration (added_mass=True)")
+            # With a_pf = E a_s'' + a~ and a~' = A_p a~ + B_a a_s'' + C_v a_s' + D_d a_s + c0:
+            # a_pf' = A_p a_pf + (B_a - A_p E) a_s'' + C_v a_s' + D_d a_s + E (a_s'')' + c0.
+            jerk = np.gradient(add_s, float(dt), axis=1, edge_order=2)
+        else:
+            jerk = np.zeros((0, N))
+        X = np.vstack([dv_f, add_s, ad_s, dv_s, jerk, one]).T
         fit10 = regularized_lstsq(X, ad_f.T, regularization, name="pressure_jump")
         th = fit10.coefficients.T
         A_p, B_a, C_v, D_d = th[:, :k], th[:, k:k + n], th[:, k + n:k + 2 * n], th[:, k + 2 * n:k + 3 * n]
-        c0 = th[:, k + 3 * n] if intercept else np.zeros(k)
+        j = k + 3 * n
+        E = np.zeros((k, n))
+        if added_mass:
+            E = th[:, j:j + n]
+            B_a = B_a + A_p @ E
+            j += n
+        c0 = th[:, j] if intercept else np.zeros(k)
         # Cl = gamma_s a_s + gamma_f a_pf + Cl0
         Xc = np.vstack([dv_s, dv_f, one]).T
         fitc = regularized_lstsq(Xc, y if reference is None else y - ref_cl, regularization, name="cl")
@@ -252,6 +278,7 @@ class AeroelasticROM(StateSpaceROM):
             "string_frequencies_hz": smodes.frequencies, "projection": projection,
             "intercept": bool(intercept), "n_snapshots": N,
             "reference": None if reference is None else int(reference),
+            "added_mass": bool(added_mass),
             "pressure_rate": "given" if pressure_rate is not None else "finite difference",
             "eq10_fit": fit10.as_dict(), "cl_fit": fitc.as_dict(),
             "training_case": training_case or {},
@@ -260,7 +287,7 @@ class AeroelasticROM(StateSpaceROM):
             "structural_modes": Phi_s, "fluid_modes": Phi_f,
             "modal_stiffness": K_s, "modal_voltage_stiffness": K1,
             "electromechanical_load": psi, "pressure_load": F_sf, "A_p": A_p, "B_a": B_a, "C_v": C_v, "D_d": D_d,
-            "fluid_constant": c0, "structural_constant": s0, "cl_structure": g[:n],
+            "fluid_constant": c0, "structural_constant": s0, "added_mass": E, "cl_structure": g[:n],
             "cl_fluid": g[n:n + k], "cl0": cl0,
             "taps": np.zeros(0) if taps is None else np.atleast_1d(np.asarray(taps, dtype=float)),
             "string_arrays": _string_arrays(string),
@@ -269,26 +296,42 @@ class AeroelasticROM(StateSpaceROM):
 
     # -- the monolithic system -----------------------------------------------------------------
     @staticmethod
-    def _blocks(p, stiffness, psi):
-        """Omega, Sigma of Eq. (12) for a modal stiffness and electromechanical load."""
+    def _mass_inverse(p):
+        """(I - F_sf E)^-1: the structural mass with the added mass E (identity without)."""
+        E = p.get("added_mass")
+        n = p["B_a"].shape[1]
+        if E is None or not np.any(E):
+            return np.eye(n)
+        Mt = np.eye(n) - p["pressure_load"] @ E
+        if np.linalg.cond(Mt) > 1e12:
+            raise ValueError("added_mass: I - F_sf E is singular (the identified added mass "
+                             "cancels the structural mass)")
+        return np.linalg.inv(Mt)
+
+    @classmethod
+    def _blocks(cls, p, stiffness, psi):
+        """Omega, Sigma of Eq. (12) for a modal stiffness and electromechanical load; with an
+        added mass E the structural rows are premultiplied by (I - F_sf E)^-1."""
         n, k = p["B_a"].shape[1], p["A_p"].shape[0]
         I, Zn = np.eye(n), np.zeros((n, n))
-        MiK, MiF = stiffness, p["pressure_load"]  # M_s = I (mass-normalised modes)
+        Mi = cls._mass_inverse(p)
+        MiK, MiF = Mi @ stiffness, Mi @ p["pressure_load"]  # M_s = I (mass-normalised modes)
         Omega = np.block([
             [Zn, -MiK, MiF],
             [I, Zn, np.zeros((n, k))],
             [p["C_v"], p["D_d"] - p["B_a"] @ MiK, p["A_p"] + p["B_a"] @ MiF],
         ])
-        Sigma = np.concatenate([psi, np.zeros(n), p["B_a"] @ psi])
+        Sigma = np.concatenate([Mi @ psi, np.zeros(n), p["B_a"] @ Mi @ psi])
         return Omega, Sigma
 
     @classmethod
     def _assemble(cls, p, chord, velocity, settings):
         n, k = p["B_a"].shape[1], p["A_p"].shape[0]
         Omega, Sigma = cls._blocks(p, p["modal_stiffness"], p["electromechanical_load"])
+        Mi = cls._mass_inverse(p)
         s0 = p.get("structural_constant")
         s0 = np.zeros(n) if s0 is None else np.asarray(s0, dtype=float)
-        sigma0 = np.concatenate([s0, np.zeros(n), p["fluid_constant"] + p["B_a"] @ s0])
+        sigma0 = np.concatenate([Mi @ s0, np.zeros(n), p["fluid_constant"] + p["B_a"] @ Mi @ s0])
         x_eq = -np.linalg.solve(Omega, sigma0) if np.any(sigma0) else np.zeros(2 * n + k)
         x = np.asarray(p["string_arrays"]["x"])
         taps = p["taps"]
@@ -296,12 +339,16 @@ class AeroelasticROM(StateSpaceROM):
                              for xt in taps]).reshape(len(taps), k)
         if len(taps) and (np.min(taps) < x[0] or np.max(taps) > x[-1]):
             raise ValueError(f"taps must lie within the stations [{x[0]:g}, {x[-1]:g}] m")
-        C = np.vstack([
-            np.concatenate([np.zeros(n), p["cl_structure"], p["cl_fluid"]])[None, :],
-            np.hstack([np.zeros((len(taps), 2 * n)), tap_rows]),
-        ])
-        D = np.zeros((C.shape[0], 1))
-        y_eq = C @ x_eq + np.concatenate([[p["cl0"]], np.zeros(len(taps))])
+        # a_pf = E a_s'' + a~, a_s'' the first n rows of the state equation: the pressure
+        # amplitudes as a state map, an input map and a constant (a_pf = a~ without E).
+        E = p.get("added_mass")
+        E = np.zeros((k, n)) if E is None else np.asarray(E, dtype=float)
+        P_x = np.hstack([np.zeros((k, 2 * n)), np.eye(k)]) + E @ Omega[:n]
+        P_u, P_c = E @ Sigma[:n], E @ sigma0[:n]
+        cl_row = np.concatenate([np.zeros(n), p["cl_structure"], np.zeros(k)]) + p["cl_fluid"] @ P_x
+        C = np.vstack([cl_row[None, :], tap_rows @ P_x])
+        D = np.concatenate([[p["cl_fluid"] @ P_u], tap_rows @ P_u])[:, None]
+        y_eq = C @ x_eq + np.concatenate([[p["cl0"] + p["cl_fluid"] @ P_c], tap_rows @ P_c])
         names = ([f"da_s{i}" for i in range(n)] + [f"a_s{i}" for i in range(n)]
                  + [f"a_f{i}" for i in range(k)])
         outputs = ["cl"] + [f"pressure[{i}]" for i in range(len(taps))]
@@ -352,7 +399,7 @@ class AeroelasticROM(StateSpaceROM):
         p = self._parts()
         Omega0, _ = self._blocks(p, p["modal_stiffness"], np.zeros(self.B_a.shape[1]))
         n, _k = self.B_a.shape[1], self.A_p.shape[0]
-        K1 = self.modal_voltage_stiffness
+        K1 = self._mass_inverse(p) @ self.modal_voltage_stiffness
         # K_s(V) = K_s - V^2 K1: Omega(V) = Omega0 + V^2 Nmat
         Nmat = np.zeros_like(Omega0)
         Nmat[:n, n:2 * n] = K1
@@ -384,9 +431,11 @@ class AeroelasticROM(StateSpaceROM):
 
     @classmethod
     def _from_file(cls, kw, extra):
-        p = {f: extra[f] for f in _PART_FIELDS if f not in ("string_arrays", "structural_constant")}
-        # Files written before s0 existed: zeros.
+        p = {f: extra[f] for f in _PART_FIELDS
+             if f not in ("string_arrays", "structural_constant", "added_mass")}
+        # Files written before s0 and E existed: zeros.
         p["structural_constant"] = extra.get("structural_constant", np.zeros(extra["B_a"].shape[1]))
+        p["added_mass"] = extra.get("added_mass", np.zeros(extra["B_a"].shape))
         p["cl0"] = float(p["cl0"])
         p["string_arrays"] = {k[len("string_"):]: v for k, v in extra.items() if k.startswith("string_")}
         return cls(**kw, **p)
@@ -394,7 +443,8 @@ class AeroelasticROM(StateSpaceROM):
 
 _PART_FIELDS = ("structural_modes", "fluid_modes", "modal_stiffness", "modal_voltage_stiffness",
                 "electromechanical_load", "pressure_load", "A_p", "B_a", "C_v", "D_d",
-                "fluid_constant", "structural_constant", "cl_structure", "cl_fluid", "cl0", "taps",
+                "fluid_constant", "structural_constant", "added_mass", "cl_structure", "cl_fluid",
+                "cl0", "taps",
                 "string_arrays")
 
 
