@@ -86,7 +86,19 @@ def train(a):
           f"-> {path}")
 
 
-def identify(structure, hist, pressure=None, n_modes=2, added_mass=True):
+#: The ROM's n = k: three modes on the T* = 90 sweep with the added mass (its DC gain 5.33e-7
+#: per V^2 against the full-order Fig. 5 run's mean 5.39e-7; n = k = 2 gives 3.6e-7; docs/control.md).
+ROM_MODES = 3
+#: The paper's Q for the pressure modes (1e2, 1.2e2), the third weighted as the second.
+Q_PRESSURE = (1e2, 1.2e2, 1.2e2)
+
+
+def _q_states(plant):
+    k = sum(1 for n in plant.state_labels if str(n).startswith("a_f"))
+    return paper_q_states(plant, pressure=Q_PRESSURE[:k])
+
+
+def identify(structure, hist, pressure=None, n_modes=ROM_MODES, added_mass=True):
     """The aeroelastic ROM (Eqs. 9-12) of the history, identified as the ROM study identifies
     it (benchmarks/rom_from_coupled_data.py, docs/rom.md): the string model of the prestressed
     membrane with the history's first sample (the quasi-steady state at 0 V) as the reference
@@ -122,7 +134,7 @@ def designs(plant, dt=None):
     refuses it (an unstable mode it cannot reach, ...)."""
     pid = PID(PID_KP, PID_KI)
     try:
-        lqg = LQG(plant, paper_q_states(plant), PAPER_Q_INTEGRAL * LQG_Q_SCALE, lqr="discrete")
+        lqg = LQG(plant, _q_states(plant), PAPER_Q_INTEGRAL * LQG_Q_SCALE, lqr="discrete")
     except ValueError as e:
         print(f"LQG refused on this ROM: {e}", flush=True)
         lqg = None
@@ -148,7 +160,7 @@ def design(a):
     kis = np.array([1e6, 2e6, 5e6, 1e7, 2e7, 4e7])
     pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki), kis, name="K_i (V^2/s)", strouhal=st,
                            dt=dt)
-    q = paper_q_states(plant)
+    q = _q_states(plant)
     lqg_sweep = None
     if lqg is not None:
         lqg_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),

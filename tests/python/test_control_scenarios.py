@@ -50,6 +50,36 @@ def test_rom_scenario_is_the_discrete_closed_loop_of_python_control(design, name
         assert abs(r.cl[-1] - CL0 * 1.05) < 0.02 * CL0 * 0.05  # settled within 2 % of the step
 
 
+def feedthrough_plant():
+    p = plant()
+    return control.ss(p.A, p.B, p.C, [[-1e-6]])  # against the DC gain 2e-6: an opposite jump
+
+
+@pytest.mark.parametrize("kind", ["pid", "lqg"])
+def test_a_plant_with_feedthrough_closes_the_loop_as_the_run_loop_does(kind):
+    """The aeroelastic ROM with the added mass has a direct V^2 -> Cl feedthrough D (the
+    pressure of the membrane's acceleration; docs/rom.md). The run loop measures Cl after each
+    step with that step's command still set, y_k = C x_k + D u_(k-1): closed_loop(dt) holds
+    the plant so (without it a PID with K_p != 0 is an algebraic loop), and the discrete LQG
+    is designed on that sampled model (LQG.discrete_model)."""
+    p, pd = plant(), feedthrough_plant()
+    s = sc.Scenario("step", "step", 30.0, fraction=0.05)
+    design = PID(2e4, 5e6) if kind == "pid" else LQG(pd, 1.0, 1e3, lqr="discrete")
+    r = sc.run_rom(pd, CL0, s, design, dt_convective=0.02)
+    dt = 0.02 * TC
+    assert r.saturated == 0
+    h1 = closed_loop(pd, design, dt=dt).H1
+    t = np.arange(r.time_convective.size) * dt
+    ref = r.cl_ref - CL0
+    y = control.forced_response(h1, t, ref).outputs
+    np.testing.assert_allclose(r.cl - CL0, y, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+    assert closed_loop(pd, design, dt=dt).stable
+    if kind == "pid":  # settled within 2 % of the step; the D = 0 loop is c2d's alone
+        assert abs(r.cl[-1] - CL0 * 1.05) < 0.02 * CL0 * 0.05
+        h0 = closed_loop(p, design, dt=dt).H1
+        assert h1.nstates == h0.nstates + 1  # the input of the last step
+
+
 def test_rom_open_loop_step_is_the_dc_gain_step():
     s = sc.Scenario("step", "step", 60.0, fraction=0.05)
     r = sc.run_rom(plant(), CL0, s, None, dt_convective=0.05)

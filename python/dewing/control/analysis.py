@@ -22,11 +22,23 @@ def strouhal(frequency_hz, *, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
 
 
 def _plant_for(plant, dt):
+    """The plant of a closed loop: continuous, or held over a sample (zoh). Held, a direct
+    feedthrough D is seen as the run loop sees it: the outputs are measured after each step,
+    with the input of that step still set, y_k = C x_k + D u_(k-1) (one more state per input,
+    the input of the last step); D = 0 plants are c2d's alone."""
     import control
 
     if dt is None:
         return plant
-    return control.c2d(plant, dt, method="zoh")
+    pd = control.c2d(plant, dt, method="zoh")
+    D = np.asarray(pd.D)
+    if not np.any(D):
+        return pd
+    n, m = pd.nstates, pd.ninputs
+    A = np.block([[np.asarray(pd.A), np.zeros((n, m))], [np.zeros((m, n + m))]])
+    B = np.vstack([np.asarray(pd.B), np.eye(m)])
+    C = np.hstack([np.asarray(pd.C), D])
+    return control.ss(A, B, C, np.zeros_like(D), pd.dt)
 
 
 @dataclass

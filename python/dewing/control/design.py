@@ -432,8 +432,8 @@ class LQG:
         self.K = np.asarray(K)  # (1, n + 1): u = -K [x_hat; z], the continuous design
         self.Kx, self.Ki = self.K[:, :n], float(self.K[0, n])
 
-    def _weights(self):
-        return np.diag(np.append(self.q_states, self.q_integral))
+    def _weights(self, n_extra=0):
+        return np.diag(np.concatenate([self.q_states, np.zeros(n_extra), [self.q_integral]]))
 
     def gains(self, dt=None):
         """The state-feedback gain K, shape (1, n + 1), u = -K [x; z]: the continuous LQR of
@@ -446,13 +446,28 @@ class LQG:
         if dt is None or self.lqr == "continuous":
             return self.K
         dt = positive(dt, "dt")
-        n = self._A.shape[0]
-        Phi, Gam = self.held_plant(dt)
-        Ad = np.block([[Phi, np.zeros((n, 1))], [-dt * self._C[[0], :], np.ones((1, 1))]])
-        Bd = np.vstack([Gam, -dt * self._D[[0], :]])
-        K, _, _ = _riccati(control.dlqr, "the discrete LQR", Ad, Bd, self._weights() * dt,
-                           [[self.r * dt]])
+        Phi, Gam, C, D = self.discrete_model(dt)
+        n = Phi.shape[0]
+        Ad = np.block([[Phi, np.zeros((n, 1))], [-dt * C[[0], :], np.ones((1, 1))]])
+        Bd = np.vstack([Gam, -dt * D[[0], :]])
+        K, _, _ = _riccati(control.dlqr, "the discrete LQR", Ad, Bd,
+                           self._weights(n - self._A.shape[0]) * dt, [[self.r * dt]])
         return np.asarray(K)
+
+    def discrete_model(self, dt):
+        """(Phi, Gamma, C, D): the plant as the run loop samples it, the normalised input held
+        over dt (s) (:meth:`held_plant`) and the outputs measured after each step with that
+        step's input still set, y_k = C x_k + D u_(k-1). A plant with a direct feedthrough D
+        (the added-mass ROM's, docs/rom.md) gets one more state, the input of the last step:
+        Phi = [[Phi, 0], [0, 0]], Gamma = [Gamma; 1], C = [C, D], D = 0. Without D it is
+        (Phi, Gamma, C, 0)."""
+        Phi, Gam = self.held_plant(dt)
+        C, D = self._C, self._D
+        if not np.any(D):
+            return Phi, Gam, C, D
+        n = Phi.shape[0]
+        Phi = np.block([[Phi, np.zeros((n, 1))], [np.zeros((1, n + 1))]])
+        return Phi, np.vstack([Gam, [[1.0]]]), np.hstack([C, D]), np.zeros_like(D)
 
     def _check_plant(self):
         A, B, C, D = self._A, self._B, self._C, self._D
@@ -525,8 +540,8 @@ class LQG:
             L, _, _ = _riccati(control.lqe, "the Kalman filter", self._A, g * self._B, self._C,
                                [[1.0]], np.eye(nm))
         else:
-            Phi, Gam = self.held_plant(dt)
-            L, _, _ = _riccati(control.dlqe, "the Kalman filter", Phi, g * Gam, self._C, [[1.0]],
+            Phi, Gam, C, _ = self.discrete_model(dt)
+            L, _, _ = _riccati(control.dlqe, "the Kalman filter", Phi, g * Gam, C, [[1.0]],
                                np.eye(nm))
         return np.asarray(L)
 
@@ -539,11 +554,12 @@ class LQG:
         input, the same noise ratio), the integral by forward rectangles, the gains of
         :meth:`gains`; the estimator is fed the saturated command."""
         dt = positive(dt, "dt")
-        C, D = self._C, self._D
-        nm, n = C.shape[0], self._A.shape[0]
-        Phi, Gam = self.held_plant(dt)
+        Phi, Gam, C, D = self.discrete_model(dt)
+        nm, n = C.shape[0], Phi.shape[0]
         L = self.kalman_gain(dt)
         K = self.gains(dt)
+        if K.shape[1] < n + 1:  # the continuous gain: none on the last input's state
+            K = np.hstack([K[:, :-1], np.zeros((1, n + 1 - K.shape[1])), K[:, -1:]])
         Kx, Ki = K[:, :n], float(K[0, n])
         Gp = Gam - L @ D
         vm2 = self.v_max**2

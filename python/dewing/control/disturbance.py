@@ -118,9 +118,9 @@ def with_feedforward(design, dt, gain):
     law = design.law(dt)
     col = np.zeros(law.n_states)
     if isinstance(design, LQG):
-        Phi, Gam = design.held_plant(dt)
+        Phi, Gam, _, D = design.discrete_model(dt)
         L = design.kalman_gain(dt)
-        Gp = Gam - L @ design._D
+        Gp = Gam - L @ D
         n = Phi.shape[0]
         col[:n] = -k * Gp[:, 0] / design.v_max**2
     B = np.column_stack([law.B, col])
