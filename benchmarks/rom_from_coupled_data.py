@@ -119,6 +119,18 @@ def study(data, out=None, quick=False, log=print):
             f"{np.round(100 * amp.cumulative_energy[v0][:5], 4)} %, training Cl error "
             f"{res['amplitude_study'][f'{v0:g}']['training_cl_error']}")
     log(amp.table())
+    # Three POD modes at every amplitude (the paper's count at 250 V): Table 1's modes 2 and 3.
+    amp3 = rom.amplitude_study(cases, chord=chord, velocity_inf=vel, strouhal=st, n_modes=3)
+    res["amplitude_study_three_modes"] = {}
+    for v0 in amp3.amplitudes:
+        t = amp3.tables[v0].oscillatory()
+        fit = amp3.roms[v0].simulate(cases[v0]["time"], cases[v0]["v2"])[:, 0]
+        res["amplitude_study_three_modes"][f"{v0:g}"] = {
+            "strouhal": [float(x) for x in t.strouhal],
+            "xi_percent": [100 * float(x) for x in t.damping_ratio],
+            "largest_real_part": float(np.max(np.linalg.eigvals(amp3.roms[v0].A).real)),
+            "training_cl_error": errors(fit, cases[v0]["cl"])}
+    log("three POD modes:\n" + amp3.table())
 
     # -- the aeroelastic ROM from the 250 V sweep (or the one there is) --------------------------
     v_ae = 250.0 if 250.0 in cases else amp.amplitudes[0]
@@ -171,6 +183,8 @@ def study(data, out=None, quick=False, log=print):
         if fig == "fig5" and v_ae in amp.roms:
             y = amp.roms[v_ae].simulate(tt, v2)[:, 0]
             row["structure_based"], tr["structure_based"] = errors(y, cl), y
+            y = amp3.roms[v_ae].simulate(tt, v2)[:, 0]
+            row["structure_based_3_modes"], tr["structure_based_3_modes"] = errors(y, cl), y
         theta = rom.nodal_electrode(s_val.membrane.electrode_coverage)
         for key, r in ae.items():
             rv = r if fig == "fig5" else r.with_electrode(theta)
@@ -207,6 +221,12 @@ def markdown(res):
         rows.append(f"| {v0} | {r['snapshots']} | {r['n_modes']} | "
                     f"{', '.join(f'{100 * x:.4f}' for x in r['cumulative_energy'][:3])} | {modes} | "
                     f"{paper} | {e['max']:.3f} / {e['rms']:.3f} |")
+    rows += ["", "| V0 (V), 3 POD modes | St, xi (%) per mode | largest Re(eigenvalue) (1/s) | "
+             "training Cl error max / rms |", "|---|---|---|---|"]
+    for v0, r in res.get("amplitude_study_three_modes", {}).items():
+        modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
+        e = r["training_cl_error"]
+        rows.append(f"| {v0} | {modes} | {r['largest_real_part']:.3g} | {e['max']:.3f} / {e['rms']:.3f} |")
     rows += ["", "| aeroelastic ROM | n = k | pressure POD energy (%) | St, xi (%) per mode | "
              "largest Re(eigenvalue) (1/s) | training Cl error, linear max / rms | nonlinear "
              "max / rms | Eq. 10 fit residual |", "|---|---|---|---|---|---|---|---|"]
@@ -230,7 +250,7 @@ def markdown(res):
 
 
 #: The models drawn in the Fig. 5 and 6 comparisons.
-FIGURE_MODELS = ("structure_based", "aeroelastic_criterion_linear",
+FIGURE_MODELS = ("structure_based", "structure_based_3_modes", "aeroelastic_criterion_linear",
                  "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear")
 
 

@@ -70,7 +70,7 @@ class AmplitudeStudy:
 
 
 def amplitude_study(cases, *, energy=DEFAULT_ENERGY, strouhal=None, chord, velocity_inf,
-                    regularization="gcv", max_modes=None) -> AmplitudeStudy:
+                    regularization="gcv", max_modes=None, n_modes=None) -> AmplitudeStudy:
     """Identify one structure-based ROM per amplitude.
 
     Parameters
@@ -88,6 +88,9 @@ def amplitude_study(cases, *, energy=DEFAULT_ENERGY, strouhal=None, chord, veloc
         c (m), V_inf (m/s).
     max_modes : int, optional
         Cap on the modes the criterion may keep.
+    n_modes : int, optional
+        Keep exactly this many POD modes instead of the criterion's (e.g. the paper's 3 at
+        250 V, to compare Table 1's modes 2 and 3 when the criterion keeps fewer).
     """
     if not isinstance(cases, dict) or not cases:
         raise ValueError("cases must be a non-empty dict of {amplitude: arrays}")
@@ -98,7 +101,7 @@ def amplitude_study(cases, *, energy=DEFAULT_ENERGY, strouhal=None, chord, veloc
         if missing:
             raise ValueError(f"cases[{v0!r}]: missing {sorted(missing)}")
         v0 = float(v0)
-        basis = pod(d["displacement"], energy, name=f"cases[{v0:g}]['displacement']")
+        basis = pod(d["displacement"], energy, n_modes=n_modes, name=f"cases[{v0:g}]['displacement']")
         if max_modes is not None and basis.n_modes > max_modes:
             basis = pod(d["displacement"], energy, n_modes=max_modes)
         r = StructureBasedROM.identify(d["displacement"], d["velocity"], d["acceleration"],
