@@ -125,16 +125,30 @@ def identify(structure, hist, pressure=None, n_modes=ROM_MODES, added_mass=True)
 #: bandwidth is St ~ 0.04 (the paper's 1e10 under its normalisation is 1e8 here: the paper's
 #: sweep 0.6e10 ... 1.6e10 is shown scaled by 1e-2), LQR discrete (dlqr at the run's sample
 #: time; the continuous gain applied at dt* = 0.02 destabilises the discrete loop).
+#: On the T* = 90 data's ROM (docs/control.md), whose Cl has a direct feedthrough from V^2 (the
+#: added mass): the paper's noise ratio 1e5 gives an LQG that leans on that feedthrough (unstable
+#: when D is 0.4 of the ROM's, and in the coupled model within 1.3 c/V); a ratio of 10 is robust
+#: to D from 0 to 1, a feedthrough spread over two samples and the plant's gain scaled by 0.5 ... 3,
+#: with Q_i = 2e7 (the paper's 1e10 scaled by 2e-3) for a rejection bandwidth of St 0.037.
 PID_KP, PID_KI = 1.35e4, 5e6
-LQG_Q_SCALE = 1e-2
+LQG_Q_SCALE = 2e-3
+LQG_NOISE_RATIO = 10.0
+#: The actuator limit of the designs: below the membrane's slack voltage (475 V at prestretch
+#: 1.02; a 471 V command went slack in the coupled model), not the paper's 500 V.
+V_LIMIT = 450.0
+
+
+def _lqg(plant, q_integral):
+    return LQG(plant, _q_states(plant), q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
+               v_max=V_LIMIT)
 
 
 def designs(plant, dt=None):
     """The chosen designs (PID, LQG); the LQG is None, with the reason printed, if the ROM
     refuses it (an unstable mode it cannot reach, ...)."""
-    pid = PID(PID_KP, PID_KI)
+    pid = PID(PID_KP, PID_KI, v_max=V_LIMIT)
     try:
-        lqg = LQG(plant, _q_states(plant), PAPER_Q_INTEGRAL * LQG_Q_SCALE, lqr="discrete")
+        lqg = _lqg(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
     except ValueError as e:
         print(f"LQG refused on this ROM: {e}", flush=True)
         lqg = None
@@ -158,14 +172,14 @@ def design(a):
     dt = a.dt * TC
     pid, lqg = designs(plant)
     kis = np.array([1e6, 2e6, 5e6, 1e7, 2e7, 4e7])
-    pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki), kis, name="K_i (V^2/s)", strouhal=st,
+    pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki, v_max=V_LIMIT), kis, name="K_i (V^2/s)", strouhal=st,
                            dt=dt)
     q = _q_states(plant)
     lqg_sweep = None
     if lqg is not None:
-        lqg_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),
+        lqg_sweep = gain_sweep(plant, lambda qi: _lqg(plant, qi),
                                np.asarray(PAPER_Q_INTEGRAL_SWEEP) * LQG_Q_SCALE, name="Q_i", strouhal=st, dt=dt)
-        paper_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),
+        paper_sweep = gain_sweep(plant, lambda qi: _lqg(plant, qi),
                                  PAPER_Q_INTEGRAL_SWEEP, name="Q_i (paper's values)", strouhal=st,
                                  dt=dt)
     chosen = {"pid": closed_loop(plant, pid, dt=dt)}
@@ -178,6 +192,7 @@ def design(a):
            "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": list(pid.field_gains()),
                    "paper_field_gains": PAPER_PID_FIELD},
            "lqg": {"q_integral": PAPER_Q_INTEGRAL * LQG_Q_SCALE, "q_states": q.tolist(),
+                   "noise_ratio": LQG_NOISE_RATIO, "v_max": V_LIMIT,
                    "refused": lqg is None}}
     for name, cl in chosen.items():
         r = cl.frequency_response(st)
