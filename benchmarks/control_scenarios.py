@@ -86,21 +86,36 @@ def train(a):
           f"-> {path}")
 
 
-def identify(structure, hist, pressure, n_modes=2):
-    """The aeroelastic ROM (Eqs. 9-12) of the history: the string model of the prestressed
-    membrane, the first ``n_modes`` vacuum modes and pressure POD modes."""
-    pre = structure.prestressed
-    mat = structure.membrane.material
-    # The voltage's load psi V^2 of Eq. 8 acts through the deflection it relaxes: the
-    # reference deflection is the quasi-steady one at 0 V (the history's first sample).
-    string = rom.StringModel(pre.x, pre.tension_element, pre.thickness_element, mat.density,
-                             mat.permittivity, reference_deflection=hist.deflection[0])
-    dt = float(np.median(np.diff(hist.time)))
+#: The ROM's n = k: three modes on the T* = 90 sweep with the added mass (its DC gain 5.33e-7
+#: per V^2 against the full-order Fig. 5 run's mean 5.39e-7; n = k = 2 gives 3.6e-7; docs/control.md).
+ROM_MODES = 3
+#: The paper's Q for the pressure modes (1e2, 1.2e2), the third weighted as the second.
+Q_PRESSURE = (1e2, 1.2e2, 1.2e2)
+
+
+def _q_states(plant):
+    k = sum(1 for n in plant.state_labels if str(n).startswith("a_f"))
+    return paper_q_states(plant, pressure=Q_PRESSURE[:k])
+
+
+def identify(structure, hist, pressure=None, n_modes=ROM_MODES, added_mass=True):
+    """The aeroelastic ROM (Eqs. 9-12) of the history, identified as the ROM study identifies
+    it (benchmarks/rom_from_coupled_data.py, docs/rom.md): the string model of the prestressed
+    membrane with the history's first sample (the quasi-steady state at 0 V) as the reference
+    deflection of Eq. 8 and as the equilibrium (``reference=0``), the pressure jump from the
+    recorded station forces (``rom.history_arrays``), the first ``n_modes`` vacuum modes and
+    pressure POD modes, and the added mass (``added_mass``: Eq. 10 as printed gives unstable
+    ROMs on the T* = 90 sweep, docs/rom.md). ``pressure`` (m, N): the pressure jump of a history written before the
+    coupled model recorded its station forces."""
+    string = rom.string_from_structure(structure, reference_deflection=hist.deflection[0])
+    arr = rom.history_arrays(hist, string)
+    if pressure is not None:
+        arr["pressure_jump"] = np.asarray(pressure, dtype=float)[:arr["cl"].size].T
     return rom.AeroelasticROM.identify(
-        string, hist.deflection.T, hist.velocity.T, hist.acceleration.T, pressure.T,
-        hist.voltage**2, hist.cl, dt=dt, n_modes=n_modes, chord=CHORD, velocity_inf=VELOCITY,
-        taps=[0.25 * CHORD, 0.5 * CHORD],
-        training_case={"history_samples": int(hist.time.size), "dt": dt})
+        string, arr["displacement"], arr["velocity"], arr["acceleration"], arr["pressure_jump"],
+        arr["v2"], arr["cl"], dt=arr["dt"], n_modes=n_modes, chord=CHORD,
+        velocity_inf=VELOCITY, taps=[0.25 * CHORD, 0.5 * CHORD], reference=0, added_mass=added_mass,
+        training_case={"history_samples": int(arr["cl"].size), "dt": arr["dt"]})
 
 
 #: The chosen designs on the coupled model's ROM, by the paper's own criteria (section IV.C):
@@ -110,16 +125,30 @@ def identify(structure, hist, pressure, n_modes=2):
 #: bandwidth is St ~ 0.04 (the paper's 1e10 under its normalisation is 1e8 here: the paper's
 #: sweep 0.6e10 ... 1.6e10 is shown scaled by 1e-2), LQR discrete (dlqr at the run's sample
 #: time; the continuous gain applied at dt* = 0.02 destabilises the discrete loop).
+#: On the T* = 90 data's ROM (docs/control.md), whose Cl has a direct feedthrough from V^2 (the
+#: added mass): the paper's noise ratio 1e5 gives an LQG that leans on that feedthrough (unstable
+#: when D is 0.4 of the ROM's, and in the coupled model within 1.3 c/V); a ratio of 10 is robust
+#: to D from 0 to 1, a feedthrough spread over two samples and the plant's gain scaled by 0.5 ... 3,
+#: with Q_i = 2e7 (the paper's 1e10 scaled by 2e-3) for a rejection bandwidth of St 0.037.
 PID_KP, PID_KI = 1.35e4, 5e6
-LQG_Q_SCALE = 1e-2
+LQG_Q_SCALE = 2e-3
+LQG_NOISE_RATIO = 10.0
+#: The actuator limit of the designs: below the membrane's slack voltage (475 V at prestretch
+#: 1.02; a 471 V command went slack in the coupled model), not the paper's 500 V.
+V_LIMIT = 450.0
+
+
+def _lqg(plant, q_integral):
+    return LQG(plant, _q_states(plant), q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
+               v_max=V_LIMIT)
 
 
 def designs(plant, dt=None):
     """The chosen designs (PID, LQG); the LQG is None, with the reason printed, if the ROM
     refuses it (an unstable mode it cannot reach, ...)."""
-    pid = PID(PID_KP, PID_KI)
+    pid = PID(PID_KP, PID_KI, v_max=V_LIMIT)
     try:
-        lqg = LQG(plant, paper_q_states(plant), PAPER_Q_INTEGRAL * LQG_Q_SCALE, lqr="discrete")
+        lqg = _lqg(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
     except ValueError as e:
         print(f"LQG refused on this ROM: {e}", flush=True)
         lqg = None
@@ -130,8 +159,9 @@ def design(a):
     out = Path(a.out)
     hist_path = Path(a.history) if a.history else out / "train_chirp.h5"
     hist = fsi.read_history(hist_path)
-    pressure = hist.pressure_jump
-    if pressure is None:  # a history written before the coupled model recorded pressures
+    pressure = None
+    if getattr(hist, "station_force", None) is None and hist.pressure_jump is None:
+        # a history written before the coupled model recorded pressures
         pressure = read_h5(a.pressure or out / "train_chirp_pressure.h5")[0]["pressure_jump"]
     structure = dewing.StructuralModel(dewing.Membrane(n_chord=hist.x.size - 1, supports="end_faces"))
     model = identify(structure, hist, pressure)
@@ -142,14 +172,14 @@ def design(a):
     dt = a.dt * TC
     pid, lqg = designs(plant)
     kis = np.array([1e6, 2e6, 5e6, 1e7, 2e7, 4e7])
-    pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki), kis, name="K_i (V^2/s)", strouhal=st,
+    pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki, v_max=V_LIMIT), kis, name="K_i (V^2/s)", strouhal=st,
                            dt=dt)
-    q = paper_q_states(plant)
+    q = _q_states(plant)
     lqg_sweep = None
     if lqg is not None:
-        lqg_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),
+        lqg_sweep = gain_sweep(plant, lambda qi: _lqg(plant, qi),
                                np.asarray(PAPER_Q_INTEGRAL_SWEEP) * LQG_Q_SCALE, name="Q_i", strouhal=st, dt=dt)
-        paper_sweep = gain_sweep(plant, lambda qi: LQG(plant, q, qi, lqr="discrete"),
+        paper_sweep = gain_sweep(plant, lambda qi: _lqg(plant, qi),
                                  PAPER_Q_INTEGRAL_SWEEP, name="Q_i (paper's values)", strouhal=st,
                                  dt=dt)
     chosen = {"pid": closed_loop(plant, pid, dt=dt)}
@@ -162,6 +192,7 @@ def design(a):
            "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": list(pid.field_gains()),
                    "paper_field_gains": PAPER_PID_FIELD},
            "lqg": {"q_integral": PAPER_Q_INTEGRAL * LQG_Q_SCALE, "q_states": q.tolist(),
+                   "noise_ratio": LQG_NOISE_RATIO, "v_max": V_LIMIT,
                    "refused": lqg is None}}
     for name, cl in chosen.items():
         r = cl.frequency_response(st)

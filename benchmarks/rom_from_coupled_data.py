@@ -3,7 +3,7 @@ full-order data (issue 9; the numbers and figures are in docs/rom.md).
 
 Reads the histories of benchmarks/make_coupled_data.py (COARSE-mesh data, see docs/rom.md):
 
-* ``chirp_V0{150,250,500}_coarse.h5``: training (the structure-based ROM per amplitude: POD
+* ``chirp_V0{150,250,450}_coarse.h5``: training (the structure-based ROM per amplitude: POD
   mode counts and energies, Fig. 2b; Cl / Phi, Fig. 3; St and xi, Table 1), and at 250 V the
   aeroelastic ROM (linear and nonlinear);
 * ``harmonic_V250_St008_coarse.h5`` (Fig. 5) and ``harmonic_V250_St008_half_coarse.h5``
@@ -31,14 +31,17 @@ from dewing.fsi import read_history
 from dewing.io import atomic_write_json, read_h5
 from dewing.rom.baselines import prediction_error
 
+# The paper's third amplitude, 500 V, is above this membrane's slack voltage (475 V): 450 V
+# is run instead and set beside the paper's 500 V row (docs/rom.md).
 TRAINING = {150.0: "chirp_V0150_coarse.h5", 250.0: "chirp_V0250_coarse.h5",
-            500.0: "chirp_V0500_coarse.h5"}
+            450.0: "chirp_V0450_coarse.h5"}
 FIG5 = "harmonic_V250_St008_coarse.h5"
 FIG6 = "harmonic_V250_St008_half_coarse.h5"
-#: The paper's Table 1: St and xi (%) of modes 1-3.
+#: The paper's Table 1: St and xi (%) of modes 1-3 (its 500 V row beside the 450 V run).
 PAPER_TABLE1 = {150.0: [(0.35, 5.53), (0.88, 2.03), (1.42, 1.02)],
                 250.0: [(0.34, 5.15), (0.84, 2.04), (1.36, 1.15)],
-                500.0: [(0.30, 3.48), (0.75, 0.07), (1.21, 1.04)]}
+                450.0: [(0.30, 3.48), (0.75, 0.07), (1.21, 1.04)]}
+PAPER_AMPLITUDE = {150.0: 150.0, 250.0: 250.0, 450.0: 500.0}
 
 
 def _find(data, name):
@@ -106,7 +109,7 @@ def study(data, out=None, quick=False, log=print):
             "snapshots": int(cases[v0]["v2"].size), "n_modes": amp.n_modes[v0],
             "cumulative_energy": [float(e) for e in amp.cumulative_energy[v0]],
             "strouhal": [float(x) for x in t.strouhal], "xi_percent": [100 * float(x) for x in t.damping_ratio],
-            "paper": PAPER_TABLE1.get(v0),
+            "paper": PAPER_TABLE1.get(v0), "paper_amplitude": PAPER_AMPLITUDE.get(v0),
             "training_cl_error": errors(fit, cases[v0]["cl"]),
             "peak_st_rom": float(st[np.argmax(amp.responses[v0].magnitude)]),
             "peak_st_data": float(st[1:][np.argmax(emp[1:])]),
@@ -116,15 +119,30 @@ def study(data, out=None, quick=False, log=print):
             f"{np.round(100 * amp.cumulative_energy[v0][:5], 4)} %, training Cl error "
             f"{res['amplitude_study'][f'{v0:g}']['training_cl_error']}")
     log(amp.table())
+    # Three POD modes at every amplitude (the paper's count at 250 V): Table 1's modes 2 and 3.
+    amp3 = rom.amplitude_study(cases, chord=chord, velocity_inf=vel, strouhal=st, n_modes=3)
+    res["amplitude_study_three_modes"] = {}
+    for v0 in amp3.amplitudes:
+        t = amp3.tables[v0].oscillatory()
+        fit = amp3.roms[v0].simulate(cases[v0]["time"], cases[v0]["v2"])[:, 0]
+        res["amplitude_study_three_modes"][f"{v0:g}"] = {
+            "strouhal": [float(x) for x in t.strouhal],
+            "xi_percent": [100 * float(x) for x in t.damping_ratio],
+            "largest_real_part": float(np.max(np.linalg.eigvals(amp3.roms[v0].A).real)),
+            "training_cl_error": errors(fit, cases[v0]["cl"])}
+    log("three POD modes:\n" + amp3.table())
 
     # -- the aeroelastic ROM from the 250 V sweep (or the one there is) --------------------------
     v_ae = 250.0 if 250.0 in cases else amp.amplitudes[0]
     hist, arr, structure, string, case = loaded[v_ae]
     ae = {}
     # About the first sample (the quasi-steady start at 0 V, docs/rom.md), n = k by the energy
-    # criterion and the paper's n = k = 2; and with fitted intercepts instead, for comparison.
+    # criterion and the paper's n = k = 2, Eq. 10 as printed and with the added mass
+    # (added_mass=True, docs/rom.md); and with fitted intercepts instead, for comparison.
     variants = {"criterion": {"reference": 0}, "n2": {"n_modes": 2, "reference": 0},
-                "criterion_intercept": {}}
+                "criterion_intercept": {},
+                "criterion_added_mass": {"reference": 0, "added_mass": True},
+                "n2_added_mass": {"n_modes": 2, "reference": 0, "added_mass": True}}
     for key, kw in variants.items():
         try:
             ae[key] = rom.AeroelasticROM.identify(
@@ -165,6 +183,8 @@ def study(data, out=None, quick=False, log=print):
         if fig == "fig5" and v_ae in amp.roms:
             y = amp.roms[v_ae].simulate(tt, v2)[:, 0]
             row["structure_based"], tr["structure_based"] = errors(y, cl), y
+            y = amp3.roms[v_ae].simulate(tt, v2)[:, 0]
+            row["structure_based_3_modes"], tr["structure_based_3_modes"] = errors(y, cl), y
         theta = rom.nodal_electrode(s_val.membrane.electrode_coverage)
         for key, r in ae.items():
             rv = r if fig == "fig5" else r.with_electrode(theta)
@@ -195,10 +215,18 @@ def markdown(res):
     for v0, r in res["amplitude_study"].items():
         modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
         paper = "; ".join(f"{a:.2f}, {b:.2f}" for a, b in (r["paper"] or []))
+        if r.get("paper_amplitude") and float(r["paper_amplitude"]) != float(v0):
+            paper += f" (its {r['paper_amplitude']:g} V)"
         e = r["training_cl_error"]
         rows.append(f"| {v0} | {r['snapshots']} | {r['n_modes']} | "
                     f"{', '.join(f'{100 * x:.4f}' for x in r['cumulative_energy'][:3])} | {modes} | "
                     f"{paper} | {e['max']:.3f} / {e['rms']:.3f} |")
+    rows += ["", "| V0 (V), 3 POD modes | St, xi (%) per mode | largest Re(eigenvalue) (1/s) | "
+             "training Cl error max / rms |", "|---|---|---|---|"]
+    for v0, r in res.get("amplitude_study_three_modes", {}).items():
+        modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
+        e = r["training_cl_error"]
+        rows.append(f"| {v0} | {modes} | {r['largest_real_part']:.3g} | {e['max']:.3f} / {e['rms']:.3f} |")
     rows += ["", "| aeroelastic ROM | n = k | pressure POD energy (%) | St, xi (%) per mode | "
              "largest Re(eigenvalue) (1/s) | training Cl error, linear max / rms | nonlinear "
              "max / rms | Eq. 10 fit residual |", "|---|---|---|---|---|---|---|---|"]
@@ -221,6 +249,11 @@ def markdown(res):
     return "\n".join(rows)
 
 
+#: The models drawn in the Fig. 5 and 6 comparisons.
+FIGURE_MODELS = ("structure_based", "structure_based_3_modes", "aeroelastic_criterion_linear",
+                 "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear")
+
+
 def _figures(amp, cases, traces, st, chord, vel, out):
     from dewing.plots import _pyplot
 
@@ -241,7 +274,7 @@ def _figures(amp, cases, traces, st, chord, vel, out):
         f, ax = plt.subplots(figsize=(8, 3.2))
         ax.plot(tr["t_star"], tr["fom"], "k", lw=1.2, label="full order (coarse)")
         for k, y in tr.items():
-            if k not in ("t_star", "fom") and ("criterion" in k or k == "structure_based"):
+            if k in FIGURE_MODELS:
                 span = np.ptp(tr["fom"])
                 if not np.all(np.isfinite(y)) or np.max(np.abs(y - tr["fom"])) > 10 * span:
                     ax.plot([], [], lw=0.9, label=k.replace("_criterion", "") + " (diverges)")
