@@ -360,3 +360,59 @@ TEST(TimeStepper, RefusesAnotherModelsSnapshotAndCheckpoint) {
   EXPECT_THROW(tc.restore(*ta.save()), InvalidArgument);
   EXPECT_THROW(tc.load_checkpoint(ta.checkpoint()), InvalidArgument);
 }
+
+namespace {
+// A stiff spring whose residual carries a deterministic noise of twice the tolerance (the
+// round-off of large cancelling forces): Newton's updates fall to ~1e-20 of u, the residual
+// never below the tolerance.
+class NoisySpring : public time::SecondOrderSystem {
+public:
+  NoisySpring() {
+    M_.resize(1, 1);
+    M_.insert(0, 0) = 1.0;
+    M_.makeCompressed();
+  }
+  int size() const override { return 1; }
+  const SpMat& mass() const override { return M_; }
+  double force_scale() const override { return 1.0; }
+  void set_load_weight(double) override {}
+  bool residual(const VecX& u, VecX& r, SpMat* K) override {
+    noise_ = -noise_;
+    r = VecX::Constant(1, 1e12 * (u(0) - 1.0) + noise_);
+    if (K) {
+      K->resize(1, 1);
+      K->setZero();
+      K->insert(0, 0) = 1e12;
+      K->makeCompressed();
+    }
+    return true;
+  }
+
+private:
+  double noise_ = 2e-8;
+  SpMat M_;
+};
+}  // namespace
+
+// A residual at its round-off floor (2x the tolerance) is accepted once the Newton update is
+// below 1e-12 of u; with the test off the step fails as before.
+TEST(GeneralizedAlpha, AcceptsAResidualAtItsRoundOffFloor) {
+  for (double round_off : {1e-12, 0.0}) {
+    NoisySpring sys;
+    time::GeneralizedAlphaOptions opt;
+    opt.relative_tolerance = 1e-8;
+    opt.round_off_update = round_off;
+    time::GeneralizedAlpha ga(opt);
+    time::DynamicState s;
+    s.u = VecX::Constant(1, 1.0);
+    s.v = VecX::Zero(1);
+    s.a = VecX::Zero(1);
+    if (round_off > 0) {
+      const time::StepReport r = ga.step(sys, s, 1e-3);
+      EXPECT_GE(r.iterations, 2);
+      EXPECT_NEAR(s.u(0), 1.0, 1e-15);
+    } else {
+      EXPECT_THROW(ga.step(sys, s, 1e-3), ConvergenceError);
+    }
+  }
+}

@@ -88,7 +88,11 @@ StepReport GeneralizedAlpha::step(SecondOrderSystem& system, DynamicState& state
     rep.residual_norm = rn;
     rep.history.push_back(rn);
     if (!std::isfinite(rn)) break;
-    if (rn <= tol) {
+    const bool at_round_off = it >= 2 && opt_.round_off_update > 0 && rn <= 100 * tol &&
+                              last_update.size() == u.size() &&
+                              last_update.lpNorm<Eigen::Infinity>() <=
+                                  opt_.round_off_update * u.lpNorm<Eigen::Infinity>();
+    if (rn <= tol || at_round_off) {
       rep.iterations = it;
       // Once a step has needed a new tangent, rebuild it at every predictor: for the membrane
       // a tangent from an earlier step stalls Newton (the stiff volumetric directions rotate

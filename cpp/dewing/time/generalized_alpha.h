@@ -38,6 +38,11 @@ struct GeneralizedAlphaOptions {
   int max_iterations = 25;           ///< Newton iterations per step
   bool reuse_tangent = true;         ///< modified Newton: keep the factorised matrix while it works
   double reuse_contraction = 0.5;    ///< refactorise when |R_k+1| / |R_k| exceeds this
+  /// Also converged, from the second iteration on, when the last Newton update is below this
+  /// fraction of the displacement (largest entries) while |R| is within 100x the tolerance: the
+  /// residual has reached its round-off floor (the membrane near slack, where large element
+  /// forces cancel), and further iterations cannot change u. 0 switches it off.
+  double round_off_update = 1e-12;
 };
 
 /// Kinematic state of the integrator.
