@@ -311,27 +311,23 @@ Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& 
 
 void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
                             Vec4& wr) const {
-  // Without the limiter phi is one: the product is skipped (the same numbers).
   const Face& f = mesh_.faces()[face];
   const auto& xc = mesh_.centroids();
-  wl = w.row(f.owner).transpose();
-  if (opt_.second_order) {
-    const Vec4 dl = grad_of(g, f.owner) * (f.centre - xc[f.owner]);
-    if (opt_.limiter)
-      wl += phi.row(f.owner).transpose().cwiseProduct(dl);
-    else
-      wl += dl;
-  }
-  if (f.neighbour >= 0) {
-    wr = w.row(f.neighbour).transpose();
+  // The cell's state reconstructed at the face. Without the limiter phi is one: the product is
+  // skipped (the same numbers).
+  const auto at_face = [&](int c) {
+    Vec4 v = w.row(c).transpose();
     if (opt_.second_order) {
-      const Vec4 dr = grad_of(g, f.neighbour) * (f.centre - xc[f.neighbour]);
+      const Vec4 d = grad_of(g, c) * (f.centre - xc[c]);
       if (opt_.limiter)
-        wr += phi.row(f.neighbour).transpose().cwiseProduct(dr);
+        v += phi.row(c).transpose().cwiseProduct(d);
       else
-        wr += dr;
+        v += d;
     }
-  }
+    return v;
+  };
+  wl = at_face(f.owner);
+  if (f.neighbour >= 0) wr = at_face(f.neighbour);
 }
 
 Vec4 FlowModel::interior_flux(int face, const Vec4& wl, const Vec4& wr, const Vec4& wcl,
