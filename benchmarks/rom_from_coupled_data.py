@@ -142,7 +142,16 @@ def study(data, out=None, quick=False, log=print):
     variants = {"criterion": {"reference": 0}, "n2": {"n_modes": 2, "reference": 0},
                 "criterion_intercept": {},
                 "criterion_added_mass": {"reference": 0, "added_mass": True},
-                "n2_added_mass": {"n_modes": 2, "reference": 0, "added_mass": True}}
+                "n2_added_mass": {"n_modes": 2, "reference": 0, "added_mass": True},
+                # The control study's ROM; the nonlinear ROM's linearization V^2 (docs/rom.md):
+                # the record's mean (default), fitted, and 0 (Eq. 6 read literally).
+                "n3_added_mass": {"n_modes": 3, "reference": 0, "added_mass": True},
+                "n3_added_mass_fit": {"n_modes": 3, "reference": 0, "added_mass": True,
+                                      "linearization_v2": "fit"},
+                "n3_added_mass_literal": {"n_modes": 3, "reference": 0, "added_mass": True,
+                                          "linearization_v2": 0.0},
+                "criterion_added_mass_literal": {"reference": 0, "added_mass": True,
+                                                 "linearization_v2": 0.0}}
     for key, kw in variants.items():
         try:
             ae[key] = rom.AeroelasticROM.identify(
@@ -166,6 +175,8 @@ def study(data, out=None, quick=False, log=print):
             "training_cl_error_linear": errors(lin, arr["cl"]),
             "training_cl_error_nonlinear": errors(non, arr["cl"]),
             "eq10_fit": r.settings["eq10_fit"], "cl_fit": r.settings["cl_fit"],
+            "linearization_v2": r.settings["linearization_v2"],
+            "training_mean_v2": float(np.mean(arr["v2"])),
         }
         log(f"aeroelastic ROM ({key}, n = k = {r.settings['n_fluid_modes']}):\n{t}")
 
@@ -229,7 +240,8 @@ def markdown(res):
         rows.append(f"| {v0} | {modes} | {r['largest_real_part']:.3g} | {e['max']:.3f} / {e['rms']:.3f} |")
     rows += ["", "| aeroelastic ROM | n = k | pressure POD energy (%) | St, xi (%) per mode | "
              "largest Re(eigenvalue) (1/s) | training Cl error, linear max / rms | nonlinear "
-             "max / rms | Eq. 10 fit residual |", "|---|---|---|---|---|---|---|---|"]
+             "max / rms | nonlinear ROM's linearization V^2 / record mean | Eq. 10 fit residual |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for key, r in res["aeroelastic"].items():
         modes = "; ".join(f"{a:.3f}, {b:.2f}" for a, b in zip(r["strouhal"], r["xi_percent"]))
         lin, non = r["training_cl_error_linear"], r["training_cl_error_nonlinear"]
@@ -237,6 +249,7 @@ def markdown(res):
                     f"{', '.join(f'{100 * x:.3f}' for x in r['pressure_energy'])} | {modes} | "
                     f"{r['largest_real_part']:.3g} | "
                     f"{lin['max']:.3g} / {lin['rms']:.3g} | {non['max']:.3g} / {non['rms']:.3g} | "
+                    f"{r.get('linearization_v2', 0.0) / r.get('training_mean_v2', 1.0):.3f} | "
                     f"{r['eq10_fit']['relative_residual']:.3f} |")
     for fig, row in res["validation"].items():
         rows += ["", f"| {fig}: model | Cl error max (of the full-order range) | rms (of its "
@@ -251,7 +264,8 @@ def markdown(res):
 
 #: The models drawn in the Fig. 5 and 6 comparisons.
 FIGURE_MODELS = ("structure_based", "structure_based_3_modes", "aeroelastic_criterion_linear",
-                 "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear")
+                 "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear",
+                 "aeroelastic_n3_added_mass_fit_nonlinear")
 
 
 def _figures(amp, cases, traces, st, chord, vel, out):

@@ -147,26 +147,71 @@ def test_paper_projection_equals_galerkin_when_the_fields_lie_in_the_modes(truth
     np.testing.assert_allclose(F_p, F_g, rtol=1e-10)
 
 
-def test_nonlinear_rom_linearises_to_the_linear_one(identified, truth):
+def test_nonlinear_rom_linearises_to_the_linear_one(identified, truth, data):
     # The bilinear model x' = A x + B u + u N x: at x = 0 (the V = 0 equilibrium) its input
-    # matrix B = N x_eq is Sigma when the reference deflection is that equilibrium's.
+    # matrix B = N x_eq is Sigma when the reference deflection is that equilibrium's, and its
+    # state matrix at u = linearization_v2 (default: the record's mean V^2) is the linear ROM's.
     A, _B, N = identified.bilinear()
-    np.testing.assert_array_equal(A, identified.A)
+    v2m = identified.settings["linearization_v2"]
+    assert v2m == pytest.approx(np.mean(data["v2"]), rel=1e-14) and v2m > 0
+    assert rel(A + v2m * N, identified.A) < 1e-13
     n = 2
     w_eq = identified.structural_modes @ identified.state_offset[n:2 * n]
     r_eq = identified.with_reference_deflection(w_eq)
     _A2, B2, _N2 = r_eq.bilinear()
     assert rel(B2, r_eq.B[:, 0]) < 1e-10
-    # The stiffness of Eq. 6 at V: K_s(V) = K_s - V^2 K1, in the first block row of A + V^2 N.
+    # The paper's literal reading (linearization_v2 = 0): Eq. 6 on the total stiffness, so the
+    # stiffness at V is K_s(V) = K_s - V^2 K1 in the first block row of A + V^2 N.
+    r0 = identify(truth, data, linearization_v2=0.0)
+    A0, _B0, N0 = r0.bilinear()
+    np.testing.assert_array_equal(A0, r0.A)
     V = 250.0
     Ks_V = truth["Phi_s"].T @ truth["string"].stiffness(V) @ truth["Phi_s"]
-    assert rel(-(A + V**2 * N)[:n, n:2 * n], Ks_V) < 1e-12
+    assert rel(-(A0 + V**2 * N0)[:n, n:2 * n], Ks_V) < 1e-12
+    # The same at any linearization V^2: K_s + V2m K1 - V^2 K1.
+    assert rel(-(A + V**2 * N)[:n, n:2 * n], Ks_V + v2m * (truth["Phi_s"].T @ truth["string"].voltage_stiffness()
+                                                          @ truth["Phi_s"])) < 1e-12
+
+
+def test_another_electrode_keeps_the_softening_the_training_electrode_holds(identified, truth):
+    # The record's mean softening was the training electrode's: with another layout the
+    # deviations' stiffness is K_s + V2m K1(training) - V^2 K1(new).
+    n = 2
+    theta = (truth["string"].x <= 0.5 * CHORD).astype(float)
+    half = identified.with_electrode(theta)
+    np.testing.assert_array_equal(half.linearization_stiffness, identified.linearization_stiffness)
+    A, _B, N = half.bilinear()
+    Phi = truth["Phi_s"]
+    K1_half = Phi.T @ truth["string"].with_electrode(theta).voltage_stiffness() @ Phi
+    v2m = identified.settings["linearization_v2"]
+    K1_full = Phi.T @ truth["string"].voltage_stiffness() @ Phi
+    V2 = 4e4
+    expect = identified.modal_stiffness + v2m * K1_full - V2 * K1_half
+    assert rel(-(A + V2 * N)[:n, n:2 * n], expect) < 1e-12
+    assert rel(K1_half, K1_full) > 0.1  # the layouts differ
+
+
+def test_fitted_linearization_minimises_the_nonlinear_training_error(truth, data):
+    # "fit": the bounded scalar search over [0, max V^2]; its optimum is no worse than the
+    # mean's or the literal reading's on the training record.
+    from dewing.rom.baselines import prediction_error
+
+    fit = identify(truth, data, linearization_v2="fit", dt=DT)
+    v2 = data["v2"]
+    t = np.arange(v2.size) * DT
+    err = {}
+    for key, r in (("fit", fit), ("mean", identify(truth, data)), ("zero", identify(truth, data, linearization_v2=0.0))):
+        err[key] = prediction_error(r.simulate(t, v2, nonlinear=True)[:, 0], data["cl"], "rms")
+    assert 0.0 <= fit.settings["linearization_v2"] <= np.max(v2)
+    assert fit.settings["linearization_fit"]["rms_error"] == pytest.approx(err["fit"], rel=1e-12)
+    assert err["fit"] <= min(err["mean"], err["zero"]) * (1 + 1e-9)
 
 
 def test_save_and_load_round_trip(identified, tmp_path):
     path = identified.save(tmp_path / "aero.h5")
     back = rom.AeroelasticROM.load(path)
-    for k in ("A", "B", "C", "A_p", "B_a", "fluid_modes", "taps", "state_offset"):
+    for k in ("A", "B", "C", "A_p", "B_a", "fluid_modes", "taps", "state_offset",
+              "linearization_stiffness"):
         np.testing.assert_array_equal(getattr(back, k), getattr(identified, k))
     np.testing.assert_array_equal(back.string().reference_deflection,
                                   identified.string().reference_deflection)
@@ -184,6 +229,14 @@ def test_bad_input_names_the_argument(truth, data):
                                     d["acceleration"], d["pressure_jump"], d["v2"], d["cl"], n_modes=2)
     with pytest.raises(ValueError, match="projection"):
         identify(truth, d, projection="petrov")
+    with pytest.raises(ValueError, match="linearization_v2"):
+        identify(truth, d, linearization_v2="median")
+    with pytest.raises(ValueError, match="linearization_v2"):
+        identify(truth, d, linearization_v2=-1.0)
+    with pytest.raises(ValueError, match="dt"):
+        rom.AeroelasticROM.identify(truth["string"], d["displacement"], d["velocity"],
+                                    d["acceleration"], d["pressure_jump"], d["v2"], d["cl"],
+                                    n_modes=2, pressure_rate=d["pressure_rate"], linearization_v2="fit")
     with pytest.raises(ValueError, match="taps"):
         rom.AeroelasticROM.identify(truth["string"], d["displacement"], d["velocity"],
                                     d["acceleration"], d["pressure_jump"], d["v2"], d["cl"],

@@ -111,4 +111,6 @@ def test_the_study_script_runs_on_a_short_file(run, monkeypatch):
     assert row["n_modes"] >= 1 and row["cumulative_energy"][row["n_modes"] - 1] >= 0.9995
     assert (out / "rom_from_coupled_data.json").exists()
     assert set(res["aeroelastic"]) <= {"criterion", "n2", "criterion_intercept",
-                                       "criterion_added_mass", "n2_added_mass"}
+                                       "criterion_added_mass", "n2_added_mass", "n3_added_mass",
+                                       "n3_added_mass_fit", "n3_added_mass_literal",
+                                       "criterion_added_mass_literal"}

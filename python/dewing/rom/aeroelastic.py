@@ -28,6 +28,10 @@ Projections (``projection``):
 Nonlinear ROM (section IV.B, Fig. 5): K_s(V) = Phi_s^T K^V Phi_s of Eq. 6 at the instantaneous
 voltage and no psi term (Eq. 7); the model is then bilinear in (q, V^2) and needs no new
 training. Another electrode layout (Fig. 6) changes theta only: :meth:`with_electrode`.
+The linear ROM identified by least squares from a record whose V^2 has the mean V2m holds the
+membrane softened by V2m (reading, ``linearization_v2``; docs/rom.md): the nonlinear ROM
+updates the stiffness of the deviations by (V^2 - V2m) K1, K1 of the training electrode for
+the part it holds.
 
 The constants c0 and Cl0 (``intercept=True``, default) carry the static aerodynamic load at
 V = 0 (the membrane lifts without voltage), which Eq. 10 as printed cannot.
@@ -108,6 +112,10 @@ class AeroelasticROM(StateSpaceROM):
     cl_structure, cl_fluid : ndarray, shape (n,), (k,)
         Cl = cl_structure a_s + cl_fluid a_pf + cl0.
     cl0 : float
+    linearization_stiffness : ndarray, shape (n, n)
+        V2m K1_t: the voltage softening the identified linear ROM holds (V2m the
+        ``linearization_v2`` of the identification, K1_t = Phi_s^T K1 Phi_s of the training
+        electrode); used by :meth:`bilinear` only (zeros: the paper's literal reading).
     taps : ndarray, shape (n_taps,)
         Stations (m) of the pressure outputs.
     string_arrays : dict
@@ -130,6 +138,7 @@ class AeroelasticROM(StateSpaceROM):
     cl_structure: np.ndarray = None
     cl_fluid: np.ndarray = None
     cl0: float = 0.0
+    linearization_stiffness: np.ndarray = None
     taps: np.ndarray = None
     string_arrays: dict = None
 
@@ -141,7 +150,8 @@ class AeroelasticROM(StateSpaceROM):
                  v2, cl, *, dt=None, pressure_rate=None, n_modes=None, energy=DEFAULT_ENERGY,
                  fluid_basis: POD = None, mode_voltage=0.0, projection="galerkin",
                  regularization="gcv", intercept=True, taps=None, chord=None,
-                 velocity_inf=None, training_case=None, reference=None, added_mass=False):
+                 velocity_inf=None, training_case=None, reference=None, added_mass=False,
+                 linearization_v2="mean"):
         """Identify Eqs. 9-12 from one full-order history.
 
         Parameters
@@ -193,6 +203,17 @@ class AeroelasticROM(StateSpaceROM):
             the recorded acceleration, is then one more regressor) and moves into the
             structural mass, (I - F_sf E) a_s'' = -K_s a_s + psi V^2 + F_sf a~_pf. Eq. 10 as
             printed (False, default) has no term for it; see docs/rom.md.
+        linearization_v2 : "mean" or float
+            V^2 (V^2) at which the identified linear ROM's stiffness holds, for the nonlinear ROM
+            (:meth:`bilinear`), which updates the stiffness of the deviations from the V = 0
+            equilibrium by (V^2 - linearization_v2) K1. "mean" (default): the mean of ``v2``
+            over the record. The fitted Eq. 10 absorbs the record's mean softening, so the
+            linear ROM's modes are those of the full-order model at that mean (measured on the
+            coupled 250 V sweep, docs/rom.md); "fit": the value in [0, max V^2] that minimises
+            the nonlinear ROM's rms Cl error over the record (a bounded scalar search, about 20
+            simulations of the record; needs ``dt``); 0: Eq. 6 applied to the total stiffness
+            of Eq. 9 (the paper's text read literally), which counts that softening twice when
+            the fit has absorbed it. Stored in ``settings["linearization_v2"]``.
         """
         if not isinstance(string, StringModel):
             raise ValueError("string must be a StringModel")  # noqa: TRY004 - bad input is a ValueError here
@@ -204,8 +225,22 @@ class AeroelasticROM(StateSpaceROM):
         Wd = snapshot_matrix(velocity, "velocity", m, N, like="displacement")
         Wdd = snapshot_matrix(acceleration, "acceleration", m, N, like="displacement")
         P = snapshot_matrix(pressure_jump, "pressure_jump", m, N, like="displacement")
-        history(v2, "v2", N, like="displacement")
+        u = history(v2, "v2", N, like="displacement")
         y = history(cl, "cl", N, like="displacement")
+        if isinstance(linearization_v2, str):
+            if linearization_v2 not in ("mean", "fit"):
+                raise ValueError(f'linearization_v2 must be "mean", "fit" or a V^2 >= 0, got '
+                                 f"{linearization_v2!r}")
+            if linearization_v2 == "fit" and dt is None:
+                raise ValueError('dt: the sampling interval is needed to simulate the record '
+                                 '(linearization_v2="fit")')
+            v2_lin = float(np.mean(u))
+        else:
+            from .._validate import finite
+
+            v2_lin = finite(linearization_v2, "linearization_v2")
+            if v2_lin < 0:
+                raise ValueError(f"linearization_v2 must be >= 0 (V^2), got {v2_lin}")
         if fluid_basis is None:
             fluid_basis = pod(P, energy, n_modes=n_modes, name="pressure_jump")
         Phi_f = fluid_basis.modes
@@ -278,7 +313,7 @@ class AeroelasticROM(StateSpaceROM):
             "string_frequencies_hz": smodes.frequencies, "projection": projection,
             "intercept": bool(intercept), "n_snapshots": N,
             "reference": None if reference is None else int(reference),
-            "added_mass": bool(added_mass),
+            "added_mass": bool(added_mass), "linearization_v2": v2_lin,
             "pressure_rate": "given" if pressure_rate is not None else "finite difference",
             "eq10_fit": fit10.as_dict(), "cl_fit": fitc.as_dict(),
             "training_case": training_case or {},
@@ -288,11 +323,45 @@ class AeroelasticROM(StateSpaceROM):
             "modal_stiffness": K_s, "modal_voltage_stiffness": K1,
             "electromechanical_load": psi, "pressure_load": F_sf, "A_p": A_p, "B_a": B_a, "C_v": C_v, "D_d": D_d,
             "fluid_constant": c0, "structural_constant": s0, "added_mass": E, "cl_structure": g[:n],
-            "cl_fluid": g[n:n + k], "cl0": cl0,
+            "cl_fluid": g[n:n + k], "cl0": cl0, "linearization_stiffness": v2_lin * K1,
             "taps": np.zeros(0) if taps is None else np.atleast_1d(np.asarray(taps, dtype=float)),
             "string_arrays": _string_arrays(string),
         }
-        return cls._assemble(parts, chord, velocity_inf, settings)
+        r = cls._assemble(parts, chord, velocity_inf, settings)
+        if linearization_v2 == "fit":
+            r = r._fit_linearization(K1, u, y, float(dt))
+        return r
+
+    def _fit_linearization(self, K1, v2, cl, dt):
+        """The ROM whose nonlinear form has the linearization V^2 that minimises its rms Cl
+        error over the record (v2, cl) sampled at dt, starting from the V = 0 equilibrium."""
+        from scipy.optimize import minimize_scalar
+
+        from .baselines import prediction_error
+
+        t = np.arange(v2.size) * dt
+        p = self._parts()
+
+        def with_v2(v2m):
+            p["linearization_stiffness"] = v2m * K1
+            settings = dict(self.settings, linearization_v2=float(v2m))
+            return type(self)._assemble(p, self.chord, self.velocity, settings)
+
+        def error(v2m):
+            with np.errstate(all="ignore"):
+                y = with_v2(v2m).simulate(t, v2, nonlinear=True)[:, 0]
+            e = prediction_error(y, cl, "rms")
+            return e if np.isfinite(e) else 1e300
+
+        top = float(np.max(v2))
+        if top <= 0:
+            return with_v2(0.0)
+        res = minimize_scalar(error, bounds=(0.0, top), method="bounded",
+                              options={"xatol": 1e-3 * top})
+        r = with_v2(res.x)
+        r.settings["linearization_fit"] = {"rms_error": float(res.fun), "evaluations": int(res.nfev),
+                                           "mean_v2": float(np.mean(v2))}
+        return r
 
     # -- the monolithic system -----------------------------------------------------------------
     @staticmethod
@@ -394,13 +463,17 @@ class AeroelasticROM(StateSpaceROM):
                            reference_deflection=s["reference_deflection"])
 
     def bilinear(self):
-        """The nonlinear ROM (Eq. 6 at every instant, Eq. 7's structure) in deviations from the
-        equilibrium at V^2 = 0: x' = A x + B u + u N x with u = V^2. Returns (A, B, N)."""
+        """The nonlinear ROM (Eq. 6 at every instant, Eq. 7's structure) in deviations x from
+        the equilibrium x_eq at V^2 = 0: x' = A x + B u + u N x with u = V^2, B = N x_eq.
+        The deviations' stiffness is K_s + V2m K1_t - V^2 K1 (V2m: ``linearization_v2`` of the
+        identification, K1_t the voltage stiffness of the training electrode, K1 the current
+        one), so at u = V2m and x = 0 the state matrix is the linear ROM's. Returns (A, B, N)."""
         p = self._parts()
-        Omega0, _ = self._blocks(p, p["modal_stiffness"], np.zeros(self.B_a.shape[1]))
         n, _k = self.B_a.shape[1], self.A_p.shape[0]
+        shift = 0.0 if self.linearization_stiffness is None else self.linearization_stiffness
+        Omega0, _ = self._blocks(p, p["modal_stiffness"] + shift, np.zeros(n))
         K1 = self._mass_inverse(p) @ self.modal_voltage_stiffness
-        # K_s(V) = K_s - V^2 K1: Omega(V) = Omega0 + V^2 Nmat
+        # K_s(V) = K_s + V2m K1_t - V^2 K1: Omega(V) = Omega0 + V^2 Nmat
         Nmat = np.zeros_like(Omega0)
         Nmat[:n, n:2 * n] = K1
         Nmat[2 * n:, n:2 * n] = self.B_a @ K1
@@ -432,10 +505,14 @@ class AeroelasticROM(StateSpaceROM):
     @classmethod
     def _from_file(cls, kw, extra):
         p = {f: extra[f] for f in _PART_FIELDS
-             if f not in ("string_arrays", "structural_constant", "added_mass")}
+             if f not in ("string_arrays", "structural_constant", "added_mass",
+                          "linearization_stiffness")}
         # Files written before s0 and E existed: zeros.
         p["structural_constant"] = extra.get("structural_constant", np.zeros(extra["B_a"].shape[1]))
         p["added_mass"] = extra.get("added_mass", np.zeros(extra["B_a"].shape))
+        # Files written before linearization_v2 existed: the literal reading (zeros).
+        n = extra["B_a"].shape[1]
+        p["linearization_stiffness"] = extra.get("linearization_stiffness", np.zeros((n, n)))
         p["cl0"] = float(p["cl0"])
         p["string_arrays"] = {k[len("string_"):]: v for k, v in extra.items() if k.startswith("string_")}
         return cls(**kw, **p)
@@ -444,7 +521,7 @@ class AeroelasticROM(StateSpaceROM):
 _PART_FIELDS = ("structural_modes", "fluid_modes", "modal_stiffness", "modal_voltage_stiffness",
                 "electromechanical_load", "pressure_load", "A_p", "B_a", "C_v", "D_d",
                 "fluid_constant", "structural_constant", "added_mass", "cl_structure", "cl_fluid",
-                "cl0", "taps",
+                "cl0", "linearization_stiffness", "taps",
                 "string_arrays")
 
 
