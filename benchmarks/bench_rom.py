@@ -3,10 +3,12 @@ the actuator limits 0 <= V^2 <= V_max^2 in force, by the C++ loop of the time la
 with python-control's forced_response of the same system in the same run (issue 9's target:
 <= 1 ms; forced_response was quoted at about 32 ms).
 
-Three C++ runs are timed: open loop with a V^2 signal that saturates (no Python in the loop),
-the bilinear (nonlinear ROM) stepper on the same signal, and a closed loop with a proportional
-controller written in Python (a Python callback per step: the price of a Python controller;
-issue 10's C++ controllers remove it).
+C++ runs timed: open loop with a V^2 signal that saturates (no Python in the loop), the
+bilinear (nonlinear ROM) stepper on the same signal, a closed loop with a proportional
+controller written in Python (a Python callback per step: the price of a Python controller),
+and the closed loop with issue 10's C++ PID (dewing.control.PID, anti-windup, the actuator
+limits applied inside the law) tracking a reference that drives it into saturation: the
+issue's target case, with no Python per step.
 
     python benchmarks/bench_rom.py --repeat 7 [--json out.json]
 """
@@ -18,6 +20,7 @@ import time
 import control
 import numpy as np
 from dewing import _core, rom
+from dewing.control import PID
 
 CHORD, VELOCITY = 0.03, 1.445
 DT = 0.02 * CHORD / VELOCITY
@@ -59,6 +62,7 @@ def main():
     # Time scale of the ROM: poles of order V/c (the membrane's St ~ 0.3-1.4).
     scale = VELOCITY / CHORD
     A, B, C = sys.A * scale, sys.B, sys.C
+    C = C * np.sign((C @ np.linalg.solve(-A, B))[0, 0])  # a positive DC gain, as Cl / V^2
     t = np.arange(STEPS + 1) * DT
     v0 = 500.0
     # The training sweep at 10 % above V_max: V^2 saturates at its peaks.
@@ -99,6 +103,22 @@ def main():
         lin.set_time(0.0)
         return lin.run(t[-1], DT, controller=controller, measured=["cl"], commanded=["V2"])
 
+    # The C++ PID in the loop: a reference the actuator cannot reach for part of the run
+    # (a square wave between 0 and twice the output at V_max^2), so the law saturates and
+    # its anti-windup acts.
+    gain = float((C @ np.linalg.solve(-A, B))[0, 0])
+    ref_t = t[::500]
+    ref_v = np.where((np.arange(ref_t.size) % 2) == 1, 2.0, 0.25) * gain * lim[1]
+    pid = PID(0.5 / gain, 0.5 * scale / gain)
+
+    law = pid.to_core(DT, (ref_t, ref_v))  # built once (python-control's c2d); reset per run
+
+    def closed_loop_cpp_pid():
+        lin.set_state(np.zeros(17))
+        lin.set_time(0.0)
+        law.reset()
+        return lin.run(t[-1], DT, controller=law, measured=["cl"], commanded=["V2"])
+
     sysd = control.ss(A, B, C, 0)
     v2_clipped = np.clip(v2, *lim)
 
@@ -114,10 +134,15 @@ def main():
     out = {}
     for name, fn in [("open_loop_cpp_loop", open_loop_core), ("open_loop_dewing_time_run", open_loop),
                      ("bilinear_cpp", bilinear),
-                     ("closed_loop_python_controller", closed_loop), ("python_control_forced_response", python_control)]:
+                     ("closed_loop_python_controller", closed_loop),
+                     ("closed_loop_cpp_pid", closed_loop_cpp_pid),
+                     ("python_control_forced_response", python_control)]:
         med, best = median_time(fn, args.repeat)
         out[name] = {"median_ms": round(1e3 * med, 3), "min_ms": round(1e3 * best, 3)}
     out["saturated_fraction"] = sat
+    v2_cmd = closed_loop_cpp_pid().input("V2")
+    out["closed_loop_cpp_pid_at_a_limit_fraction"] = float(np.mean((v2_cmd <= lim[0]) | (v2_cmd >= lim[1])))
+    out["closed_loop_cpp_pid_v2_range"] = [float(v2_cmd.min()), float(v2_cmd.max())]
     out["max_difference_vs_python_control_rel"] = float(diff)
     out["ratio_python_control_over_cpp"] = out["python_control_forced_response"]["median_ms"] / out["open_loop_cpp_loop"]["median_ms"]
     print(f"{STEPS} steps of a 17-state ROM (dt* = 0.02, T* = 90), median of {args.repeat}:")
