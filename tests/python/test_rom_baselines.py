@@ -12,17 +12,6 @@ from rom_synthetic import CHORD, DT, VELOCITY, eq3_data, eq3_truth, simulate_aff
 pytest.importorskip("opinf")  # the operator-inference baseline (scripts/setup.sh installs it)
 
 
-def opinf_model(paper, d):
-    """opinf on the paper ROM's POD states q = {a', a} (derivatives {a'', a'}), with Cl fitted
-    on {q, V^2, 1}: (model, C, D, Cl0, q at the first sample)."""
-    Phi = paper.modes
-    q = np.vstack([Phi.T @ d["velocity"], Phi.T @ d["displacement"]])
-    dq = np.vstack([Phi.T @ d["acceleration"], Phi.T @ d["velocity"]])
-    oi = baselines.operator_inference(q, dq, d["v2"])
-    out = rom.regularized_lstsq(np.column_stack([q.T, d["v2"], np.ones(q.shape[1])]), d["cl"])
-    return oi, out.coefficients[:4], out.coefficients[4], out.coefficients[5], q[:, 0]
-
-
 @pytest.fixture(scope="module")
 def case():
     truth = eq3_truth()
@@ -46,14 +35,15 @@ def test_era_opinf_and_the_structure_based_rom_agree_on_exact_data(case):
                                            d["v2"], d["cl"], n_modes=2, chord=CHORD,
                                            velocity_inf=VELOCITY)
     era = baselines.era(d["v2"], d["cl"], DT, 4)
-    oi, C_oi, D_oi, cl0_oi, q0 = opinf_model(paper, d)
+    oi = baselines.operator_inference_on_pod(paper.modes, d["displacement"], d["velocity"],
+                                             d["acceleration"], d["v2"], d["cl"])
 
     tables = {"paper": paper.modal_table(), "era": baselines.modal_table(era.system, CHORD, VELOCITY),
-              "opinf": baselines.modal_table(oi.statespace(C_oi[None, :]), CHORD, VELOCITY)}
+              "opinf": oi.modal_table(CHORD, VELOCITY)}
     predictions = {
         "paper": paper.simulate(t, v2)[:, 0],
         "era": baselines.simulate_era(era, t, v2),
-        "opinf": oi.simulate(t, v2, C_oi[None, :], [[D_oi]], x0=q0)[:, 0] + cl0_oi,
+        "opinf": oi.simulate(t, v2),
     }
     errors = {k: baselines.prediction_error(p, cl) for k, p in predictions.items()}
     print("held-out Cl error (of its range):", errors)
@@ -64,7 +54,7 @@ def test_era_opinf_and_the_structure_based_rom_agree_on_exact_data(case):
         np.testing.assert_allclose(tab.frequency, f_true, rtol=1e-6)
     # ERA's damping through the ARX fit of nearly collinear lags: measured 9e-5 relative.
     np.testing.assert_allclose(tables["era"].damping_ratio, tables["paper"].damping_ratio, rtol=1e-3)
-    assert np.linalg.norm(oi.A - paper.A) < 1e-8 * np.linalg.norm(paper.A)
+    assert np.linalg.norm(oi.model.A - paper.A) < 1e-8 * np.linalg.norm(paper.A)
     # Held-out Cl: measured 4.5e-11 (paper), 4.8e-8 (ERA), 4.9e-10 (opinf).
     assert errors["paper"] < 1e-8
     assert errors["opinf"] < 1e-8
@@ -86,12 +76,13 @@ def test_with_one_percent_noise_era_degrades_first(case):
     paper = rom.StructureBasedROM.identify(dn["displacement"], dn["velocity"], dn["acceleration"],
                                            dn["v2"], dn["cl"], n_modes=2, chord=CHORD,
                                            velocity_inf=VELOCITY)
-    oi, C_oi, D_oi, cl0, q0 = opinf_model(paper, dn)
+    oi = baselines.operator_inference_on_pod(paper.modes, dn["displacement"], dn["velocity"],
+                                             dn["acceleration"], dn["v2"], dn["cl"])
     era = baselines.era(dn["v2"], dn["cl"], DT, 4)
     errors = {
         "paper": baselines.prediction_error(paper.simulate(t, v2)[:, 0], cl),
         "opinf": baselines.prediction_error(
-            oi.simulate(t, v2, C_oi[None, :], [[D_oi]], x0=q0)[:, 0] + cl0, cl),
+            oi.simulate(t, v2), cl),
         "era": baselines.prediction_error(baselines.simulate_era(era, t, v2), cl),
     }
     print("1 % noise, held-out Cl error:", errors)
@@ -107,3 +98,18 @@ def test_era_refuses_bad_input(case):
         baselines.era(d["v2"], d["cl"][:-1], DT, 4)
     with pytest.raises(ValueError, match="hankel_size"):
         baselines.era(d["v2"], d["cl"], DT, 4, hankel_size=3)
+
+
+def test_operator_inference_on_pod_names_bad_input(case):
+    _, d, _, _, _, _ = case
+    m = d["displacement"].shape[0]
+    modes = np.linalg.qr(np.random.default_rng(1).standard_normal((m, 2)))[0]
+    with pytest.raises(ValueError, match="modes"):
+        baselines.operator_inference_on_pod(modes[:, 0], d["displacement"], d["velocity"],
+                                            d["acceleration"], d["v2"], d["cl"])
+    with pytest.raises(ValueError, match="velocity"):
+        baselines.operator_inference_on_pod(modes, d["displacement"], d["velocity"][:, :-1],
+                                            d["acceleration"], d["v2"], d["cl"])
+    with pytest.raises(ValueError, match="cl"):
+        baselines.operator_inference_on_pod(modes, d["displacement"], d["velocity"],
+                                            d["acceleration"], d["v2"], d["cl"][:-1])

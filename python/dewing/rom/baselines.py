@@ -26,8 +26,8 @@ from .._validate import integer, positive
 from .statespace import modal_table, run_states
 from .structure_based import history
 
-__all__ = ["ERAResult", "OpInfResult", "era", "modal_table", "operator_inference",
-           "prediction_error", "simulate_era"]
+__all__ = ["ERAResult", "OpInfLift", "OpInfResult", "era", "modal_table", "operator_inference",
+           "operator_inference_on_pod", "prediction_error", "simulate_era"]
 
 
 @dataclass
@@ -175,6 +175,86 @@ def operator_inference(states, ddts, v2, *, regularization=0.0) -> OpInfResult:
     B = model.B_.entries.reshape(-1, 1) / scale
     c = model.c_.entries.reshape(-1)
     return OpInfResult(A, B, c, model)
+
+
+@dataclass
+class OpInfLift:
+    """Operator inference on POD states with the lift as its output (the baseline beside the
+    structure-based ROM, :func:`operator_inference_on_pod`).
+
+    Attributes
+    ----------
+    model : OpInfResult
+        q' = A q + B V^2 + c on q = {Phi^T w', Phi^T w}.
+    modes : ndarray, shape (m, r)
+        The orthonormal POD modes Phi.
+    C : ndarray, shape (2 r,)
+    D : float
+        Cl = C q + D V^2 + cl0, fitted by the regularised least squares.
+    cl0 : float
+    q0 : ndarray, shape (2 r,)
+        The training record's first state (the start of :meth:`simulate` by default).
+    """
+
+    model: OpInfResult
+    modes: np.ndarray
+    C: np.ndarray
+    D: float
+    cl0: float
+    q0: np.ndarray
+
+    def simulate(self, t, v2, q0=None):
+        """Cl over ``t`` (s) for V^2 held over each interval, from ``q0`` (default: the
+        training record's first state). Returns shape (len(t),)."""
+        x0 = self.q0 if q0 is None else np.asarray(q0, dtype=float)
+        return self.model.simulate(t, v2, self.C[None, :], [[self.D]], x0=x0)[:, 0] + self.cl0
+
+    def modal_table(self, chord, velocity):
+        """St and damping ratio of the fitted operator A (:func:`modal_table`)."""
+        import control
+
+        n = self.model.A.shape[0]
+        return modal_table(control.ss(self.model.A, self.model.B, np.eye(n), np.zeros((n, 1))),
+                           chord, velocity)
+
+
+def operator_inference_on_pod(modes, displacement, velocity, acceleration, v2, cl, *,
+                              regularization=0.0, cl_regularization="gcv") -> OpInfLift:
+    """opinf on the POD states of a structural record, q = {Phi^T w', Phi^T w} with their
+    derivatives {Phi^T w'', Phi^T w'} (no second-order structure imposed), and Cl fitted on
+    {q, V^2, 1}.
+
+    Parameters
+    ----------
+    modes : array_like, shape (m, r)
+        Orthonormal POD modes Phi (e.g. a :class:`~dewing.rom.StructureBasedROM`'s ``modes``).
+    displacement, velocity, acceleration : array_like, shape (m, N)
+        Out-of-plane displacement (m), velocity (m/s), acceleration (m/s^2) at the stations.
+    v2, cl : array_like, shape (N,)
+    regularization : float
+        opinf's Tikhonov regulariser (:func:`operator_inference`).
+    cl_regularization : {"gcv", "lcurve", "none"} or float
+        Of the Cl map (:func:`~dewing.rom.regularized_lstsq`).
+    """
+    from ._lstsq import regularized_lstsq
+    from .structure_based import snapshot_matrix
+
+    Phi = np.asarray(modes, dtype=float)
+    if Phi.ndim != 2:
+        raise ValueError(f"modes must be a 2-D array (m, r), got shape {Phi.shape}")
+    W = snapshot_matrix(displacement, "displacement", Phi.shape[0], like="modes")
+    N = W.shape[1]
+    Wd = snapshot_matrix(velocity, "velocity", Phi.shape[0], N, like="displacement")
+    Wdd = snapshot_matrix(acceleration, "acceleration", Phi.shape[0], N, like="displacement")
+    u = history(v2, "v2", N, like="displacement")
+    y = history(cl, "cl", N, like="displacement")
+    q = np.vstack([Phi.T @ Wd, Phi.T @ W])
+    dq = np.vstack([Phi.T @ Wdd, Phi.T @ Wd])
+    oi = operator_inference(q, dq, u, regularization=regularization)
+    r = q.shape[0]
+    fit = regularized_lstsq(np.column_stack([q.T, u, np.ones(N)]), y, cl_regularization, name="cl")
+    g = fit.coefficients
+    return OpInfLift(oi, Phi, g[:r], float(g[r]), float(g[r + 1]), q[:, 0].copy())
 
 
 def simulate_era(result: ERAResult, t, v2):
