@@ -136,11 +136,19 @@ LQG_NOISE_RATIO = 10.0
 #: The actuator limit of the designs: below the membrane's slack voltage (475 V at prestretch
 #: 1.02; a 471 V command went slack in the coupled model), not the paper's 500 V.
 V_LIMIT = 450.0
+#: The LQG's roll-off (issue 10; docs/control.md "Roll-off"): a second-order Butterworth
+#: low-pass at St 0.25 on the measured Cl, built into the design plant (LQG measurement_filter).
+#: Without it (None) the LQG's gain at St ~11 is ten times the PID's and drives the coupled
+#: model's membrane modes until the structure fails (t* 17.1 in the step).
+LQG_FILTER_ST = 0.25
 
 
 def _lqg(plant, q_integral):
+    from dewing.control import low_pass
+
+    flt = None if LQG_FILTER_ST is None else low_pass(LQG_FILTER_ST / TC, order=2)
     return LQG(plant, _q_states(plant), q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
-               v_max=V_LIMIT)
+               v_max=V_LIMIT, measurement_filter=flt)
 
 
 def designs(plant, dt=None):
@@ -193,6 +201,8 @@ def design(a):
                    "paper_field_gains": PAPER_PID_FIELD},
            "lqg": {"q_integral": PAPER_Q_INTEGRAL * LQG_Q_SCALE, "q_states": q.tolist(),
                    "noise_ratio": LQG_NOISE_RATIO, "v_max": V_LIMIT,
+                   "measurement_filter": None if LQG_FILTER_ST is None else
+                   {"kind": "butterworth", "order": 2, "cutoff_st": LQG_FILTER_ST},
                    "refused": lqg is None}}
     for name, cl in chosen.items():
         r = cl.frequency_response(st)
@@ -304,7 +314,8 @@ def fom(a):
             r.model = f"full-order ({'quick' if QUICK else a.preset} mesh, {a.n_chord} elements)"
             r.write(out / f"fom_{name}_{c}.h5")
             print(f"{name} {c}: {time.perf_counter() - t0:.0f} s, {json.dumps(r.summary())}", flush=True)
-            if s.kind == "gust" and c == "open" and stable:
+            if s.kind == "gust" and c == "open" and stable and not (
+                    a.keep_gust_channel and (out / "gust_channel.h5").exists()):
                 _identify_gust(out, plant, r, dt)
             rom_plant = _gust_plant(out) if s.kind == "gust" else plant
             if not stable or rom_plant is None:
@@ -427,6 +438,9 @@ def main(argv=None):
     ap.add_argument("--scenarios", default="step")
     ap.add_argument("--controllers", default="open,pid,lqg")
     ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--keep-gust-channel", action="store_true",
+                    help="keep --out's gust_channel.h5 (one channel for every gust case) instead of "
+                         "refitting it to each open-loop gust run")
     a = ap.parse_args(argv)
     if a.out is None:
         a.out = tempfile.mkdtemp(prefix="dewing_ctl_") if QUICK else "/work/shared-data/ctl"

@@ -8,7 +8,7 @@ import pytest
 control = pytest.importorskip("control")
 
 import dewing  # noqa: E402
-from dewing.control import LQG, PID, closed_loop  # noqa: E402
+from dewing.control import LQG, PID, closed_loop, low_pass  # noqa: E402
 from dewing.control import scenarios as sc  # noqa: E402
 
 TC = 0.03 / 1.445
@@ -55,7 +55,7 @@ def feedthrough_plant():
     return control.ss(p.A, p.B, p.C, [[-1e-6]])  # against the DC gain 2e-6: an opposite jump
 
 
-@pytest.mark.parametrize("kind", ["pid", "lqg"])
+@pytest.mark.parametrize("kind", ["pid", "lqg", "lqg_filtered"])
 def test_a_plant_with_feedthrough_closes_the_loop_as_the_run_loop_does(kind):
     """The aeroelastic ROM with the added mass has a direct V^2 -> Cl feedthrough D (the
     pressure of the membrane's acceleration; docs/rom.md). The run loop measures Cl after each
@@ -64,7 +64,9 @@ def test_a_plant_with_feedthrough_closes_the_loop_as_the_run_loop_does(kind):
     is designed on that sampled model (LQG.discrete_model)."""
     p, pd = plant(), feedthrough_plant()
     s = sc.Scenario("step", "step", 30.0, fraction=0.05)
-    design = PID(2e4, 5e6) if kind == "pid" else LQG(pd, 1.0, 1e3, lqr="discrete")
+    # lqg_filtered: with the roll-off (a Butterworth at St 0.5 on the measured Cl, inside the law).
+    flt = low_pass(0.5 / TC) if kind == "lqg_filtered" else None
+    design = PID(2e4, 5e6) if kind == "pid" else LQG(pd, 1.0, 1e3, lqr="discrete", measurement_filter=flt)
     r = sc.run_rom(pd, CL0, s, design, dt_convective=0.02)
     dt = 0.02 * TC
     assert r.saturated == 0

@@ -20,6 +20,7 @@ from .design import (
     PAPER_Q_INTEGRAL_SWEEP,
     PID,
     check_reference,
+    low_pass,
     paper_q_states,
     reachable_lift,
 )
@@ -51,6 +52,7 @@ __all__ = [
     "closed_loop",
     "field_squared_to_voltage_squared",
     "gain_sweep",
+    "low_pass",
     "paper_q_states",
     "reachable_lift",
     "sine_reference",

@@ -60,6 +60,9 @@ class ClosedLoop:
         Sample time (s) of a discrete loop (plant held over a sample), None if continuous.
     velocity, chord : float
         For St = f c / V_inf (m/s, m).
+    controller : control.StateSpace
+        The law from the measured outputs to the command V^2 (reference off), K_y; the loop
+        is L = -K_y G.
     """
 
     H1: object
@@ -69,6 +72,21 @@ class ClosedLoop:
     dt: object
     velocity: float = PAPER_VELOCITY
     chord: float = PAPER_CHORD
+    controller: object = None
+
+    def controller_gain(self, strouhal):
+        """|K_y| from the measured Cl to V^2 (V^2 per unit Cl) at Strouhal numbers ``strouhal``:
+        the law's roll-off (a PID's tends to K_p, an LQG's with a measurement filter falls
+        with the filter)."""
+        K = self.controller
+        import control
+
+        k0 = control.ss(K.A, np.asarray(K.B)[:, [0]], K.C, np.asarray(K.D)[:, [0]], K.dt)
+        return np.abs(self._eval(k0, strouhal))
+
+    def loop_gain(self, strouhal):
+        """|L| = |K_y G| of the loop broken at the command, at Strouhal numbers ``strouhal``."""
+        return np.abs(self._eval(self.loop, strouhal))
 
     def poles(self):
         return self.H1.poles()
@@ -80,12 +98,23 @@ class ClosedLoop:
 
     def margins(self):
         """(gain margin, phase margin in degrees, gain crossover St, phase crossover St) from
-        ``control.stability_margins`` of the loop L."""
+        ``control.stability_margins`` of the loop L (the smallest margins where there are
+        several crossings). A continuous loop: python-control's polynomial method. A discrete
+        loop: its frequency response at 20 000 log-spaced points from St 1e-5 to the Nyquist
+        St (a ``control.frd``, crossings by python-control's spline interpolation): the
+        polynomial method goes through the transfer function of the loop, which for the
+        15-25 states of an LQG on an aeroelastic ROM is too ill-conditioned (it reported a
+        negative phase margin for a stable loop whose Nyquist plot does not come near -1)."""
         import control
 
-        gm, pm, wcg, wcp = control.stability_margins(self.loop)[:4]
         to_st = lambda w: strouhal(w / (2 * np.pi), velocity=self.velocity, chord=self.chord)
-        return float(gm), float(pm), float(to_st(wcg)), float(to_st(wcp))
+        sys = self.loop
+        if self.dt is not None:
+            w_top = 2 * np.pi * self._nyquist_st() * self.velocity / self.chord
+            w_low = 2 * np.pi * 1e-5 * self.velocity / self.chord
+            sys = control.frd(self.loop, np.logspace(np.log10(w_low), np.log10(w_top), 20000))
+        gm, pm, _, wpc, wgc, _ = control.stability_margins(sys)
+        return float(gm), float(pm), float(to_st(wgc)), float(to_st(wpc))
 
     def _eval(self, sys, st):
         f = np.asarray(st, dtype=float) * self.velocity / self.chord
@@ -223,7 +252,8 @@ def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELO
     Gm = control.ss(G.A, B[:, [0]], np.asarray(G.C)[list(meas), :], D[list(meas), :][:, [0]], G.dt)
     loop = -control.series(Gm, Ky)
     return ClosedLoop(H1=H1, H2=H2, H2_open=H2_open, loop=loop, dt=dt,
-                      velocity=positive(velocity, "velocity"), chord=positive(chord, "chord"))
+                      velocity=positive(velocity, "velocity"), chord=positive(chord, "chord"),
+                      controller=Ky)
 
 
 @dataclass

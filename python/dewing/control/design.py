@@ -24,6 +24,7 @@ __all__ = [
     "PAPER_Q_INTEGRAL_SWEEP",
     "PID",
     "check_reference",
+    "low_pass",
     "paper_q_states",
     "reachable_lift",
 ]
@@ -330,6 +331,48 @@ def _riccati(solve, what, *args):
         raise
 
 
+def low_pass(cutoff_hz, order=2):
+    """A Butterworth low-pass filter as a continuous ``control.StateSpace`` (unit DC gain,
+    strictly proper, -3 dB at ``cutoff_hz``; ``scipy.signal.butter``), for the roll-off of an
+    LQG (``LQG(..., measurement_filter=low_pass(f_c))``). ``cutoff_hz`` in Hz: a Strouhal
+    number St is f = St V_inf / c (:func:`dewing.control.strouhal` the other way).
+    ``order`` >= 1: the roll-off is -20 ``order`` dB a decade above the cutoff."""
+    import control
+    from scipy import signal as _signal
+
+    wc = 2 * np.pi * positive(cutoff_hz, "cutoff_hz")
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
+        raise ValueError(f"order must be an integer >= 1, got {order!r}")
+    num, den = _signal.butter(int(order), wc, btype="low", analog=True)
+    return control.ss(control.tf(num, den))
+
+
+def _measurement_filter(flt):
+    """(A_f, B_f, C_f) of a measurement filter: a continuous, stable, strictly proper SISO
+    system with unit DC gain (so the integral still tracks the lift itself); ValueError
+    naming ``measurement_filter`` otherwise."""
+    import control
+
+    if isinstance(flt, control.TransferFunction):
+        flt = control.ss(flt)
+    if not isinstance(flt, control.StateSpace):
+        raise ValueError(f"measurement_filter must be a control.StateSpace or TransferFunction "
+                         f"(e.g. low_pass(cutoff_hz)), got {type(flt).__name__}")
+    what = "measurement_filter"
+    if not flt.isctime() or flt.ninputs != 1 or flt.noutputs != 1 or flt.nstates == 0:
+        raise ValueError(f"{what} must be a continuous SISO system with states")
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (flt.A, flt.B, flt.C, flt.D))
+    if np.any(D != 0):
+        raise ValueError(f"{what} must be strictly proper (D = 0): a roll-off, no direct path")
+    if np.max(np.linalg.eigvals(A).real) >= 0:
+        raise ValueError(f"{what} must be stable")
+    g0 = float(np.real(-C @ np.linalg.solve(A, B))[0, 0])
+    if abs(g0 - 1.0) > 1e-9:
+        raise ValueError(f"{what} must have unit DC gain (got {g0:.12g}): the integral acts on the "
+                         f"filtered lift and would track a scaled one")
+    return A, B, C
+
+
 class LQG:
     """LQG with integral action on the lift error (the paper's Eq. 14).
 
@@ -374,6 +417,14 @@ class LQG:
         "continuous" (default, Eq. 14 as written: ``control.lqr``, the gains applied at every
         sample) or "discrete" (``control.dlqr`` on the plant held over the sample time, see
         :meth:`gains`).
+    measurement_filter : control.StateSpace or TransferFunction, optional
+        Roll-off (a frequency-weighted design): a continuous, stable, strictly proper SISO
+        low-pass with unit DC gain (:func:`low_pass`) applied to every measurement inside the
+        law; the LQR, the Kalman filter and the integral (on the filtered Cl) are designed on
+        the plant followed by the filter (:meth:`design_model`, :meth:`discrete_model`), so the
+        law is the LQG of plant + filter in series with the filter. The discrete law filters
+        the samples with the filter held over a sample (``control.c2d``, zoh). Default None:
+        no filter, the paper's design.
 
     Raises
     ------
@@ -385,7 +436,7 @@ class LQG:
 
     def __init__(self, plant, q_states, q_integral, *, r=1.0, noise_ratio=1e5, measurements=(0,),
                  cl0=0.0, bias_voltage=0.0, v_max=V_MAX, tracking_time=None, anti_windup=True,
-                 lqr="continuous"):
+                 lqr="continuous", measurement_filter=None):
         import control
 
         plant = as_statespace(plant)
@@ -417,6 +468,8 @@ class LQG:
         if lqr not in ("continuous", "discrete"):
             raise ValueError(f"lqr must be 'continuous' or 'discrete', got {lqr!r}")
         self.lqr = lqr
+        self.measurement_filter = measurement_filter
+        self._filter = None if measurement_filter is None else _measurement_filter(measurement_filter)
 
         self.plant = plant
         A = np.asarray(plant.A)
@@ -425,12 +478,47 @@ class LQG:
         Dm = np.asarray(plant.D)[list(meas), :][:, [0]] * self.v_max**2
         self._A, self._B, self._C, self._D = A, Bn, Cm, Dm
         self._check_plant()
-        # Augmented plant [x; z], z' = r - Cl = -(C_cl x + D_cl u) (r enters outside the design).
+        # Augmented plant [x; z], z' = r - Cl = -(C_cl x + D_cl u) (r enters outside the design);
+        # with a measurement filter x holds the filter's states too and Cl is the filtered lift.
+        A, Bn, Cm, Dm = self.design_model()
+        n = A.shape[0]
         Aa = np.block([[A, np.zeros((n, 1))], [-Cm[[0], :], np.zeros((1, 1))]])
         Ba = np.vstack([Bn, -Dm[[0], :]])
-        K, _, _ = _riccati(control.lqr, "the LQR", Aa, Ba, self._weights(), [[self.r]])
+        K, _, _ = _riccati(control.lqr, "the LQR", Aa, Ba, self._weights(n - self._A.shape[0]),
+                           [[self.r]])
         self.K = np.asarray(K)  # (1, n + 1): u = -K [x_hat; z], the continuous design
         self.Kx, self.Ki = self.K[:, :n], float(self.K[0, n])
+
+    def _filter_blocks(self, dt=None):
+        """The measurement filter for every measurement (block diagonal): (A_f, B_f, C_f)
+        continuous, or (Phi_f, Gamma_f, C_f) held over dt (s) (``control.c2d``, zoh); None
+        without a filter."""
+        import control
+
+        if self._filter is None:
+            return None
+        Af, Bf, Cf = self._filter
+        if dt is not None:
+            fd = control.c2d(control.ss(Af, Bf, Cf, [[0.0]]), positive(dt, "dt"), method="zoh")
+            Af, Bf, Cf = np.asarray(fd.A), np.asarray(fd.B), np.asarray(fd.C)
+        eye = np.eye(self._C.shape[0])
+        return np.kron(eye, Af), np.kron(eye, Bf), np.kron(eye, Cf)
+
+    @staticmethod
+    def _cascade(A, B, C, D, flt):
+        """(A, B, C, D) followed by the filter blocks: states [x; x_f], x_f fed by the
+        outputs C x + D u, the filtered outputs C_f x_f (no direct path)."""
+        Af, Bf, Cf = flt
+        n, nf = A.shape[0], Af.shape[0]
+        return (np.block([[A, np.zeros((n, nf))], [Bf @ C, Af]]), np.vstack([B, Bf @ D]),
+                np.hstack([np.zeros((Cf.shape[0], n)), Cf]), np.zeros((Cf.shape[0], B.shape[1])))
+
+    def design_model(self):
+        """(A, B, C, D): the continuous model the LQG is designed on, normalised input, the
+        measured outputs: the plant, or with ``measurement_filter`` the plant followed by the
+        filter on every measurement (states [x; x_f], outputs the filtered measurements)."""
+        m = (self._A, self._B, self._C, self._D)
+        return m if self._filter is None else self._cascade(*m, self._filter_blocks())
 
     def _weights(self, n_extra=0):
         return np.diag(np.concatenate([self.q_states, np.zeros(n_extra), [self.q_integral]]))
@@ -460,14 +548,17 @@ class LQG:
         step's input still set, y_k = C x_k + D u_(k-1). A plant with a direct feedthrough D
         (the added-mass ROM's, docs/rom.md) gets one more state, the input of the last step:
         Phi = [[Phi, 0], [0, 0]], Gamma = [Gamma; 1], C = [C, D], D = 0. Without D it is
-        (Phi, Gamma, C, 0)."""
+        (Phi, Gamma, C, 0). With a measurement filter the filter held over dt (zoh) follows,
+        fed by those samples: states [x; (u_(k-1)); x_f], outputs the filtered measurements."""
         Phi, Gam = self.held_plant(dt)
         C, D = self._C, self._D
-        if not np.any(D):
+        if np.any(D):
+            n = Phi.shape[0]
+            Phi = np.block([[Phi, np.zeros((n, 1))], [np.zeros((1, n + 1))]])
+            Gam, C, D = np.vstack([Gam, [[1.0]]]), np.hstack([C, D]), np.zeros_like(D)
+        if self._filter is None:
             return Phi, Gam, C, D
-        n = Phi.shape[0]
-        Phi = np.block([[Phi, np.zeros((n, 1))], [np.zeros((1, n + 1))]])
-        return Phi, np.vstack([Gam, [[1.0]]]), np.hstack([C, D]), np.zeros_like(D)
+        return self._cascade(Phi, Gam, C, D, self._filter_blocks(dt))
 
     def _check_plant(self):
         A, B, C, D = self._A, self._B, self._C, self._D
@@ -503,7 +594,7 @@ class LQG:
 
         if dt is not None:
             return self.law(dt).system()
-        A, B, C, D = self._A, self._B, self._C, self._D
+        A, B, C, D = self.design_model()
         nm, n = C.shape[0], A.shape[0]
         L = self.kalman_gain()
         Bp = B - L @ D
@@ -512,7 +603,22 @@ class LQG:
         e1[0, 0] = 1.0
         Bc = np.block([[L, np.zeros((n, 1))], [-e1, np.ones((1, 1))]])
         Cc = -self.v_max**2 * self.K
+        Ac, Bc, Cc = self._behind_filter(Ac, Bc, Cc, self._filter_blocks())
         return control.ss(Ac, Bc, Cc, np.zeros((1, nm + 1)), inputs=self._input_names(), outputs=["v2"])
+
+    @staticmethod
+    def _behind_filter(A, B, C, flt, *rows):
+        """The law (A, B, C) whose first nm inputs are the filtered measurements, put behind
+        the filter blocks: states [law; x_f], x_f fed by the measurements, the law by C_f x_f.
+        ``rows``: further (n, p) arrays on the law's states (anti-windup), padded with zeros."""
+        if flt is None:
+            return (A, B, C, *rows)
+        Af, Bf, Cf = flt
+        nm, nf, n = Cf.shape[0], Af.shape[0], A.shape[0]
+        A2 = np.block([[A, B[:, :nm] @ Cf], [np.zeros((nf, n)), Af]])
+        B2 = np.block([[np.zeros((n, nm)), B[:, nm:]], [Bf, np.zeros((nf, B.shape[1] - nm))]])
+        C2 = np.hstack([C, np.zeros((C.shape[0], nf))])
+        return (A2, B2, C2, *(np.vstack([r, np.zeros((nf, r.shape[1]))]) for r in rows))
 
     def held_plant(self, dt):
         """(Phi, Gamma): the plant's state transition over dt (s) with the normalised input held
@@ -537,8 +643,8 @@ class LQG:
         # refused by its Riccati check; G' 1 G'^T is exactly symmetric.
         g = np.sqrt(self.noise_ratio)
         if dt is None:
-            L, _, _ = _riccati(control.lqe, "the Kalman filter", self._A, g * self._B, self._C,
-                               [[1.0]], np.eye(nm))
+            A, B, C, _ = self.design_model()
+            L, _, _ = _riccati(control.lqe, "the Kalman filter", A, g * B, C, [[1.0]], np.eye(nm))
         else:
             Phi, Gam, C, _ = self.discrete_model(dt)
             L, _, _ = _riccati(control.dlqe, "the Kalman filter", Phi, g * Gam, C, [[1.0]],
@@ -552,14 +658,17 @@ class LQG:
         """The discrete law at sample time dt (s): the plant held over a sample (``control.c2d``,
         zoh), the predictor Kalman filter of ``control.dlqe`` on it (process noise on the held
         input, the same noise ratio), the integral by forward rectangles, the gains of
-        :meth:`gains`; the estimator is fed the saturated command."""
+        :meth:`gains`; the estimator is fed the saturated command. With a measurement filter the
+        law's states are [x_hat; z; x_f]: the filter held over a sample (zoh) runs on the
+        measured samples and the LQG of :meth:`discrete_model` (plant + filter) on its output."""
         dt = positive(dt, "dt")
         Phi, Gam, C, D = self.discrete_model(dt)
         nm, n = C.shape[0], Phi.shape[0]
         L = self.kalman_gain(dt)
         K = self.gains(dt)
         if K.shape[1] < n + 1:  # the continuous gain: none on the last input's state
-            K = np.hstack([K[:, :-1], np.zeros((1, n + 1 - K.shape[1])), K[:, -1:]])
+            nr = self._A.shape[0]  # the plant's states; the filter's (if any) follow that state
+            K = np.hstack([K[:, :nr], np.zeros((1, n + 1 - K.shape[1])), K[:, nr:]])
         Kx, Ki = K[:, :n], float(K[0, n])
         Gp = Gam - L @ D
         vm2 = self.v_max**2
@@ -572,6 +681,7 @@ class LQG:
         B_aw = np.vstack([Gp / vm2, [[-(dt / tt) / (vm2 * Ki)] if Ki != 0 else [0.0]]])
         if not self.anti_windup:
             B_aw[:] = 0.0
+        Ad, Bd, Cd, B_aw = self._behind_filter(Ad, Bd, Cd, self._filter_blocks(dt), B_aw)
         # Operating point: V^2 = V_b^2, where the measured outputs sit at y0 + G(0) V_b^2.
         y_op = self.y0.copy()
         if self.bias_voltage > 0:
