@@ -193,6 +193,10 @@ def design(a):
     chosen = {"pid": closed_loop(plant, pid, dt=dt)}
     if lqg is not None:
         chosen["lqg"] = closed_loop(plant, lqg, dt=dt)
+        if LQG_FILTER_ST is not None:  # the same LQG without its roll-off, for comparison
+            chosen["lqg_unfiltered"] = closed_loop(plant, LQG(
+                plant, q, lqg.q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO, v_max=V_LIMIT),
+                dt=dt)
     res = {"rom": str(out / "rom.h5"), "history": str(hist_path),
            "modal_table": str(model.modal_table()),
            "dc_gain_cl_per_v2": float(np.real(plant.dcgain()[0, 0])), "cl0_rom": float(model.output_offset[0]),
@@ -203,10 +207,12 @@ def design(a):
                    "noise_ratio": LQG_NOISE_RATIO, "v_max": V_LIMIT,
                    "measurement_filter": None if LQG_FILTER_ST is None else
                    {"kind": "butterworth", "order": 2, "cutoff_st": LQG_FILTER_ST},
-                   "refused": lqg is None}}
+                   "refused": lqg is None}, "lqg_unfiltered": {}, "roll_off_st": list(ROLL_OFF_ST)}
     for name, cl in chosen.items():
         r = cl.frequency_response(st)
         m = cl.margins()
+        res[name].update({"controller_gain_v2_per_cl": cl.controller_gain(ROLL_OFF_ST).tolist(),
+                          "loop_gain": cl.loop_gain(ROLL_OFF_ST).tolist()})
         res[name].update({"stable": bool(cl.stable), "tracking_bandwidth_st": r.tracking_bandwidth,
                           "rejection_bandwidth_st": r.rejection_bandwidth,
                           "h1_peak": float(np.max(np.abs(r.H1))),
@@ -223,6 +229,36 @@ def design(a):
     atomic_write_json(out / "design.json", res)
     print(json.dumps({k: v for k, v in res.items() if k != "modal_table"}, indent=1, default=str))
     _sweep_figures(out, pid_sweep, lqg_sweep, pid.ki, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
+    _roll_off_figure(out, chosen, dt)
+
+
+#: Strouhal numbers at which design.json reports the laws' gains (the bandwidth, the
+#: aeroelastic mode, the ROM's top mode, and the coupled model's membrane modes at St 5-13).
+ROLL_OFF_ST = (0.04, 0.36, 1.0, 2.0, 5.0, 11.0, 20.0)
+
+
+def _roll_off_figure(out, loops, dt):
+    """|K_y| (V^2 per unit Cl) and |L| against St for the chosen designs, to the Nyquist St."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dewing.io import atomic_savefig
+
+    st = np.logspace(-3, np.log10(0.99 * 0.5 * TC / dt), 400)
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
+    for name, cl in loops.items():
+        a1.loglog(st, cl.controller_gain(st), label=name)
+        a2.loglog(st, cl.loop_gain(st), label=name)
+    a2.axhline(1.0, color="k", lw=0.5)
+    a1.set_ylabel("|K_y| (V^2 per unit Cl)")
+    a2.set_ylabel("|L| = |K_y G|")
+    a2.set_xlabel("St")
+    a1.legend(fontsize=7)
+    a1.set_title(f"laws on the design ROM, dt* = {dt / TC:g}")
+    atomic_savefig(fig, out / "roll_off.png", dpi=110)
+    plt.close(fig)
 
 
 def _sweep_figures(out, pid_sweep, lqg_sweep, ki, qi):
@@ -351,6 +387,71 @@ def report(a):
     _scenario_figures(out)
 
 
+#: The paper's reductions of the lift oscillation (section IV.C.3, Fig. 12), both controllers.
+PAPER_GUST_REDUCTION = {"gust_slow": 0.70, "gust_st0.02_0.1deg": 0.08, "gust_st0.02_0.4deg": 0.04}
+
+
+def matrix(a):
+    """The gust matrix (Fig. 12's cases) and the step and sine runs of ``--out``: every
+    closed loop against its open loop, full-order and ROM, per gust period
+    (``scenarios.gust_comparison``), with the ROM's linear periodic-state prediction
+    1 - |H2 / H2_open| at St_alpha (through the gust channel); to ``--results`` (JSON)."""
+    out = Path(a.out)
+    model_rom = rom.StateSpaceROM.load(out / "rom.h5")
+    pid, lqg = designs(model_rom.to_statespace())
+    gp = _gust_plant(out)
+    res = {"out": str(out), "lqg_measurement_filter_st": LQG_FILTER_ST, "gust": {}, "runs": {}}
+    for path in sorted(out.glob("fom_*.h5")):
+        r = sc.read_result(path)
+        rp = out / path.name.replace("fom_", "rom_")
+        row = {"full_order": r.summary(), "dt_star": float(r.time_convective[1] - r.time_convective[0]),
+               "t_star_end": float(r.time_convective[-1])}
+        if rp.exists():
+            row["rom"] = sc.read_result(rp).summary()
+        res["runs"][path.stem[4:]] = row
+    for name, paper in PAPER_GUST_REDUCTION.items():
+        op, orom = out / f"fom_{name}_open.h5", out / f"rom_{name}_open.h5"
+        if not op.exists():
+            continue
+        ol, olr = sc.read_result(op), sc.read_result(orom) if orom.exists() else None
+        case = {"paper_reduction": paper, "strouhal": ol.scenario.strouhal,
+                "delta_deg": ol.scenario.delta_deg, "controllers": {}}
+        for c, d in (("pid", pid), ("lqg", lqg)):
+            fp, rp = out / f"fom_{name}_{c}.h5", out / f"rom_{name}_{c}.h5"
+            if not fp.exists():
+                continue
+            cl = sc.read_result(fp)
+            t_end = min(cl.time_convective[-1], ol.time_convective[-1])
+            periods = sc.gust_periods(cl.scenario, t_end)
+            entry = {"dt_star": float(cl.time_convective[1] - cl.time_convective[0]),
+                     "t_star_end": float(cl.time_convective[-1]),
+                     "full_order": [sc.gust_comparison(ol, cl, w) for w in periods]}
+            if rp.exists() and olr is not None:
+                rr = sc.read_result(rp)
+                entry["rom"] = [sc.gust_comparison(olr, rr, w) for w in periods
+                                if w[1] <= rr.time_convective[-1] + 1e-9]
+            if gp is not None and d is not None:
+                f = closed_loop(gp, d, dt=entry["dt_star"] * TC, disturbance=1).frequency_response(
+                    [cl.scenario.strouhal])
+                entry["rom_linear_periodic_reduction"] = float(1 - abs(f.H2[0]) / abs(f.H2_open[0]))
+            case["controllers"][c] = entry
+        res["gust"][name] = case
+    path = Path(a.results)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(path, res)
+    for name, case in res["gust"].items():
+        for c, e in case["controllers"].items():
+            for k, fo in enumerate(e["full_order"]):
+                ro = e.get("rom", [])[k] if k < len(e.get("rom", [])) else {}
+                print(f"{name} {c} period {fo['window']}: full-order amplitude {fo['amplitude']:.4f} "
+                      f"(open {fo['open_amplitude']:.4f}) reduction {fo['reduction']:+.1%}, "
+                      f"ROM {ro.get('reduction', float('nan')):+.1%}, worst loss reduction "
+                      f"{fo['reduction_max_deviation']:+.1%} (ROM {ro.get('reduction_max_deviation', float('nan')):+.1%}), "
+                      f"V max {fo['voltage_max']:.0f}, saturated {fo['saturated_time_convective']:.2f} c/V; "
+                      f"linear {e.get('rom_linear_periodic_reduction', float('nan')):+.1%}, paper {case['paper_reduction']:.0%}")
+    print(f"-> {path}")
+
+
 def _gust_report(out, dt_star):
     """With the identified gust channel: H2 through it (rejection bandwidths) and the ROM's
     gust responses with feed-forward (a probe 2 c/V upstream of a frozen gust)."""
@@ -422,7 +523,7 @@ def _scenario_figures(out):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("command", choices=("train", "design", "fom", "report", "all"))
+    ap.add_argument("command", choices=("train", "design", "fom", "report", "matrix", "all"))
     ap.add_argument("--out", default=None)
     ap.add_argument("--preset", default="coarse")
     ap.add_argument("--n-chord", type=int, default=10 if QUICK else 40)
@@ -438,6 +539,8 @@ def main(argv=None):
     ap.add_argument("--scenarios", default="step")
     ap.add_argument("--controllers", default="open,pid,lqg")
     ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--results", default="benchmarks/results/control_fom_matrix.json",
+                    help="matrix: the JSON to write")
     ap.add_argument("--keep-gust-channel", action="store_true",
                     help="keep --out's gust_channel.h5 (one channel for every gust case) instead of "
                          "refitting it to each open-loop gust run")
@@ -458,6 +561,8 @@ def main(argv=None):
         fom(b)
     if a.command in ("report", "all"):
         report(a)
+    if a.command == "matrix":
+        matrix(a)
     return 0
 
 

@@ -109,6 +109,36 @@ def test_saturation_respected_and_reductions_on_a_rom_gust_channel():
     assert cl.voltage_squared.max() > 0 and cl.saturated == 0
 
 
+def test_periodic_gust_reduction_is_the_linear_prediction():
+    """Over the second gust period (the transient of the first decayed, nothing clipped) the
+    reduction of the lift oscillation of a linear loop is 1 - |H2 / H2_open| at St_alpha:
+    the cosine part of Eq. 16 passes through H2, its mean is rejected by the integral.
+    gust_comparison over each of gust_periods against the same reduction()."""
+    p = plant()
+    w2 = 2 * np.pi * 0.1 / TC
+    gust = control.ss(control.tf([0.05 * w2], [1.0, w2]))
+    both = control.append(p, gust)
+    both = control.ss(both.A, both.B, both.C[[0]] + both.C[[1]], [[0.0, 0.0]])
+    s = sc.Scenario("gust", "gust", 200.0, strouhal=0.02, delta_deg=0.4)
+    dt_c = 0.05
+    ol = sc.run_rom(both, CL0, s, None, dt_convective=dt_c)
+    for design in (PID(2e4, 5e6), LQG(p, 1.0, 1e3, lqr="discrete", measurement_filter=low_pass(0.5 / TC))):
+        cl = sc.run_rom(both, CL0, s, design, dt_convective=dt_c)
+        periods = sc.gust_periods(s)
+        assert periods == [(0.0, 50.0), (50.0, 100.0), (100.0, 150.0), (150.0, 200.0)]
+        rows = [sc.gust_comparison(ol, cl, w) for w in periods]
+        for w, row in zip(periods, rows):
+            assert row["reduction"] == sc.reduction(ol, cl, "amplitude", w)
+            assert row["reduction_max_deviation"] == sc.reduction(ol, cl, "max_deviation", w)
+        # The first period's transient clips at V = 0 (the one-sided actuator); the last is linear.
+        assert rows[-1]["time_at_zero_voltage_convective"] == 0 and np.all(cl.voltage_squared[-1000:] > 0)
+        f = closed_loop(both, design, dt=dt_c * TC, disturbance=1).frequency_response([0.02])
+        linear = 1 - abs(f.H2[0]) / abs(f.H2_open[0])
+        # Sampled at 1000 points a period, the peak-to-peak is within 1e-5 of the continuous one.
+        assert rows[-1]["reduction"] == pytest.approx(linear, abs=2e-3)
+        assert 0.1 < linear < 1.0
+
+
 def test_rom_scenario_refuses_a_gust_without_a_gust_input():
     with pytest.raises(ValueError, match="gust input"):
         sc.run_rom(plant(), CL0, sc.PAPER_SCENARIOS["gust_slow"], PID(1.0, 1.0))

@@ -29,8 +29,9 @@ from ..materials import V_MAX
 from .design import LQG, PID
 from .references import sine_reference, step_reference
 
-__all__ = ["SCENARIO_KINDS", "PAPER_SCENARIOS", "Scenario", "ScenarioResult", "law_about",
-           "open_loop_v2", "run_rom", "run_coupled", "oscillation_amplitude", "reduction"]
+__all__ = ["SCENARIO_KINDS", "PAPER_SCENARIOS", "Scenario", "ScenarioResult", "gust_comparison",
+           "gust_periods", "law_about", "open_loop_v2", "run_rom", "run_coupled",
+           "oscillation_amplitude", "reduction"]
 
 SCENARIO_KINDS = ("step", "sine", "gust")
 
@@ -148,9 +149,11 @@ class ScenarioResult:
         dt = float(np.diff(self.time_convective[:2])[0]) if self.time_convective.size > 1 else 0.0
         return self.saturated * dt
 
-    def amplitude(self):
-        """Half the peak-to-peak lift over the scenario's window."""
-        return oscillation_amplitude(self.time_convective, self.cl, self.scenario.window)
+    def amplitude(self, window=None):
+        """Half the peak-to-peak lift over ``window`` (t*_start, t*_end), default the
+        scenario's (its last period)."""
+        return oscillation_amplitude(self.time_convective, self.cl,
+                                     self.scenario.window if window is None else window)
 
     def summary(self) -> dict:
         t0, _ = self.scenario.window
@@ -174,10 +177,11 @@ class ScenarioResult:
         out["max_deviation"] = self.max_deviation()
         return out
 
-    def max_deviation(self):
-        """The largest |Cl - Cl0| over the window (for a gust: the worst lift change the
-        regulation to Cl0 left; open loop and closed loop alike)."""
-        t0, t1 = self.scenario.window
+    def max_deviation(self, window=None):
+        """The largest |Cl - Cl0| over ``window`` (t*_start, t*_end), default the scenario's
+        (for a gust: the worst lift change the regulation to Cl0 left; open loop and closed
+        loop alike)."""
+        t0, t1 = self.scenario.window if window is None else window
         t = self.time_convective
         sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
         return float(np.max(np.abs(self.cl[sel] - self.cl0)))
@@ -216,12 +220,43 @@ def oscillation_amplitude(t_convective, cl, window):
     return 0.5 * float(np.max(c) - np.min(c))
 
 
-def reduction(open_loop: ScenarioResult, closed: ScenarioResult, measure="amplitude"):
+def reduction(open_loop: ScenarioResult, closed: ScenarioResult, measure="amplitude", window=None):
     """1 - measure(closed) / measure(open): with "amplitude" (half the peak-to-peak lift, the
-    paper's reduction of the lift oscillation) or "max_deviation" (the largest |Cl - Cl0|)."""
+    paper's reduction of the lift oscillation) or "max_deviation" (the largest |Cl - Cl0|),
+    over ``window`` (t*_start, t*_end; default each scenario's)."""
     if measure not in ("amplitude", "max_deviation"):
         raise ValueError(f"measure must be 'amplitude' or 'max_deviation', got {measure!r}")
-    return 1.0 - getattr(closed, measure)() / getattr(open_loop, measure)()
+    return 1.0 - getattr(closed, measure)(window) / getattr(open_loop, measure)(window)
+
+
+def gust_periods(scenario: Scenario, duration=None):
+    """The whole gust periods of a run of ``duration`` t* (default the scenario's), as
+    windows (t*_start, t*_end): [0, T], [T, 2T], ... with T = 1 / St_alpha."""
+    if scenario.kind != "gust":
+        raise ValueError(f"scenario: {scenario.name!r} is not a gust")
+    T = 1.0 / scenario.strouhal
+    n = int(np.floor((scenario.duration if duration is None else duration) / T + 1e-9))
+    return [(k * T, (k + 1) * T) for k in range(n)]
+
+
+def gust_comparison(open_loop: ScenarioResult, closed: ScenarioResult, window=None) -> dict:
+    """The gust rejection of one closed-loop run against the open loop of the same case over
+    ``window`` (default the scenario's): the lift oscillation (half peak-to-peak) and its
+    reduction (the paper's Fig. 12 measure), the worst lift loss max |Cl - Cl0| and its
+    reduction, the voltage's largest and mean value, and the updates and convective time the
+    command spent clipped at a limit (over the whole run, the controller's count)."""
+    w = closed.scenario.window if window is None else tuple(window)
+    t = closed.time_convective
+    sel = (t >= w[0] - 1e-9) & (t <= w[1] + 1e-9)
+    v = closed.voltage
+    return {"window": list(w), "amplitude": closed.amplitude(w), "open_amplitude": open_loop.amplitude(w),
+            "reduction": reduction(open_loop, closed, "amplitude", w),
+            "max_deviation": closed.max_deviation(w), "open_max_deviation": open_loop.max_deviation(w),
+            "reduction_max_deviation": reduction(open_loop, closed, "max_deviation", w),
+            "voltage_max": float(np.max(v[sel])), "voltage_mean": float(np.mean(v[sel])),
+            "saturated_updates": int(closed.saturated), "saturated_time_convective": closed.saturated_time,
+            "time_at_zero_voltage_convective": float(np.count_nonzero(closed.voltage_squared[sel] <= 0.0)
+                                                     * (t[1] - t[0])) if closed.controller != "open" else 0.0}
 
 
 def law_about(law, offset, n_lift_references=None):
