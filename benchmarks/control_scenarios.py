@@ -18,6 +18,7 @@ scenarios one at a time (OMP_NUM_THREADS=1).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -434,6 +435,12 @@ def matrix(a):
                 f = closed_loop(gp, d, dt=entry["dt_star"] * TC, disturbance=1).frequency_response(
                     [cl.scenario.strouhal])
                 entry["rom_linear_periodic_reduction"] = float(1 - abs(f.H2[0]) / abs(f.H2_open[0]))
+                # The ROM over three periods (the full-order runs cover one or two): its third.
+                s3 = dataclasses.replace(cl.scenario, duration=3.0 / cl.scenario.strouhal)
+                cl0_rom = float(model_rom.output_offset[0])
+                o3 = sc.run_rom(gp, cl0_rom, s3, None, dt_convective=entry["dt_star"])
+                c3 = sc.run_rom(gp, cl0_rom, s3, d, dt_convective=entry["dt_star"])
+                entry["rom_third_period"] = sc.gust_comparison(o3, c3, sc.gust_periods(s3)[-1])
             case["controllers"][c] = entry
         res["gust"][name] = case
     path = Path(a.results)

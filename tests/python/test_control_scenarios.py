@@ -139,6 +139,23 @@ def test_periodic_gust_reduction_is_the_linear_prediction():
         assert 0.1 < linear < 1.0
 
 
+def test_smoothed_amplitude_and_high_frequency_rms_separate_a_gust_from_membrane_jitter():
+    """A St 0.02 lift oscillation of amplitude 1 with a St 11 one of 0.01 on top (the coupled
+    model's membrane modes and step-to-step scatter): the 1-c/V running mean gives the slow
+    amplitude (sinc(0.02) = 0.99934), the raw peak-to-peak both; the rms above St 5 is
+    0.01 / sqrt(2) (less the high-pass's 0.2 % at St 11)."""
+    t = np.arange(0.0, 100.0 + 1e-9, 0.01)
+    y = np.sin(2 * np.pi * 0.02 * t) + 0.01 * np.sin(2 * np.pi * 11.0 * t)
+    w = (25.0, 75.0)
+    assert sc.oscillation_amplitude(t, y, w) == pytest.approx(1.01, abs=2e-4)
+    assert sc.oscillation_amplitude(t, y, w, smooth=1.0) == pytest.approx(np.sinc(0.02), abs=1e-4)
+    # Forward and backward through |H|^2 = 1 / (1 + (5 / 11)^8) of the 4th-order Butterworth.
+    passed = 1.0 / (1.0 + (5.0 / 11.0) ** 8)
+    assert sc.high_frequency_rms(t, y, w) == pytest.approx(passed * 0.01 / np.sqrt(2), rel=5e-4)
+    with pytest.raises(ValueError, match="strouhal"):
+        sc.high_frequency_rms(t, y, w, strouhal=60.0)
+
+
 def test_rom_scenario_refuses_a_gust_without_a_gust_input():
     with pytest.raises(ValueError, match="gust input"):
         sc.run_rom(plant(), CL0, sc.PAPER_SCENARIOS["gust_slow"], PID(1.0, 1.0))

@@ -30,7 +30,7 @@ from .design import LQG, PID
 from .references import sine_reference, step_reference
 
 __all__ = ["SCENARIO_KINDS", "PAPER_SCENARIOS", "Scenario", "ScenarioResult", "gust_comparison",
-           "gust_periods", "law_about", "open_loop_v2", "run_rom", "run_coupled",
+           "gust_periods", "high_frequency_rms", "law_about", "open_loop_v2", "run_rom", "run_coupled",
            "oscillation_amplitude", "reduction"]
 
 SCENARIO_KINDS = ("step", "sine", "gust")
@@ -149,11 +149,18 @@ class ScenarioResult:
         dt = float(np.diff(self.time_convective[:2])[0]) if self.time_convective.size > 1 else 0.0
         return self.saturated * dt
 
-    def amplitude(self, window=None):
+    def amplitude(self, window=None, smooth=None):
         """Half the peak-to-peak lift over ``window`` (t*_start, t*_end), default the
-        scenario's (its last period)."""
+        scenario's (its last period); ``smooth``: of the running mean over that many c/V
+        (:func:`oscillation_amplitude`)."""
         return oscillation_amplitude(self.time_convective, self.cl,
-                                     self.scenario.window if window is None else window)
+                                     self.scenario.window if window is None else window, smooth)
+
+    def high_frequency_rms(self, window=None, strouhal=5.0):
+        """The rms of Cl above St ``strouhal`` over ``window`` (default the whole run), as a
+        fraction of Cl0 (:func:`high_frequency_rms`): the membrane modes' share (St 5-13)."""
+        w = (0.0, float(self.time_convective[-1])) if window is None else window
+        return high_frequency_rms(self.time_convective, self.cl, w, strouhal) / abs(self.cl0)
 
     def summary(self) -> dict:
         t0, _ = self.scenario.window
@@ -175,6 +182,8 @@ class ScenarioResult:
             e = (self.cl - self.cl_ref)[sel]
             out["rms_error_window"] = float(np.sqrt(np.mean(e * e)))
         out["max_deviation"] = self.max_deviation()
+        if self.time_convective.size > 10 and self.time_convective[1] - self.time_convective[0] < 0.1:
+            out["cl_rms_above_st5"] = self.high_frequency_rms()
         return out
 
     def max_deviation(self, window=None):
@@ -210,14 +219,41 @@ def read_result(path) -> ScenarioResult:
                           **arrays)
 
 
-def oscillation_amplitude(t_convective, cl, window):
-    """Half the peak-to-peak of ``cl`` for t* in ``window`` (t0, t1)."""
+def oscillation_amplitude(t_convective, cl, window, smooth=None):
+    """Half the peak-to-peak of ``cl`` for t* in ``window`` (t0, t1). ``smooth`` (c/V): of the
+    centred running mean over that length instead (``scipy.ndimage.uniform_filter1d``, ends
+    by the nearest sample), which removes the coupled model's step-to-step Cl scatter and
+    membrane modes (St > 1 / smooth) and keeps a gust's lift (St 0.01-0.02: 1 c/V scales it
+    by sinc(St) = 0.9993)."""
     t = np.asarray(t_convective, dtype=float)
     sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
     if not np.any(sel):
         raise ValueError(f"window {window}: no samples in it")
-    c = np.asarray(cl, dtype=float)[sel]
+    c = np.asarray(cl, dtype=float)
+    if smooth is not None:
+        from scipy.ndimage import uniform_filter1d
+
+        n = max(1, int(round(positive(smooth, "smooth") / float(t[1] - t[0]))))
+        c = uniform_filter1d(c, n, mode="nearest")
+    c = c[sel]
     return 0.5 * float(np.max(c) - np.min(c))
+
+
+def high_frequency_rms(t_convective, y, window, strouhal=5.0):
+    """The rms over ``window`` (t0, t1) of the content of ``y`` above St ``strouhal``: a
+    4th-order Butterworth high-pass run forward and backward (``scipy.signal``, zero phase) on
+    the whole record, sampled uniformly in t*."""
+    from scipy import signal as ss
+
+    t = np.asarray(t_convective, dtype=float)
+    fs = 1.0 / float(t[1] - t[0])
+    st = positive(strouhal, "strouhal")
+    if st >= 0.5 * fs:
+        raise ValueError(f"strouhal: St {st:g} is above the record's Nyquist St {0.5 * fs:g}")
+    sos = ss.butter(4, st, btype="high", fs=fs, output="sos")
+    hp = ss.sosfiltfilt(sos, np.asarray(y, dtype=float))
+    sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    return float(np.sqrt(np.mean(hp[sel] ** 2)))
 
 
 def reduction(open_loop: ScenarioResult, closed: ScenarioResult, measure="amplitude", window=None):
@@ -251,6 +287,10 @@ def gust_comparison(open_loop: ScenarioResult, closed: ScenarioResult, window=No
     v = closed.voltage
     return {"window": list(w), "amplitude": closed.amplitude(w), "open_amplitude": open_loop.amplitude(w),
             "reduction": reduction(open_loop, closed, "amplitude", w),
+            "amplitude_smoothed": closed.amplitude(w, smooth=1.0),
+            "open_amplitude_smoothed": open_loop.amplitude(w, smooth=1.0),
+            "reduction_smoothed": 1.0 - closed.amplitude(w, smooth=1.0) / open_loop.amplitude(w, smooth=1.0),
+            "cl_rms_above_st5": closed.high_frequency_rms(w) if (t[1] - t[0]) < 0.1 else float("nan"),
             "max_deviation": closed.max_deviation(w), "open_max_deviation": open_loop.max_deviation(w),
             "reduction_max_deviation": reduction(open_loop, closed, "max_deviation", w),
             "voltage_max": float(np.max(v[sel])), "voltage_mean": float(np.mean(v[sel])),
