@@ -156,6 +156,23 @@ def test_smoothed_amplitude_and_high_frequency_rms_separate_a_gust_from_membrane
         sc.high_frequency_rms(t, y, w, strouhal=60.0)
 
 
+def test_sine_tracking_response_is_the_closed_loop_frequency_response():
+    """Over the third period of a sine (St 0.04, transient decayed, nothing clipped) the fitted
+    gain and lag of Cl against Cl_ref are |H1| and -arg H1 at St 0.04 (sampled:
+    the mean, cos and sin fit of 500 samples a period)."""
+    s = sc.Scenario("sine", "sine", 75.0, fraction=0.025, strouhal=0.04)
+    for design in (PID(2e4, 5e6), lqg()):
+        r = sc.run_rom(plant(), CL0, s, design, dt_convective=0.05)
+        assert r.saturated == 0
+        gain, lag, lag_t = r.tracking_response()
+        h = closed_loop(plant(), design, dt=0.05 * TC).frequency_response([0.04]).H1[0]
+        assert gain == pytest.approx(abs(h), rel=1e-3)
+        assert lag == pytest.approx(-np.degrees(np.angle(h)), abs=0.1)
+        assert lag_t == pytest.approx(lag / 360 / 0.04)
+    with pytest.raises(ValueError, match="sine"):
+        sc.run_rom(plant(), CL0, sc.Scenario("step", "step", 5.0, fraction=0.05), PID(2e4, 5e6)).tracking_response()
+
+
 def test_rom_scenario_refuses_a_gust_without_a_gust_input():
     with pytest.raises(ValueError, match="gust input"):
         sc.run_rom(plant(), CL0, sc.PAPER_SCENARIOS["gust_slow"], PID(1.0, 1.0))

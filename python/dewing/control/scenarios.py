@@ -156,6 +156,24 @@ class ScenarioResult:
         return oscillation_amplitude(self.time_convective, self.cl,
                                      self.scenario.window if window is None else window, smooth)
 
+    def tracking_response(self, window=None):
+        """Gain and lag of Cl against Cl_ref at a sine scenario's St_Cl over ``window``
+        (default the last period): both fitted by least squares with a mean, cos and sin at
+        St_Cl; returns (|Cl| / |Cl_ref|, lag in degrees, lag in c/V)."""
+        if self.scenario.kind != "sine" or not np.any(np.isfinite(self.cl_ref)):
+            raise ValueError(f"{self.scenario.name!r}: a tracking response needs a closed-loop sine")
+        t0, t1 = self.scenario.window if window is None else window
+        t = self.time_convective
+        sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        w = 2 * np.pi * self.scenario.strouhal * t[sel]
+        X = np.column_stack([np.ones_like(w), np.cos(w), np.sin(w)])
+        (_, ac, as_), (_, rc, rs) = (np.linalg.lstsq(X, y[sel], rcond=None)[0]
+                                     for y in (self.cl, self.cl_ref))
+        gain = float(np.hypot(ac, as_) / np.hypot(rc, rs))
+        # y = A cos(w - phi): phi = atan2(s, c); the lag is phi_cl - phi_ref.
+        lag = float(np.degrees(np.angle(np.exp(1j * (np.arctan2(as_, ac) - np.arctan2(rs, rc))))))
+        return gain, lag, lag / 360.0 / self.scenario.strouhal
+
     def high_frequency_rms(self, window=None, strouhal=5.0):
         """The rms of Cl above St ``strouhal`` over ``window`` (default the whole run), as a
         fraction of Cl0 (:func:`high_frequency_rms`): the membrane modes' share (St 5-13)."""
@@ -181,6 +199,9 @@ class ScenarioResult:
         if np.any(np.isfinite(self.cl_ref)):
             e = (self.cl - self.cl_ref)[sel]
             out["rms_error_window"] = float(np.sqrt(np.mean(e * e)))
+            if self.scenario.kind == "sine":
+                g, lag, lag_t = self.tracking_response()
+                out.update({"tracking_gain": g, "tracking_lag_deg": lag, "tracking_lag_convective": lag_t})
         out["max_deviation"] = self.max_deviation()
         if self.time_convective.size > 10 and self.time_convective[1] - self.time_convective[0] < 0.1:
             out["cl_rms_above_st5"] = self.high_frequency_rms()
