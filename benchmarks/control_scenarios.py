@@ -250,6 +250,8 @@ def _roll_off_figure(out, loops, dt):
     st = np.logspace(-3, np.log10(0.99 * 0.5 * TC / dt), 400)
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
     for name, cl in loops.items():
+        if name == "lqg" and LQG_FILTER_ST is not None:
+            name = f"lqg, Butterworth at St {LQG_FILTER_ST:g} on Cl"
         a1.loglog(st, cl.controller_gain(st), label=name)
         a2.loglog(st, cl.loop_gain(st), label=name)
     a2.axhline(1.0, color="k", lw=0.5)
