@@ -181,3 +181,19 @@ def test_feedforward_and_pressure_taps_with_a_filter():
     n_est = d.discrete_model(1e-3)[0].shape[0]
     assert law.n_states == n_est + 1 + 2 * 2  # estimator, integral, the two filters
     assert np.all(ff.B[n_est:, -1] == 0) and np.any(ff.B[:n_est, -1] != 0)
+
+
+def test_continuous_gains_land_on_the_right_states_of_a_filtered_law_with_feedthrough():
+    """lqr="continuous": the gains on [x; x_f; z] applied at every sample; the sampled model of
+    a plant with D has the last input's state between x and x_f, which gets no gain."""
+    p = mode_plant(-0.5e-6)
+    d = LQG(p, [1.0, 1.0], 1e4, measurement_filter=low_pass(50.0))
+    law = d.law(1e-3)
+    vm2 = d.v_max**2
+    C = law.C[0]
+    # Law states [x_hat (2), u_(k-1), x_f_hat (2), z, x_f (2)].
+    np.testing.assert_array_equal(C[:2], -vm2 * d.K[0, :2])
+    assert C[2] == 0.0
+    np.testing.assert_array_equal(C[3:5], -vm2 * d.K[0, 2:4])
+    assert C[5] == -vm2 * d.K[0, 4] and np.all(C[6:] == 0.0)
+    assert closed_loop(p, d, dt=1e-3).stable
