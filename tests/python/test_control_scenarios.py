@@ -8,7 +8,7 @@ import pytest
 control = pytest.importorskip("control")
 
 import dewing  # noqa: E402
-from dewing.control import LQG, PID, closed_loop  # noqa: E402
+from dewing.control import LQG, PID, closed_loop, low_pass  # noqa: E402
 from dewing.control import scenarios as sc  # noqa: E402
 
 TC = 0.03 / 1.445
@@ -55,7 +55,7 @@ def feedthrough_plant():
     return control.ss(p.A, p.B, p.C, [[-1e-6]])  # against the DC gain 2e-6: an opposite jump
 
 
-@pytest.mark.parametrize("kind", ["pid", "lqg"])
+@pytest.mark.parametrize("kind", ["pid", "lqg", "lqg_filtered"])
 def test_a_plant_with_feedthrough_closes_the_loop_as_the_run_loop_does(kind):
     """The aeroelastic ROM with the added mass has a direct V^2 -> Cl feedthrough D (the
     pressure of the membrane's acceleration; docs/rom.md). The run loop measures Cl after each
@@ -64,7 +64,9 @@ def test_a_plant_with_feedthrough_closes_the_loop_as_the_run_loop_does(kind):
     is designed on that sampled model (LQG.discrete_model)."""
     p, pd = plant(), feedthrough_plant()
     s = sc.Scenario("step", "step", 30.0, fraction=0.05)
-    design = PID(2e4, 5e6) if kind == "pid" else LQG(pd, 1.0, 1e3, lqr="discrete")
+    # lqg_filtered: with the roll-off (a Butterworth at St 0.5 on the measured Cl, inside the law).
+    flt = low_pass(0.5 / TC) if kind == "lqg_filtered" else None
+    design = PID(2e4, 5e6) if kind == "pid" else LQG(pd, 1.0, 1e3, lqr="discrete", measurement_filter=flt)
     r = sc.run_rom(pd, CL0, s, design, dt_convective=0.02)
     dt = 0.02 * TC
     assert r.saturated == 0
@@ -105,6 +107,70 @@ def test_saturation_respected_and_reductions_on_a_rom_gust_channel():
     assert 0.5 < red < 1.0
     # The integral winds the command up against the gust's lift loss; nothing clipped here.
     assert cl.voltage_squared.max() > 0 and cl.saturated == 0
+
+
+def test_periodic_gust_reduction_is_the_linear_prediction():
+    """Over the second gust period (the transient of the first decayed, nothing clipped) the
+    reduction of the lift oscillation of a linear loop is 1 - |H2 / H2_open| at St_alpha:
+    the cosine part of Eq. 16 passes through H2, its mean is rejected by the integral.
+    gust_comparison over each of gust_periods against the same reduction()."""
+    p = plant()
+    w2 = 2 * np.pi * 0.1 / TC
+    gust = control.ss(control.tf([0.05 * w2], [1.0, w2]))
+    both = control.append(p, gust)
+    both = control.ss(both.A, both.B, both.C[[0]] + both.C[[1]], [[0.0, 0.0]])
+    s = sc.Scenario("gust", "gust", 200.0, strouhal=0.02, delta_deg=0.4)
+    dt_c = 0.05
+    ol = sc.run_rom(both, CL0, s, None, dt_convective=dt_c)
+    for design in (PID(2e4, 5e6), LQG(p, 1.0, 1e3, lqr="discrete", measurement_filter=low_pass(0.5 / TC))):
+        cl = sc.run_rom(both, CL0, s, design, dt_convective=dt_c)
+        periods = sc.gust_periods(s)
+        assert periods == [(0.0, 50.0), (50.0, 100.0), (100.0, 150.0), (150.0, 200.0)]
+        rows = [sc.gust_comparison(ol, cl, w) for w in periods]
+        for w, row in zip(periods, rows):
+            assert row["reduction"] == sc.reduction(ol, cl, "amplitude", w)
+            assert row["reduction_max_deviation"] == sc.reduction(ol, cl, "max_deviation", w)
+        # The first period's transient clips at V = 0 (the one-sided actuator); the last is linear.
+        assert rows[-1]["time_at_zero_voltage_convective"] == 0 and np.all(cl.voltage_squared[-1000:] > 0)
+        f = closed_loop(both, design, dt=dt_c * TC, disturbance=1).frequency_response([0.02])
+        linear = 1 - abs(f.H2[0]) / abs(f.H2_open[0])
+        # Sampled at 1000 points a period, the peak-to-peak is within 1e-5 of the continuous one.
+        assert rows[-1]["reduction"] == pytest.approx(linear, abs=2e-3)
+        assert 0.1 < linear < 1.0
+
+
+def test_smoothed_amplitude_and_high_frequency_rms_separate_a_gust_from_membrane_jitter():
+    """A St 0.02 lift oscillation of amplitude 1 with a St 11 one of 0.01 on top (the coupled
+    model's membrane modes and step-to-step scatter): the 1-c/V running mean gives the slow
+    amplitude (sinc(0.02) = 0.99934), the raw peak-to-peak both; the rms above St 5 is
+    0.01 / sqrt(2) (less the high-pass's 0.2 % at St 11)."""
+    t = np.arange(0.0, 100.0 + 1e-9, 0.01)
+    y = np.sin(2 * np.pi * 0.02 * t) + 0.01 * np.sin(2 * np.pi * 11.0 * t)
+    w = (25.0, 75.0)
+    assert sc.oscillation_amplitude(t, y, w) == pytest.approx(1.01, abs=2e-4)
+    assert sc.oscillation_amplitude(t, y, w, smooth=1.0) == pytest.approx(np.sinc(0.02), abs=1e-4)
+    # Forward and backward through |H|^2 = 1 / (1 + (5 / 11)^8) of the 4th-order Butterworth.
+    passed = 1.0 / (1.0 + (5.0 / 11.0) ** 8)
+    assert sc.high_frequency_rms(t, y, w) == pytest.approx(passed * 0.01 / np.sqrt(2), rel=5e-4)
+    with pytest.raises(ValueError, match="strouhal"):
+        sc.high_frequency_rms(t, y, w, strouhal=60.0)
+
+
+def test_sine_tracking_response_is_the_closed_loop_frequency_response():
+    """Over the third period of a sine (St 0.04, transient decayed, nothing clipped) the fitted
+    gain and lag of Cl against Cl_ref are |H1| and -arg H1 at St 0.04 (sampled:
+    the mean, cos and sin fit of 500 samples a period)."""
+    s = sc.Scenario("sine", "sine", 75.0, fraction=0.025, strouhal=0.04)
+    for design in (PID(2e4, 5e6), lqg()):
+        r = sc.run_rom(plant(), CL0, s, design, dt_convective=0.05)
+        assert r.saturated == 0
+        gain, lag, lag_t = r.tracking_response()
+        h = closed_loop(plant(), design, dt=0.05 * TC).frequency_response([0.04]).H1[0]
+        assert gain == pytest.approx(abs(h), rel=1e-3)
+        assert lag == pytest.approx(-np.degrees(np.angle(h)), abs=0.1)
+        assert lag_t == pytest.approx(lag / 360 / 0.04)
+    with pytest.raises(ValueError, match="sine"):
+        sc.run_rom(plant(), CL0, sc.Scenario("step", "step", 5.0, fraction=0.05), PID(2e4, 5e6)).tracking_response()
 
 
 def test_rom_scenario_refuses_a_gust_without_a_gust_input():

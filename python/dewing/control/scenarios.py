@@ -29,8 +29,9 @@ from ..materials import V_MAX
 from .design import LQG, PID
 from .references import sine_reference, step_reference
 
-__all__ = ["SCENARIO_KINDS", "PAPER_SCENARIOS", "Scenario", "ScenarioResult", "law_about",
-           "open_loop_v2", "run_rom", "run_coupled", "oscillation_amplitude", "reduction"]
+__all__ = ["SCENARIO_KINDS", "PAPER_SCENARIOS", "Scenario", "ScenarioResult", "gust_comparison",
+           "gust_periods", "high_frequency_rms", "law_about", "open_loop_v2", "run_rom", "run_coupled",
+           "oscillation_amplitude", "reduction"]
 
 SCENARIO_KINDS = ("step", "sine", "gust")
 
@@ -148,9 +149,36 @@ class ScenarioResult:
         dt = float(np.diff(self.time_convective[:2])[0]) if self.time_convective.size > 1 else 0.0
         return self.saturated * dt
 
-    def amplitude(self):
-        """Half the peak-to-peak lift over the scenario's window."""
-        return oscillation_amplitude(self.time_convective, self.cl, self.scenario.window)
+    def amplitude(self, window=None, smooth=None):
+        """Half the peak-to-peak lift over ``window`` (t*_start, t*_end), default the
+        scenario's (its last period); ``smooth``: of the running mean over that many c/V
+        (:func:`oscillation_amplitude`)."""
+        return oscillation_amplitude(self.time_convective, self.cl,
+                                     self.scenario.window if window is None else window, smooth)
+
+    def tracking_response(self, window=None):
+        """Gain and lag of Cl against Cl_ref at a sine scenario's St_Cl over ``window``
+        (default the last period): both fitted by least squares with a mean, cos and sin at
+        St_Cl; returns (|Cl| / |Cl_ref|, lag in degrees, lag in c/V)."""
+        if self.scenario.kind != "sine" or not np.any(np.isfinite(self.cl_ref)):
+            raise ValueError(f"{self.scenario.name!r}: a tracking response needs a closed-loop sine")
+        t0, t1 = self.scenario.window if window is None else window
+        t = self.time_convective
+        sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        w = 2 * np.pi * self.scenario.strouhal * t[sel]
+        X = np.column_stack([np.ones_like(w), np.cos(w), np.sin(w)])
+        (_, ac, as_), (_, rc, rs) = (np.linalg.lstsq(X, y[sel], rcond=None)[0]
+                                     for y in (self.cl, self.cl_ref))
+        gain = float(np.hypot(ac, as_) / np.hypot(rc, rs))
+        # y = A cos(w - phi): phi = atan2(s, c); the lag is phi_cl - phi_ref.
+        lag = float(np.degrees(np.angle(np.exp(1j * (np.arctan2(as_, ac) - np.arctan2(rs, rc))))))
+        return gain, lag, lag / 360.0 / self.scenario.strouhal
+
+    def high_frequency_rms(self, window=None, strouhal=5.0):
+        """The rms of Cl above St ``strouhal`` over ``window`` (default the whole run), as a
+        fraction of Cl0 (:func:`high_frequency_rms`): the membrane modes' share (St 5-13)."""
+        w = (0.0, float(self.time_convective[-1])) if window is None else window
+        return high_frequency_rms(self.time_convective, self.cl, w, strouhal) / abs(self.cl0)
 
     def summary(self) -> dict:
         t0, _ = self.scenario.window
@@ -171,13 +199,19 @@ class ScenarioResult:
         if np.any(np.isfinite(self.cl_ref)):
             e = (self.cl - self.cl_ref)[sel]
             out["rms_error_window"] = float(np.sqrt(np.mean(e * e)))
+            if self.scenario.kind == "sine":
+                g, lag, lag_t = self.tracking_response()
+                out.update({"tracking_gain": g, "tracking_lag_deg": lag, "tracking_lag_convective": lag_t})
         out["max_deviation"] = self.max_deviation()
+        if self.time_convective.size > 10 and self.time_convective[1] - self.time_convective[0] < 0.1:
+            out["cl_rms_above_st5"] = self.high_frequency_rms()
         return out
 
-    def max_deviation(self):
-        """The largest |Cl - Cl0| over the window (for a gust: the worst lift change the
-        regulation to Cl0 left; open loop and closed loop alike)."""
-        t0, t1 = self.scenario.window
+    def max_deviation(self, window=None):
+        """The largest |Cl - Cl0| over ``window`` (t*_start, t*_end), default the scenario's
+        (for a gust: the worst lift change the regulation to Cl0 left; open loop and closed
+        loop alike)."""
+        t0, t1 = self.scenario.window if window is None else window
         t = self.time_convective
         sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
         return float(np.max(np.abs(self.cl[sel] - self.cl0)))
@@ -206,22 +240,84 @@ def read_result(path) -> ScenarioResult:
                           **arrays)
 
 
-def oscillation_amplitude(t_convective, cl, window):
-    """Half the peak-to-peak of ``cl`` for t* in ``window`` (t0, t1)."""
+def oscillation_amplitude(t_convective, cl, window, smooth=None):
+    """Half the peak-to-peak of ``cl`` for t* in ``window`` (t0, t1). ``smooth`` (c/V): of the
+    centred running mean over that length instead (``scipy.ndimage.uniform_filter1d``, ends
+    by the nearest sample), which removes the coupled model's step-to-step Cl scatter and
+    membrane modes (St > 1 / smooth) and keeps a gust's lift (St 0.01-0.02: 1 c/V scales it
+    by sinc(St) = 0.9993)."""
     t = np.asarray(t_convective, dtype=float)
     sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
     if not np.any(sel):
         raise ValueError(f"window {window}: no samples in it")
-    c = np.asarray(cl, dtype=float)[sel]
+    c = np.asarray(cl, dtype=float)
+    if smooth is not None:
+        from scipy.ndimage import uniform_filter1d
+
+        n = max(1, int(round(positive(smooth, "smooth") / float(t[1] - t[0]))))
+        c = uniform_filter1d(c, n, mode="nearest")
+    c = c[sel]
     return 0.5 * float(np.max(c) - np.min(c))
 
 
-def reduction(open_loop: ScenarioResult, closed: ScenarioResult, measure="amplitude"):
+def high_frequency_rms(t_convective, y, window, strouhal=5.0):
+    """The rms over ``window`` (t0, t1) of the content of ``y`` above St ``strouhal``: a
+    4th-order Butterworth high-pass run forward and backward (``scipy.signal``, zero phase) on
+    the whole record, sampled uniformly in t*."""
+    from scipy import signal as ss
+
+    t = np.asarray(t_convective, dtype=float)
+    fs = 1.0 / float(t[1] - t[0])
+    st = positive(strouhal, "strouhal")
+    if st >= 0.5 * fs:
+        raise ValueError(f"strouhal: St {st:g} is above the record's Nyquist St {0.5 * fs:g}")
+    sos = ss.butter(4, st, btype="high", fs=fs, output="sos")
+    hp = ss.sosfiltfilt(sos, np.asarray(y, dtype=float))
+    sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+    return float(np.sqrt(np.mean(hp[sel] ** 2)))
+
+
+def reduction(open_loop: ScenarioResult, closed: ScenarioResult, measure="amplitude", window=None):
     """1 - measure(closed) / measure(open): with "amplitude" (half the peak-to-peak lift, the
-    paper's reduction of the lift oscillation) or "max_deviation" (the largest |Cl - Cl0|)."""
+    paper's reduction of the lift oscillation) or "max_deviation" (the largest |Cl - Cl0|),
+    over ``window`` (t*_start, t*_end; default each scenario's)."""
     if measure not in ("amplitude", "max_deviation"):
         raise ValueError(f"measure must be 'amplitude' or 'max_deviation', got {measure!r}")
-    return 1.0 - getattr(closed, measure)() / getattr(open_loop, measure)()
+    return 1.0 - getattr(closed, measure)(window) / getattr(open_loop, measure)(window)
+
+
+def gust_periods(scenario: Scenario, duration=None):
+    """The whole gust periods of a run of ``duration`` t* (default the scenario's), as
+    windows (t*_start, t*_end): [0, T], [T, 2T], ... with T = 1 / St_alpha."""
+    if scenario.kind != "gust":
+        raise ValueError(f"scenario: {scenario.name!r} is not a gust")
+    T = 1.0 / scenario.strouhal
+    n = int(np.floor((scenario.duration if duration is None else duration) / T + 1e-9))
+    return [(k * T, (k + 1) * T) for k in range(n)]
+
+
+def gust_comparison(open_loop: ScenarioResult, closed: ScenarioResult, window=None) -> dict:
+    """The gust rejection of one closed-loop run against the open loop of the same case over
+    ``window`` (default the scenario's): the lift oscillation (half peak-to-peak) and its
+    reduction (the paper's Fig. 12 measure), the worst lift loss max |Cl - Cl0| and its
+    reduction, the voltage's largest and mean value, and the updates and convective time the
+    command spent clipped at a limit (over the whole run, the controller's count)."""
+    w = closed.scenario.window if window is None else tuple(window)
+    t = closed.time_convective
+    sel = (t >= w[0] - 1e-9) & (t <= w[1] + 1e-9)
+    v = closed.voltage
+    return {"window": list(w), "amplitude": closed.amplitude(w), "open_amplitude": open_loop.amplitude(w),
+            "reduction": reduction(open_loop, closed, "amplitude", w),
+            "amplitude_smoothed": closed.amplitude(w, smooth=1.0),
+            "open_amplitude_smoothed": open_loop.amplitude(w, smooth=1.0),
+            "reduction_smoothed": 1.0 - closed.amplitude(w, smooth=1.0) / open_loop.amplitude(w, smooth=1.0),
+            "cl_rms_above_st5": closed.high_frequency_rms(w) if (t[1] - t[0]) < 0.1 else float("nan"),
+            "max_deviation": closed.max_deviation(w), "open_max_deviation": open_loop.max_deviation(w),
+            "reduction_max_deviation": reduction(open_loop, closed, "max_deviation", w),
+            "voltage_max": float(np.max(v[sel])), "voltage_mean": float(np.mean(v[sel])),
+            "saturated_updates": int(closed.saturated), "saturated_time_convective": closed.saturated_time,
+            "time_at_zero_voltage_convective": float(np.count_nonzero(closed.voltage_squared[sel] <= 0.0)
+                                                     * (t[1] - t[0])) if closed.controller != "open" else 0.0}
 
 
 def law_about(law, offset, n_lift_references=None):
