@@ -59,7 +59,8 @@ import sys
 import time as _walltime
 from pathlib import Path
 
-__all__ = ["DEFAULT_CASE", "load_case", "validate_case", "run_case", "structure_from_case", "main"]
+__all__ = ["DEFAULT_CASE", "load_case", "validate_case", "model_from_case", "run_case",
+           "structure_from_case", "main"]
 
 DEFAULT_CASE = {
     "membrane": {"chord": 0.03, "thickness": 5e-5, "prestretch": 1.02, "n_chord": 200,
@@ -212,21 +213,18 @@ def _resume_key(case: dict) -> str:
     return json.dumps(c, sort_keys=True)
 
 
-def run_case(case: dict, output, *, progress=False, log=print) -> dict:
-    """Run a validated case (``validate_case``) into the folder ``output``: the quasi-steady
-    start, then the coupled run, checkpointed to ``run.ckpt`` (a second call resumes), the
-    history in ``history.h5`` and a ``summary.json``."""
+def model_from_case(case: dict):
+    """The coupled model of a case (validated first), not yet started: ``dewing.CoupledModel``
+    built from its ``[membrane]``, ``[flow]``, ``[mesh]`` and ``[coupling]`` sections.
+    ValueError if its ``[voltage]`` reaches the membrane's slack voltage, before any flow work."""
     import numpy as np
 
     import dewing
 
-    from .io import atomic_write_json
     from .materials import VACUUM_PERMITTIVITY
 
     case = validate_case(case)
-    out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
-    mem, fl, cp, rn = case["membrane"], case["flow"], case["coupling"], case["run"]
+    mem, fl, cp = case["membrane"], case["flow"], case["coupling"]
     structure = structure_from_case(case)
     membrane = structure.membrane
     # Refused before any flow work: a voltage above the slack voltage h sqrt(sigma0 / eps).
@@ -250,9 +248,29 @@ def run_case(case: dict, output, *, progress=False, log=print) -> dict:
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
     flow = dewing.FlowSolver(mesh, cond, bcs, far_field_speed_ratio=fl["far_field_speed_ratio"])
-    model = dewing.CoupledModel(structure, flow, method=cp["method"], tolerance=cp["tolerance"],
-                                max_sub_iterations=cp["max_sub_iterations"],
-                                relaxation=cp["relaxation"], reuse_steps=cp["reuse_steps"])
+    return dewing.CoupledModel(structure, flow, method=cp["method"], tolerance=cp["tolerance"],
+                               max_sub_iterations=cp["max_sub_iterations"],
+                               relaxation=cp["relaxation"], reuse_steps=cp["reuse_steps"])
+
+
+def run_case(case: dict, output, *, progress=False, log=print) -> dict:
+    """Run a validated case (``validate_case``) into the folder ``output``: the quasi-steady
+    start, then the coupled run, checkpointed to ``run.ckpt`` (a second call resumes), the
+    history in ``history.h5`` and a ``summary.json``."""
+    import numpy as np
+
+    import dewing
+
+    from .io import atomic_write_json
+
+    case = validate_case(case)
+    model = model_from_case(case)
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    mem, fl, rn = case["membrane"], case["flow"], case["run"]
+    flow = model.flow
+    mesh = flow.mesh
+    cond = flow.conditions
     tc = cond.convective_time
     t0 = _walltime.perf_counter()
     v = case["voltage"]
@@ -294,7 +312,13 @@ def main(argv=None):
     r.add_argument("--out", default=None, help="output folder (default: next to the case, its name)")
     r.add_argument("--progress", action="store_true", help="a progress bar")
     sub.add_parser("default-case", help="print the default case as JSON")
+    from .reproduce import add_arguments, run_from_arguments
+
+    add_arguments(sub.add_parser("reproduce", help="the paper's chain, cached by stage "
+                                 "(docs/reproduce.md)"))
     a = ap.parse_args(argv)
+    if a.command == "reproduce":
+        return run_from_arguments(a)
     if a.command == "default-case":
         print(json.dumps(DEFAULT_CASE, indent=2))
         return 0

@@ -1,0 +1,302 @@
+"""The control study of the paper's section IV.C on a coupled history: the aeroelastic ROM,
+the PID and LQG designs with their sweeps, the gust channel and the figures. Moved here from
+benchmarks/control_scenarios.py (which is now its command line) so that the reproduction
+pipeline (:mod:`dewing.reproduce`) and the script design alike; the reasons for each constant
+are in docs/control.md."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import rom
+from ..control import (LQG, PAPER_Q_INTEGRAL, PAPER_Q_INTEGRAL_SWEEP, PID, closed_loop,
+                       gain_sweep, paper_q_states)
+from ..control import scenarios as sc
+from ..io import read_h5
+
+VELOCITY, CHORD = 1.445, 0.03
+TC = CHORD / VELOCITY
+#: The paper's PID read as squared field (docs/control.md): K_p 5.4e13, K_i 8e15 (V/m)^2.
+PAPER_PID_FIELD = (5.4e13, 8e15)
+#: The strouhal grid of the designs' frequency responses and sweeps.
+STROUHAL = np.logspace(-3, np.log10(0.5), 300)
+#: The PID sweep's K_i (V^2/s), Fig. 8.
+PID_KI_SWEEP = (1e6, 2e6, 5e6, 1e7, 2e7, 4e7)
+
+
+#: The ROM's n = k: three modes on the T* = 90 sweep with the added mass (its DC gain 5.33e-7
+#: per V^2 against the full-order Fig. 5 run's mean 5.39e-7; n = k = 2 gives 3.6e-7; docs/control.md).
+ROM_MODES = 3
+#: The paper's Q for the pressure modes (1e2, 1.2e2), the third weighted as the second.
+Q_PRESSURE = (1e2, 1.2e2, 1.2e2)
+
+
+def q_states(plant):
+    k = sum(1 for n in plant.state_labels if str(n).startswith("a_f"))
+    return paper_q_states(plant, pressure=Q_PRESSURE[:k])
+
+
+def identify(structure, hist, pressure=None, n_modes=ROM_MODES, added_mass=True):
+    """The aeroelastic ROM (Eqs. 9-12) of the history, identified as the ROM study identifies
+    it (benchmarks/rom_from_coupled_data.py, docs/rom.md): the string model of the prestressed
+    membrane with the history's first sample (the quasi-steady state at 0 V) as the reference
+    deflection of Eq. 8 and as the equilibrium (``reference=0``), the pressure jump from the
+    recorded station forces (``rom.history_arrays``), the first ``n_modes`` vacuum modes and
+    pressure POD modes, and the added mass (``added_mass``: Eq. 10 as printed gives unstable
+    ROMs on the T* = 90 sweep, docs/rom.md). ``pressure`` (m, N): the pressure jump of a history written before the
+    coupled model recorded its station forces."""
+    string = rom.string_from_structure(structure, reference_deflection=hist.deflection[0])
+    arr = rom.history_arrays(hist, string)
+    if pressure is not None:
+        arr["pressure_jump"] = np.asarray(pressure, dtype=float)[:arr["cl"].size].T
+    return rom.AeroelasticROM.identify(
+        string, arr["displacement"], arr["velocity"], arr["acceleration"], arr["pressure_jump"],
+        arr["v2"], arr["cl"], dt=arr["dt"], n_modes=n_modes, chord=CHORD,
+        velocity_inf=VELOCITY, taps=[0.25 * CHORD, 0.5 * CHORD], reference=0, added_mass=added_mass,
+        training_case={"history_samples": int(arr["cl"].size), "dt": arr["dt"]})
+
+
+#: The chosen designs on the coupled model's ROM, by the paper's own criteria (section IV.C):
+#: PID, the largest K_i of the sweep whose |H1| stays <= 1 (no step overshoot) at a tenth of
+#: the paper's K_p (read as squared field: 1.35e5 V^2 gives |H1| peaks >= 2 at the aeroelastic
+#: mode for every stable K_i); LQG, the paper's Q on the states, Q_i where the rejection
+#: bandwidth is St ~ 0.04 (the paper's 1e10 under its normalisation is 1e8 here: the paper's
+#: sweep 0.6e10 ... 1.6e10 is shown scaled by 1e-2), LQR discrete (dlqr at the run's sample
+#: time; the continuous gain applied at dt* = 0.02 destabilises the discrete loop).
+#: On the T* = 90 data's ROM (docs/control.md), whose Cl has a direct feedthrough from V^2 (the
+#: added mass): the paper's noise ratio 1e5 gives an LQG that leans on that feedthrough (unstable
+#: when D is 0.4 of the ROM's, and in the coupled model within 1.3 c/V); a ratio of 10 is robust
+#: to D from 0 to 1, a feedthrough spread over two samples and the plant's gain scaled by 0.5 ... 3,
+#: with Q_i = 2e7 (the paper's 1e10 scaled by 2e-3) for a rejection bandwidth of St 0.037.
+PID_KP, PID_KI = 1.35e4, 5e6
+LQG_Q_SCALE = 2e-3
+LQG_NOISE_RATIO = 10.0
+#: The actuator limit of the designs: below the membrane's slack voltage (475 V at prestretch
+#: 1.02; a 471 V command went slack in the coupled model), not the paper's 500 V.
+V_LIMIT = 450.0
+
+
+def lqg_design(plant, q_integral):
+    return LQG(plant, q_states(plant), q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
+               v_max=V_LIMIT)
+
+
+def designs(plant, dt=None, log=print):
+    """The chosen designs (PID, LQG); the LQG is None, with the reason logged, if the ROM
+    refuses it (an unstable mode it cannot reach, ...)."""
+    pid = PID(PID_KP, PID_KI, v_max=V_LIMIT)
+    try:
+        lqg = lqg_design(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
+    except ValueError as e:
+        log(f"LQG refused on this ROM: {e}")
+        lqg = None
+    return pid, lqg
+
+
+
+def sweep_figures(out, pid_sweep, lqg_sweep, ki, qi):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dewing.io import atomic_savefig
+
+    for name, sw, sel in (("fig8_pid_ki_sweep", pid_sweep, ki), ("fig9_lqg_qi_sweep", lqg_sweep, qi)):
+        if sw is None:
+            continue
+        axes = sw.plot(selected=sel)
+        axes[0, 0].legend(fontsize=6)
+        fig = axes[0, 0].figure
+        fig.suptitle(f"{name}: {sw.name} (stability limit {sw.stability_limit:.3g})")
+        atomic_savefig(fig, out / f"{name}.png", dpi=110)
+        plt.close(fig)
+
+
+def gust_plant(out):
+    """The ROM with the gust channel identified from the open-loop gust run (None before)."""
+    path = out / "gust_channel.h5"
+    if not path.exists():
+        return None
+    import control
+
+    arrays, _ = read_h5(path)
+    return control.ss(arrays["A"], arrays["B"], arrays["C"], arrays["D"])
+
+
+def identify_gust(out, plant, r, dt, log=print):
+    """Fit the gust channel to an open-loop gust run (V = 0) and save it."""
+    from dewing.control.disturbance import feedforward_gain, identify_gust_channel
+
+    # The recorded inputs at sample k are those held over the step ending there.
+    g = identify_gust_channel(plant, dt, r.voltage_squared[1:], r.alpha_deg[1:], r.cl[:-1] - r.cl0)
+    from dewing.io import atomic_write_h5
+
+    p = g.plant
+    atomic_write_h5(out / "gust_channel.h5", {"A": np.asarray(p.A), "B": np.asarray(p.B),
+                                              "C": np.asarray(p.C), "D": np.asarray(p.D)},
+                    {"relative_residual": g.relative_residual, "d_gust": g.d_gust,
+                     "feedforward_gain_v2_per_deg": feedforward_gain(p),
+                     "dc_gain_cl_per_deg": float(np.real(np.atleast_2d(p.dcgain())[0, 1])),
+                     "from": r.scenario.name})
+    log(f"gust channel: relative residual {g.relative_residual:.3g}, dCl/dalpha "
+          f"{float(np.real(np.atleast_2d(p.dcgain())[0, 1])):.4g} per deg")
+
+
+
+def gust_report(out, dt_star, log=print):
+    """With the identified gust channel: H2 through it (rejection bandwidths) and the ROM's
+    gust responses with feed-forward (a probe 2 c/V upstream of a frozen gust)."""
+    gp = gust_plant(out)
+    if gp is None:
+        return None
+    from dewing.control.disturbance import feedforward_gain
+
+    model_rom = rom.StateSpaceROM.load(out / "rom.h5")
+    plant = model_rom.to_statespace()
+    pid, lqg = designs(plant, log=log)
+    st = np.logspace(-3, np.log10(0.5), 300)
+    k = feedforward_gain(gp)
+    res = {"feedforward_gain_v2_per_deg": k}
+    for name, d in (("pid", pid), ("lqg", lqg)):
+        if d is None:
+            continue
+        cl = closed_loop(gp, d, dt=dt_star * TC, disturbance=1)
+        res[f"{name}_gust_rejection_bandwidth_st"] = cl.frequency_response(st).rejection_bandwidth
+    for path in sorted(out.glob("fom_gust*_open.h5")):
+        s = sc.read_result(path).scenario
+        ol = sc.run_rom(gp, float(model_rom.output_offset[0]), s, None, dt_convective=dt_star)
+        for name, d in (("pid", pid), ("lqg", lqg)):
+            if d is None:
+                continue
+            fb = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star)
+            ff = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star,
+                            feedforward=(k, 2.0))
+            ff.write(out / f"rom_{s.name}_{name}+ff.h5")
+            for m in ("amplitude", "max_deviation"):
+                res[f"{s.name}_{name}_rom_reduction_{m}"] = sc.reduction(ol, fb, m)
+                res[f"{s.name}_{name}+ff_rom_reduction_{m}"] = sc.reduction(ol, ff, m)
+    return res
+
+
+def scenario_figures(out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dewing.io import atomic_savefig
+
+    names = sorted({p.name.split("_", 1)[1].rsplit("_", 1)[0] for p in out.glob("fom_*.h5")})
+    for name in names:
+        # Lift relative to each model's own Cl0 (the ROM's 0.514, the coupled model's 0.495).
+        fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
+        for path in sorted(out.glob(f"fom_{name}_*.h5")):
+            r = sc.read_result(path)
+            (ln,) = ax1.plot(r.time_convective, 100 * (r.cl / r.cl0 - 1), lw=0.8,
+                             label=f"{r.controller} full-order")
+            ax2.plot(r.time_convective, r.voltage, color=ln.get_color())
+            rp = out / path.name.replace("fom_", "rom_")
+            if rp.exists():
+                rr = sc.read_result(rp)
+                ax1.plot(rr.time_convective, 100 * (rr.cl / rr.cl0 - 1), "--", color=ln.get_color(),
+                         lw=1.2, label=f"{r.controller} ROM")
+                ax2.plot(rr.time_convective, rr.voltage, "--", color=ln.get_color(), lw=1.0)
+            if np.any(np.isfinite(r.cl_ref)):
+                ax1.plot(r.time_convective, 100 * (r.cl_ref / r.cl0 - 1), "k:", lw=0.8)
+        ax1.set_ylabel("Cl / Cl0 - 1 (%)")
+        ax2.set_ylabel("V (V)")
+        ax2.set_xlabel("t*")
+        ax1.legend(fontsize=7)
+        ax1.set_title(f"{name}: coarse coupled model (solid) and ROM (dashed)")
+        atomic_savefig(fig, out / f"scenario_{name}.png", dpi=110)
+        plt.close(fig)
+
+
+def design_study(model, dt, log=print):
+    """The designs on the ROM ``model`` (a ``dewing.rom.StateSpaceROM``) sampled every ``dt``
+    (s): the chosen PID and LQG, their closed-loop bandwidths and margins, the PID K_i sweep
+    (Fig. 8), the LQG Q_i sweeps (Fig. 9, scaled and at the paper's values). Returns
+    ``(summary dict, pid sweep, lqg sweep or None)``."""
+    plant = model.to_statespace()
+    st = STROUHAL
+    pid, lqg = designs(plant, log=log)
+    pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki, v_max=V_LIMIT), np.array(PID_KI_SWEEP),
+                           name="K_i (V^2/s)", strouhal=st, dt=dt)
+    q = q_states(plant)
+    lqg_sweep = paper_sweep = None
+    if lqg is not None:
+        lqg_sweep = gain_sweep(plant, lambda qi: lqg_design(plant, qi),
+                               np.asarray(PAPER_Q_INTEGRAL_SWEEP) * LQG_Q_SCALE, name="Q_i", strouhal=st, dt=dt)
+        paper_sweep = gain_sweep(plant, lambda qi: lqg_design(plant, qi),
+                                 PAPER_Q_INTEGRAL_SWEEP, name="Q_i (paper's values)", strouhal=st,
+                                 dt=dt)
+    chosen = {"pid": closed_loop(plant, pid, dt=dt)}
+    if lqg is not None:
+        chosen["lqg"] = closed_loop(plant, lqg, dt=dt)
+    res = {"modal_table": str(model.modal_table()),
+           "dc_gain_cl_per_v2": float(np.real(plant.dcgain()[0, 0])), "cl0_rom": float(model.output_offset[0]),
+           "dt_star": dt / TC,
+           "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": list(pid.field_gains()),
+                   "paper_field_gains": PAPER_PID_FIELD},
+           "lqg": {"q_integral": PAPER_Q_INTEGRAL * LQG_Q_SCALE, "q_states": q.tolist(),
+                   "noise_ratio": LQG_NOISE_RATIO, "v_max": V_LIMIT,
+                   "refused": lqg is None}}
+    for name, cl in chosen.items():
+        r = cl.frequency_response(st)
+        m = cl.margins()
+        res[name].update({"stable": bool(cl.stable), "tracking_bandwidth_st": r.tracking_bandwidth,
+                          "rejection_bandwidth_st": r.rejection_bandwidth,
+                          "h1_peak": float(np.max(np.abs(r.H1))),
+                          "gain_margin": m[0], "phase_margin_deg": m[1],
+                          "gain_crossover_st": m[2], "phase_crossover_st": m[3]})
+    sweeps = [("pid_sweep", pid_sweep), ("lqg_sweep", lqg_sweep), ("lqg_paper_sweep", paper_sweep)]
+    for key, sw in sweeps:
+        if sw is not None:
+            res[key] = {"name": sw.name, "values": sw.values.tolist(), "stable": sw.stable.tolist(),
+                        "bandwidths_st": sw.bandwidths().tolist(), "stability_limit": sw.stability_limit,
+                        "h1_peak": [float(np.max(np.abs(r.H1))) for r in sw.responses]}
+    return res, pid_sweep, lqg_sweep
+
+
+def scenario_rows(out):
+    """The summaries of the full-order scenario runs ``fom_*.h5`` in ``out`` with the ROM's
+    predicted amplitude beside each and, for gusts, the reduction against the open loop."""
+    rows = []
+    for path in sorted(out.glob("fom_*.h5")):
+        r = sc.read_result(path)
+        rp = out / path.name.replace("fom_", "rom_")
+        rr = sc.read_result(rp) if rp.exists() else None
+        row = r.summary()
+        row["rom_amplitude"] = rr.amplitude() if rr else None
+        rows.append(row)
+    opens = {r["scenario"]: r for r in rows if r["controller"] == "open"}
+    for r in rows:
+        o = opens.get(r["scenario"])
+        gust = o is not None and r["scenario"].startswith("gust")
+        r["reduction"] = (1 - r["amplitude"] / o["amplitude"]) if gust else None
+        r["reduction_max_deviation"] = (1 - r["max_deviation"] / o["max_deviation"]) if gust else None
+    return rows
+
+
+def rom_prediction(out, model_rom, r, design, dt_star, feedforward=None, log=print):
+    """The ROM's run of the full-order result ``r``'s scenario with the same ``design`` (and
+    ``feedforward``), written to ``out/rom_SCENARIO_CONTROLLER.h5``; for the open-loop gust run
+    the gust channel is first identified from ``r`` (``identify_gust``). None (logged why) if
+    the ROM is unstable or a gust run has no gust channel yet."""
+    plant = model_rom.to_statespace()
+    cl0_rom = float(model_rom.output_offset[0])
+    stable = bool(np.max(np.linalg.eigvals(model_rom.A).real) < 0)
+    s = r.scenario
+    if s.kind == "gust" and r.controller == "open" and stable:
+        identify_gust(out, plant, r, dt_star * TC, log=log)
+    rom_plant = gust_plant(out) if s.kind == "gust" else plant
+    if not stable or rom_plant is None:
+        log(f"{s.name} {r.controller}: no ROM prediction "
+            f"({'unstable ROM' if not stable else 'no gust channel yet'})")
+        return None
+    step_v2 = sc.open_loop_v2(plant, s.fraction * cl0_rom) if s.kind == "step" else None
+    rr = sc.run_rom(rom_plant, cl0_rom, s, design, dt_convective=dt_star, open_loop_step=step_v2,
+                    feedforward=feedforward)
+    rr.write(out / f"rom_{s.name}_{r.controller}.h5")
+    return rr

@@ -1,0 +1,101 @@
+"""The full-order runs of the pipeline as campaign tasks: each runs in its own folder, keyed.
+
+A folder holds ``key.txt`` (the key of the run it belongs to, written before the run starts),
+the run loop's checkpoint ``run.ckpt`` and, once the run is over, ``task.json`` (its key, status
+and summary). A task whose ``task.json`` has its key returns it without work; one whose folder
+holds another key's files starts afresh; otherwise it resumes from the checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+
+from ..io import _atomic, atomic_write_json
+
+__all__ = ["finished", "train_task", "scenario_task"]
+
+
+def finished(workdir, key):
+    """The task's record if its folder holds the finished run of ``key``, else None."""
+    p = Path(workdir) / "task.json"
+    if not p.exists():
+        return None
+    try:
+        rec = json.loads(p.read_text())
+    except ValueError:
+        return None
+    return rec if rec.get("key") == key else None
+
+
+def _prepare(workdir, key):
+    work = Path(workdir)
+    kf = work / "key.txt"
+    if work.exists() and (not kf.exists() or kf.read_text() != key):
+        shutil.rmtree(work)  # another run's files (a changed case): start afresh
+    work.mkdir(parents=True, exist_ok=True)
+    if not kf.exists():
+        _atomic(kf, lambda tmp: Path(tmp).write_text(key))
+    return work
+
+
+def _record(work, key, t0, c0, res):
+    res.update(key=key, wall_seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0)
+    atomic_write_json(work / "task.json", res)
+    return res
+
+
+def train_task(case, workdir, key):
+    """A full-order run of a case (``dewing.case.run_case``) into ``workdir``: its
+    ``history.h5`` and ``summary.json``. A solver failure is recorded (status "failed")."""
+    rec = finished(workdir, key)
+    if rec is not None:
+        return rec
+    from ..case import run_case
+
+    work = _prepare(workdir, key)
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        s = run_case(case, work, log=lambda *a: None)
+        res = {"status": "done", "summary": s}
+    except (ValueError, RuntimeError) as e:  # dewing's solver errors: the campaign goes on
+        res = {"status": "failed", "error": f"{type(e).__name__}: {e}"}
+    return _record(work, key, t0, c0, res)
+
+
+def scenario_task(case, scenario, controller, rom_path, workdir, key, label):
+    """A closed-loop scenario (``dewing.control.scenarios.run_coupled``) in the full-order
+    model of ``case`` at its quasi-steady start at 0 V, with the design ``controller`` ("open",
+    "pid", "lqg") on the ROM saved at ``rom_path``; the result in ``workdir/result.h5``."""
+    rec = finished(workdir, key)
+    if rec is not None:
+        return rec
+    from .. import rom
+    from ..case import model_from_case
+    from ..control import scenarios as sc
+    from .control_study import designs
+
+    work = _prepare(workdir, key)
+    t0, c0 = time.perf_counter(), time.process_time()
+    s = sc.Scenario(**scenario)
+    plant = rom.StateSpaceROM.load(rom_path).to_statespace()
+    pid, lqg = designs(plant, log=lambda *a: None)
+    design = {"open": None, "pid": pid, "lqg": lqg}[controller]
+    if controller != "open" and design is None:
+        return _record(work, key, t0, c0, {"status": "skipped", "error": "no design on this ROM"})
+    try:
+        model = model_from_case(case)
+        model.solve_quasi_steady(voltage=0.0)
+        cl0 = float(model.flow.coefficients()["cl"])
+        step_v2 = (sc.open_loop_v2(plant, s.fraction * cl0)
+                   if s.kind == "step" and design is None else None)
+        r = sc.run_coupled(model, s, design, dt_convective=case["run"]["dt"], cl0=cl0,
+                           open_loop_step=step_v2, checkpoint=work / "run.ckpt")
+        r.model = label
+        r.write(work / "result.h5")
+        res = {"status": "done", "summary": r.summary()}
+    except (ValueError, RuntimeError) as e:
+        res = {"status": "failed", "error": f"{type(e).__name__}: {e}"}
+    return _record(work, key, t0, c0, res)
