@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from dewing.case import load_case, run_case
+from dewing.reproduce.tasks import partial_history as _partial  # moved to the package
 
 HERE = Path(__file__).resolve().parent
 CASES = ["chirp_V0250_coarse", "harmonic_V250_St008_coarse", "harmonic_V250_St008_half_coarse",
@@ -78,41 +79,6 @@ def write_readme(out):
     tmp = out / ".README.txt.tmp"
     tmp.write_text(README_HEAD + "\n".join(lines) + "\n")
     os.replace(tmp, out / "README.txt")
-
-
-def _partial(case, ckpt, path, why):
-    """The record of a failed run up to its last checkpoint, as a history file; (name, t*)."""
-    import numpy as np
-
-    from dewing.case import structure_from_case
-    from dewing.fsi import CoupledHistory
-    from dewing.time import read_checkpoint
-
-    if not ckpt.exists():
-        return None
-    c = read_checkpoint(ckpt).arrays
-    key = next((k for k in c if k.endswith("recorder/outputs")), None)
-    if key is None:
-        return None
-    base = key[: -len("outputs")]
-    o, t, u = (np.asarray(c[base + k]) for k in ("outputs", "time", "inputs"))
-    t = t.ravel()
-    ns = case["membrane"]["n_chord"] + 1
-    tc = case["membrane"]["chord"] / case["flow"]["velocity"]
-    # The coupled model's output layout: cl, cd, cm, deflection, velocity, acceleration,
-    # sub_iterations, interface_residual, pressure_upper, pressure_lower, pressure_jump,
-    # station_force (cpp/dewing/fsi/coupled_model.cpp).
-    if o.shape[1] != 5 + 7 * ns:
-        return None
-    f = [o[:, 5 + 3 * ns + k * ns: 5 + 3 * ns + (k + 1) * ns] for k in range(4)]
-    h = CoupledHistory(t, t / tc, o[:, 0], o[:, 1], o[:, 2], o[:, 3:3 + ns],
-                       o[:, 3 + ns:3 + 2 * ns], o[:, 3 + 2 * ns:3 + 3 * ns],
-                       np.array(structure_from_case(case).x), u[:, 0], u[:, 1],
-                       o[:, 3 + 3 * ns].astype(int), o[:, 4 + 3 * ns], case["membrane"]["chord"],
-                       f[0], f[1], f[2], u[:, 2] if u.shape[1] > 2 else None, f[3])
-    note = dict(case, note=f"PARTIAL: the run failed ({why}); its record to the last checkpoint")
-    h.write(path, case=note)
-    return path.name, round(float(t[-1] / tc), 3)
 
 
 def main(argv=None):

@@ -58,3 +58,14 @@ def coupled_case():
     cm = dewing.CoupledModel(m, flow, tolerance=1e-5)
     state = cm.solve_quasi_steady(voltage=0.0, tolerance=1e-4)
     return m, flow, cm, state, flow.save()
+
+
+@pytest.fixture(scope="session")
+def reproduced_tiny(tmp_path_factory):
+    """The reproduction pipeline's whole chain on the test preset ``tiny`` (768 cells, ten
+    elements, runs of 1-3 c/V; about a minute on two workers), run once: the pipeline's tests
+    and notebooks 03-05 read it. Returns ``dewing.reproduce.Results``."""
+    from dewing.reproduce import reproduce
+
+    out = tmp_path_factory.mktemp("reproduce") / "tiny"
+    return reproduce("tiny", out, workers=2, log=lambda *a: None)

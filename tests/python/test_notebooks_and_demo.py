@@ -9,12 +9,21 @@ ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
+#: The notebooks that read the reproduction pipeline's outputs (dewing.reproduce): run on the
+#: session's chain of the test preset (conftest.reproduced_tiny).
+PIPELINE_NOTEBOOKS = ("03_", "04_", "05_")
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs(path, monkeypatch):
+def test_notebook_runs(path, monkeypatch, request):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
     monkeypatch.setenv("DEWING_QUICK", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    if path.name.startswith(PIPELINE_NOTEBOOKS):
+        results = request.getfixturevalue("reproduced_tiny")
+        monkeypatch.setenv("DEWING_REPRODUCE_PRESET", "tiny")
+        monkeypatch.setenv("DEWING_REPRODUCE_OUT", str(results.out))
     nb = nbformat.read(path, as_version=4)
     nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
                             resources={"metadata": {"path": str(path.parent)}}).execute()

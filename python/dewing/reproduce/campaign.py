@@ -23,11 +23,13 @@ __all__ = ["Task", "run_tasks", "connect", "available_cores"]
 @dataclass
 class Task:
     """A task: ``fn(**kwargs)`` run on a worker, its result a JSON-able dict. ``fn`` must be a
-    module-level function (tasks are pickled by reference)."""
+    module-level function (tasks are pickled by reference). ``cost``: its expected length (any
+    unit): the longest tasks are started first, which shortens the campaign."""
 
     name: str
     fn: object
     kwargs: dict = field(default_factory=dict)
+    cost: float = 0.0
 
 
 def available_cores():
@@ -95,7 +97,7 @@ def run_tasks(tasks, *, scheduler=None, client=None, workers=None, threads_per_w
 
     if client is None and scheduler is None and workers == 0:
         out = {}
-        for t in tqdm(tasks, disable=not progress, desc="campaign"):
+        for t in tqdm(sorted(tasks, key=lambda t: -t.cost), disable=not progress, desc="campaign"):
             out[t.name] = _limited(t.fn, t.kwargs, threads_per_worker)
         return out
     cluster = own_client = None
@@ -114,7 +116,8 @@ def run_tasks(tasks, *, scheduler=None, client=None, workers=None, threads_per_w
         from distributed import as_completed
 
         futures = {client.submit(_limited, t.fn, t.kwargs, threads_per_worker, pure=False,
-                                 key=f"{t.name}-{os.getpid()}-{id(t)}"): t.name for t in tasks}
+                                 priority=t.cost, key=f"{t.name}-{os.getpid()}-{id(t)}"): t.name
+                   for t in tasks}
         out = {}
         with tqdm(total=len(tasks), disable=not progress, desc="campaign") as bar:
             for fut in as_completed(futures):

@@ -244,8 +244,8 @@ class _Run:
         from .campaign import Task
         from .tasks import train_task
 
-        tasks = [Task(n, train_task, {"case": c, "workdir": str(d / n), "key": self.train_keys[n]})
-                 for n, c in self.train_runs.items()]
+        tasks = [Task(n, train_task, {"case": c, "workdir": str(d / n), "key": self.train_keys[n]},
+                      cost=c["run"]["duration"]) for n, c in self.train_runs.items()]
         res = self._campaign(tasks)
         for n, r in res.items():
             self.log(f"  train {n}: {r['status']} ({r['wall_seconds']:.0f} s)"
@@ -256,8 +256,11 @@ class _Run:
         from .rom_study import study
 
         train = stage_dir(self.out, "train")
+        # a run that failed contributes its record to the last checkpoint (history_partial.h5,
+        # which the study finds by that name), as in docs/rom.md
         files = {v0: f"chirp_V0{v0:03.0f}/history.h5" for v0 in self.preset.training_amplitudes
-                 if (train / f"chirp_V0{v0:03.0f}" / "history.h5").exists()}
+                 if any((train / f"chirp_V0{v0:03.0f}" / f).exists()
+                        for f in ("history.h5", "history_partial.h5"))}
         res = study(train, d, quick=self.preset.rom_quick, log=lambda *a: None, training=files,
                     fig5="fig5/history.h5", fig6="fig6/history.h5", figures=True)
         return {"study": "rom_from_coupled_data.json", "wall_seconds": res["wall_seconds"]}
@@ -292,8 +295,8 @@ class _Run:
         label = f"full-order ({mesh} mesh, {self.base['membrane']['n_chord']} elements)"
         tasks = [Task(n, scenario_task, {"case": c, "scenario": s, "controller": k,
                                          "rom_path": str(rom_path), "workdir": str(d / "runs" / n),
-                                         "key": self.scn_keys[n], "label": label})
-                 for n, (c, s, k) in self.scn_runs.items()]
+                                         "key": self.scn_keys[n], "label": label},
+                      cost=c["run"]["duration"]) for n, (c, s, k) in self.scn_runs.items()]
         res = self._campaign(tasks)
         model_rom = rom.StateSpaceROM.load(rom_path)
         pid, lqg = designs(model_rom.to_statespace(), log=lambda *a: None)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..io import _atomic, atomic_write_json
 
-__all__ = ["finished", "train_task", "scenario_task"]
+__all__ = ["finished", "train_task", "scenario_task", "partial_history"]
 
 
 def finished(workdir, key):
@@ -62,7 +62,49 @@ def train_task(case, workdir, key):
         res = {"status": "done", "summary": s}
     except (ValueError, RuntimeError) as e:  # dewing's solver errors: the campaign goes on
         res = {"status": "failed", "error": f"{type(e).__name__}: {e}"}
+        # the record up to the last checkpoint, which the ROM study uses as the paper's data
+        # (docs/rom.md: the 450 V chirp goes slack)
+        part = partial_history(case, work / "run.ckpt", work / "history_partial.h5", str(e))
+        if part:
+            res["partial_file"], res["partial_t_star"] = part
     return _record(work, key, t0, c0, res)
+
+
+def partial_history(case, ckpt, path, why):
+    """The record of a failed run of ``case`` up to its last checkpoint ``ckpt``, written as a
+    history file ``path`` (its case noted PARTIAL with ``why``); (file name, t*) or None if the
+    checkpoint holds no record. Moved from benchmarks/make_coupled_data.py."""
+    import numpy as np
+
+    from ..case import structure_from_case
+    from ..fsi import CoupledHistory
+    from ..time import read_checkpoint
+
+    if not ckpt.exists():
+        return None
+    c = read_checkpoint(ckpt).arrays
+    key = next((k for k in c if k.endswith("recorder/outputs")), None)
+    if key is None:
+        return None
+    base = key[: -len("outputs")]
+    o, t, u = (np.asarray(c[base + k]) for k in ("outputs", "time", "inputs"))
+    t = t.ravel()
+    ns = case["membrane"]["n_chord"] + 1
+    tc = case["membrane"]["chord"] / case["flow"]["velocity"]
+    # The coupled model's output layout: cl, cd, cm, deflection, velocity, acceleration,
+    # sub_iterations, interface_residual, pressure_upper, pressure_lower, pressure_jump,
+    # station_force (cpp/dewing/fsi/coupled_model.cpp).
+    if o.shape[1] != 5 + 7 * ns:
+        return None
+    f = [o[:, 5 + 3 * ns + k * ns: 5 + 3 * ns + (k + 1) * ns] for k in range(4)]
+    h = CoupledHistory(t, t / tc, o[:, 0], o[:, 1], o[:, 2], o[:, 3:3 + ns],
+                       o[:, 3 + ns:3 + 2 * ns], o[:, 3 + 2 * ns:3 + 3 * ns],
+                       np.array(structure_from_case(case).x), u[:, 0], u[:, 1],
+                       o[:, 3 + 3 * ns].astype(int), o[:, 4 + 3 * ns], case["membrane"]["chord"],
+                       f[0], f[1], f[2], u[:, 2] if u.shape[1] > 2 else None, f[3])
+    note = dict(case, note=f"PARTIAL: the run failed ({why}); its record to the last checkpoint")
+    h.write(path, case=note)
+    return path.name, round(float(t[-1] / tc), 3)
 
 
 def scenario_task(case, scenario, controller, rom_path, workdir, key, label):
