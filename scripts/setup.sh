@@ -32,4 +32,5 @@ fi
 "$PYTHON" -m pip install -q --disable-pip-version-check \
   "numpy>=1.24" "scipy>=1.10" "matplotlib>=3.7" "control>=0.10.1" "slycot>=0.6" "pytest>=7" \
   "scikit-build-core>=0.10" "pybind11>=2.12" "nbclient>=0.8" "nbformat>=5.9" "ipykernel>=6" \
-  "meshio>=5.3" "tqdm>=4.60" "h5py>=3.8" "ruff>=0.4" "hypothesis>=6" "opinf>=0.5" "gmsh>=4.11"
+  "meshio>=5.3" "tqdm>=4.60" "h5py>=3.8" "ruff>=0.4" "hypothesis>=6" "opinf>=0.5" "gmsh>=4.11" \
+  "dask[distributed]>=2024.1"

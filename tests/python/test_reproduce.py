@@ -55,7 +55,7 @@ def test_the_chain_writes_a_self_contained_report_beside_the_paper(reproduced_ti
     assert {"PID rejection bandwidth St (ROM)", "LQG rejection bandwidth St (ROM)"} <= set(by_name)
     cost = s["cost"]
     assert cost["paper_training_run_cpu_hours"] == 24 * 16
-    assert cost["full_order_runs"] == 4 + 6 and cost["full_order_cpu_hours"] > 0
+    assert cost["full_order_runs"] == 3 + 6 and cost["full_order_cpu_hours"] > 0
     html = res.html.read_text()
     assert html.count("data:image/png;base64,") == len(s["figures"]) >= 4
     assert "src='http" not in html and "src=\"http" not in html  # self-contained
@@ -215,3 +215,27 @@ def test_the_command_line_reports_bad_input_with_status_2(capsys, tmp_path):
     assert main(["reproduce", "--preset", "tiny", "--only", "plots", "--out", str(tmp_path / "x")]) == 2
     assert "unknown stage 'plots'" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_readme_commands_run_as_written_on_the_test_preset(reproduced_tiny, tmp_path):
+    """The README's "Reproduce the paper" commands, with the test preset and the session's
+    folder (a copy) for the quick preset's: each exits with status 0."""
+    import re
+    import shlex
+    import shutil
+
+    from dewing.case import main
+
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Reproduce the paper"):]
+    block = re.search(r"```bash\n(.*?)```", section, flags=re.S).group(1)
+    commands = [ln.split("#")[0].strip() for ln in block.splitlines() if ln.strip()]
+    assert len(commands) >= 2 and all(c.startswith("dewing reproduce ") for c in commands)
+    out = tmp_path / "readme"
+    shutil.copytree(reproduced_tiny.out, out)
+    for c in commands:
+        args = shlex.split(c)[1:]
+        args = [a.replace("quick", "tiny") if a.startswith("output/") or a == "quick" else a for a in args]
+        args = [str(out) if a.startswith("output/") else a for a in args]
+        assert main(args) == 0, c
+    assert json.loads((out / "report" / "summary.json").read_text())["preset"] == "tiny"

@@ -144,7 +144,7 @@ def identify_gust(out, plant, r, dt, log=print):
 
 
 
-def gust_report(out, dt_star, log=print):
+def gust_report(out, dt_star, log=print, rom_path=None):
     """With the identified gust channel: H2 through it (rejection bandwidths) and the ROM's
     gust responses with feed-forward (a probe 2 c/V upstream of a frozen gust)."""
     gp = gust_plant(out)
@@ -152,7 +152,7 @@ def gust_report(out, dt_star, log=print):
         return None
     from dewing.control.disturbance import feedforward_gain
 
-    model_rom = rom.StateSpaceROM.load(out / "rom.h5")
+    model_rom = rom.StateSpaceROM.load(out / "rom.h5" if rom_path is None else rom_path)
     plant = model_rom.to_statespace()
     pid, lqg = designs(plant, log=log)
     st = np.logspace(-3, np.log10(0.5), 300)

@@ -14,6 +14,7 @@ import hashlib
 import json
 import shutil
 import time
+import warnings
 from pathlib import Path
 
 from ..io import _atomic, atomic_write_json
@@ -39,22 +40,38 @@ def _hash(obj):
 _CODE = {}
 
 
+#: What each part of :func:`code_version` leaves out (folders and files of the package).
+_CODE_SKIP = {
+    "solver": ({"rom", "control", "reproduce"}, {"plots.py", "demo.py"}),
+    "control": ({"reproduce"}, {"plots.py", "demo.py"}),
+    "all": (set(), set()),
+}
+#: The pipeline's files that the "control" part keeps (the designs and the scenario task).
+_CONTROL_FILES = {"control_study.py", "tasks.py"}
+
+
 def code_version(part="all"):
     """A hash of the code: the package version, the compiled extension and the Python sources.
-    ``part="solver"``: without the ROM, control and pipeline layers (the full-order runs' key,
-    so that a change to the ROM study does not rerun the full-order model)."""
+    ``part="solver"``: without the ROM, control and pipeline layers (the training runs' key:
+    a change to the ROM study does not rerun the full-order model); ``"control"``: the solver
+    with the ROM and control layers and the pipeline's design and task code (the closed-loop
+    runs' key: a change to the report does not rerun them); ``"all"``: everything."""
     if part in _CODE:
         return _CODE[part]
+    if part not in _CODE_SKIP:
+        raise ValueError(f"part must be one of {list(_CODE_SKIP)}, got {part!r}")
     import dewing
     from dewing import _core
 
     root = Path(dewing.__file__).parent
     h = hashlib.sha256(dewing.__version__.encode())
     h.update(Path(_core.__file__).read_bytes())
-    skip = {"rom", "control", "reproduce", "plots.py", "demo.py"} if part == "solver" else set()
+    folders, files = _CODE_SKIP[part]
     for p in sorted(root.rglob("*.py")):
         rel = p.relative_to(root)
-        if rel.parts[0] in skip:
+        if rel.parts[0] in folders and not (part == "control" and rel.name in _CONTROL_FILES):
+            continue
+        if len(rel.parts) == 1 and rel.name in files:
             continue
         h.update(str(rel).encode())
         h.update(p.read_bytes())
@@ -227,10 +244,11 @@ class _Run:
         if ctl_run not in self.train_keys:
             raise ValueError(f"preset {preset.name!r}: the designs need the {CONTROL_AMPLITUDE:g} V "
                              f"training run")
-        self.keys["control"] = _hash({"run": self.train_keys[ctl_run], "code": code_version()})
+        # The ROM and the designs are a function of the 250 V run and the control code alone.
+        design_key = _hash({"run": self.train_keys[ctl_run], "code": code_version("control")})
+        self.keys["control"] = _hash({"design": design_key, "code": code_version()})
         self.scn_runs = scenario_runs(preset, base)
-        self.scn_keys = {n: _hash({"case": c, "scenario": s, "controller": k,
-                                   "control": self.keys["control"], "code": code_version("solver")})
+        self.scn_keys = {n: _hash({"case": c, "scenario": s, "controller": k, "design": design_key})
                          for n, (c, s, k) in self.scn_runs.items()}
         self.keys["closed_loop"] = _hash({"runs": self.scn_keys, "code": code_version()})
         self.keys["report"] = _hash({s: self.keys[s] for s in STAGES[:-1]} | {"code": code_version()})
@@ -317,7 +335,7 @@ class _Run:
             rom_prediction(d, model_rom, read_result(fom), by_name[self.scn_runs[n][2]], dt_star,
                            log=self.log)
         rows = scenario_rows(d)
-        gust = gust_report(d, dt_star, log=lambda *a: None)
+        gust = gust_report(d, dt_star, log=lambda *a: None, rom_path=rom_path)
         atomic_write_json(d / "scenarios.json", {"runs": rows, "gust": gust})
         scenario_figures(d)
         return {"runs": res, "scenarios": "scenarios.json"}
@@ -382,7 +400,8 @@ def reproduce(preset="quick", out=None, *, case=None, case_name=None, only=None,
     try:
         run = _Run(p, out, base, campaign, log, progress)
         out.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(out / MANIFEST, manifest)
+        if not (out / MANIFEST).exists():
+            atomic_write_json(out / MANIFEST, manifest)
         done = manifest["stages"]
         first_forced = min((STAGES.index(f) for f in forced), default=len(STAGES))
         stages = [only] if only else list(STAGES)
@@ -403,7 +422,10 @@ def reproduce(preset="quick", out=None, *, case=None, case_name=None, only=None,
             log(f"{stage}: running")
             d.mkdir(parents=True, exist_ok=True)
             t0, c0 = time.perf_counter(), time.process_time()
-            result = getattr(run, stage)(d)
+            with warnings.catch_warnings():
+                # python-control's notes on the closed loops' unused outputs, once a design
+                warnings.filterwarnings("ignore", message="Unused output", category=UserWarning)
+                result = getattr(run, stage)(d)
             done[stage] = {"key": run.keys[stage], "wall_seconds": time.perf_counter() - t0,
                            "cpu_seconds_main": time.process_time() - c0,
                            "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
