@@ -19,10 +19,11 @@ import time
 from pathlib import Path
 
 from dewing.case import load_case, run_case
+from dewing.reproduce.tasks import partial_history as _partial  # moved to the package
 
 HERE = Path(__file__).resolve().parent
 CASES = ["chirp_V0250_coarse", "harmonic_V250_St008_coarse", "harmonic_V250_St008_half_coarse",
-         "chirp_V0150_coarse", "chirp_V0450_coarse"]  # the order of the runs (500 V: docs/rom.md)
+         "chirp_V0150_coarse", "chirp_V0350_coarse", "chirp_V0450_coarse"]  # the order (500 V: docs/rom.md)
 
 
 def _commit():
@@ -58,10 +59,10 @@ and 21 was the domain's acoustic mode, docs/fluid.md); the files one level up (/
 are the earlier, failed attempts (*_partial.h5, records to the last checkpoint) and are kept.
 
 The chirps: V = V0 sin(2 pi St_v(t*) t*), St_v = 0.4 t* / 90 (read literally: Phi = V^2 reaches
-St 1.6, the paper's "0 to 1.6"), T* = 90, V0 = 250, 150 and 450 V. The paper's third amplitude,
-500 V, is above this membrane's slack voltage h sqrt(sigma0 / eps) = 475 V at prestretch 1.02
-(the case check refuses it: the membrane would go slack); 450 V is the highest round amplitude
-below it (chirp_V0450_coarse). Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6: the same with
+St 1.6, the paper's "0 to 1.6"), T* = 90, V0 = 250, 150, 350 and 450 V. The paper's third
+amplitude, 500 V, is above this membrane's slack voltage h sqrt(sigma0 / eps) = 475 V at prestretch
+1.02 (the case check refuses it: the membrane would go slack); 450 V goes slack dynamically at
+t* = 31.9, 350 V runs to the end (the third row, docs/rom.md). Fig. 5: V = 250 sin(2 pi 0.08 t*), T* = 60; Fig. 6: the same with
 the half-chord electrode (elements whose centre lies in x < c/2).
 
 Regenerate one: dewing run benchmarks/cases/NAME.toml --out DIR (DIR/history.h5).
@@ -78,41 +79,6 @@ def write_readme(out):
     tmp = out / ".README.txt.tmp"
     tmp.write_text(README_HEAD + "\n".join(lines) + "\n")
     os.replace(tmp, out / "README.txt")
-
-
-def _partial(case, ckpt, path, why):
-    """The record of a failed run up to its last checkpoint, as a history file; (name, t*)."""
-    import numpy as np
-
-    from dewing.case import structure_from_case
-    from dewing.fsi import CoupledHistory
-    from dewing.time import read_checkpoint
-
-    if not ckpt.exists():
-        return None
-    c = read_checkpoint(ckpt).arrays
-    key = next((k for k in c if k.endswith("recorder/outputs")), None)
-    if key is None:
-        return None
-    base = key[: -len("outputs")]
-    o, t, u = (np.asarray(c[base + k]) for k in ("outputs", "time", "inputs"))
-    t = t.ravel()
-    ns = case["membrane"]["n_chord"] + 1
-    tc = case["membrane"]["chord"] / case["flow"]["velocity"]
-    # The coupled model's output layout: cl, cd, cm, deflection, velocity, acceleration,
-    # sub_iterations, interface_residual, pressure_upper, pressure_lower, pressure_jump,
-    # station_force (cpp/dewing/fsi/coupled_model.cpp).
-    if o.shape[1] != 5 + 7 * ns:
-        return None
-    f = [o[:, 5 + 3 * ns + k * ns: 5 + 3 * ns + (k + 1) * ns] for k in range(4)]
-    h = CoupledHistory(t, t / tc, o[:, 0], o[:, 1], o[:, 2], o[:, 3:3 + ns],
-                       o[:, 3 + ns:3 + 2 * ns], o[:, 3 + 2 * ns:3 + 3 * ns],
-                       np.array(structure_from_case(case).x), u[:, 0], u[:, 1],
-                       o[:, 3 + 3 * ns].astype(int), o[:, 4 + 3 * ns], case["membrane"]["chord"],
-                       f[0], f[1], f[2], u[:, 2] if u.shape[1] > 2 else None, f[3])
-    note = dict(case, note=f"PARTIAL: the run failed ({why}); its record to the last checkpoint")
-    h.write(path, case=note)
-    return path.name, round(float(t[-1] / tc), 3)
 
 
 def main(argv=None):
