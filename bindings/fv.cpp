@@ -178,7 +178,8 @@ void init_fv(py::module_& m) {
       .def_readwrite("pre_smoothing", &MultigridOptions::pre_smoothing)
       .def_readwrite("smoother_partitions", &MultigridOptions::smoother_partitions)
       .def_readwrite("cycle", &MultigridOptions::cycle)
-      .def_readwrite("strength", &MultigridOptions::strength);
+      .def_readwrite("strength", &MultigridOptions::strength)
+      .def_readwrite("fused_smoothing", &MultigridOptions::fused_smoothing);
 
   py::class_<SolveReport>(m, "SolveReport")
       .def_readonly("iterations", &SolveReport::iterations)

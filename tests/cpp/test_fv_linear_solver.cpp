@@ -209,3 +209,40 @@ TEST(FvLinearSolver, SingularDiagonalBlockIsReported) {
   BlockIluGmres s(a, ilu_only());
   EXPECT_FALSE(s.factorize(a));
 }
+
+TEST(FvLinearSolver, FusedSmoothingIsTheIluPreconditioner) {
+  // On a grid graph (no triangles: ILU(0) has no fill) the fused smoothing stores only the
+  // lower factor and the pivots and shares passes over A. Plain ILU(0) is then bitwise the
+  // general factor's solve; the multigrid cycles differ only by the single-precision rounding
+  // of their residuals (relative 1e-4: float eps 6e-8 times the growth through the levels).
+  const SpMat a = block_grid(48, 1e-3, 11);
+  const VecX b = VecX::Random(a.rows());
+  auto general_of = [](MultigridOptions g) {
+    g.fused_smoothing = false;
+    return g;
+  };
+  {
+    BlockIluGmres general(a, general_of(ilu_only())), fused(a, ilu_only());
+    ASSERT_TRUE(general.factorize(a));
+    ASSERT_TRUE(fused.factorize(a));
+    VecX x1, x2;
+    general.apply_preconditioner(b, x1);
+    fused.apply_preconditioner(b, x2);
+    EXPECT_EQ((x1 - x2).cwiseAbs().maxCoeff(), 0.0);
+  }
+  for (int cycle = 1; cycle <= 2; ++cycle)
+    for (int parts : {1, 2}) {
+      MultigridOptions mo;
+      mo.cycle = cycle;
+      mo.smoother_partitions = parts;
+      BlockIluGmres general(a, general_of(mo)), fused(a, mo);
+      ASSERT_TRUE(general.factorize(a));
+      ASSERT_TRUE(fused.factorize(a));
+      VecX x1, x2;
+      general.apply_preconditioner(b, x1);
+      fused.apply_preconditioner(b, x2);
+      ASSERT_GT(x1.norm(), 0.0);
+      EXPECT_LT((x1 - x2).norm() / x1.norm(), 1e-4) << "cycle " << cycle << ", parts " << parts;
+      EXPECT_GT((x1 - x2).norm(), 0.0);  // the fused path did run (it rounds differently)
+    }
+}

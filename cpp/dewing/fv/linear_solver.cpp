@@ -115,12 +115,13 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
   }
   for (size_t k = 0; k < levels_.size(); ++k) {
     auto& l = levels_[k];
-    l.lu = l.a;
     l.diag_inverse.assign(l.n, Block::Zero());
     // Without coarse levels nothing carries the dropped coupling: plain ILU(0) then. Levels
     // with a coarser one below and enough rows to share are partitioned.
     const bool partitioned = k + 1 < levels_.size() && (k == 0 || l.n >= 2000);
     l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1);
+    if (mg.fused_smoothing) l.detect_no_fill();
+    if (!l.no_fill) l.lu = l.a;
   }
   work_b_.resize(levels_.size());
   work_x_.resize(levels_.size());
@@ -227,7 +228,46 @@ void BlockIluGmres::Level::set_partitions(int parts) {
     }
 }
 
+void BlockIluGmres::Level::detect_no_fill() {
+  // Row i's elimination subtracts L_ik U_kj for every lower k and upper j of row k; without
+  // fill only j = i (the pivot) lies in row i's pattern, i.e. no triangle i-k-j in the graph.
+  no_fill = false;
+  std::vector<int> tr(col.size(), -1), mark(n, -1);
+  for (int i = 0; i < n; ++i) {
+    for (int q = lower_begin[i]; q < upper_end[i]; ++q) mark[col[q]] = i;
+    for (int q = lower_begin[i]; q < diag[i]; ++q) {
+      const int k = col[q];
+      for (int r = diag[k] + 1; r < upper_end[k]; ++r) {
+        if (col[r] == i)
+          tr[q] = r;
+        else if (mark[col[r]] == i)
+          return;
+      }
+      if (tr[q] < 0) return;  // no block (k, i): keep the general factor
+    }
+  }
+  transpose_block = std::move(tr);
+  lower_start.assign(n + 1, 0);
+  for (int i = 0; i < n; ++i) lower_start[i + 1] = lower_start[i] + (diag[i] - lower_begin[i]);
+  lower_f.resize(lower_start[n]);
+  no_fill = true;
+}
+
 bool BlockIluGmres::Level::factorize_rows(int begin, int end) {
+  if (no_fill) {  // L_ik = A_ik D_k^-1 and the pivots D_i = A_ii - sum_k L_ik A_ki
+    for (int i = begin; i < end; ++i) {
+      Block d = a[diag[i]];
+      for (int q = lower_begin[i]; q < diag[i]; ++q) {
+        const Block l = a[q] * diag_inverse[col[q]];
+        lower_f[lower_start[i] + q - lower_begin[i]] = l.cast<float>();
+        d -= l * a[transpose_block[q]];
+      }
+      Eigen::FullPivLU<Block> lu_d(d);
+      if (!lu_d.isInvertible()) return false;
+      diag_inverse[i] = lu_d.inverse();
+    }
+    return true;
+  }
   // ILU(0) of the diagonal block of rows/columns [begin, end): `pos` maps a column of the
   // current row to its block.
   std::vector<int> pos(end - begin, -1);
@@ -258,9 +298,9 @@ bool BlockIluGmres::Level::factorize_ilu() {
 #pragma omp parallel for schedule(static) reduction(+ : failed)
   for (int p = 0; p < parts; ++p)
     failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
-  lu_f.resize(lu.size());
+  lu_f.resize(no_fill ? 0 : lu.size());
   diag_inverse_f.resize(diag_inverse.size());
-  for (size_t q = 0; q < lu.size(); ++q) lu_f[q] = lu[q].cast<float>();
+  for (size_t q = 0; q < lu_f.size(); ++q) lu_f[q] = lu[q].cast<float>();
   for (size_t i = 0; i < diag_inverse.size(); ++i)
     diag_inverse_f[i] = diag_inverse[i].cast<float>();
   return failed == 0;
@@ -347,6 +387,20 @@ void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& 
 #pragma omp parallel for schedule(static) if (parts > 1)
   for (int p = 0; p < parts; ++p) {
     const FlushDenormals ftz;
+    if (no_fill) {  // lu_f's blocks: the lower factor's in lower_f, the upper A's
+      for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
+        Eigen::Vector4f s = b.segment<4>(4 * i);
+        const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
+        for (int q = lower_begin[i]; q < diag[i]; ++q) s -= *l++ * x.segment<4>(4 * col[q]);
+        x.segment<4>(4 * i) = s;
+      }
+      for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
+        Eigen::Vector4f s = x.segment<4>(4 * i);
+        for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * x.segment<4>(4 * col[q]);
+        x.segment<4>(4 * i) = diag_inverse_f[i] * s;
+      }
+      continue;
+    }
     for (int i = part_start[p]; i < part_start[p + 1]; ++i) {  // unit lower triangle
       Eigen::Vector4f s = b.segment<4>(4 * i);
       for (int q = lower_begin[i]; q < diag[i]; ++q) s -= lu_f[q] * x.segment<4>(4 * col[q]);
@@ -360,6 +414,77 @@ void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& 
   }
 }
 
+void BlockIluGmres::Level::presmooth_no_fill(const Eigen::VectorXf& b, Eigen::VectorXf& x,
+                                             Eigen::VectorXf& r, Eigen::VectorXf& u) const {
+  // The sweeps of ilu_solve (forward y = L^-1 b, backward x_i = D_i^-1 (y_i - u_i) with
+  // u = A_U x), keeping u and y - u = D x: then b - A x = (D - A_D) x + L u - A_C x reads only
+  // the lower factor, the diagonal and the dropped blocks.
+  x.resize(4 * n);
+  r.resize(4 * n);
+  u.resize(4 * n);
+  const int parts = int(part_start.size()) - 1;
+#pragma omp parallel if (parts > 1)
+  {
+    const FlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int p = 0; p < parts; ++p) {
+      for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
+        Eigen::Vector4f y = b.segment<4>(4 * i);
+        const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
+        for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * x.segment<4>(4 * col[q]);
+        x.segment<4>(4 * i) = y;
+      }
+      for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
+        Eigen::Vector4f ui = Eigen::Vector4f::Zero();
+        for (int q = diag[i] + 1; q < upper_end[i]; ++q) ui += a_f[q] * x.segment<4>(4 * col[q]);
+        const Eigen::Vector4f dx = x.segment<4>(4 * i) - ui;
+        u.segment<4>(4 * i) = ui;
+        r.segment<4>(4 * i) = dx;
+        x.segment<4>(4 * i) = diag_inverse_f[i] * dx;
+      }
+    }
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector4f v = r.segment<4>(4 * i) - a_f[diag[i]] * x.segment<4>(4 * i);
+      for (int q = row_start[i]; q < lower_begin[i]; ++q) v -= a_f[q] * x.segment<4>(4 * col[q]);
+      const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
+      for (int q = lower_begin[i]; q < diag[i]; ++q) v += *l++ * u.segment<4>(4 * col[q]);
+      for (int q = upper_end[i]; q < row_start[i + 1]; ++q) v -= a_f[q] * x.segment<4>(4 * col[q]);
+      r.segment<4>(4 * i) = v;
+    }
+  }
+}
+
+void BlockIluGmres::Level::postsmooth_no_fill(const Eigen::VectorXf& b, Eigen::VectorXf& x,
+                                              Eigen::VectorXf& d) const {
+  // The residual b - A x and the forward sweep on it in one pass over each row, then the
+  // backward sweep; x is updated once every partition is done (the dropped blocks read it).
+  d.resize(4 * n);
+  const int parts = int(part_start.size()) - 1;
+#pragma omp parallel if (parts > 1)
+  {
+    const FlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int p = 0; p < parts; ++p) {
+      for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
+        Eigen::Vector4f y = b.segment<4>(4 * i);
+        for (int q = row_start[i]; q < row_start[i + 1]; ++q)
+          y -= a_f[q] * x.segment<4>(4 * col[q]);
+        const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
+        for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * d.segment<4>(4 * col[q]);
+        d.segment<4>(4 * i) = y;
+      }
+      for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
+        Eigen::Vector4f s = d.segment<4>(4 * i);
+        for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * d.segment<4>(4 * col[q]);
+        d.segment<4>(4 * i) = diag_inverse_f[i] * s;
+      }
+    }
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) x.segment<4>(4 * i) += d.segment<4>(4 * i);
+  }
+}
+
 void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
   const Level& f = levels_[l];
   if (l + 1 == int(levels_.size())) {
@@ -370,7 +495,9 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
     return;
   }
   Eigen::VectorXf& r = work_r_[l];
-  if (pre_smoothing_) {
+  if (pre_smoothing_ && f.no_fill) {
+    f.presmooth_no_fill(b, x, r, work_d_[l]);
+  } else if (pre_smoothing_) {
     f.ilu_solve(b, x);
     f.multiply(x, r);
     r = b - r;
@@ -385,7 +512,8 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
   bc.setZero(4 * nc);
   for (int i = 0; i < f.n; ++i) bc.segment<4>(4 * f.aggregate[i]) += r.segment<4>(4 * i);
   vcycle(l + 1, bc, xc);
-  if (cycle_ > 1 && l + 2 < int(levels_.size())) {  // W-cycle: once more on the coarse residual
+  if (cycle_ > 1 && l + 2 < int(levels_.size())) {
+    // W-cycle: once more on the coarse residual
     Eigen::VectorXf& rc = work_c_[l + 1];
     Eigen::VectorXf& ec = work_e_[l + 1];
     levels_[l + 1].multiply(xc, rc);
@@ -395,6 +523,10 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
   }
   for (int i = 0; i < f.n; ++i) x.segment<4>(4 * i) += xc.segment<4>(4 * f.aggregate[i]);
   // Post-smoothing on what the coarse levels left.
+  if (f.no_fill) {
+    f.postsmooth_no_fill(b, x, work_d_[l]);
+    return;
+  }
   f.multiply(x, r);
   r = b - r;
   Eigen::VectorXf& d = work_d_[l];

@@ -44,6 +44,16 @@ struct MultigridOptions {
   /// first one factorised). 0 aggregates every neighbour. On stretched boundary-layer cells
   /// the strong couplings are across the layer: the aggregates follow them (semi-coarsening).
   double strength = 0.0;
+  /// On a level whose ILU(0) has no fill (a matrix graph without triangles inside each
+  /// partition, as the first-neighbour Jacobian of a quadrilateral grid), the factor's
+  /// off-diagonal blocks are A's (L = A_L D^-1, U = A_U): only the pivots D are stored, and
+  /// the cycle shares passes over A between the residuals and the sweeps (the
+  /// post-smoothing's residual and forward sweep in one pass; the pre-smoothing's residual
+  /// from the sweeps' by-products, b - A x = (D - A_D) x + L A_U x - A_C x, A_C the
+  /// couplings the partitions drop). The ILU(0) solve is bitwise the general one's; the
+  /// residuals differ from b - A x by single-precision rounding.
+  /// false: the general ILU(0) on every level (for tests and measurements).
+  bool fused_smoothing = true;
 };
 
 struct GmresOptions {
@@ -98,6 +108,12 @@ private:
     // ILU(0) restricted to row partitions: partition boundaries, and per row the first lower
     // and one past the last upper block inside the row's partition.
     std::vector<int> part_start, lower_begin, upper_end;
+    // ILU(0) without fill (MultigridOptions::fused_smoothing): U's off-diagonal blocks are
+    // A's, so only the lower factor L_ik = A_ik D_k^-1 is stored, compactly (lower_f, row i's
+    // from lower_start[i]); lu and lu_f are not. transpose_block[q]: the block (col[q], i).
+    bool no_fill = false;
+    std::vector<int> transpose_block, lower_start;
+    std::vector<Eigen::Matrix4f> lower_f;
     // Restriction to the next level: aggregate of each row, coarse block of each block.
     std::vector<int> aggregate, coarse_block;
     void multiply(const VecX& x, VecX& y) const;  // y = A x
@@ -106,6 +122,15 @@ private:
     bool factorize_ilu();
     void set_partitions(int parts);
     bool factorize_rows(int begin, int end);
+    /// Sets no_fill (and transpose_block) if no row's ILU(0) elimination meets a fill
+    /// position inside its partition.
+    void detect_no_fill();
+    // The no-fill level's smoothing steps (see MultigridOptions::fused_smoothing).
+    /// x = M^-1 b and r = b - A x; u is scratch.
+    void presmooth_no_fill(const Eigen::VectorXf& b, Eigen::VectorXf& x, Eigen::VectorXf& r,
+                           Eigen::VectorXf& u) const;
+    /// x += M^-1 (b - A x); d is scratch.
+    void postsmooth_no_fill(const Eigen::VectorXf& b, Eigen::VectorXf& x, Eigen::VectorXf& d) const;
   };
   static Level coarsen(Level& fine, double strength);
   void vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const;
