@@ -46,7 +46,7 @@ struct MultigridOptions {
   double strength = 0.0;
   /// On a level whose ILU(0) has no fill (a matrix graph without triangles inside each
   /// partition, as the first-neighbour Jacobian of a quadrilateral grid), the factor's
-  /// off-diagonal blocks are A's (L = A_L D^-1, U = A_U): only the pivots D are stored, and
+  /// off-diagonal blocks are A's (L = A_L D^-1, U = A_U): only L and the pivots are stored, and
   /// the cycle shares passes over A between the residuals and the sweeps (the
   /// post-smoothing's residual and forward sweep in one pass; the pre-smoothing's residual
   /// from the sweeps' by-products, b - A x = (D - A_D) x + L A_U x - A_C x, A_C the
