@@ -56,6 +56,20 @@ void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
     y.segment(i0, len) += alpha * x.segment(i0, len);
   }
 }
+// A no-fill level's smoothing step: sweep(p) over each partition in parallel, then row(i)
+// for every row once all partitions are done (the dropped couplings read across them), with
+// denormals flushed in every thread. The partitions are fixed: thread-count independent.
+template <class Sweep, class Row>
+void partitions_then_rows(int parts, int n, Sweep&& sweep, Row&& row) {
+#pragma omp parallel if (parts > 1)
+  {
+    const FlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int p = 0; p < parts; ++p) sweep(p);
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) row(i);
+  }
+}
 }  // namespace
 
 BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
@@ -422,37 +436,31 @@ void BlockIluGmres::Level::presmooth_no_fill(const Eigen::VectorXf& b, Eigen::Ve
   x.resize(4 * n);
   r.resize(4 * n);
   u.resize(4 * n);
-  const int parts = int(part_start.size()) - 1;
-#pragma omp parallel if (parts > 1)
-  {
-    const FlushDenormals ftz;
-#pragma omp for schedule(static)
-    for (int p = 0; p < parts; ++p) {
-      for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
-        Eigen::Vector4f y = b.segment<4>(4 * i);
-        const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
-        for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * x.segment<4>(4 * col[q]);
-        x.segment<4>(4 * i) = y;
-      }
-      for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
-        Eigen::Vector4f ui = Eigen::Vector4f::Zero();
-        for (int q = diag[i] + 1; q < upper_end[i]; ++q) ui += a_f[q] * x.segment<4>(4 * col[q]);
-        const Eigen::Vector4f dx = x.segment<4>(4 * i) - ui;
-        u.segment<4>(4 * i) = ui;
-        r.segment<4>(4 * i) = dx;
-        x.segment<4>(4 * i) = diag_inverse_f[i] * dx;
-      }
-    }
-#pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) {
-      Eigen::Vector4f v = r.segment<4>(4 * i) - a_f[diag[i]] * x.segment<4>(4 * i);
-      for (int q = row_start[i]; q < lower_begin[i]; ++q) v -= a_f[q] * x.segment<4>(4 * col[q]);
+  const auto sweeps = [&](int p) {
+    for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
+      Eigen::Vector4f y = b.segment<4>(4 * i);
       const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
-      for (int q = lower_begin[i]; q < diag[i]; ++q) v += *l++ * u.segment<4>(4 * col[q]);
-      for (int q = upper_end[i]; q < row_start[i + 1]; ++q) v -= a_f[q] * x.segment<4>(4 * col[q]);
-      r.segment<4>(4 * i) = v;
+      for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * x.segment<4>(4 * col[q]);
+      x.segment<4>(4 * i) = y;
     }
-  }
+    for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
+      Eigen::Vector4f ui = Eigen::Vector4f::Zero();
+      for (int q = diag[i] + 1; q < upper_end[i]; ++q) ui += a_f[q] * x.segment<4>(4 * col[q]);
+      const Eigen::Vector4f dx = x.segment<4>(4 * i) - ui;
+      u.segment<4>(4 * i) = ui;
+      r.segment<4>(4 * i) = dx;
+      x.segment<4>(4 * i) = diag_inverse_f[i] * dx;
+    }
+  };
+  const auto residual = [&](int i) {
+    Eigen::Vector4f v = r.segment<4>(4 * i) - a_f[diag[i]] * x.segment<4>(4 * i);
+    for (int q = row_start[i]; q < lower_begin[i]; ++q) v -= a_f[q] * x.segment<4>(4 * col[q]);
+    const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
+    for (int q = lower_begin[i]; q < diag[i]; ++q) v += *l++ * u.segment<4>(4 * col[q]);
+    for (int q = upper_end[i]; q < row_start[i + 1]; ++q) v -= a_f[q] * x.segment<4>(4 * col[q]);
+    r.segment<4>(4 * i) = v;
+  };
+  partitions_then_rows(int(part_start.size()) - 1, n, sweeps, residual);
 }
 
 void BlockIluGmres::Level::postsmooth_no_fill(const Eigen::VectorXf& b, Eigen::VectorXf& x,
@@ -460,29 +468,22 @@ void BlockIluGmres::Level::postsmooth_no_fill(const Eigen::VectorXf& b, Eigen::V
   // The residual b - A x and the forward sweep on it in one pass over each row, then the
   // backward sweep; x is updated once every partition is done (the dropped blocks read it).
   d.resize(4 * n);
-  const int parts = int(part_start.size()) - 1;
-#pragma omp parallel if (parts > 1)
-  {
-    const FlushDenormals ftz;
-#pragma omp for schedule(static)
-    for (int p = 0; p < parts; ++p) {
-      for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
-        Eigen::Vector4f y = b.segment<4>(4 * i);
-        for (int q = row_start[i]; q < row_start[i + 1]; ++q)
-          y -= a_f[q] * x.segment<4>(4 * col[q]);
-        const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
-        for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * d.segment<4>(4 * col[q]);
-        d.segment<4>(4 * i) = y;
-      }
-      for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
-        Eigen::Vector4f s = d.segment<4>(4 * i);
-        for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * d.segment<4>(4 * col[q]);
-        d.segment<4>(4 * i) = diag_inverse_f[i] * s;
-      }
+  const auto sweeps = [&](int p) {
+    for (int i = part_start[p]; i < part_start[p + 1]; ++i) {
+      Eigen::Vector4f y = b.segment<4>(4 * i);
+      for (int q = row_start[i]; q < row_start[i + 1]; ++q) y -= a_f[q] * x.segment<4>(4 * col[q]);
+      const Eigen::Matrix4f* l = &lower_f[lower_start[i]];
+      for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * d.segment<4>(4 * col[q]);
+      d.segment<4>(4 * i) = y;
     }
-#pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) x.segment<4>(4 * i) += d.segment<4>(4 * i);
-  }
+    for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
+      Eigen::Vector4f s = d.segment<4>(4 * i);
+      for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * d.segment<4>(4 * col[q]);
+      d.segment<4>(4 * i) = diag_inverse_f[i] * s;
+    }
+  };
+  partitions_then_rows(int(part_start.size()) - 1, n, sweeps,
+                       [&](int i) { x.segment<4>(4 * i) += d.segment<4>(4 * i); });
 }
 
 void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
