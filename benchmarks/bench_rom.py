@@ -119,6 +119,18 @@ def main():
         law.reset()
         return lin.run(t[-1], DT, controller=law, measured=["cl"], commanded=["V2"])
 
+    idx_y, idx_u = [lin.output_index("cl")], [lin.input_index("V2")]
+
+    def closed_loop_cpp_core():
+        # The C++ loop alone with the C++ PID (recorder + controller hook), as
+        # open_loop_cpp_loop: what LinearSystem.run calls, without its Python set-up and copies.
+        lin.set_state(np.zeros(17))
+        lin.set_time(0.0)
+        law.reset()
+        rec = _core.time.Recorder(0.0)
+        return _core.time.run(lin, t[-1], DT, [rec, _core.time.ControllerHook(law, idx_y, idx_u)],
+                              None)
+
     sysd = control.ss(A, B, C, 0)
     v2_clipped = np.clip(v2, *lim)
 
@@ -136,6 +148,7 @@ def main():
                      ("bilinear_cpp", bilinear),
                      ("closed_loop_python_controller", closed_loop),
                      ("closed_loop_cpp_pid", closed_loop_cpp_pid),
+                     ("closed_loop_cpp_pid_cpp_loop", closed_loop_cpp_core),
                      ("python_control_forced_response", python_control)]:
         med, best = median_time(fn, args.repeat)
         out[name] = {"median_ms": round(1e3 * med, 3), "min_ms": round(1e3 * best, 3)}

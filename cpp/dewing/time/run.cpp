@@ -164,6 +164,17 @@ void Recorder::start(Stepper& s) {
   }
 }
 
+void Recorder::reserve(long steps, double dt) {
+  if (steps <= 0 || n_out_ < 0) return;
+  const double per_step = interval_ > 0 ? std::min(1.0, dt / interval_) : 1.0;
+  const size_t n = time_.size() + size_t(std::ceil(double(steps) * per_step)) + 2;
+  time_.reserve(n);
+  iterations_.reserve(n);
+  linear_iterations_.reserve(n);
+  outputs_.reserve(n * size_t(n_out_));
+  inputs_.reserve(n * size_t(std::max(n_in_, 0)));
+}
+
 void Recorder::sample(const Stepper& s, const StepReport* r) {
   time_.push_back(s.time());
   iterations_.push_back(r ? r->iterations : 0);
@@ -368,6 +379,8 @@ RunReport run(Stepper& s, double t_end, double dt, const std::vector<Observer*>&
   for (Observer* o : observers)
     if (auto* p = dynamic_cast<Progress*>(o)) p->set_total(total - k);
   for (Observer* o : observers) o->start(s);
+  for (Observer* o : observers)
+    if (auto* r = dynamic_cast<Recorder*>(o)) r->reserve(total - k, dt);
   const int n_in = int(s.input_names().size());
   VecX inputs_before(n_in);
   for (; k < total; ++k) {

@@ -114,6 +114,9 @@ public:
   VecX iterations() const { return vec(iterations_); }
   VecX linear_iterations() const { return vec(linear_iterations_); }
   long samples() const { return long(time_.size()); }
+  /// Reserve room for the samples of `steps` more steps of `dt` (s), so that the record does
+  /// not reallocate during the run (called by run() before the loop).
+  void reserve(long steps, double dt);
 
 private:
   static VecX vec(const std::vector<double>& v) {
