@@ -408,11 +408,7 @@ void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& 
         for (int q = lower_begin[i]; q < diag[i]; ++q) s -= *l++ * x.segment<4>(4 * col[q]);
         x.segment<4>(4 * i) = s;
       }
-      for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
-        Eigen::Vector4f s = x.segment<4>(4 * i);
-        for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * x.segment<4>(4 * col[q]);
-        x.segment<4>(4 * i) = diag_inverse_f[i] * s;
-      }
+      backward_no_fill(p, x);
       continue;
     }
     for (int i = part_start[p]; i < part_start[p + 1]; ++i) {  // unit lower triangle
@@ -425,6 +421,14 @@ void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& 
       for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= lu_f[q] * x.segment<4>(4 * col[q]);
       x.segment<4>(4 * i) = diag_inverse_f[i] * s;
     }
+  }
+}
+
+void BlockIluGmres::Level::backward_no_fill(int p, Eigen::VectorXf& v) const {
+  for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
+    Eigen::Vector4f s = v.segment<4>(4 * i);
+    for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * v.segment<4>(4 * col[q]);
+    v.segment<4>(4 * i) = diag_inverse_f[i] * s;
   }
 }
 
@@ -476,11 +480,7 @@ void BlockIluGmres::Level::postsmooth_no_fill(const Eigen::VectorXf& b, Eigen::V
       for (int q = lower_begin[i]; q < diag[i]; ++q) y -= *l++ * d.segment<4>(4 * col[q]);
       d.segment<4>(4 * i) = y;
     }
-    for (int i = part_start[p + 1] - 1; i >= part_start[p]; --i) {
-      Eigen::Vector4f s = d.segment<4>(4 * i);
-      for (int q = diag[i] + 1; q < upper_end[i]; ++q) s -= a_f[q] * d.segment<4>(4 * col[q]);
-      d.segment<4>(4 * i) = diag_inverse_f[i] * s;
-    }
+    backward_no_fill(p, d);
   };
   partitions_then_rows(int(part_start.size()) - 1, n, sweeps,
                        [&](int i) { x.segment<4>(4 * i) += d.segment<4>(4 * i); });

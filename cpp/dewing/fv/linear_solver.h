@@ -131,6 +131,8 @@ private:
                            Eigen::VectorXf& u) const;
     /// x += M^-1 (b - A x); d is scratch.
     void postsmooth_no_fill(const Eigen::VectorXf& b, Eigen::VectorXf& x, Eigen::VectorXf& d) const;
+    // The no-fill backward sweep of partition p in place: v_i = D_i^-1 (v_i - sum A_U,iq v_q).
+    void backward_no_fill(int p, Eigen::VectorXf& v) const;
   };
   static Level coarsen(Level& fine, double strength);
   void vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const;

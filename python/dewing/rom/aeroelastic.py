@@ -203,14 +203,14 @@ class AeroelasticROM(StateSpaceROM):
             the recorded acceleration, is then one more regressor) and moves into the
             structural mass, (I - F_sf E) a_s'' = -K_s a_s + psi V^2 + F_sf a~_pf. Eq. 10 as
             printed (False, default) has no term for it; see docs/rom.md.
-        linearization_v2 : "mean" or float
+        linearization_v2 : "mean", "fit" or float
             V^2 (V^2) at which the identified linear ROM's stiffness holds, for the nonlinear ROM
             (:meth:`bilinear`), which updates the stiffness of the deviations from the V = 0
             equilibrium by (V^2 - linearization_v2) K1. "mean" (default): the mean of ``v2``
             over the record. The fitted Eq. 10 absorbs the record's mean softening, so the
             linear ROM's modes are those of the full-order model at that mean (measured on the
             coupled 250 V sweep, docs/rom.md); "fit": the value in [0, max V^2] that minimises
-            the nonlinear ROM's rms Cl error over the record (a bounded scalar search, about 20
+            the nonlinear ROM's rms Cl error over the record (a bounded scalar search, 8-20
             simulations of the record; needs ``dt``); 0: Eq. 6 applied to the total stiffness
             of Eq. 9 (the paper's text read literally), which counts that softening twice when
             the fit has absorbed it. Stored in ``settings["linearization_v2"]``.
