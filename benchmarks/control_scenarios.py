@@ -113,7 +113,11 @@ def fom(a):
     model_rom = rom.StateSpaceROM.load(out / "rom.h5")
     plant = model_rom.to_statespace()
     pid, lqg = designs(plant)
-    by_name = {"open": None, "pid": pid, "lqg": lqg}
+    # "lqgc": the LQG designed on the ROM with the input lag fitted to the full-order step
+    # (control_study.design_plant); "lqgcp": the same with the ROM's pressure taps measured too.
+    _, lqgc = designs(plant, corrected=True)
+    _, lqgcp = designs(plant, corrected=True, measurements=(0, 1, 2))
+    by_name = {"open": None, "pid": pid, "lqg": lqg, "lqgc": lqgc, "lqgcp": lqgcp}
     structure, model, snap, cl0 = build(a.n_chord, a.preset, a.tolerance)
     for name in a.scenarios.split(","):
         s = sc.PAPER_SCENARIOS[name]
@@ -135,18 +139,24 @@ def fom(a):
             t0 = time.perf_counter()
             step_v2 = sc.open_loop_v2(plant, s.fraction * cl0) if s.kind == "step" else None
             try:
+                # A multi-sensor LQG reads the coupled model's pressure jump at the ROM's taps.
+                n_taps = len(getattr(design_, "measurements", (0,))) - 1
+                taps = [f"pressure_jump[{round(x / CHORD * a.n_chord)}]"
+                        for x in model_rom.taps[:n_taps]]
                 r = sc.run_coupled(model, s, design_, dt_convective=a.dt, cl0=cl0,
                                    open_loop_step=step_v2, progress=a.progress,
-                                   feedforward=feedforward)
+                                   feedforward=feedforward, taps=taps)
             except (ValueError, RuntimeError) as e:  # dewing's solver errors; the next run goes on
                 print(f"{name} {c}: FAILED after {time.perf_counter() - t0:.0f} s: "
                       f"{type(e).__name__}: {e}", flush=True)
                 continue
+            r.controller = c  # the design's name here ("lqgc", ...), as the file's
             r.model = f"full-order ({'quick' if QUICK else a.preset} mesh, {a.n_chord} elements)"
             r.write(out / f"fom_{name}_{c}.h5")
             print(f"{name} {c}: {time.perf_counter() - t0:.0f} s, {json.dumps(r.summary())}", flush=True)
-            rom_prediction(out, model_rom, r, design_, a.dt, feedforward,
-                           keep_gust_channel=a.keep_gust_channel)
+            for corr in (False, True):
+                rom_prediction(out, model_rom, r, design_, a.dt, feedforward,
+                               keep_gust_channel=a.keep_gust_channel, corrected=corr)
 
 
 def report(a):

@@ -324,13 +324,19 @@ def law_about(law, offset, n_lift_references=None):
     """The same law for a model whose measured Cl and reference are ``offset`` above the
     terms it was designed in (the first measurement and the first ``n_lift_references``
     references, default all, shifted): for the PID e = Cl_ref - Cl is unchanged, for the LQG
-    the operating point moves with them. Inputs after them (a gust probe) are not lifts."""
-    shift = np.zeros_like(law.w_op)
-    shift[0] = offset
+    the operating point moves with them. Inputs after them (a gust probe) are not lifts.
+    ``offset`` may be one value per measurement (Cl first, then pressure taps); the
+    references move with the first."""
     m = law.n_measurements
-    shift[m:] = offset if n_lift_references is None else 0.0
+    off = np.asarray(offset, dtype=float).ravel()
+    if off.size not in (1, m):
+        raise ValueError(f"offset: one value or one per measurement ({m}), got {off.size}")
+    shift = np.zeros_like(law.w_op)
+    shift[:m] = off if off.size == m else np.r_[off, np.zeros(m - 1)]
+    lift = off[0]
+    shift[m:] = lift if n_lift_references is None else 0.0
     if n_lift_references is not None:
-        shift[m:m + n_lift_references] = offset
+        shift[m:m + n_lift_references] = lift
     return dataclasses.replace(law, w_op=law.w_op + shift)
 
 
@@ -347,6 +353,11 @@ def open_loop_v2(plant, lift_change):
         raise ValueError(f"lift_change: a lift change of {lift_change:g} needs V^2 = {v2:g} V^2, outside "
                          f"[0, V_max^2]")
     return v2
+
+
+def _measured_outputs(design):
+    """The plant outputs a design measures: (0,) for the PID, the LQG's ``measurements``."""
+    return tuple(getattr(design, "measurements", (0,)))
 
 
 def _controller(design, dt, reference, offset, command, scenario=None, tc=None, feedforward=None):
@@ -395,8 +406,11 @@ def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, 
     if scenario.kind == "gust" and sys.ninputs < 2:
         raise ValueError("plant: a gust scenario needs a gust input (input 1, alpha - alpha0 in deg)")
     inputs = ["V2"] + (["alpha"] if sys.ninputs > 1 else [])
-    stepper = LinearSystem(np.asarray(sys.A), np.asarray(sys.B)[:, :len(inputs)], np.asarray(sys.C)[[0]],
-                           np.asarray(sys.D)[[0], :len(inputs)], inputs=inputs, outputs={"cl": 1},
+    rows = list(_measured_outputs(design))  # Cl, then the pressure taps a multi-sensor LQG reads
+    outputs = {"cl": 1} if len(rows) == 1 else {"cl": 1, "tap": len(rows) - 1}
+    measured = ["cl"] + [f"tap[{i}]" for i in range(len(rows) - 1)]
+    stepper = LinearSystem(np.asarray(sys.A), np.asarray(sys.B)[:, :len(inputs)], np.asarray(sys.C)[rows],
+                           np.asarray(sys.D)[rows, :len(inputs)], inputs=inputs, outputs=outputs,
                            input_limits={"V2": (0.0, V_MAX**2)})
     t_end = scenario.duration * tc
     ref = scenario.reference(cl0, 0.0, dt, tc)
@@ -408,7 +422,7 @@ def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, 
         ins["V2"] = (open_loop_v2(sys, scenario.fraction * cl0) if open_loop_step is None
                      else open_loop_step) if scenario.kind == "step" else 0.0
     res = run(stepper, t_end, dt, inputs=ins, controller=ctl,
-              measured=["cl"] if ctl else None, commanded=["V2"] if ctl else None)
+              measured=measured if ctl else None, commanded=["V2"] if ctl else None)
     t = res.time / tc
     return ScenarioResult(scenario, _label(design, feedforward), "rom", t, res.output("cl") + cl0,
                           _ref_at(ref, res.time, cl0, ctl), scenario.alpha_deviation(t),
@@ -426,7 +440,7 @@ def _ref_at(ref, t, offset, ctl):
 
 def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, cl0=None,
                 open_loop_step=None, gust_mode="convected", checkpoint=None, progress=False,
-                feedforward=None):
+                feedforward=None, taps=None):
     """The scenario in the full-order coupled model (``dewing.CoupledModel`` at its
     quasi-steady start at 0 V), the law in the C++ run loop commanding the voltage.
 
@@ -434,7 +448,10 @@ def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, c
     of the open-loop step (required for an open-loop step: the ROM's :func:`open_loop_v2`).
     ``gust_mode``: "convected" (default: the gust reaches the leading edge as Eq. 16 from t = 0)
     or "boundary" (the paper's far-field angle, arriving after crossing the domain).
-    ``feedforward``: as in :func:`run_rom`.
+    ``feedforward``: as in :func:`run_rom`. ``taps``: for an LQG that measures pressure
+    taps too (``measurements=(0, i, ...)``), the coupled model's output entries they are, in
+    order (e.g. ``("pressure_jump[20]", "pressure_jump[40]")``); the law works about their
+    values at the start, as about ``cl0``.
     """
     if model.time != 0.0:
         raise ValueError(f"model: a scenario starts at t = 0 (the quasi-steady start), the model is "
@@ -445,7 +462,18 @@ def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, c
         cl0 = float(model._core.outputs()[model._core.output_index("cl")])
     t_end = scenario.duration * tc
     ref = scenario.reference(cl0, cl0, dt, tc)
-    ctl = _controller(design, dt, ref, cl0, "voltage", scenario, tc, feedforward)
+    n_taps = len(_measured_outputs(design)) - 1 if design is not None else 0
+    taps = () if taps is None else tuple(str(x) for x in taps)
+    if len(taps) != n_taps:
+        raise ValueError(f"taps: the design measures {n_taps} pressure tap(s), got {len(taps)} names")
+    offset = cl0
+    if taps:
+        y = model._core.outputs()
+        offset = [cl0]
+        for name in taps:
+            field, _, idx = name.partition("[")
+            offset.append(float(y[model._core.output_index(field) + (int(idx.rstrip("]")) if idx else 0)]))
+    ctl = _controller(design, dt, ref, offset, "voltage", scenario, tc, feedforward)
     voltage = None
     if ctl is None:
         if scenario.kind == "step":
@@ -455,7 +483,8 @@ def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, c
         else:
             voltage = 0.0
     h = model.run(t_end, dt, voltage=voltage, gust=scenario.gust(tc), gust_mode=gust_mode,
-                  record_every=None, controller=ctl, checkpoint=checkpoint, progress=progress)
+                  record_every=None, controller=ctl, checkpoint=checkpoint, progress=progress,
+                  measured=("cl", *taps))
     if scenario.kind != "gust":
         gust = np.zeros_like(h.time)
     elif gust_mode == "convected":

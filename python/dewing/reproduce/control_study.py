@@ -79,6 +79,14 @@ V_LIMIT = 450.0
 #: Without it (None) the LQG's gain at St ~11 is ten times the PID's and drives the coupled
 #: model's membrane modes until the structure fails (t* 17.1 in the step).
 LQG_FILTER_ST = 0.25
+#: The LQG's design plant: the ROM with its V^2 input through the lead-lag W = 1 - k tau s /
+#: (tau s + 1) (dewing.control.correction) fitted to the full-order closed-loop step of the
+#: LQG designed on the bare ROM (ctl10's fom_step_lqg.h5, dt* 0.01, t* 1-40: k 0.496,
+#: tau* 2.85; the replay's rms error 0.0020 -> 0.00075, and on the held-out PID step, LQG sine
+#: and 0.1 deg gust 0.0016 -> 0.0008, 0.0026 -> 0.0008, 0.0014 -> 0.0007). The full-order lift
+#: builds up more slowly than the ROM's; designed on the bare ROM the LQG's integral winds up
+#: over that lag and the full-order step overshot by 19 % (docs/control.md). None: the bare ROM.
+LQG_INPUT_LAG = (0.496, 2.85)
 #: Strouhal numbers at which design.json reports the laws' gains (the bandwidth, the
 #: aeroelastic mode, the ROM's top mode, and the coupled model's membrane modes at St 5-13).
 ROLL_OFF_ST = (0.04, 0.36, 1.0, 2.0, 5.0, 11.0, 20.0)
@@ -86,22 +94,41 @@ ROLL_OFF_ST = (0.04, 0.36, 1.0, 2.0, 5.0, 11.0, 20.0)
 PAPER_GUST_REDUCTION = {"gust_slow": 0.70, "gust_st0.02_0.1deg": 0.08, "gust_st0.02_0.4deg": 0.04}
 
 
-def lqg_design(plant, q_integral, filtered=True):
-    """The study's LQG with integral weight ``q_integral``; ``filtered=False``: without its
-    roll-off (the paper's design, for comparison)."""
+def design_plant(plant, corrected=False):
+    """The plant the LQG is designed on: the ROM, with ``corrected`` (and ``LQG_INPUT_LAG``
+    set) its V^2 input through the fitted lead-lag (``dewing.control.correction``)."""
+    from ..control.correction import with_input_lag
+
+    if not corrected or LQG_INPUT_LAG is None:
+        return plant
+    return with_input_lag(plant, LQG_INPUT_LAG[0], LQG_INPUT_LAG[1] * TC)
+
+
+def lqg_design(plant, q_integral, filtered=True, corrected=False, measurements=(0,)):
+    """The study's LQG with integral weight ``q_integral`` on the ROM ``plant``;
+    ``filtered=False``: without its roll-off (the paper's design, for comparison);
+    ``corrected=True``: designed on :func:`design_plant` (the lag fitted to the v5 coarse
+    80-element coupled model; the default False is the bare ROM, ctl10's design and the
+    reproduction pipeline's, whose ROMs are of other cases); ``measurements``: the ROM's
+    outputs measured (0 is Cl; 1, 2 the pressure taps at x/c 0.25, 0.5)."""
     from ..control import low_pass
 
     flt = None if (LQG_FILTER_ST is None or not filtered) else low_pass(LQG_FILTER_ST / TC, order=2)
-    return LQG(plant, q_states(plant), q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
-               v_max=V_LIMIT, measurement_filter=flt)
+    q = q_states(plant)
+    dp = design_plant(plant, corrected)
+    q = np.concatenate([np.zeros(dp.nstates - q.size), q])  # no weight on the lag's state
+    return LQG(dp, q, q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
+               v_max=V_LIMIT, measurement_filter=flt, measurements=measurements)
 
 
-def designs(plant, dt=None, log=print):
+def designs(plant, dt=None, log=print, corrected=False, measurements=(0,)):
     """The chosen designs (PID, LQG); the LQG is None, with the reason logged, if the ROM
-    refuses it (an unstable mode it cannot reach, ...)."""
+    refuses it (an unstable mode it cannot reach, ...). ``corrected``, ``measurements``: of
+    the LQG (:func:`lqg_design`)."""
     pid = PID(PID_KP, PID_KI, v_max=V_LIMIT)
     try:
-        lqg = lqg_design(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
+        lqg = lqg_design(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE, corrected=corrected,
+                         measurements=measurements)
     except ValueError as e:
         log(f"LQG refused on this ROM: {e}")
         lqg = None
@@ -332,13 +359,14 @@ def scenario_rows(out):
 
 
 def rom_prediction(out, model_rom, r, design, dt_star, feedforward=None, log=print,
-                   keep_gust_channel=False):
+                   keep_gust_channel=False, corrected=False):
     """The ROM's run of the full-order result ``r``'s scenario with the same ``design`` (and
     ``feedforward``), written to ``out/rom_SCENARIO_CONTROLLER.h5``; for the open-loop gust run
     the gust channel is first identified from ``r`` (``identify_gust``; with
     ``keep_gust_channel`` an existing ``out/gust_channel.h5`` is kept, one channel for every
     gust case). None (logged why) if the ROM is unstable or a gust run has no gust channel
-    yet."""
+    yet. ``corrected``: on the ROM with the fitted input lag (:func:`design_plant`), written to
+    ``out/romc_SCENARIO_CONTROLLER.h5``."""
     plant = model_rom.to_statespace()
     cl0_rom = float(model_rom.output_offset[0])
     stable = bool(np.max(np.linalg.eigvals(model_rom.A).real) < 0)
@@ -347,6 +375,8 @@ def rom_prediction(out, model_rom, r, design, dt_star, feedforward=None, log=pri
             keep_gust_channel and (out / "gust_channel.h5").exists()):
         identify_gust(out, plant, r, dt_star * TC, log=log)
     rom_plant = gust_plant(out) if s.kind == "gust" else plant
+    if corrected and rom_plant is not None:
+        rom_plant = design_plant(rom_plant, True)
     if not stable or rom_plant is None:
         log(f"{s.name} {r.controller}: no ROM prediction "
             f"({'unstable ROM' if not stable else 'no gust channel yet'})")
@@ -354,5 +384,5 @@ def rom_prediction(out, model_rom, r, design, dt_star, feedforward=None, log=pri
     step_v2 = sc.open_loop_v2(plant, s.fraction * cl0_rom) if s.kind == "step" else None
     rr = sc.run_rom(rom_plant, cl0_rom, s, design, dt_convective=dt_star, open_loop_step=step_v2,
                     feedforward=feedforward)
-    rr.write(out / f"rom_{s.name}_{r.controller}.h5")
+    rr.write(out / f"{'romc' if corrected else 'rom'}_{s.name}_{r.controller}.h5")
     return rr
