@@ -144,9 +144,23 @@ def test_rolloff_on_the_design_rom():
     assert raw.controller_gain([11.0])[0] > 10 * pid.controller_gain([11.0])[0]
     assert np.max(k_filt / k_pid) < 0.05  # measured 0.020 at St 2, falling with St
     assert np.max(k_filt[high >= 5]) < 0.003 * np.min(k_pid)  # measured 30 V^2 at St 5
-    # The loop's band is kept: rejection up to St 0.037 unfiltered, 0.039 filtered (paper 0.04).
-    assert raw.rejection_bandwidth() == pytest.approx(0.0369, abs=5e-4)
-    assert filt.rejection_bandwidth() == pytest.approx(0.0391, abs=5e-4)
+    # Above its cutoff (St 0.25) and the ROM's modes (to St 1.6) the filtered law falls at
+    # least as the filter does, f^-2 (the estimator adds up to one order: measured -2.5 from
+    # St 5 to 11); the unfiltered one is flat there (its gain tends to a constant).
+    slope = np.diff(np.log(filt.controller_gain([5.0, 11.0]))) / np.log(11.0 / 5.0)
+    assert slope[0] < -2.0
+    assert abs(np.diff(np.log(raw.controller_gain([5.0, 11.0])))[0]) < np.log(2.0)
+    # The loop's band is kept. Q_i was chosen for the paper's rejection bandwidth St 0.04; one
+    # step of the Q_i sweep (0.2e10 of 1e10, scaled) moves it by 6-8 %, so both designs must
+    # lie within 10 % of St 0.04 (measured 0.0369, 0.0391). And the filter may move the
+    # bandwidth by no more than its own phase lag there in radians, sqrt(2) f / f_c for a
+    # second-order Butterworth (0.21 at f = 0.037, f_c = 0.25): the redesigned loop's phase
+    # at its crossing changes by that order, and the crossing's St by at most that fraction
+    # (measured 6 %; a filter the design did not account for, or a broken cascade, moves it
+    # by more or loses it).
+    bw_raw, bw_filt = raw.rejection_bandwidth(), filt.rejection_bandwidth()
+    assert abs(bw_raw / 0.04 - 1) < 0.1 and abs(bw_filt / 0.04 - 1) < 0.1
+    assert abs(bw_filt / bw_raw - 1) < np.sqrt(2) * bw_raw / 0.25
     gm, pm, st_gain, st_phase = filt.margins()
     assert gm > 3.0 and pm > 60.0 and 0.03 < st_gain < 0.04 and 0.1 < st_phase < 0.2
     # The unfiltered loop's gain exceeds 1 again near the aeroelastic mode (St 0.36); the

@@ -68,6 +68,7 @@ def identify_input_lag(plant, dt, v2, cl_change, *, skip=0, start=(0.3, None)):
     (V^2) held over each interval, ``cl_change`` the lift minus the plant's lift at V = 0
     (output 0). ``skip``: samples dropped from the start of the fit; ``start``: the initial
     (k, tau), tau default 100 dt. ValueError naming the argument on bad data."""
+    import control
     from scipy.optimize import least_squares
 
     p = as_statespace(plant)
@@ -79,16 +80,17 @@ def identify_input_lag(plant, dt, v2, cl_change, *, skip=0, start=(0.3, None)):
             raise ValueError(f"{name} must be {y.size} finite samples (at least 10), like cl_change")
     if np.ptp(v2) == 0:
         raise ValueError("v2: a constant input cannot identify a lag")
-    A, B, C, D = (np.asarray(m, dtype=float) for m in (p.A, p.B[:, [0]], p.C[[0]], p.D[[0], :1]))
+    p = control.ss(p.A, np.asarray(p.B)[:, [0]], np.asarray(p.C)[[0]], np.asarray(p.D)[[0], :1])
+
+    def response(sys):  # the V^2 held over each sample through the whole (lagged) plant
+        return _sampled_response(*(np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D)),
+                                 v2, dt)
 
     def residual(x):
-        w = input_lag(x[0], x[1])
-        u = _sampled_response(np.asarray(w.A), np.asarray(w.B), np.asarray(w.C), np.asarray(w.D),
-                              v2, dt)
-        return (_sampled_response(A, B, C, D, u, dt) - y)[skip:]
+        return (response(with_input_lag(p, x[0], x[1])) - y)[skip:]
 
     k0, tau0 = start[0], (100 * dt if start[1] is None else start[1])
     fit = least_squares(residual, [k0, tau0], bounds=([-10.0, dt], [0.999, 1e4 * dt]),
                         x_scale=[1.0, tau0])
-    rms0 = float(np.sqrt(np.mean((_sampled_response(A, B, C, D, v2, dt) - y)[skip:] ** 2)))
+    rms0 = float(np.sqrt(np.mean((response(p) - y)[skip:] ** 2)))
     return InputLag(float(fit.x[0]), float(fit.x[1]), rms0, float(np.sqrt(np.mean(fit.fun**2))))
