@@ -117,7 +117,8 @@ def fom(a):
     # (control_study.design_plant); "lqgcp": the same with the ROM's pressure taps measured too.
     _, lqgc = designs(plant, corrected=True)
     _, lqgcp = designs(plant, corrected=True, measurements=(0, 1, 2))
-    by_name = {"open": None, "pid": pid, "lqg": lqg, "lqgc": lqgc, "lqgcp": lqgcp}
+    pidr, _ = designs(plant, pid_rolloff=True)  # "pidr": the PID with its roll-off
+    by_name = {"open": None, "pid": pid, "pidr": pidr, "lqg": lqg, "lqgc": lqgc, "lqgcp": lqgcp}
     structure, model, snap, cl0 = build(a.n_chord, a.preset, a.tolerance)
     for name in a.scenarios.split(","):
         s = sc.PAPER_SCENARIOS[name]
@@ -127,7 +128,12 @@ def fom(a):
             # "pid+ff", "lqg+ff": with gust feed-forward from a probe 2 c/V upstream (the gain
             # of the gust channel identified from the open-loop gust run).
             base, ff = (c[:-3], True) if c.endswith("+ff") else (c, False)
-            design_ = by_name[base]
+            if "-qi" in base:  # "lqgc-qi1.2e7": that LQG with another Q_i
+                base, qi = base.split("-qi")
+                design_ = designs(plant, corrected=base.startswith("lqgc"), q_integral=float(qi),
+                                  measurements=(0, 1, 2) if base == "lqgcp" else (0,))[1]
+            else:
+                design_ = by_name[base]
             if c != "open" and design_ is None:
                 print(f"{name} {c}: skipped (no design on this ROM)")
                 continue

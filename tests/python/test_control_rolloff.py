@@ -211,3 +211,26 @@ def test_continuous_gains_land_on_the_right_states_of_a_filtered_law_with_feedth
     np.testing.assert_array_equal(C[3:5], -vm2 * d.K[0, 2:4])
     assert C[5] == -vm2 * d.K[0, 4] and np.all(C[6:] == 0.0)
     assert closed_loop(p, d, dt=1e-3).stable
+
+
+def test_pid_rolloff_filters_the_proportional_and_derivative_path_only():
+    """PID(..., rolloff=F): V^2 = K_i / s e + F(s) (K_p + K_d s / (T_f s + 1)) e, the
+    integral unfiltered (the steady state and anti-windup unchanged); None is the paper's law
+    bitwise; the law's gain at high frequency tends to the integral's K_i / w instead of K_p."""
+    kp, ki, kd, tf = 1.35e4, 5e6, 20.0, 1e-4
+    f = low_pass(12.0, 2)
+    rolled = PID(kp, ki, kd, derivative_filter=tf, rolloff=f)
+    s = 1j * 2 * np.pi * np.array([0.3, 3.0, 30.0, 300.0])
+    expected = ki / s + np.array([f(x) for x in s]) * (kp + kd * s / (tf * s + 1))
+    got = np.array([rolled.system()(x)[0, 1] for x in s])  # from Cl_ref: +e
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+    a, b = PID(kp, ki).law(1e-3), PID(kp, ki, rolloff=None).law(1e-3)
+    for m in ("A", "B", "C", "D", "B_aw"):
+        np.testing.assert_array_equal(getattr(a, m), getattr(b, m))
+    # The integral is still state 0 of the discrete law, with the same anti-windup gain.
+    la = PID(kp, ki, rolloff=f).law(1e-3)
+    assert la.C[0, 0] == a.C[0, 0] and la.B_aw[0, 0] == a.B_aw[0, 0] and np.all(la.A[1:, 0] == 0)
+    w = 2 * np.pi * 3e3  # far above the cutoff: the integral's K_i / w
+    assert abs(PID(kp, ki, rolloff=f).system()(1j * w)[0, 1]) == pytest.approx(ki / w, rel=1e-3)
+    with pytest.raises(ValueError, match="rolloff"):
+        PID(kp, ki, rolloff=control.tf([2.0], [1.0, 1.0]))

@@ -85,6 +85,12 @@ class PID:
         Discretisation of the continuous law by ``control.c2d``: "zoh" (default: the error held
         over a sample, so the integral is a forward rectangle and the filter exact for held
         inputs), "tustin", "backward_diff", "euler", "foh".
+    rolloff : control.StateSpace or TransferFunction, optional
+        A low-pass F (continuous, stable, strictly proper SISO, unit DC gain: :func:`low_pass`)
+        on the proportional and derivative path, V^2 = V_b^2 + K_i int e + F(s) (K_p e +
+        K_d s / (T_f s + 1) e): the law's gain then falls above F's cutoff instead of tending
+        to K_p (beyond the paper; docs/control.md). The integral is unfiltered, so the steady
+        state and the anti-windup are unchanged. Default None: the paper's law, bitwise.
 
     Notes
     -----
@@ -95,7 +101,7 @@ class PID:
 
     def __init__(self, kp, ki=0.0, kd=0.0, *, derivative_filter=None, bias_voltage=0.0,
                  v_max=V_MAX, anti_windup=True, tracking_time=None, method="zoh",
-                 setpoint_weights=(1.0, 1.0)):
+                 setpoint_weights=(1.0, 1.0), rolloff=None):
         self.kp = _nonnegative(kp, "kp")
         self.ki = _nonnegative(ki, "ki")
         self.kd = _nonnegative(kd, "kd")
@@ -120,6 +126,8 @@ class PID:
         except (TypeError, ValueError):
             raise ValueError(f"setpoint_weights must be a pair (b, c), got {setpoint_weights!r}") from None
         self.setpoint_weights = (_nonnegative(b, "setpoint_weights[0]"), _nonnegative(c, "setpoint_weights[1]"))
+        self.rolloff = rolloff
+        self._rolloff = None if rolloff is None else _measurement_filter(rolloff, "rolloff")
 
     @classmethod
     def from_field_gains(cls, kp, ki=0.0, kd=0.0, *, thickness=None, **kwargs):
@@ -159,8 +167,20 @@ class PID:
             A.append(-1.0 / tf), B.append([-1.0 / tf, c / tf]), C.append(-self.kd / tf)
             D = D + np.array([-1.0, c]) * self.kd / tf
         n = len(A)
-        return (np.diag(A).reshape(n, n), np.array(B).reshape(n, 2), np.array(C).reshape(1, n),
-                D.reshape(1, 2))
+        A, B, C, D = (np.diag(A).reshape(n, n), np.array(B).reshape(n, 2), np.array(C).reshape(1, n),
+                      D.reshape(1, 2))
+        if self._rolloff is None:
+            return A, B, C, D
+        # F on the proportional and derivative path: the integral (state 0) keeps its output
+        # C[0, 0] x_0; the rest, (C_pd x_d + D w), feeds F's states x_F, whose C_F x_F replaces it.
+        Af, Bf, Cf = self._rolloff
+        ni = 1 if self.ki > 0 else 0
+        Ci, Cpd = C[:, :ni], C[:, ni:]
+        nf = Af.shape[0]
+        A2 = np.block([[A, np.zeros((n, nf))], [np.zeros((nf, ni)), Bf @ Cpd, Af]])
+        B2 = np.vstack([B, Bf @ D])
+        C2 = np.hstack([Ci, np.zeros((1, n - ni)), Cf])
+        return A2, B2, C2, np.zeros((1, 2))
 
     def system(self, dt=None):
         """The linear law (no limits) as a ``control.StateSpace`` from [Cl, Cl_ref] to
@@ -347,18 +367,17 @@ def low_pass(cutoff_hz, order=2):
     return control.ss(control.tf(num, den))
 
 
-def _measurement_filter(flt):
-    """(A_f, B_f, C_f) of a measurement filter: a continuous, stable, strictly proper SISO
-    system with unit DC gain (so the integral still tracks the lift itself); ValueError
-    naming ``measurement_filter`` otherwise."""
+def _measurement_filter(flt, what="measurement_filter"):
+    """(A_f, B_f, C_f) of a measurement filter (or a PID's ``rolloff``): a continuous,
+    stable, strictly proper SISO system with unit DC gain (so the integral still tracks the
+    lift itself); ValueError naming ``what`` otherwise."""
     import control
 
     if isinstance(flt, control.TransferFunction):
         flt = control.ss(flt)
     if not isinstance(flt, control.StateSpace):
-        raise ValueError(f"measurement_filter must be a control.StateSpace or TransferFunction "
+        raise ValueError(f"{what} must be a control.StateSpace or TransferFunction "
                          f"(e.g. low_pass(cutoff_hz)), got {type(flt).__name__}")
-    what = "measurement_filter"
     if not flt.isctime() or flt.ninputs != 1 or flt.noutputs != 1 or flt.nstates == 0:
         raise ValueError(f"{what} must be a continuous SISO system with states")
     A, B, C, D = (np.asarray(m, dtype=float) for m in (flt.A, flt.B, flt.C, flt.D))

@@ -79,6 +79,12 @@ V_LIMIT = 450.0
 #: Without it (None) the LQG's gain at St ~11 is ten times the PID's and drives the coupled
 #: model's membrane modes until the structure fails (t* 17.1 in the step).
 LQG_FILTER_ST = 0.25
+#: The PID's optional roll-off (``PID(..., rolloff=)``, "pidr" in control_scenarios.py): the same
+#: second-order Butterworth at St 0.25 on its proportional path. On the design ROM it leaves the
+#: rejection bandwidth (St 0.0327) and the phase margin (88 deg) as they were, the gain margin
+#: 4.40 -> 4.52, and lowers the law's gain at St 11 from 1.31e4 to 1.53e3 V^2 per unit Cl (the
+#: integral's K_i / w). Off in the chosen design (the paper's law).
+PID_ROLLOFF_ST = 0.25
 #: The LQG's design plant: the ROM with its V^2 input through the lead-lag W = 1 - k tau s /
 #: (tau s + 1) (dewing.control.correction) fitted to the full-order closed-loop step of the
 #: LQG designed on the bare ROM (ctl10's fom_step_lqg.h5, dt* 0.01, t* 1-40: k 0.496,
@@ -121,14 +127,19 @@ def lqg_design(plant, q_integral, filtered=True, corrected=False, measurements=(
                v_max=V_LIMIT, measurement_filter=flt, measurements=measurements)
 
 
-def designs(plant, dt=None, log=print, corrected=False, measurements=(0,)):
+def designs(plant, dt=None, log=print, corrected=False, measurements=(0,), pid_rolloff=False,
+            q_integral=None):
     """The chosen designs (PID, LQG); the LQG is None, with the reason logged, if the ROM
     refuses it (an unstable mode it cannot reach, ...). ``corrected``, ``measurements``: of
-    the LQG (:func:`lqg_design`)."""
-    pid = PID(PID_KP, PID_KI, v_max=V_LIMIT)
+    the LQG (:func:`lqg_design`); ``q_integral``: its Q_i (default the chosen 2e7);
+    ``pid_rolloff``: the PID with its roll-off (``PID_ROLLOFF_ST``)."""
+    from ..control import low_pass
+
+    pid = PID(PID_KP, PID_KI, v_max=V_LIMIT,
+              rolloff=low_pass(PID_ROLLOFF_ST / TC, order=2) if pid_rolloff else None)
+    qi = PAPER_Q_INTEGRAL * LQG_Q_SCALE if q_integral is None else q_integral
     try:
-        lqg = lqg_design(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE, corrected=corrected,
-                         measurements=measurements)
+        lqg = lqg_design(plant, qi, corrected=corrected, measurements=measurements)
     except ValueError as e:
         log(f"LQG refused on this ROM: {e}")
         lqg = None
