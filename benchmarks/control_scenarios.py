@@ -27,12 +27,15 @@ import time
 from pathlib import Path
 
 
+import numpy as np
+
 import dewing
 from dewing import fsi, rom, signals
 from dewing.control import scenarios as sc
 from dewing.io import atomic_write_json, read_h5
 # The study's designs and figures (moved to the package for dewing.reproduce):
 from dewing.control import closed_loop
+from dewing.reproduce.control_study import design_plant
 from dewing.reproduce.control_study import (CHORD, LQG_FILTER_ST, LQG_NOISE_RATIO,  # noqa: F401
                                             LQG_Q_SCALE, PAPER_GUST_REDUCTION, PAPER_PID_FIELD,
                                             PID_KI, PID_KP, Q_PRESSURE, ROLL_OFF_ST, ROM_MODES,
@@ -108,17 +111,42 @@ def design(a):
     sweep_figures(out, pid_sweep, lqg_sweep, res["pid"]["ki_v2_per_s"], res["lqg"]["q_integral"])
 
 
+def designs_by_name(plant):
+    """The runs' designs by their names in the file names: "pid", "lqg" (ctl10's: the LQG
+    designed on the bare ROM), "lqgc" (designed on the ROM with the input lag fitted to the
+    full-order step, control_study.design_plant), "lqgcp" (the same measuring the ROM's two
+    pressure taps too), "pidr" (the PID with its roll-off); "open": None."""
+    pid, lqg = designs(plant)
+    _, lqgc = designs(plant, corrected=True)
+    _, lqgcp = designs(plant, corrected=True, measurements=(0, 1, 2))
+    pidr, _ = designs(plant, pid_rolloff=True)
+    return {"open": None, "pid": pid, "pidr": pidr, "lqg": lqg, "lqgc": lqgc, "lqgcp": lqgcp}
+
+
+def periodic_open_loop(ol, t_end):
+    """An open-loop gust run extended to ``t_end`` (t*) by repeating its last whole period
+    (the open loop is periodic after its first: the St 0.02 runs' two periods differ by 1-2 %
+    in amplitude, docs/control.md), for closed loops run longer than their open loop; ``ol``
+    itself if it is long enough."""
+    t = ol.time_convective
+    if t[-1] >= t_end - 1e-9:
+        return ol
+    T = 1.0 / ol.scenario.strouhal
+    dt = float(t[1] - t[0])
+    n_per = int(round(T / dt))
+    last = slice(t.size - 1 - n_per, t.size - 1)  # one period of samples ending at the last
+    reps = int(np.ceil((t_end - t[-1]) / T))
+    ext = {k: np.concatenate([getattr(ol, k)] + [getattr(ol, k)[last]] * reps)
+           for k in ("cl", "cl_ref", "alpha_deg", "voltage_squared")}
+    tt = dt * np.arange(ext["cl"].size)
+    return dataclasses.replace(ol, time_convective=tt, **ext)
+
+
 def fom(a):
     out = Path(a.out)
     model_rom = rom.StateSpaceROM.load(out / "rom.h5")
     plant = model_rom.to_statespace()
-    pid, lqg = designs(plant)
-    # "lqgc": the LQG designed on the ROM with the input lag fitted to the full-order step
-    # (control_study.design_plant); "lqgcp": the same with the ROM's pressure taps measured too.
-    _, lqgc = designs(plant, corrected=True)
-    _, lqgcp = designs(plant, corrected=True, measurements=(0, 1, 2))
-    pidr, _ = designs(plant, pid_rolloff=True)  # "pidr": the PID with its roll-off
-    by_name = {"open": None, "pid": pid, "pidr": pidr, "lqg": lqg, "lqgc": lqgc, "lqgcp": lqgcp}
+    by_name = designs_by_name(plant)
     structure, model, snap, cl0 = build(a.n_chord, a.preset, a.tolerance)
     for name in a.scenarios.split(","):
         s = sc.PAPER_SCENARIOS[name]
@@ -183,7 +211,7 @@ def matrix(a):
     1 - |H2 / H2_open| at St_alpha (through the gust channel); to ``--results`` (JSON)."""
     out = Path(a.out)
     model_rom = rom.StateSpaceROM.load(out / "rom.h5")
-    pid, lqg = designs(model_rom.to_statespace())
+    by_name = designs_by_name(model_rom.to_statespace())
     gp = gust_plant(out)
     res = {"out": str(out), "lqg_measurement_filter_st": LQG_FILTER_ST, "gust": {}, "runs": {}}
     for path in sorted(out.glob("fom_*.h5")):
@@ -201,30 +229,39 @@ def matrix(a):
         ol, olr = sc.read_result(op), sc.read_result(orom) if orom.exists() else None
         case = {"paper_reduction": paper, "strouhal": ol.scenario.strouhal,
                 "delta_deg": ol.scenario.delta_deg, "controllers": {}}
-        for c, d in (("pid", pid), ("lqg", lqg)):
+        for c, d in by_name.items():
             fp, rp = out / f"fom_{name}_{c}.h5", out / f"rom_{name}_{c}.h5"
-            if not fp.exists():
+            if d is None or not fp.exists():
                 continue
             cl = sc.read_result(fp)
-            t_end = min(cl.time_convective[-1], ol.time_convective[-1])
+            t_end = cl.time_convective[-1]
+            olp = periodic_open_loop(ol, t_end)
             periods = sc.gust_periods(cl.scenario, t_end)
             entry = {"dt_star": float(cl.time_convective[1] - cl.time_convective[0]),
                      "t_star_end": float(cl.time_convective[-1]),
-                     "full_order": [sc.gust_comparison(ol, cl, w) for w in periods]}
-            if rp.exists() and olr is not None:
-                rr = sc.read_result(rp)
-                entry["rom"] = [sc.gust_comparison(olr, rr, w) for w in periods
-                                if w[1] <= rr.time_convective[-1] + 1e-9]
-            if gp is not None and d is not None:
-                f = closed_loop(gp, d, dt=entry["dt_star"] * TC, disturbance=1).frequency_response(
+                     "open_loop_t_star_end": float(ol.time_convective[-1]),
+                     "full_order": [sc.gust_comparison(olp, cl, w) for w in periods]}
+            for prefix in ("rom", "romc"):
+                rp = out / f"{prefix}_{name}_{c}.h5"
+                if rp.exists() and olr is not None:
+                    rr = sc.read_result(rp)
+                    olrp = periodic_open_loop(olr, rr.time_convective[-1])
+                    entry[prefix] = [sc.gust_comparison(olrp, rr, w) for w in periods
+                                     if w[1] <= rr.time_convective[-1] + 1e-9]
+            # The ROM's linear periodic prediction, on the bare ROM and on the ROM with the
+            # input lag (romc): the two differ for every law, the lag slowing the V^2 path.
+            for prefix, g in (("rom", gp), ("romc", None if gp is None else design_plant(gp, True))):
+                if g is None:
+                    continue
+                f = closed_loop(g, d, dt=entry["dt_star"] * TC, disturbance=1).frequency_response(
                     [cl.scenario.strouhal])
-                entry["rom_linear_periodic_reduction"] = float(1 - abs(f.H2[0]) / abs(f.H2_open[0]))
-                # The ROM over three periods (the full-order runs cover one or two): its third.
+                entry[f"{prefix}_linear_periodic_reduction"] = float(1 - abs(f.H2[0]) / abs(f.H2_open[0]))
+                # The ROM over three periods: its third.
                 s3 = dataclasses.replace(cl.scenario, duration=3.0 / cl.scenario.strouhal)
                 cl0_rom = float(model_rom.output_offset[0])
-                o3 = sc.run_rom(gp, cl0_rom, s3, None, dt_convective=entry["dt_star"])
-                c3 = sc.run_rom(gp, cl0_rom, s3, d, dt_convective=entry["dt_star"])
-                entry["rom_third_period"] = sc.gust_comparison(o3, c3, sc.gust_periods(s3)[-1])
+                o3 = sc.run_rom(g, cl0_rom, s3, None, dt_convective=entry["dt_star"])
+                c3 = sc.run_rom(g, cl0_rom, s3, d, dt_convective=entry["dt_star"])
+                entry[f"{prefix}_third_period"] = sc.gust_comparison(o3, c3, sc.gust_periods(s3)[-1])
             case["controllers"][c] = entry
         res["gust"][name] = case
     path = Path(a.results)
