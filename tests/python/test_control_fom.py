@@ -35,3 +35,27 @@ def test_pid_commands_the_voltage_of_the_coupled_model(coupled_case):
         x = law.A @ x + law.B @ w + law.B_aw[:, 0] * (u - v)
         assert volts[k + 1] == pytest.approx(np.sqrt(u), rel=1e-12)
     assert np.all((volts >= 0) & (volts <= 500.0)) and volts[-1] > 40.0  # K_p e alone: ~50 V
+
+
+def test_a_multi_sensor_lqg_reads_pressure_taps_of_the_coupled_model(coupled_case):
+    """run_coupled(..., taps=[...]): an LQG measuring Cl and a pressure tap takes the tap from
+    the coupled model's output entries, about its value at the start; a tap count that does not
+    match the design's measurements is refused before the run."""
+    import control
+
+    from dewing.control import LQG
+    from dewing.control import scenarios as sc
+
+    m, flow, _, state, snapshot = coupled_case
+    flow.restore(snapshot)
+    cm = dewing.CoupledModel(m, flow, tolerance=1e-4, state=state)
+    w = 2 * np.pi * 20.0
+    plant = control.ss([[0.0, w], [-w, -0.1 * w]], [[0.0], [w * 5e-7]], [[1.0, 0.0], [0.0, 0.5]],
+                       [[0.0], [0.0]])
+    lqg = LQG(plant, [1.0, 1.0], 1e6, measurements=(0, 1), lqr="discrete", noise_ratio=10.0)
+    s = sc.Scenario("step", "step", 0.03, fraction=0.05)
+    with pytest.raises(ValueError, match="taps"):
+        sc.run_coupled(cm, s, lqg, dt_convective=0.01)
+    r = sc.run_coupled(cm, s, lqg, dt_convective=0.01, taps=["pressure_jump[30]"])
+    assert r.updates == 4 and np.all(np.isfinite(r.cl))
+    assert np.all((r.voltage >= 0) & (r.voltage <= 500.0)) and r.voltage[-1] > 0

@@ -470,9 +470,7 @@ def run_coupled(model, scenario: Scenario, design=None, *, dt_convective=0.01, c
     if taps:
         y = model._core.outputs()
         offset = [cl0]
-        for name in taps:
-            field, _, idx = name.partition("[")
-            offset.append(float(y[model._core.output_index(field) + (int(idx.rstrip("]")) if idx else 0)]))
+        offset += [float(y[model._core.output_index(name)]) for name in taps]
     ctl = _controller(design, dt, ref, offset, "voltage", scenario, tc, feedforward)
     voltage = None
     if ctl is None:
