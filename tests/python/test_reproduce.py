@@ -129,23 +129,29 @@ def test_killed_mid_stage_with_sigkill_then_rerun_gives_the_same_summary(reprodu
     assert _results_without_cost(res.summary) == _results_without_cost(reproduced_tiny.summary)
 
 
+def _worker_profiling():
+    import dask
+
+    return dask.config.get("distributed.worker.profile.enabled")
+
+
 def test_a_dask_worker_killed_mid_task_changes_no_result(reproduced_tiny, tmp_path):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     from dewing.fsi import read_history
-    from dewing.reproduce.campaign import Task, run_tasks
+    from dewing.reproduce.campaign import Task, _local_cluster, run_tasks
     from dewing.reproduce.tasks import train_task
 
     run = "chirp_V0150"
     case = pipeline.training_runs(rp.PRESETS["tiny"], pipeline.base_case(rp.PRESETS["tiny"]))[run]
     key = pipeline._run_key(case)
     work = tmp_path / run
-    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           env={"OMP_NUM_THREADS": "1"})
+    cluster = _local_cluster(1, 1)  # the campaign's own cluster, its quiet workers
     client = Client(cluster)
     result = {}
     try:
         pid0 = next(iter(client.run(os.getpid).values()))
+        assert list(client.run(_worker_profiling).values()) == [False]
         th = threading.Thread(target=lambda: result.update(run_tasks(
             [Task(run, train_task, {"case": case, "workdir": str(work), "key": key})],
             client=client, log=lambda *a: None)))
@@ -158,10 +164,13 @@ def test_a_dask_worker_killed_mid_task_changes_no_result(reproduced_tiny, tmp_pa
         th.join(timeout=300)
         assert not th.is_alive()
         pid1 = next(iter(client.run(os.getpid).values()))
+        # the nanny hands the quiet configuration to the worker it restarts
+        restarted = list(client.run(_worker_profiling).values())
     finally:
         client.close()
         cluster.close()
     assert pid1 != pid0
+    assert restarted == [False]
     assert result[run]["status"] == "done"
     # resumed from its checkpoint: bitwise the run of the uninterrupted chain
     a = read_history(work / "history.h5")
@@ -239,3 +248,15 @@ def test_the_readme_commands_run_as_written_on_the_test_preset(reproduced_tiny, 
         args = [str(out) if a.startswith("output/") else a for a in args]
         assert main(args) == 0, c
     assert json.loads((out / "report" / "summary.json").read_text())["preset"] == "tiny"
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"threads_per_worker": 0}, ValueError, "threads_per_worker must be an integer >= 1"),
+    ({"workers": -1}, ValueError, "workers must be an integer >= 0"),
+    ({"dask_config": "quiet"}, TypeError, "dask_config must be a dict"),
+])
+def test_the_campaign_refuses_bad_arguments_by_name(kwargs, error, message):
+    from dewing.reproduce.campaign import run_tasks
+
+    with pytest.raises(error, match=message):
+        run_tasks([], **kwargs)
