@@ -11,6 +11,7 @@ __all__ = [
     "gain_sweep_plot",
     "modes_plot",
     "pod_energy_plot",
+    "pod_modes_plot",
     "static_shapes_plot",
     "surface_plot",
     "time_history_plot",
@@ -149,6 +150,39 @@ def pod_energy_plot(basis, ax=None, n=None, label=None):
     if label is not None:
         ax.legend()
     return ax
+
+
+def pod_modes_plot(bases, x, chord, n=4, axes=None):
+    """The first ``n`` modes of POD bases against x/c, one panel a mode (the paper's Fig. 2a).
+
+    ``bases``: {label: :class:`~dewing.rom.POD`} (e.g. one per training amplitude; label None
+    for no legend); ``x``: the stations (m), shape (m,); ``chord`` (m). Each mode is drawn as its
+    rms contribution to its record over the chord, sigma_i phi_i / (sqrt(N) c) (N snapshots;
+    the unit mode phi_i if N is unknown), its sign chosen so that its largest value is positive:
+    the amplitudes then compare across records (proportional to V0^2 where the problem is
+    weakly nonlinear, the paper's section IV.A). Modes a basis did not keep are left out.
+    Returns the array of axes."""
+    plt = _pyplot()
+    x = np.asarray(x, dtype=float)
+    if axes is None:
+        _, axes = plt.subplots(1, n, figsize=(2.6 * n, 2.8), sharex=True, squeeze=False)
+        axes = axes[0]
+    for label, b in bases.items():
+        if b.modes.shape[0] != x.size:
+            raise ValueError(f"x: {x.size} stations, the modes have {b.modes.shape[0]} rows")
+        scale = 1.0 / np.sqrt(b.n_snapshots) if b.n_snapshots else 0.0
+        for i, ax in enumerate(axes[: min(n, b.modes.shape[1])]):
+            phi = b.modes[:, i] * np.sign(b.modes[np.argmax(np.abs(b.modes[:, i])), i])
+            amp = b.singular_values[i] * scale if scale else 1.0
+            ax.plot(x / chord, amp * phi / chord, label=None if label is None else str(label))
+    for i, ax in enumerate(axes):
+        ax.set_title(f"mode {i + 1}", fontsize=9)
+        ax.set_xlabel("x/c")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("rms deflection / c")
+    if any(label is not None for label in bases):
+        axes[0].legend(fontsize=7)
+    return axes
 
 
 def frequency_response_plot(response, ax=None, label=None, scale=1.0, unit=None):

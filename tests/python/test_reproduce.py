@@ -58,6 +58,9 @@ def test_the_chain_writes_a_self_contained_report_beside_the_paper(reproduced_ti
     assert cost["full_order_runs"] == 3 + 6 and cost["full_order_cpu_hours"] > 0
     html = res.html.read_text()
     assert html.count("data:image/png;base64,") == len(s["figures"]) >= 4
+    # the paper's Figs. 2a, 4 and 7 beside the others
+    assert {"figures/rom_fig2a.png", "figures/rom_fig4.png", "figures/rom_fig7.png"} <= \
+        {f["file"] for f in s["figures"]}
     assert "src='http" not in html and "src=\"http" not in html  # self-contained
     for f in s["figures"]:
         assert res.path("report", f["file"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

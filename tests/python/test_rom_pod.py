@@ -89,3 +89,25 @@ def test_plot_draws_the_cumulative_energy():
     ax = rom.pod(X).plot()
     line = ax.get_lines()[0]
     np.testing.assert_allclose(line.get_ydata(), 100 * rom.pod(X).cumulative_energy)
+
+
+def test_fig2a_draws_each_mode_as_its_rms_deflection_over_the_chord():
+    """A rank-one record X = u(x) a(t): POD's first mode is u / |u| with sigma = |u| |a|, so
+    the curve drawn is sigma phi / (sqrt(N) c) = u rms(a) / c, whatever the SVD's sign."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    chord = 0.03
+    x = np.linspace(0.0, chord, 21)
+    u = -np.sin(np.pi * x / chord)  # drawn with its largest value positive
+    t = np.linspace(0.0, 1.0, 400)
+    a = 2e-4 * (1.0 + 0.5 * np.sin(2 * np.pi * 3 * t))
+    basis = rom.pod(np.outer(u, a), n_modes=1)
+    assert basis.n_snapshots == t.size
+    axes = basis.plot_modes(x, chord, n=1, label="record")
+    line = axes[0].get_lines()[0]
+    np.testing.assert_allclose(line.get_xdata(), x / chord, rtol=0, atol=1e-15)
+    rms = np.sqrt(np.mean(a * a))
+    np.testing.assert_allclose(line.get_ydata(), -u * rms / chord, rtol=1e-12, atol=1e-15)
+    with pytest.raises(ValueError, match="x: 20 stations"):
+        basis.plot_modes(x[1:], chord, n=1)

@@ -27,9 +27,12 @@ PAPER = {
 }
 
 #: Which of the paper's figures each of the stages' PNG files reproduces.
-FIGURES = [("rom", "rom_fig2b_fig3.png", "Figs. 2b and 3: POD energy and Cl / Phi per amplitude"),
+FIGURES = [("rom", "rom_fig2a.png", "Fig. 2a: the first four POD modes per amplitude (rms deflection / c)"),
+           ("rom", "rom_fig2b_fig3.png", "Figs. 2b and 3: POD energy and Cl / Phi per amplitude"),
+           ("rom", "rom_fig4.png", "Fig. 4: the aeroelastic ROM (250 V) against the full-order Cl on the training chirps"),
            ("rom", "rom_fig5.png", "Fig. 5: Cl of the held-out harmonic run, full order and ROMs"),
            ("rom", "rom_fig6.png", "Fig. 6: the same with the half-chord electrode"),
+           ("rom", "rom_fig7.png", "Fig. 7: the 250 V training input Phi = V^2 and Cl less its mean"),
            ("control", "fig8_pid_ki_sweep.png", "Fig. 8: PID closed loop against K_i"),
            ("control", "fig9_lqg_qi_sweep.png", "Fig. 9: LQG closed loop against Q_i")]
 

@@ -17,7 +17,11 @@ from ..io import atomic_write_json, read_h5
 from ..rom.baselines import prediction_error
 
 __all__ = ["TRAINING", "FIG5", "FIG6", "PAPER_TABLE1", "PAPER_AMPLITUDE", "study", "markdown",
-           "load", "empirical_response"]
+           "load", "empirical_response", "figure_pod_modes", "figure_training_cl",
+           "figure_training_signals", "CONTROL_ROM"]
+
+#: The aeroelastic ROM variant the control study designs on (Fig. 4 draws it on the chirps).
+CONTROL_ROM = "n3_added_mass"
 
 # The paper's third amplitude, 500 V, is above this membrane's slack voltage (475 V); 450 V and
 # 400 V go slack dynamically before the sweep's end, 350 V runs to it and is set beside the
@@ -248,7 +252,8 @@ def study(data, out=None, quick=False, log=print, training=None, fig5=FIG5, fig6
         out = Path(out)
         atomic_write_json(out / "rom_from_coupled_data.json", res)
         if (not quick) if figures is None else figures:
-            _figures(amp, cases, traces, st, chord, vel, out)
+            _figures(amp, cases, traces, st, chord, vel, out, structure=structure,
+                     control_rom=ae.get(CONTROL_ROM), v_ae=v_ae)
     return res
 
 
@@ -302,16 +307,82 @@ def markdown(res):
 
 
 #: The models drawn in the Fig. 5 and 6 comparisons.
+def figure_pod_modes(cases, x, chord, n=4):
+    """Fig. 2a: the first ``n`` POD modes of the displacement of each training record
+    (``cases``: {V0: arrays of :func:`load`}) against x/c, as rms deflection over the chord
+    (:func:`dewing.plots.pod_modes_plot`). Returns the figure."""
+    from ..plots import pod_modes_plot
+
+    bases = {f"{v0:g} V": rom.pod(a["displacement"], n_modes=min(n, *a["displacement"].shape))
+             for v0, a in cases.items()}
+    axes = pod_modes_plot(bases, x, chord, n=n)
+    axes[0].figure.tight_layout()
+    return axes[0].figure
+
+
+def figure_training_cl(model, cases, chord, velocity, label="aeroelastic ROM"):
+    """Fig. 4: the full-order Cl of each training record (``cases``: {V0: arrays}) against the
+    linear ROM ``model`` (a :class:`~dewing.rom.StateSpaceROM`) driven by the same V^2, one
+    panel a record, against t* = t V / c. Returns the figure."""
+    from ..plots import _pyplot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(cases), 1, figsize=(8, 2.4 * len(cases)), squeeze=False,
+                             sharex=True)
+    for ax, (v0, a) in zip(axes[:, 0], cases.items()):
+        t_star = a["time"] * velocity / chord
+        ax.plot(t_star, a["cl"], "k", lw=1.0, label="full order")
+        y = model.simulate(a["time"], a["v2"])[:, 0]
+        ax.plot(t_star, y, lw=0.9, label=label)
+        ax.set_ylabel("Cl")
+        ax.set_title(f"V0 = {v0:g} V", fontsize=9)
+    axes[-1, 0].set_xlabel("t*")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def figure_training_signals(arrays, chord, velocity, v0=None):
+    """Fig. 7: the training record's input Phi = V^2 and its Cl less the mean against t*, to
+    show the lag of the response behind the input. Returns the figure."""
+    from ..plots import _pyplot
+
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(8, 4))
+    t_star = arrays["time"] * velocity / chord
+    a1.plot(t_star, arrays["v2"] / 1e3, lw=0.6)
+    a1.set_ylabel("Phi = V^2 (10^3 V^2)")
+    if v0 is not None:
+        a1.set_title(f"training chirp, V0 = {v0:g} V", fontsize=9)
+    a2.plot(t_star, arrays["cl"] - np.mean(arrays["cl"]), "k", lw=0.6)
+    a2.set_ylabel("Cl - mean")
+    a2.set_xlabel("t*")
+    fig.tight_layout()
+    return fig
+
+
 FIGURE_MODELS = ("structure_based", "structure_based_3_modes", "aeroelastic_criterion_linear",
                  "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear",
                  "aeroelastic_n3_added_mass_fit_nonlinear")
 
 
-def _figures(amp, cases, traces, st, chord, vel, out):
+def _figures(amp, cases, traces, st, chord, vel, out, structure=None, control_rom=None,
+             v_ae=None):
     from ..io import atomic_savefig
     from ..plots import _pyplot
 
     plt = _pyplot()
+    figs = {}
+    if structure is not None:
+        figs["rom_fig2a.png"] = figure_pod_modes(cases, np.asarray(structure.x), chord)
+    if control_rom is not None:
+        figs["rom_fig4.png"] = figure_training_cl(control_rom, cases, chord, vel,
+                                                  label=f"aeroelastic ROM ({v_ae:g} V, n = k = 3)")
+    if v_ae is not None:
+        figs["rom_fig7.png"] = figure_training_signals(cases[v_ae], chord, vel, v_ae)
+    for name, f in figs.items():
+        atomic_savefig(f, out / name, dpi=120)
+        plt.close(f)
     ax_e, ax_f = amp.plot(phi="field")
     for v0 in amp.amplitudes:
         factor, _ = rom.phi_scale("field", 1e12)

@@ -49,6 +49,9 @@ class POD:
     subtract_mean : bool
     method : str
         "svd" or "randomized".
+    n_snapshots : int
+        Snapshots decomposed (0 if unknown): sigma_i / sqrt(n_snapshots) is mode i's rms
+        amplitude over the record.
     """
 
     modes: np.ndarray
@@ -60,6 +63,7 @@ class POD:
     energy_criterion: float
     subtract_mean: bool
     method: str
+    n_snapshots: int = 0
 
     def project(self, snapshots):
         """Modal amplitudes a = Phi^T (X - mean), shape (n_modes, n_snapshots) (or (n_modes,))."""
@@ -78,6 +82,13 @@ class POD:
         from ..plots import pod_energy_plot
 
         return pod_energy_plot(self, ax=ax, n=n, label=label)
+
+    def plot_modes(self, x, chord, n=4, axes=None, label=None):
+        """The first ``n`` kept modes against x/c (the paper's Fig. 2a), one panel a mode; see
+        :func:`dewing.plots.pod_modes_plot`."""
+        from ..plots import pod_modes_plot
+
+        return pod_modes_plot({label: self}, x, chord, n=n, axes=axes)
 
 
 def _randomized_svd(X, rank, oversampling, power_iterations, rng):
@@ -168,4 +179,5 @@ def pod(snapshots, energy: float = DEFAULT_ENERGY, *, n_modes: int | None = None
             raise ValueError(f"energy: the {len(s)} computed modes hold {cum[-1]:.6g} of the energy, "
                              f"less than the criterion {energy:g}; raise rank (randomized) or lower energy")
         n_modes = int(reached[0]) + 1
-    return POD(U[:, :n_modes].copy(), s, frac, cum, n_modes, mean, energy, bool(subtract_mean), method)
+    return POD(U[:, :n_modes].copy(), s, frac, cum, n_modes, mean, energy, bool(subtract_mean), method,
+               ns)
