@@ -14,6 +14,9 @@ from ..control import (LQG, PAPER_Q_INTEGRAL, PAPER_Q_INTEGRAL_SWEEP, PID, close
 from ..control import scenarios as sc
 from ..io import read_h5
 
+#: The paper's reference case, V_inf (m/s) and c (m), and its convective time c / V_inf (s): the
+#: default of the functions that are given a bare plant (``tc=``); the others take the scales of
+#: the ROM they are given (:func:`convective_time`), so that another case designs alike.
 VELOCITY, CHORD = 1.445, 0.03
 TC = CHORD / VELOCITY
 #: The paper's PID read as squared field (docs/control.md): K_p 5.4e13, K_i 8e15 (V/m)^2.
@@ -29,6 +32,19 @@ PID_KI_SWEEP = (1e6, 2e6, 5e6, 1e7, 2e7, 4e7)
 ROM_MODES = 3
 #: The paper's Q for the pressure modes (1e2, 1.2e2), the third weighted as the second.
 Q_PRESSURE = (1e2, 1.2e2, 1.2e2)
+
+
+def convective_time(model):
+    """c / V_inf (s) of a ROM (a :class:`~dewing.rom.StateSpaceROM` with its ``chord`` and
+    ``velocity``); ValueError naming the ROM if it has none."""
+    if getattr(model, "chord", None) is None or getattr(model, "velocity", None) is None:
+        raise ValueError("model: the ROM has no chord and velocity (identify it with chord= and "
+                         "velocity_inf=): its convective time is unknown")
+    return float(model.chord) / float(model.velocity)
+
+
+def _scales(model):
+    return {"chord": float(model.chord), "velocity": float(model.velocity)}
 
 
 def q_states(plant):
@@ -47,12 +63,15 @@ def identify(structure, hist, pressure=None, n_modes=ROM_MODES, added_mass=True)
     coupled model recorded its station forces."""
     string = rom.string_from_structure(structure, reference_deflection=hist.deflection[0])
     arr = rom.history_arrays(hist, string)
+    # The history's scales: t* = t V_inf / c.
+    chord = float(structure.membrane.chord)
+    velocity = chord * float(hist.time_convective[-1]) / float(hist.time[-1])
     if pressure is not None:
         arr["pressure_jump"] = np.asarray(pressure, dtype=float)[:arr["cl"].size].T
     return rom.AeroelasticROM.identify(
         string, arr["displacement"], arr["velocity"], arr["acceleration"], arr["pressure_jump"],
-        arr["v2"], arr["cl"], dt=arr["dt"], n_modes=n_modes, chord=CHORD,
-        velocity_inf=VELOCITY, taps=[0.25 * CHORD, 0.5 * CHORD], reference=0, added_mass=added_mass,
+        arr["v2"], arr["cl"], dt=arr["dt"], n_modes=n_modes, chord=chord,
+        velocity_inf=velocity, taps=[0.25 * chord, 0.5 * chord], reference=0, added_mass=added_mass,
         training_case={"history_samples": int(arr["cl"].size), "dt": arr["dt"]})
 
 
@@ -86,22 +105,23 @@ ROLL_OFF_ST = (0.04, 0.36, 1.0, 2.0, 5.0, 11.0, 20.0)
 PAPER_GUST_REDUCTION = {"gust_slow": 0.70, "gust_st0.02_0.1deg": 0.08, "gust_st0.02_0.4deg": 0.04}
 
 
-def lqg_design(plant, q_integral, filtered=True):
+def lqg_design(plant, q_integral, filtered=True, tc=TC):
     """The study's LQG with integral weight ``q_integral``; ``filtered=False``: without its
-    roll-off (the paper's design, for comparison)."""
+    roll-off (the paper's design, for comparison). ``tc``: the plant's c / V_inf (s), which
+    places the roll-off at St ``LQG_FILTER_ST``."""
     from ..control import low_pass
 
-    flt = None if (LQG_FILTER_ST is None or not filtered) else low_pass(LQG_FILTER_ST / TC, order=2)
+    flt = None if (LQG_FILTER_ST is None or not filtered) else low_pass(LQG_FILTER_ST / tc, order=2)
     return LQG(plant, q_states(plant), q_integral, lqr="discrete", noise_ratio=LQG_NOISE_RATIO,
                v_max=V_LIMIT, measurement_filter=flt)
 
 
-def designs(plant, dt=None, log=print):
+def designs(plant, dt=None, log=print, tc=TC):
     """The chosen designs (PID, LQG); the LQG is None, with the reason logged, if the ROM
-    refuses it (an unstable mode it cannot reach, ...)."""
+    refuses it (an unstable mode it cannot reach, ...). ``tc``: the plant's c / V_inf (s)."""
     pid = PID(PID_KP, PID_KI, v_max=V_LIMIT)
     try:
-        lqg = lqg_design(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE)
+        lqg = lqg_design(plant, PAPER_Q_INTEGRAL * LQG_Q_SCALE, tc=tc)
     except ValueError as e:
         log(f"LQG refused on this ROM: {e}")
         lqg = None
@@ -169,24 +189,27 @@ def gust_report(out, dt_star, log=print, rom_path=None):
 
     model_rom = rom.StateSpaceROM.load(out / "rom.h5" if rom_path is None else rom_path)
     plant = model_rom.to_statespace()
-    pid, lqg = designs(plant, log=log)
+    tc = convective_time(model_rom)
+    pid, lqg = designs(plant, log=log, tc=tc)
     st = np.logspace(-3, np.log10(0.5), 300)
     k = feedforward_gain(gp)
     res = {"feedforward_gain_v2_per_deg": k}
     for name, d in (("pid", pid), ("lqg", lqg)):
         if d is None:
             continue
-        cl = closed_loop(gp, d, dt=dt_star * TC, disturbance=1)
+        cl = closed_loop(gp, d, dt=dt_star * tc, disturbance=1, **_scales(model_rom))
         res[f"{name}_gust_rejection_bandwidth_st"] = cl.frequency_response(st).rejection_bandwidth
     for path in sorted(out.glob("fom_gust*_open.h5")):
         s = sc.read_result(path).scenario
-        ol = sc.run_rom(gp, float(model_rom.output_offset[0]), s, None, dt_convective=dt_star)
+        ol = sc.run_rom(gp, float(model_rom.output_offset[0]), s, None, dt_convective=dt_star,
+                        **_scales(model_rom))
         for name, d in (("pid", pid), ("lqg", lqg)):
             if d is None:
                 continue
-            fb = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star)
+            fb = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star,
+                            **_scales(model_rom))
             ff = sc.run_rom(gp, float(model_rom.output_offset[0]), s, d, dt_convective=dt_star,
-                            feedforward=(k, 2.0))
+                            feedforward=(k, 2.0), **_scales(model_rom))
             ff.write(out / f"rom_{s.name}_{name}+ff.h5")
             for m in ("amplitude", "max_deviation"):
                 res[f"{s.name}_{name}_rom_reduction_{m}"] = sc.reduction(ol, fb, m)
@@ -237,26 +260,29 @@ def design_study(model, dt, log=print, figures=None):
     or None)``."""
     plant = model.to_statespace()
     st = STROUHAL
-    pid, lqg = designs(plant, log=log)
+    tc, sc_ = convective_time(model), _scales(model)
+    pid, lqg = designs(plant, log=log, tc=tc)
     pid_sweep = gain_sweep(plant, lambda ki: PID(PID_KP, ki, v_max=V_LIMIT), np.array(PID_KI_SWEEP),
-                           name="K_i (V^2/s)", strouhal=st, dt=dt)
+                           name="K_i (V^2/s)", strouhal=st, dt=dt, **sc_)
     q = q_states(plant)
     lqg_sweep = paper_sweep = None
     if lqg is not None:
-        lqg_sweep = gain_sweep(plant, lambda qi: lqg_design(plant, qi),
-                               np.asarray(PAPER_Q_INTEGRAL_SWEEP) * LQG_Q_SCALE, name="Q_i", strouhal=st, dt=dt)
-        paper_sweep = gain_sweep(plant, lambda qi: lqg_design(plant, qi),
+        lqg_sweep = gain_sweep(plant, lambda qi: lqg_design(plant, qi, tc=tc),
+                               np.asarray(PAPER_Q_INTEGRAL_SWEEP) * LQG_Q_SCALE, name="Q_i", strouhal=st,
+                               dt=dt, **sc_)
+        paper_sweep = gain_sweep(plant, lambda qi: lqg_design(plant, qi, tc=tc),
                                  PAPER_Q_INTEGRAL_SWEEP, name="Q_i (paper's values)", strouhal=st,
-                                 dt=dt)
-    chosen = {"pid": closed_loop(plant, pid, dt=dt)}
+                                 dt=dt, **sc_)
+    chosen = {"pid": closed_loop(plant, pid, dt=dt, **sc_)}
     if lqg is not None:
-        chosen["lqg"] = closed_loop(plant, lqg, dt=dt)
+        chosen["lqg"] = closed_loop(plant, lqg, dt=dt, **sc_)
         if LQG_FILTER_ST is not None:  # the same LQG without its roll-off, for comparison
             chosen["lqg_unfiltered"] = closed_loop(plant, lqg_design(plant, lqg.q_integral,
-                                                                     filtered=False), dt=dt)
+                                                                     filtered=False, tc=tc),
+                                                   dt=dt, **sc_)
     res = {"modal_table": str(model.modal_table()),
-           "dc_gain_cl_per_v2": float(np.real(plant.dcgain()[0, 0])), "cl0_rom": float(model.output_offset[0]),
-           "dt_star": dt / TC,
+           "dc_gain_cl_per_v2": float(np.real(np.atleast_2d(plant.dcgain())[0, 0])), "cl0_rom": float(model.output_offset[0]),
+           "dt_star": dt / tc,
            "pid": {"kp_v2": pid.kp, "ki_v2_per_s": pid.ki, "field_gains": list(pid.field_gains()),
                    "paper_field_gains": PAPER_PID_FIELD},
            "lqg": {"q_integral": PAPER_Q_INTEGRAL * LQG_Q_SCALE, "q_states": q.tolist(),
@@ -294,7 +320,9 @@ def roll_off_figure(out, loops, dt):
 
     from dewing.io import atomic_savefig
 
-    st = np.logspace(-3, np.log10(0.99 * 0.5 * TC / dt), 400)
+    first = next(iter(loops.values()))
+    tc = first.chord / first.velocity
+    st = np.logspace(-3, np.log10(0.99 * 0.5 * tc / dt), 400)
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.5, 5.5))
     for name, cl in loops.items():
         if name == "lqg" and LQG_FILTER_ST is not None:
@@ -306,7 +334,7 @@ def roll_off_figure(out, loops, dt):
     a2.set_ylabel("|L| = |K_y G|")
     a2.set_xlabel("St")
     a1.legend(fontsize=7)
-    a1.set_title(f"laws on the design ROM, dt* = {dt / TC:g}")
+    a1.set_title(f"laws on the design ROM, dt* = {dt / tc:g}")
     atomic_savefig(fig, out / "roll_off.png", dpi=110)
     plt.close(fig)
 
@@ -345,7 +373,7 @@ def rom_prediction(out, model_rom, r, design, dt_star, feedforward=None, log=pri
     s = r.scenario
     if s.kind == "gust" and r.controller == "open" and stable and not (
             keep_gust_channel and (out / "gust_channel.h5").exists()):
-        identify_gust(out, plant, r, dt_star * TC, log=log)
+        identify_gust(out, plant, r, dt_star * convective_time(model_rom), log=log)
     rom_plant = gust_plant(out) if s.kind == "gust" else plant
     if not stable or rom_plant is None:
         log(f"{s.name} {r.controller}: no ROM prediction "
@@ -353,6 +381,6 @@ def rom_prediction(out, model_rom, r, design, dt_star, feedforward=None, log=pri
         return None
     step_v2 = sc.open_loop_v2(plant, s.fraction * cl0_rom) if s.kind == "step" else None
     rr = sc.run_rom(rom_plant, cl0_rom, s, design, dt_convective=dt_star, open_loop_step=step_v2,
-                    feedforward=feedforward)
+                    feedforward=feedforward, **_scales(model_rom))
     rr.write(out / f"rom_{s.name}_{r.controller}.h5")
     return rr

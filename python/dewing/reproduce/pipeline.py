@@ -286,7 +286,7 @@ class _Run:
     def control(self, d):
         from ..case import structure_from_case
         from ..fsi import read_history
-        from .control_study import TC, design_study, identify, sweep_figures
+        from .control_study import convective_time, design_study, identify, sweep_figures
 
         run = f"chirp_V0{CONTROL_AMPLITUDE:03.0f}"
         path = stage_dir(self.out, "train") / run / "history.h5"
@@ -295,8 +295,8 @@ class _Run:
         hist = read_history(path)
         model = identify(structure_from_case(self.train_runs[run]), hist)
         model.save(d / "rom.h5")
-        res, pid_sweep, lqg_sweep = design_study(model, self.base["run"]["dt"] * TC, log=self.log,
-                                                 figures=d)
+        res, pid_sweep, lqg_sweep = design_study(model, self.base["run"]["dt"] * convective_time(model),
+                                                 log=self.log, figures=d)
         res = {"rom": "rom.h5", "history": str(path.relative_to(self.out)), **res}
         atomic_write_json(d / "design.json", res)
         sweep_figures(d, pid_sweep, lqg_sweep, res["pid"]["ki_v2_per_s"], res["lqg"]["q_integral"])
@@ -306,7 +306,8 @@ class _Run:
         from .. import rom
         from ..control.scenarios import read_result
         from .campaign import Task
-        from .control_study import designs, gust_report, rom_prediction, scenario_figures, scenario_rows
+        from .control_study import (convective_time, designs, gust_report, rom_prediction,
+                                    scenario_figures, scenario_rows)
         from .tasks import scenario_task
 
         rom_path = stage_dir(self.out, "control") / "rom.h5"
@@ -318,7 +319,8 @@ class _Run:
                       cost=c["run"]["duration"]) for n, (c, s, k) in self.scn_runs.items()]
         res = self._campaign(tasks)
         model_rom = rom.StateSpaceROM.load(rom_path)
-        pid, lqg = designs(model_rom.to_statespace(), log=lambda *a: None)
+        pid, lqg = designs(model_rom.to_statespace(), log=lambda *a: None,
+                           tc=convective_time(model_rom))
         by_name = {"open": None, "pid": pid, "lqg": lqg}
         for old in list(d.glob("fom_*.h5")) + list(d.glob("rom_*.h5")) + list(d.glob("gust_channel.h5")):
             old.unlink()

@@ -117,13 +117,15 @@ def scenario_task(case, scenario, controller, rom_path, workdir, key, label):
     from .. import rom
     from ..case import model_from_case
     from ..control import scenarios as sc
-    from .control_study import designs
+    from .control_study import convective_time, designs
 
     work = _prepare(workdir, key)
     t0, c0 = time.perf_counter(), time.process_time()
     s = sc.Scenario(**scenario)
-    plant = rom.StateSpaceROM.load(rom_path).to_statespace()
-    pid, lqg = designs(plant, log=lambda *a: None)
+    model_rom = rom.StateSpaceROM.load(rom_path)
+    pid, lqg = designs(model_rom.to_statespace(), log=lambda *a: None,
+                       tc=convective_time(model_rom))
+    plant = model_rom.to_statespace()
     design = {"open": None, "pid": pid, "lqg": lqg}[controller]
     if controller != "open" and design is None:
         return _record(work, key, t0, c0, {"status": "skipped", "error": "no design on this ROM"})
