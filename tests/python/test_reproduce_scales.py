@@ -60,3 +60,21 @@ def test_a_rom_without_scales_is_refused_by_name():
     m.chord = None
     with pytest.raises(ValueError, match="model: the ROM has no chord and velocity"):
         cs.convective_time(m)
+
+
+def test_closed_loop_takes_the_roms_scales_unless_given():
+    from dewing.control import PID, closed_loop
+
+    m, tc = aeroelastic_like_rom(2.0)
+    pid = PID(1.35e4, 5e6, v_max=450.0)
+    cl = closed_loop(m, pid, dt=0.02 * tc)
+    assert (cl.chord, cl.velocity) == (m.chord, m.velocity)
+    # its responses at St are at f = St V / c of the ROM: the response at St 0.36 of this ROM
+    # equals the paper-scaled loop's at the frequency that St means for this ROM
+    r = cl.frequency_response([0.36])
+    paper = closed_loop(m, pid, dt=0.02 * tc, chord=cs.CHORD, velocity=cs.VELOCITY)
+    np.testing.assert_allclose(r.H1, paper.frequency_response([0.36 * cs.TC / tc]).H1, rtol=1e-10)
+    given = closed_loop(m, pid, dt=0.02 * tc, chord=0.03, velocity=1.445)
+    assert (given.chord, given.velocity) == (0.03, 1.445)
+    bare = closed_loop(m.to_statespace(), pid, dt=0.02 * tc)  # no scales: the paper's
+    assert (bare.chord, bare.velocity) == (cs.CHORD, cs.VELOCITY)
