@@ -203,19 +203,7 @@ def _stable(poles, dt):
     return bool(np.max(np.abs(poles)) < 1.0) if dt is not None else bool(np.max(poles.real) < 0.0)
 
 
-def _scales_of(plant, velocity, chord):
-    """velocity and chord for St: the ones given, else the ROM's own (``plant.velocity``,
-    ``plant.chord``), else the paper's (1.445 m/s, 0.03 m)."""
-    if velocity is None:
-        velocity = getattr(plant, "velocity", None)
-        velocity = PAPER_VELOCITY if velocity is None else velocity
-    if chord is None:
-        chord = getattr(plant, "chord", None)
-        chord = PAPER_CHORD if chord is None else chord
-    return positive(velocity, "velocity"), positive(chord, "chord")
-
-
-def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=None, chord=None):
+def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
     """The closed loop of ``design`` (a :class:`~dewing.control.PID` or
     :class:`~dewing.control.LQG`) with ``plant``.
 
@@ -231,13 +219,11 @@ def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=None, chor
     disturbance : int, optional
         The plant input through which the disturbance of H2 enters (an identified gust
         channel). None (default): an output disturbance added to Cl.
-    velocity, chord : float, optional
-        For St (m/s, m). Default: the ROM's own (a :class:`~dewing.rom.StateSpaceROM` carries
-        them), else the paper's 1.445 m/s and 0.03 m.
+    velocity, chord : float
+        For St (m/s, m).
     """
     import control
 
-    velocity, chord = _scales_of(plant, velocity, chord)
     K = design.system(dt)
     G = _plant_for(as_statespace(plant), dt)
     meas = tuple(getattr(design, "measurements", (0,)))
@@ -266,7 +252,8 @@ def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=None, chor
     Gm = control.ss(G.A, B[:, [0]], np.asarray(G.C)[list(meas), :], D[list(meas), :][:, [0]], G.dt)
     loop = -control.series(Gm, Ky)
     return ClosedLoop(H1=H1, H2=H2, H2_open=H2_open, loop=loop, dt=dt,
-                      velocity=velocity, chord=chord, controller=Ky)
+                      velocity=positive(velocity, "velocity"), chord=positive(chord, "chord"),
+                      controller=Ky)
 
 
 @dataclass
@@ -325,11 +312,9 @@ def stability_limit(plant, make_design, low, high, *, dt=None, rtol=1e-6):
 
 
 def gain_sweep(plant, make_design, values, *, name="gain", dt=None, strouhal=None, disturbance=None,
-               velocity=None, chord=None):
+               velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
     """Closed loops of ``make_design(v)`` with ``plant`` for each v in ``values`` (increasing),
     their frequency responses at ``strouhal``, and the stability limit where the sweep crosses it.
-    ``velocity``, ``chord``: for St, as in :func:`closed_loop` (default: the ROM's own, else the
-    paper's).
 
     Example: the paper's Q_i sweep, ``gain_sweep(rom, lambda q: LQG(rom, q_states, q), np.arange(
     0.6e10, 1.7e10, 0.2e10), name="Q_i")``.
