@@ -63,6 +63,7 @@ bool StaticSolver::trust_region_newton(VecX& u_full, const Actuation& act, int m
   double theta = 0.0;  // try plain Newton first
   DirectSolver solver;
   int it = 0;
+  bool stagnated = false;
   for (; it < max_iterations; ++it) {
     if (rn <= tol) break;
     const SpMat A = theta > 0.0 ? SpMat(K + (theta * km) * M) : K;
@@ -92,12 +93,24 @@ bool StaticSolver::trust_region_newton(VecX& u_full, const Actuation& act, int m
       }
     }
     if (accept) {
+      // Converged to round-off: a full Newton update at the last digits of u cannot lower the
+      // residual further. The floor, eps times the stiffness times the coordinates, grows as
+      // (bulk / mu) (c / h0)^2 relative to mu h0 and exceeds the tolerance on thin membranes
+      // (h0 = 10 um under a few Pa: docs/robustness.md); the same test as generalized-alpha's.
+      const bool at_round_off =
+          theta == 0.0 && it >= 1 && opt_.round_off_update > 0.0 && r_t.norm() <= 100.0 * tol &&
+          du.lpNorm<Eigen::Infinity>() <= opt_.round_off_update * u_t.lpNorm<Eigen::Infinity>();
       u.swap(u_t);
       r.swap(r_t);
       K.swap(K_t);
       fe.swap(fe_t);
       E = E_t;
       rn = r.norm();
+      if (at_round_off) {
+        ++it;
+        stagnated = true;
+        break;
+      }
       theta = theta / 3.0;
       if (theta < 1e-12) theta = 0.0;
     } else {
@@ -107,7 +120,7 @@ bool StaticSolver::trust_region_newton(VecX& u_full, const Actuation& act, int m
     }
   }
   if (iterations) *iterations += it;
-  if (rn > tol) return false;
+  if (rn > tol && !stagnated) return false;
   u_full = u;
   if (residual) *residual = rn;
   return true;

@@ -46,6 +46,9 @@ struct NewtonOptions {
   /// prestress tension.
   double slack_tension = 0.0;
   double voltage_tolerance = 0.5;  ///< bisection width for the critical voltage (V)
+  /// Converged at round-off when a full Newton update is below this times |u|_inf and the
+  /// residual within 100 times the tolerance (as time::GeneralizedAlphaOptions; 0: off).
+  double round_off_update = 1e-12;
 };
 
 struct StaticReport {

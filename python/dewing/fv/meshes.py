@@ -12,7 +12,7 @@ from .._validate import finite, integer, positive
 from . import _membrane_geometry as geometry
 from .mesh import Mesh
 
-__all__ = ["cylinder_mesh", "membrane_mesh", "MEMBRANE_PRESETS", "MEMBRANE_TOPOLOGIES"]
+__all__ = ["cylinder_mesh", "membrane_mesh", "MEMBRANE_PRESETS", "MEMBRANE_TOPOLOGIES", "PRESET_CHORD"]
 
 
 def _structured_o_grid(x, groups_inner, outer_name):
@@ -89,6 +89,11 @@ def cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30
     nodes, cells, b = _structured_o_grid(x, [("wall", range(n_around))], "far_field")
     return Mesh(nodes, cells, b)
 
+
+#: The chord (m) the presets' ``first_cell_height`` is given for (the paper's membrane): on
+#: another chord, ``membrane_mesh`` scales it by chord / PRESET_CHORD, so that a geometrically
+#: similar body at the same Reynolds number gets a similar mesh (docs/robustness.md).
+PRESET_CHORD = 0.03
 
 MEMBRANE_PRESETS = {
     # Chosen by the refinement study (benchmarks/study_mesh_refinement.py, docs/fluid.md):
@@ -333,7 +338,8 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     n_across : int, optional
         Cells from the body to the far field. Give this or ``growth_ratio``.
     first_cell_height : float
-        Height of the first cell at the wall (m).
+        Height of the first cell at the wall (m). A preset's is given for the chord
+        ``PRESET_CHORD`` (0.03 m) and scales with ``chord``; an explicit value is taken as is.
     growth_ratio : float, optional
         Growth ratio (> 1) of the cell heights; ``n_across`` then follows (the ratio is adjusted
         slightly so that the layers end exactly at the far field).
@@ -364,7 +370,10 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
         raise ValueError(f"unknown preset {preset!r}; choose one of {list(MEMBRANE_PRESETS)}")
     if topology not in MEMBRANE_TOPOLOGIES:
         raise ValueError(f"topology must be one of {MEMBRANE_TOPOLOGIES}, got {topology!r}")
+    c = positive(chord, "chord")
     p = dict(MEMBRANE_PRESETS[preset]) if preset is not None else {}
+    if "first_cell_height" in p:
+        p["first_cell_height"] *= c / PRESET_CHORD  # the preset's, at this chord
     for k, v in dict(n_around=n_around, n_across=n_across, first_cell_height=first_cell_height,
                      far_field_chords=far_field_chords, n_wake=n_wake, cap_cells=cap_cells,
                      wall_growth=wall_growth).items():
@@ -375,7 +384,6 @@ def membrane_mesh(preset: Optional[str] = "quick", *, chord=0.03, thickness=0.05
     for k in ("n_around", "first_cell_height", "far_field_chords"):
         if p.get(k) is None:
             raise ValueError(f"{k} must be given when preset is None")
-    c = positive(chord, "chord")
     t = positive(thickness, "thickness")
     if t >= c:
         raise ValueError(f"thickness ({t} m) must be smaller than chord ({c} m)")
