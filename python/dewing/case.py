@@ -14,12 +14,21 @@ key and what is allowed.
     prestretch = 1.02
     n_chord = 200
     supports = "end_faces"
-    electrode = "full"  # "full", "first_half", "second_half"
+    electrode = "full"  # "full", "first_half", "second_half", or intervals of x / c:
+                        # [[0.1, 0.4], [0.6, 0.9]] (elements whose centre lies in one)
+
+    [material]          # dewing.GentMaterial (VHB 4905 by default)
+    mu = 20e3           # Pa, shear modulus
+    jm = 100.0          # Gent limiting-stretch constant
+    bulk = 3.8e8        # Pa
+    eps_r = 2.7         # relative permittivity
+    density = 960.0     # kg/m^3
 
     [flow]              # dewing.FlowConditions
     reynolds = 2500.0
     velocity = 1.445    # m/s
     alpha_deg = 4.0
+    mach = 0.0          # 0: V over the speed of sound at 288.15 K (the paper's M 0.004)
     far_field_speed_ratio = 2.0  # dewing.FlowSolver: the far field's waves (docs/fluid.md)
 
     [mesh]              # dewing.fsi.coupled_mesh: a preset, 0 keeps the preset's value
@@ -65,7 +74,8 @@ __all__ = ["DEFAULT_CASE", "load_case", "validate_case", "model_from_case", "run
 DEFAULT_CASE = {
     "membrane": {"chord": 0.03, "thickness": 5e-5, "prestretch": 1.02, "n_chord": 200,
                  "supports": "end_faces", "prestretch_mode": "equibiaxial", "electrode": "full"},
-    "flow": {"reynolds": 2500.0, "velocity": 1.445, "alpha_deg": 4.0,
+    "material": {"mu": 20.0e3, "jm": 100.0, "bulk": 3.8e8, "eps_r": 2.7, "density": 960.0},
+    "flow": {"reynolds": 2500.0, "velocity": 1.445, "alpha_deg": 4.0, "mach": 0.0,
              "far_field_speed_ratio": 2.0},
     "mesh": {"preset": "quick", "topology": "o", "n_around": 0, "n_across": 0,
              "first_cell_height": 0.0, "far_field_chords": 0.0},
@@ -86,8 +96,11 @@ _RULES = {
                  "supports": ("end_faces", "lower_edge"),
                  "prestretch_mode": ("equibiaxial", "chordwise"),
                  "electrode": ("full", "first_half", "second_half")},
+    "material": {"mu": (float, 0.0, 1e12), "jm": (float, 0.0, 1e12), "bulk": (float, 0.0, 1e15),
+                 "eps_r": (float, 0.0, 1e6), "density": (float, 0.0, 1e6)},
     "flow": {"reynolds": (float, 0.0, 1e6), "velocity": (float, 0.0, 300.0),
-             "alpha_deg": (float, -30.0, 30.0), "far_field_speed_ratio": (float, 1.0, 1e6)},
+             "alpha_deg": (float, -30.0, 30.0), "mach": (float, None, 0.9),
+             "far_field_speed_ratio": (float, 1.0, 1e6)},
     "mesh": {"preset": ("coarse", "quick", "paper"), "topology": ("o", "c"),
              "n_around": (int, 0, 10**6), "n_across": (int, 0, 10**6),
              "first_cell_height": (float, None, 1.0), "far_field_chords": (float, None, 1e4)},
@@ -110,6 +123,8 @@ _RULES = {
 def _check(section, key, value):
     rule = _RULES[section][key]
     where = f"[{section}] {key}"
+    if (section, key) == ("membrane", "electrode") and isinstance(value, list):
+        return _electrode_intervals(value, where)
     if isinstance(rule[0], str):
         if value not in rule:
             raise ValueError(f"{where} must be one of {list(rule)}, got {value!r}")
@@ -131,6 +146,26 @@ def _check(section, key, value):
     return v
 
 
+def _electrode_intervals(value, where):
+    """[[start, end], ...] in fractions of the chord, each 0 <= start < end <= 1."""
+    import math
+
+    out = []
+    for pair in value:
+        if (not isinstance(pair, list) or len(pair) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair)):
+            raise ValueError(f"{where} intervals must be pairs [start, end] of numbers (x / c), "
+                             f"got {pair!r}")
+        a, b = float(pair[0]), float(pair[1])
+        if not (math.isfinite(a) and math.isfinite(b) and 0.0 <= a < b <= 1.0):
+            raise ValueError(f"{where} intervals must satisfy 0 <= start < end <= 1 (x / c), "
+                             f"got {pair!r}")
+        out.append([a, b])
+    if not out:
+        raise ValueError(f"{where} must be a preset name or a non-empty list of intervals")
+    return out
+
+
 def validate_case(case: dict) -> dict:
     """The complete case (defaults filled in) from a partial one; ValueError naming the first
     unknown section or key, or the first value of the wrong type or range."""
@@ -147,6 +182,9 @@ def validate_case(case: dict) -> dict:
                 raise ValueError(f"[{section}] has no key {key!r}; its keys are "
                                  f"{list(DEFAULT_CASE[section])}")
             out[section][key] = _check(section, key, value)
+    if out["flow"]["mach"] < 0 or out["flow"]["mach"] >= 0.9:
+        raise ValueError(f"[flow] mach must lie in [0, 0.9) (0: V over the sound speed at "
+                         f"288.15 K), got {out['flow']['mach']!r}")
     if out["run"]["dt"] > out["run"]["duration"]:
         raise ValueError("[run] dt must not exceed [run] duration")
     return out
@@ -197,11 +235,19 @@ def structure_from_case(case: dict):
     attribute."""
     import dewing
 
-    mem = validate_case(case)["membrane"]
+    import numpy as np
+
+    case = validate_case(case)
+    mem = case["membrane"]
+    electrode = None if mem["electrode"] == "full" else mem["electrode"]
+    if isinstance(electrode, list):
+        spans = np.array(electrode) * mem["chord"]
+        electrode = lambda x: np.any((x[:, None] >= spans[:, 0])  # noqa: E731
+                                     & (x[:, None] <= spans[:, 1]), axis=1).astype(float)
     membrane = dewing.Membrane(chord=mem["chord"], thickness=mem["thickness"],
                                prestretch=mem["prestretch"], n_chord=mem["n_chord"],
                                supports=mem["supports"], prestretch_mode=mem["prestretch_mode"],
-                               electrode=None if mem["electrode"] == "full" else mem["electrode"])
+                               electrode=electrode, material=dewing.GentMaterial(**case["material"]))
     return dewing.StructuralModel(membrane)
 
 
@@ -217,28 +263,22 @@ def model_from_case(case: dict):
     """The coupled model of a case (validated first), not yet started: ``dewing.CoupledModel``
     built from its ``[membrane]``, ``[flow]``, ``[mesh]`` and ``[coupling]`` sections.
     ValueError if its ``[voltage]`` reaches the membrane's slack voltage, before any flow work."""
-    import numpy as np
-
     import dewing
-
-    from .materials import VACUUM_PERMITTIVITY
 
     case = validate_case(case)
     mem, fl, cp = case["membrane"], case["flow"], case["coupling"]
     structure = structure_from_case(case)
-    membrane = structure.membrane
-    # Refused before any flow work: a voltage above the slack voltage h sqrt(sigma0 / eps).
-    pre = structure.prestressed
-    h = float(np.median(pre.thickness_element))
-    sigma0 = float(np.median(pre.tension_element)) / h
-    eps = membrane.material.eps_r * VACUUM_PERMITTIVITY
-    v_slack = h * np.sqrt(sigma0 / eps)
-    if _largest_voltage(case["voltage"]) >= v_slack:
-        raise ValueError(f"[voltage] reaches {_largest_voltage(case['voltage']):g} V, above the "
-                         f"membrane's slack voltage {v_slack:.0f} V (h sqrt(sigma0 / eps)): the "
-                         f"membrane would go slack")
+    # Refused before any flow work: a voltage at which the unloaded membrane goes slack, found
+    # by the structural model itself (any material, electrode layout and prestretch mode).
+    v_top = _largest_voltage(case["voltage"])
+    v_slack = structure.slack_voltage(v_max=v_top) if v_top > 0 else float("inf")
+    if v_slack <= v_top:
+        raise ValueError(f"[voltage] reaches {v_top:g} V, above the membrane's slack voltage "
+                         f"{v_slack:.0f} V (StructuralModel.slack_voltage): the membrane would "
+                         f"go slack")
     cond = dewing.FlowConditions(reynolds=fl["reynolds"], velocity=fl["velocity"],
-                                 chord=mem["chord"], alpha_deg=fl["alpha_deg"])
+                                 chord=mem["chord"], alpha_deg=fl["alpha_deg"],
+                                 mach=fl["mach"] if fl["mach"] > 0 else None)
     ms = case["mesh"]
     overrides = {k: ms[k] for k in ("n_around", "n_across", "first_cell_height",
                                     "far_field_chords") if ms[k] > 0}

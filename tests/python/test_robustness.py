@@ -1,0 +1,115 @@
+"""The public API off its defaults (docs/robustness.md): other materials, thicknesses, chords,
+Mach numbers and cases than the paper's, each with the physics that must hold."""
+
+import numpy as np
+import pytest
+
+import dewing
+from dewing import case as dcase
+from dewing import fv
+
+
+def _string_deflection(model, pressure_jump):
+    """The taut string's mid-chord deflection p c^2 / (8 T0) (small loads)."""
+    t0 = float(np.median(model.prestressed.tension_element))
+    return pressure_jump * model.membrane.chord**2 / (8.0 * t0)
+
+
+def test_a_thin_membrane_under_a_large_load_converges_and_scales_with_load_over_thickness():
+    # h0 = 10 um at 0.5 Pa (6 % camber) stalled the static Newton at its round-off floor
+    # (eps K c / h0 above the tolerance mu h0 1e-8) and was reported as "may be slack".
+    thin = dewing.StructuralModel(dewing.Membrane(n_chord=40, thickness=1e-5))
+    small = thin.solve_static(pressure_jump=0.05)
+    # the string limit, to its O((y/c)^2) and the hexahedra's bending (measured 0.9 %)
+    assert small.max_deflection == pytest.approx(_string_deflection(thin, 0.05), rel=0.015)
+    big = thin.solve_static(pressure_jump=0.5)
+    assert np.linalg.norm(thin.residual(big)) <= 100 * 1e-8 * thin.membrane.material.mu * 1e-5
+    # A membrane (no bending) depends on p / h0 alone: 5x thicker at 5x the load, the same shape
+    # to the thicker one's bending stiffness (measured 2e-4).
+    thick = dewing.StructuralModel(dewing.Membrane(n_chord=40, thickness=5e-5))
+    same = thick.solve_static(pressure_jump=2.5)
+    assert same.max_deflection == pytest.approx(big.max_deflection, rel=2e-3)
+
+
+@pytest.mark.parametrize("mu, eps_r", [(5e3, 1.5), (80e3, 5.4)])
+def test_other_gent_materials_scale_frequency_and_slack_voltage(mu, eps_r):
+    ref = dewing.StructuralModel(dewing.Membrane(n_chord=40))
+    mat = dewing.GentMaterial(mu=mu, jm=30.0, eps_r=eps_r)
+    other = dewing.StructuralModel(dewing.Membrane(n_chord=40, material=mat))
+    # prestress proportional to mu (the Gent term is within 1e-4 of neo-Hookean at 1.02):
+    # f ~ sqrt(mu), V_slack ~ sqrt(mu / eps)
+    f0, f1 = ref.modes(1).frequencies[0], other.modes(1).frequencies[0]
+    assert f1 / f0 == pytest.approx(np.sqrt(mu / 20e3), rel=1e-3)
+    v0, v1 = ref.slack_voltage(), other.slack_voltage()
+    assert v1 / v0 == pytest.approx(np.sqrt(mu / 20e3 * 2.7 / eps_r), rel=2e-3)  # 0.5 V bisection
+
+
+_SMALL = dict(n_around=48, cap_cells=6, n_across=16, far_field_chords=10.0)
+
+
+def _steady_cl(chord, velocity, mach, mesh_options=_SMALL):
+    cond = dewing.FlowConditions(reynolds=2500, velocity=velocity, chord=chord, alpha_deg=4.0,
+                                 mach=mach)
+    mesh = fv.membrane_mesh("coarse", chord=chord, thickness=chord / 600, **mesh_options)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    r = dewing.FlowSolver(mesh, cond, bcs).solve_steady()
+    return r.cl, r.cd
+
+
+def test_a_preset_mesh_scales_with_the_chord_so_similar_flows_give_the_same_coefficients():
+    # The presets' first cell was in metres for the paper's 30 mm chord: at a 1 m chord with
+    # the same Re and M it was 33 times finer in chords and cl moved by 0.6 %.
+    cl0, cd0 = _steady_cl(0.03, 1.445, 0.01)
+    cl1, cd1 = _steady_cl(1.0, 0.2, 0.01)  # another chord and speed: the same Re, M, t/c
+    # a similar mesh of a similar flow: the same discrete problem to round-off and the solver's
+    # tolerance (1e-8 relative residual)
+    assert cl1 == pytest.approx(cl0, rel=1e-6) and cd1 == pytest.approx(cd0, rel=1e-6)
+    # every preset, both topologies: the mesh of a body 10x larger is the mesh scaled by 10
+    for preset in fv.MEMBRANE_PRESETS:
+        for topology in fv.MEMBRANE_TOPOLOGIES:
+            small = fv.membrane_mesh(preset, topology=topology)
+            large = fv.membrane_mesh(preset, chord=0.3, thickness=5e-4, topology=topology)
+            np.testing.assert_allclose(large.nodes, 10.0 * small.nodes, rtol=0, atol=1e-12)
+
+
+def test_the_incompressible_limit_is_mach_independent_and_compressibility_follows_glauert():
+    # On the coarse preset (docs/robustness.md: a coarser wall adds an O(M) discretisation
+    # error, 0.08 M relative on 48 wall faces)
+    cl = {m: _steady_cl(0.03, 1.445, m, {})[0] for m in (0.004, 0.02, 0.3)}
+    # Prandtl-Glauert 1 / sqrt(1 - M^2): +2e-4 at M 0.02; measured +0.1e-4
+    assert cl[0.02] == pytest.approx(cl[0.004], rel=3e-4)
+    # +4.8 % at M 0.3 (thickness, viscosity and the mesh: measured +4.4 %)
+    assert cl[0.3] / cl[0.004] == pytest.approx(1 / np.sqrt(1 - 0.09), abs=0.01)
+
+
+def test_a_case_takes_another_material_mach_and_electrode_intervals():
+    c = dcase.validate_case({"material": {"mu": 80e3, "eps_r": 5.4}, "flow": {"mach": 0.05},
+                             "membrane": {"n_chord": 40,
+                                          "electrode": [[0.1, 0.4], [0.6, 0.9]]}})
+    s = dcase.structure_from_case(c)
+    assert s.membrane.material.mu == 80e3 and s.membrane.material.eps_r == 5.4
+    xc = (np.arange(40) + 0.5) / 40
+    want = ((xc >= 0.1) & (xc <= 0.4)) | ((xc >= 0.6) & (xc <= 0.9))
+    np.testing.assert_array_equal(s.membrane.electrode_coverage, want.astype(float))
+    for bad, message in [({"material": {"mu": -1.0}}, r"\[material\] mu must be > 0"),
+                         ({"material": {"shear": 1.0}}, r"\[material\] has no key 'shear'"),
+                         ({"flow": {"mach": 0.95}}, r"\[flow\] mach must"),
+                         ({"membrane": {"electrode": [[0.5, 0.2]]}}, r"\[membrane\] electrode"),
+                         ({"membrane": {"electrode": [["a", 1]]}}, r"\[membrane\] electrode")]:
+        with pytest.raises(ValueError, match=message):
+            dcase.validate_case(bad)
+
+
+def test_the_case_slack_check_is_the_membranes_own():
+    # 550 V: above the full electrode's slack voltage (472 V) but below a half electrode's
+    # (645 V, the covered part's tension is carried through the bare part too), so only the full
+    # one is refused; a permittivity 4x larger halves the slack voltage.
+    base = {"membrane": {"n_chord": 40}, "voltage": {"value": 550.0}}
+    with pytest.raises(ValueError, match=r"slack voltage 47\d V"):
+        dcase.model_from_case(base)
+    half = dcase.structure_from_case({"membrane": {"n_chord": 40, "electrode": "first_half"}})
+    assert half.slack_voltage(v_max=550.0) == float("inf")
+    with pytest.raises(ValueError, match=r"slack voltage 23\d V"):
+        dcase.model_from_case({"membrane": {"n_chord": 40}, "material": {"eps_r": 10.8},
+                               "voltage": {"value": 300.0}})
