@@ -113,3 +113,51 @@ def test_the_case_slack_check_is_the_membranes_own():
     with pytest.raises(ValueError, match=r"slack voltage 23\d V"):
         dcase.model_from_case({"membrane": {"n_chord": 40}, "material": {"eps_r": 10.8},
                                "voltage": {"value": 300.0}})
+
+
+@pytest.mark.parametrize("dt", [None, 2e-4])
+def test_a_loop_through_a_plant_with_a_direct_term_is_closed_exactly(dt):
+    # Eq. 5's Cl reads the acceleration, so V^2 reaches Cl directly (D != 0) and a PID's K_p
+    # closes an algebraic loop, which python-control's interconnect refused (RuntimeError).
+    import control
+
+    from dewing.control import PID, closed_loop
+
+    w, z = 2 * np.pi * 20.0, 0.05
+    G = control.ss([[-2 * z * w, -w * w], [1.0, 0.0]], [[1.0], [0.0]], [[2e-6, 3e-4]], [[4e-7]])
+    pid = PID(2e5, 4e6)
+    loop = closed_loop(G, pid, dt=dt, velocity=1.445, chord=0.03)
+    K = pid.system(dt)
+    Gd = G if dt is None else control.c2d(G, dt, "zoh")
+    s = 1j * np.array([3.0, 40.0, 130.0, 900.0])
+    z_or_s = s if dt is None else np.exp(s * dt)
+    g, ky, kr = (np.array([sys(x) for x in z_or_s]).reshape(len(s), -1) for sys in
+                 (Gd, K[0, 0], K[0, 1]))
+    g, ky, kr = g[:, 0], ky[:, 0], kr[:, 0]
+    if dt is not None:  # held, the direct term acts one sample late (as in the run loop)
+        g = g - 4e-7 + 4e-7 / z_or_s
+    # the loop algebra, independent of the realisation: H1 = G Kr / (1 - G Ky), H2 = 1 / (1 - G Ky)
+    h1 = np.array([loop.H1(x) for x in z_or_s]).ravel()
+    h2 = np.array([loop.H2(x) for x in z_or_s]).ravel()
+    np.testing.assert_allclose(h1, g * kr / (1 - g * ky), rtol=1e-9)
+    np.testing.assert_allclose(h2, 1 / (1 - g * ky), rtol=1e-9)
+
+
+def test_a_rom_carries_its_training_scales_into_the_loop_analysis():
+    import control
+
+    from dewing import rom
+    from dewing.control import PID, closed_loop
+
+    A, B, C, D = [[-50.0]], [[1.0]], [[1e-6]], [[0.0]]
+    plant = rom.StateSpaceROM(np.array(A), np.array(B), np.array(C), np.array(D), ["a"], ["cl"],
+                              np.zeros(1), np.zeros(1), chord=0.06, velocity=3.0)
+    loop = closed_loop(plant, PID(1e5, 1e6))
+    assert (loop.velocity, loop.chord) == (3.0, 0.06)  # not the paper's 1.445 m/s and 0.03 m
+    # St = f c / V of the ROM's own run
+    assert loop.frequency_response([0.1]).strouhal[0] == pytest.approx(0.1)
+    for bad in ({"chord": -1.0}, {"velocity": float("nan")}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            rom.StateSpaceROM(np.array(A), np.array(B), np.array(C), np.array(D), ["a"], ["cl"],
+                              np.zeros(1), np.zeros(1), **bad)
+    assert isinstance(plant.to_statespace(), control.StateSpace)

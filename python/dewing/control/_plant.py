@@ -18,3 +18,16 @@ def as_statespace(plant, name="plant"):
         raise ValueError(f"{name}: output 0 must be the lift (the designs control output 0); this "
                          f"plant's outputs are {plant.output_labels}")
     return plant
+
+
+def flow_scales(plant, velocity=None, chord=None):
+    """(velocity, chord) (m/s, m) for St and t* = t V / c: the given ones, else the plant's own
+    (a ROM's ``velocity`` and ``chord``, those of its training run), else the paper's 1.445 m/s
+    and 0.03 m. ValueError naming the argument unless positive and finite."""
+    from .._validate import positive
+    from .units import PAPER_CHORD, PAPER_VELOCITY
+
+    v = velocity if velocity is not None else getattr(plant, "velocity", None)
+    c = chord if chord is not None else getattr(plant, "chord", None)
+    return (positive(PAPER_VELOCITY if v is None else v, "velocity"),
+            positive(PAPER_CHORD if c is None else c, "chord"))

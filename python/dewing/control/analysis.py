@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import positive
-from ._plant import as_statespace
+from ._plant import as_statespace, flow_scales
 from .units import PAPER_CHORD, PAPER_VELOCITY
 
 __all__ = ["ClosedLoop", "FrequencyResponse", "GainSweep", "closed_loop", "gain_sweep",
@@ -203,7 +203,41 @@ def _stable(poles, dt):
     return bool(np.max(np.abs(poles)) < 1.0) if dt is not None else bool(np.max(poles.real) < 0.0)
 
 
-def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
+def _closed_loop_system(G, K, meas, Bw, Dw):
+    """The loop of plant G (input 0 the command u, outputs y) and law K (inputs the measured
+    outputs y[meas] and the reference r; output u), with a disturbance w entering the plant
+    through Bw and its outputs through Dw: the state space from [r, w] to y[0] on the states
+    [plant, law]. The feedthrough of both is kept: u = K's direct gain times y[meas], which
+    holds u again when the plant has a direct term (an algebraic loop, solved here exactly,
+    e.g. the Cl of Eq. 5 through the acceleration); ValueError if it is singular."""
+    import control
+
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+    Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (K.A, K.B, K.C, K.D))
+    n, nk = A.shape[0], Ak.shape[0]
+    Bky, Bkr, Dky, Dkr = Bk[:, :-1], Bk[:, -1:], Dk[:, :-1], Dk[:, -1:]
+    Cm, Dmu, Dmw = C[meas, :], D[meas, :][:, [0]], Dw[meas, :]
+    loop = 1.0 - (Dky @ Dmu)
+    if abs(loop[0, 0]) < 1e-12:
+        raise ValueError("design: the loop is ill-posed (1 - the law's direct gain times the "
+                         "plant's direct term from V^2 to the measurements is zero)")
+    E = 1.0 / loop[0, 0]
+    # u = Fx [x; xk] + Fr r + Fw w
+    Fx = E * np.hstack([Dky @ Cm, Ck])
+    Fr, Fw = E * Dkr, E * (Dky @ Dmw)
+    A0 = np.block([[A, np.zeros((n, nk))], [Bky @ Cm, Ak]])
+    Bu0 = np.vstack([B[:, [0]], Bky @ Dmu])
+    Bw0 = np.vstack([Bw, Bky @ Dmw])
+    Cz0 = np.hstack([C[[0], :], np.zeros((1, nk))])
+    Dzu, Dzw = D[[0], :][:, [0]], Dw[[0], :]
+    Acl = A0 + Bu0 @ Fx
+    Bcl = np.hstack([Bu0 @ Fr + np.vstack([np.zeros((n, 1)), Bkr]), Bw0 + Bu0 @ Fw])
+    Ccl = Cz0 + Dzu @ Fx
+    Dcl = np.hstack([Dzu @ Fr, Dzw + Dzu @ Fw])
+    return control.ss(Acl, Bcl, Ccl, Dcl, G.dt)
+
+
+def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=None, chord=None):
     """The closed loop of ``design`` (a :class:`~dewing.control.PID` or
     :class:`~dewing.control.LQG`) with ``plant``.
 
@@ -219,32 +253,29 @@ def closed_loop(plant, design, *, dt=None, disturbance=None, velocity=PAPER_VELO
     disturbance : int, optional
         The plant input through which the disturbance of H2 enters (an identified gust
         channel). None (default): an output disturbance added to Cl.
-    velocity, chord : float
-        For St (m/s, m).
+    velocity, chord : float, optional
+        For St (m/s, m). Default: the plant's own (a ROM's training run), else the paper's.
     """
     import control
+
+    velocity, chord = flow_scales(plant, velocity, chord)
 
     K = design.system(dt)
     G = _plant_for(as_statespace(plant), dt)
     meas = tuple(getattr(design, "measurements", (0,)))
     ny = G.noutputs
     B, D = np.asarray(G.B), np.asarray(G.D)
-    names = ["m0"] + [f"p{i}" for i in range(1, ny)]
-    Kn = control.ss(K.A, K.B, K.C, K.D, K.dt, inputs=["m0"] + [f"p{i}" for i in meas[1:]] + ["cl_ref"],
-                    outputs=["v2"])
     if disturbance is None:
         # Cl measured = Cl of the plant + d.
-        Gu = control.ss(G.A, B[:, [0]], G.C, D[:, [0]], G.dt, inputs=["v2"], outputs=["p0"] + names[1:])
-        sj = control.summing_junction(inputs=["p0", "d"], output="m0", dt=G.dt)
-        T = control.interconnect([Gu, Kn, sj], inputs=["cl_ref", "d"], outputs=["m0"])
+        Bw, Dw = np.zeros((G.nstates, 1)), np.eye(ny)[:, [0]]
         H2_open = control.ss([], [], [], [[1.0]], G.dt)
     else:
         j = int(disturbance)
         if not 0 < j < G.ninputs:
             raise ValueError(f"disturbance must name a plant input 1..{G.ninputs - 1} (input 0 is V^2), got {disturbance!r}")
-        Gu = control.ss(G.A, B[:, [0, j]], G.C, D[:, [0, j]], G.dt, inputs=["v2", "d"], outputs=names)
-        T = control.interconnect([Gu, Kn], inputs=["cl_ref", "d"], outputs=["m0"])
+        Bw, Dw = B[:, [j]], D[:, [j]]
         H2_open = control.ss(G.A, B[:, [j]], np.asarray(G.C)[[0], :], D[[0], :][:, [j]], G.dt)
+    T = _closed_loop_system(G, K, list(meas), Bw, Dw)
     H1 = control.ss(T.A, T.B[:, [0]], T.C, T.D[:, [0]], T.dt)
     H2 = control.ss(T.A, T.B[:, [1]], T.C, T.D[:, [1]], T.dt)
     # The loop broken at the command: v2 -> plant -> law (reference off), negated.
@@ -312,7 +343,7 @@ def stability_limit(plant, make_design, low, high, *, dt=None, rtol=1e-6):
 
 
 def gain_sweep(plant, make_design, values, *, name="gain", dt=None, strouhal=None, disturbance=None,
-               velocity=PAPER_VELOCITY, chord=PAPER_CHORD):
+               velocity=None, chord=None):
     """Closed loops of ``make_design(v)`` with ``plant`` for each v in ``values`` (increasing),
     their frequency responses at ``strouhal``, and the stability limit where the sweep crosses it.
 

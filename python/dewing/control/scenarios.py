@@ -373,8 +373,8 @@ def _label(design, feedforward=None):
     return name + ("+ff" if feedforward is not None else "")
 
 
-def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, chord=0.03,
-            velocity=1.445, open_loop_step=None, feedforward=None):
+def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, chord=None,
+            velocity=None, open_loop_step=None, feedforward=None):
     """The scenario on a linear ROM in the C++ run loop (``dewing.rom.LinearSystem``, exact
     zero-order hold, V^2 clipped into [0, V_max^2]).
 
@@ -384,13 +384,16 @@ def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, 
     ``open_loop_step``: the constant V^2 of the open-loop step (default :func:`open_loop_v2`).
     ``feedforward``: (gain, lead) adds gust feed-forward (:mod:`dewing.control.disturbance`):
     -gain (V^2 per deg) times the gust measured ``lead`` convective times ahead of the wing.
+    ``chord``, ``velocity`` (m, m/s) set the convective time: by default the plant's own (a
+    ROM's training run), else the paper's 0.03 m and 1.445 m/s.
     """
     from ..rom import LinearSystem
     from ..time import run
-    from ._plant import as_statespace
+    from ._plant import as_statespace, flow_scales
 
+    velocity, chord = flow_scales(plant, velocity, chord)
     sys = as_statespace(plant)
-    tc = positive(chord, "chord") / positive(velocity, "velocity")
+    tc = chord / velocity
     dt = positive(dt_convective, "dt_convective") * tc
     if scenario.kind == "gust" and sys.ninputs < 2:
         raise ValueError("plant: a gust scenario needs a gust input (input 1, alpha - alpha0 in deg)")

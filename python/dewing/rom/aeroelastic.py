@@ -45,7 +45,7 @@ import numpy as np
 
 from ._lstsq import regularized_lstsq
 from .pod import DEFAULT_ENERGY, POD, pod
-from .statespace import StateSpaceROM, register_kind
+from .statespace import StateSpaceROM, optional_scale, register_kind
 from .string_model import StringModel
 from .structure_based import history, snapshot_matrix
 
@@ -215,6 +215,8 @@ class AeroelasticROM(StateSpaceROM):
             of Eq. 9 (the paper's text read literally), which counts that softening twice when
             the fit has absorbed it. Stored in ``settings["linearization_v2"]``.
         """
+        chord = optional_scale(chord, "chord")
+        velocity_inf = optional_scale(velocity_inf, "velocity_inf")
         if not isinstance(string, StringModel):
             raise ValueError("string must be a StringModel")  # noqa: TRY004 - bad input is a ValueError here
         if projection not in PROJECTIONS:

@@ -156,6 +156,12 @@ def _rank(M, rtol):
     return int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
 
 
+def optional_scale(value, name):
+    """None, or ``value`` as a positive finite float (ValueError naming ``name``): a ROM's
+    training chord (m) or speed (m/s)."""
+    return None if value is None else positive(value, name)
+
+
 @dataclass(repr=False)
 class StateSpaceROM:
     """A linear ROM x' = A x + B u, y = C x + D u in deviations from its equilibrium at
@@ -191,6 +197,11 @@ class StateSpaceROM:
     input_names: list = field(default_factory=lambda: ["V2"])
 
     kind = "StateSpaceROM"
+
+    def __post_init__(self):
+        # The training run's scales: St and t* of every analysis follow from them.
+        self.chord = optional_scale(self.chord, "chord")
+        self.velocity = optional_scale(self.velocity, "velocity")
 
     def __repr__(self):
         return (f"{type(self).__name__}({self.n_states} states, input V2, outputs "

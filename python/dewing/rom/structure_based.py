@@ -24,7 +24,7 @@ import numpy as np
 
 from ._lstsq import regularized_lstsq
 from .pod import DEFAULT_ENERGY, POD, pod
-from .statespace import StateSpaceROM, register_kind
+from .statespace import StateSpaceROM, optional_scale, register_kind
 
 __all__ = ["StructureBasedROM", "snapshot_matrix"]
 
@@ -122,6 +122,8 @@ class StructureBasedROM(StateSpaceROM):
         Wdd = snapshot_matrix(acceleration, "acceleration", m, N, like="displacement")
         u = history(v2, "v2", N, like="displacement")
         y = history(cl, "cl", N, like="displacement")
+        chord = optional_scale(chord, "chord")
+        velocity_inf = optional_scale(velocity_inf, "velocity_inf")
         if basis is None:
             basis = pod(W, energy, n_modes=n_modes, name="displacement")
         elif basis.modes.shape[0] != m:
