@@ -405,13 +405,31 @@ class StructuralModel:
         """Voltage (V) at which the membrane goes slack or unstable under the full
         ``pressure_jump`` (applied first, at 0 V), to ``tolerance`` (V); ``inf`` if it stays
         stable up to ``v_max``."""
+        v_max = positive(v_max, "v_max")
         loaded = self.solve_static(pressure_jump=pressure_jump)
         solver = self._solver(voltage_tolerance=positive(tolerance, "tolerance"))
-        try:
-            solver.solve(loaded.u, loaded._actuation, self.actuation(pressure_jump, v_max))
-        except InstabilityError as err:
-            return err.voltage
-        return float("inf")
+        # Up in V^2 steps of at most 4x from the flat membrane's estimate, so that the load path
+        # resolves the slack voltage whatever v_max is (a single path from 0 to 1e9 V cannot).
+        u, act, v = loaded.u, loaded._actuation, self.flat_slack_voltage()
+        while True:
+            target = self.actuation(pressure_jump, min(v, v_max))
+            try:
+                u, _ = solver.solve(u, act, target)
+            except InstabilityError as err:
+                return err.voltage
+            if v >= v_max:
+                return float("inf")
+            act, v = target, 2.0 * v
+
+    def flat_slack_voltage(self):
+        """Eq. (6) on the flat prestressed membrane under a full electrode (V): its tension
+        T0 - eps V^2 / h reaches ``SLACK_TENSION_RATIO`` T0 at this voltage. A partial electrode
+        or a load moves the actual one (:meth:`slack_voltage`)."""
+        pre = self.prestressed
+        tension = float(np.median(pre.tension_element))
+        h = float(np.median(pre.thickness_element))
+        eps = self.membrane.material.permittivity
+        return math.sqrt((1.0 - self.SLACK_TENSION_RATIO) * tension * h / eps)
 
     # -- matrices ---------------------------------------------------------------------------
     def mass(self):
@@ -577,14 +595,11 @@ class TimeStepper:
         limit = model.SLACK_TENSION_RATIO * tension
         if check_slack:
             self._core.slack_tension = limit
-        # Eq. (6) on the flat prestressed membrane under a full electrode: its tension
-        # T0 - eps V^2 / h reaches the slack limit at this voltage; a step that fails to
-        # converge above it is reported as slack.
-        h = float(np.median(model.prestressed.thickness_element))
+        # A step that fails to converge above the flat membrane's slack voltage is reported
+        # as slack.
         full = bool(np.all(model.membrane.electrode_coverage == 1.0))
-        eps = model.membrane.material.permittivity
-        self._flat_slack_voltage = (math.sqrt((tension - limit) * h / eps)
-                                    if check_slack and full else math.inf)
+        self._flat_slack_voltage = (model.flat_slack_voltage() if check_slack and full
+                                    else math.inf)
         self.last_report = None
 
     def step(self, dt, pressure_jump=0.0, voltage=0.0, **tractions):

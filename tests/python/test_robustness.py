@@ -161,3 +161,19 @@ def test_a_rom_carries_its_training_scales_into_the_loop_analysis():
             rom.StateSpaceROM(np.array(A), np.array(B), np.array(C), np.array(D), ["a"], ["cl"],
                               np.zeros(1), np.zeros(1), **bad)
     assert isinstance(plant.to_statespace(), control.StateSpace)
+
+
+def test_the_slack_voltage_is_found_whatever_the_search_limit():
+    # A single load path from 0 to v_max could not resolve 472 V when v_max was 1e9 V (its
+    # first step, 1e-6 of the path in V^2, is already 1.4 MV): ConvergenceError, not the answer.
+    m = dewing.StructuralModel(dewing.Membrane(n_chord=40))
+    v = m.slack_voltage()
+    assert m.slack_voltage(v_max=1e9) == pytest.approx(v, abs=0.5)  # the bisection's width
+    # Eq. (6) on the flat membrane: T0 (1 - 1 %) = eps V^2 / h, to the thickness change
+    assert v == pytest.approx(m.flat_slack_voltage(), rel=5e-3)
+    assert m.slack_voltage(v_max=0.9 * v) == float("inf")
+    with pytest.raises(ValueError, match="v_max"):
+        m.slack_voltage(v_max=float("nan"))
+    with pytest.raises(ValueError, match=r"\[voltage\] reaches 1e\+09 V"):
+        dcase.model_from_case({"membrane": {"n_chord": 40},
+                               "voltage": {"kind": "chirp", "amplitude": 1e9}})
