@@ -362,13 +362,18 @@ def main(argv=None):
     if a.command == "default-case":
         print(json.dumps(DEFAULT_CASE, indent=2))
         return 0
+    from .errors import DewingError
+
     try:
         case = load_case(a.case)
         out = a.out or str(Path(a.case).with_suffix(""))
         run_case(case, out, progress=a.progress)
-    except ValueError as e:
+    except ValueError as e:  # the case: fix it
         print(f"dewing run: {e}", file=sys.stderr)
         return 2
+    except DewingError as e:  # the solve (ConvergenceError, InstabilityError): its message
+        print(f"dewing run: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
     return 0
 
 

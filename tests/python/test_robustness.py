@@ -177,3 +177,20 @@ def test_the_slack_voltage_is_found_whatever_the_search_limit():
     with pytest.raises(ValueError, match=r"\[voltage\] reaches 1e\+09 V"):
         dcase.model_from_case({"membrane": {"n_chord": 40},
                                "voltage": {"kind": "chirp", "amplitude": 1e9}})
+
+
+def test_dewing_run_reports_a_failed_solve_without_a_traceback(tmp_path):
+    # 5 m/s on the paper's membrane: 12x its dynamic pressure, a camber beyond what the steady
+    # flow on this small mesh converges to; the solver's error, named, exit status 1.
+    import subprocess
+    import sys
+
+    toml = tmp_path / "fast.toml"
+    toml.write_text("[membrane]\nn_chord = 40\nprestretch_mode = \"chordwise\"\nprestretch = 1.05\n"
+                    "[flow]\nreynolds = 1000.0\nvelocity = 5.0\nmach = 0.1\nalpha_deg = 6.0\n"
+                    "[mesh]\npreset = \"coarse\"\nn_around = 48\nn_across = 16\n"
+                    "far_field_chords = 10.0\n[run]\nduration = 0.02\n")
+    cmd = [sys.executable, "-m", "dewing.case", "run", str(toml), "--out", str(tmp_path / "o")]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 1 and "ConvergenceError" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
