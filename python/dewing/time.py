@@ -144,6 +144,12 @@ def run(core, t_end, dt, *, inputs: Optional[dict] = None, record_every: Optiona
         recorded iterations are those of all the parts. If the smallest part fails too, the
         model is left as it was before the step and the error is raised.
     """
+    if not isinstance(core, _time.Stepper):  # a model that wraps one: its stepper
+        inner = getattr(core, "_core", None)
+        if not isinstance(inner, _time.Stepper):
+            raise TypeError(f"core must be a stepper (dewing._core.time.Stepper, a model's "
+                            f"._core), got {type(core).__name__}")
+        core = inner
     t_end, dt = finite(t_end, "t_end"), positive(dt, "dt")
     checkpoint_every = integer(checkpoint_every, "checkpoint_every", minimum=1)
     max_halvings = integer(max_halvings, "max_halvings", minimum=0, maximum=30)

@@ -194,3 +194,11 @@ def test_dewing_run_reports_a_failed_solve_without_a_traceback(tmp_path):
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 1 and "ConvergenceError" in done.stderr, done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_the_run_loop_takes_a_model_or_its_stepper_and_names_anything_else():
+    ts = dewing.StructuralModel(dewing.Membrane(n_chord=10)).time_stepper()
+    a = dewing.time.run(ts, 1e-3, 1e-4)          # the Python model: its C++ stepper
+    assert len(a.time) == 11 and a.time[-1] == pytest.approx(1e-3, rel=1e-9)
+    with pytest.raises(TypeError, match="core must be a stepper"):
+        dewing.time.run("model", 1.0, 0.1)      # was AttributeError: 'str' ... 'input_names'
