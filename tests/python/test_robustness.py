@@ -202,3 +202,19 @@ def test_the_run_loop_takes_a_model_or_its_stepper_and_names_anything_else():
     assert len(a.time) == 11 and a.time[-1] == pytest.approx(1e-3, rel=1e-9)
     with pytest.raises(TypeError, match="core must be a stepper"):
         dewing.time.run("model", 1.0, 0.1)      # was AttributeError: 'str' ... 'input_names'
+
+
+@pytest.mark.parametrize("v_max", [300.0, 700.0])
+def test_a_rom_run_clips_the_command_at_the_designs_limit(v_max):
+    # A thicker membrane holds more than the paper's 500 V: the ROM run clipped every design at
+    # V_max = 500 V whatever its v_max (a 700 V design saturated unseen, its anti-windup off).
+    import control
+
+    from dewing.control import PID
+    from dewing.control.scenarios import Scenario, run_rom
+
+    plant = control.ss([[-20.0]], [[1e-7]], [[1.0]], [[0.0]])  # Cl = 5e-9 V^2 at DC
+    step = Scenario("big", "step", 5.0, fraction=2.0)  # dCl 1.0 needs V^2 = 2e8 > v_max^2
+    r = run_rom(plant, 0.5, step, PID(1e6, 1e9, v_max=v_max), velocity=1.445, chord=0.03)
+    assert r.voltage_squared.max() == pytest.approx(v_max**2, rel=1e-12)
+    assert r.saturated > 0

@@ -376,7 +376,7 @@ def _label(design, feedforward=None):
 def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, chord=None,
             velocity=None, open_loop_step=None, feedforward=None):
     """The scenario on a linear ROM in the C++ run loop (``dewing.rom.LinearSystem``, exact
-    zero-order hold, V^2 clipped into [0, V_max^2]).
+    zero-order hold, V^2 clipped into [0, v_max^2]: see below).
 
     ``plant``: continuous ``control.StateSpace`` (or a ROM with ``to_statespace()``), input 0
     V^2 (V^2), optional input 1 the gust alpha - alpha0 (deg), output 0 Cl deviations from
@@ -385,13 +385,16 @@ def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, 
     ``feedforward``: (gain, lead) adds gust feed-forward (:mod:`dewing.control.disturbance`):
     -gain (V^2 per deg) times the gust measured ``lead`` convective times ahead of the wing.
     ``chord``, ``velocity`` (m, m/s) set the convective time: by default the plant's own (a
-    ROM's training run), else the paper's 0.03 m and 1.445 m/s.
+    ROM's training run), else the paper's 0.03 m and 1.445 m/s. V^2 is clipped into
+    [0, v_max^2], v_max the design's (V_max without one).
     """
     from ..rom import LinearSystem
     from ..time import run
     from ._plant import as_statespace, flow_scales
 
     velocity, chord = flow_scales(plant, velocity, chord)
+    # The actuator's limit: the design's (another membrane holds other voltages), else V_max.
+    v_top = V_MAX if design is None else design.v_max
     sys = as_statespace(plant)
     tc = chord / velocity
     dt = positive(dt_convective, "dt_convective") * tc
@@ -400,7 +403,7 @@ def run_rom(plant, cl0, scenario: Scenario, design=None, *, dt_convective=0.01, 
     inputs = ["V2"] + (["alpha"] if sys.ninputs > 1 else [])
     stepper = LinearSystem(np.asarray(sys.A), np.asarray(sys.B)[:, :len(inputs)], np.asarray(sys.C)[[0]],
                            np.asarray(sys.D)[[0], :len(inputs)], inputs=inputs, outputs={"cl": 1},
-                           input_limits={"V2": (0.0, V_MAX**2)})
+                           input_limits={"V2": (0.0, v_top**2)})
     t_end = scenario.duration * tc
     ref = scenario.reference(cl0, 0.0, dt, tc)
     ins = {}
