@@ -416,3 +416,33 @@ TEST(GeneralizedAlpha, AcceptsAResidualAtItsRoundOffFloor) {
     }
   }
 }
+
+// A thin membrane under a few percent of camber: the residual's round-off floor (eps times the
+// volumetric stiffness times the coordinates, ~ (K / mu) (c / h0)^2 relative to mu h0) lies
+// above the tolerance 1e-8 mu h0 at h0 = 10 um; the static Newton stops there (as
+// generalized-alpha does) instead of failing, and not without the round-off test.
+TEST(StaticSolver, AThinMembraneConvergesToItsRoundOffFloor) {
+  for (double round_off : {1e-12, 0.0}) {
+    MembraneParams p = small_membrane(40);
+    p.thickness = 1e-5;
+    StructuralModel model(p);
+    const VecX u0 = prestressed(model);
+    Actuation none, load;
+    load.loads.lower_pressure = SurfaceLoads::from_elements(VecX::Constant(40, 0.25));
+    load.loads.upper_pressure = SurfaceLoads::from_elements(VecX::Constant(40, -0.25));
+    NewtonOptions opt;
+    opt.round_off_update = round_off;
+    StaticSolver solver(model, opt);
+    if (round_off > 0) {
+      StaticReport rep;
+      const VecX u = solver.solve(u0, none, load, &rep);
+      const double tol = opt.relative_tolerance * model.force_scale();
+      EXPECT_LE(rep.residual_norm, 100.0 * tol);
+      // y/c 6.3 % at 0.5 Pa (the string's p c^2 / 8 T0 is 8.4 %, softened by the large camber)
+      const VecX y = model.mid_surface_y(u, true) - model.mid_surface_y(u0, true);
+      EXPECT_NEAR(y.maxCoeff() / p.chord, 0.0632, 1e-3);
+    } else {
+      EXPECT_THROW(solver.solve(u0, none, load), ConvergenceError);
+    }
+  }
+}
