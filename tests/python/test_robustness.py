@@ -47,13 +47,19 @@ def test_other_gent_materials_scale_frequency_and_slack_voltage(mu, eps_r):
 _SMALL = dict(n_around=48, cap_cells=6, n_across=16, far_field_chords=10.0)
 
 
-def _steady_cl(chord, velocity, mach, mesh_options=_SMALL):
+def _steady_cl(chord, velocity, mach, mesh_options=_SMALL, steps=0):
+    """cl and cd of the steady flow, or with ``steps`` > 0 the cl history of that many steps of
+    dt* = 0.05 after a 1 deg step of the flow angle."""
     cond = dewing.FlowConditions(reynolds=2500, velocity=velocity, chord=chord, alpha_deg=4.0,
                                  mach=mach)
     mesh = fv.membrane_mesh("coarse", chord=chord, thickness=chord / 600, **mesh_options)
     bcs = {g: "wall" for g in mesh.groups}
     bcs["far_field"] = "far_field"
-    r = dewing.FlowSolver(mesh, cond, bcs).solve_steady()
+    solver = dewing.FlowSolver(mesh, cond, bcs)
+    r = solver.solve_steady()
+    if steps:
+        tc = cond.convective_time
+        return solver.run(steps * 0.05 * tc, 0.05 * tc, alpha_deg=lambda t: 4.0 + 1.0 * (t > 0)).cl
     return r.cl, r.cd
 
 
@@ -65,6 +71,9 @@ def test_a_preset_mesh_scales_with_the_chord_so_similar_flows_give_the_same_coef
     # a similar mesh of a similar flow: the same discrete problem to round-off and the solver's
     # tolerance (1e-8 relative residual)
     assert cl1 == pytest.approx(cl0, rel=1e-6) and cd1 == pytest.approx(cd0, rel=1e-6)
+    # and in time, at the same t* = t V / c (measured 3e-9: the dual-time tolerance)
+    np.testing.assert_allclose(_steady_cl(1.0, 0.2, 0.01, steps=3),
+                               _steady_cl(0.03, 1.445, 0.01, steps=3), rtol=1e-6)
     # every preset, both topologies: the mesh of a body 10x larger is the mesh scaled by 10
     for preset in fv.MEMBRANE_PRESETS:
         for topology in fv.MEMBRANE_TOPOLOGIES:
