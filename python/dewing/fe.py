@@ -401,11 +401,12 @@ class StructuralModel:
         u, rep = solver.solve(u, act, target)
         return StaticState(self, u, target, rep)
 
-    def slack_voltage(self, pressure_jump=0.0, v_max=2000.0, tolerance=0.5):
+    def slack_voltage(self, pressure_jump=0.0, v_max=None, tolerance=0.5):
         """Voltage (V) at which the membrane goes slack or unstable under the full
         ``pressure_jump`` (applied first, at 0 V), to ``tolerance`` (V); ``inf`` if it stays
-        stable up to ``v_max``."""
-        v_max = positive(v_max, "v_max")
+        stable up to ``v_max`` (V; default 10 times :meth:`flat_slack_voltage`, which scales
+        with the membrane: a fixed 2000 V missed a 5 mm membrane's 47 kV)."""
+        v_max = 10.0 * self.flat_slack_voltage() if v_max is None else positive(v_max, "v_max")
         loaded = self.solve_static(pressure_jump=pressure_jump)
         solver = self._solver(voltage_tolerance=positive(tolerance, "tolerance"))
         # Up in V^2 steps of at most 4x from the flat membrane's estimate, so that the load path

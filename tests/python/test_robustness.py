@@ -183,6 +183,10 @@ def test_the_slack_voltage_is_found_whatever_the_search_limit():
     assert m.slack_voltage(v_max=0.9 * v) == float("inf")
     with pytest.raises(ValueError, match="v_max"):
         m.slack_voltage(v_max=float("nan"))
+    # The membrane scaled by 100 (c 3 m, h0 5 mm): V_slack scales with h0 (a default search top
+    # of 2000 V said inf)
+    big = dewing.StructuralModel(dewing.Membrane(n_chord=40, chord=3.0, thickness=5e-3))
+    assert big.slack_voltage() == pytest.approx(100 * v, rel=2e-3)
     with pytest.raises(ValueError, match=r"\[voltage\] reaches 1e\+09 V"):
         dcase.model_from_case({"membrane": {"n_chord": 40},
                                "voltage": {"kind": "chirp", "amplitude": 1e9}})
