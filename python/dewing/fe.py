@@ -51,7 +51,8 @@ class Membrane:
     prestretch : float
         lambda_p, prestretched over stress-free length (-), above 1. Default 1.02.
     n_chord : int
-        Elements along the chord (one through the thickness, one along the span). Default 800.
+        Elements along the chord (one through the thickness, one along the span), at least 2.
+        Default 800.
     material : GentMaterial
         Default: the paper's VHB 4905 fit.
     prestretch_mode : {"equibiaxial", "chordwise"}
@@ -90,7 +91,8 @@ class Membrane:
         if lp > 100.0:
             raise ValueError(f"prestretch must be at most 100, got {lp}")
         object.__setattr__(self, "prestretch", lp)
-        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=1, maximum=10**6))
+        # 2 at least: one element has no free station (its deflection is 0 whatever the load)
+        object.__setattr__(self, "n_chord", integer(self.n_chord, "n_chord", minimum=2, maximum=10**6))
         if not isinstance(self.material, GentMaterial):
             raise ValueError(f"material must be a dewing.GentMaterial, got {type(self.material).__name__}")
         if self.prestretch_mode not in PRESTRETCH_MODES:

@@ -231,3 +231,10 @@ def test_a_rom_run_clips_the_command_at_the_designs_limit(v_max):
     r = run_rom(plant, 0.5, step, PID(1e6, 1e9, v_max=v_max), velocity=1.445, chord=0.03)
     assert r.voltage_squared.max() == pytest.approx(v_max**2, rel=1e-12)
     assert r.saturated > 0
+
+
+def test_a_membrane_has_a_free_station():
+    with pytest.raises(ValueError, match="n_chord must be >= 2"):
+        dewing.Membrane(n_chord=1)  # was accepted: no free station, a deflection of 1e-12 m
+    two = dewing.StructuralModel(dewing.Membrane(n_chord=2))
+    assert two.solve_static(pressure_jump=0.5).max_deflection > 1e-4
