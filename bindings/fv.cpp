@@ -100,7 +100,8 @@ void init_fv(py::module_& m) {
       .def_readwrite("reference_velocity", &FlowOptions::reference_velocity)
       .def_readwrite("reference_length", &FlowOptions::reference_length)
       .def_readwrite("reference_density", &FlowOptions::reference_density)
-      .def_readwrite("far_field_speed_ratio", &FlowOptions::far_field_speed_ratio);
+      .def_readwrite("far_field_speed_ratio", &FlowOptions::far_field_speed_ratio)
+      .def_readwrite("analytic_jacobian", &FlowOptions::analytic_jacobian);
 
   py::class_<WallLoads>(m, "WallLoads")
       .def_readonly("pressure_force", &WallLoads::pressure_force)
@@ -160,6 +161,7 @@ void init_fv(py::module_& m) {
       .def_readwrite("scaled_linear_residual", &PseudoTimeOptions::scaled_linear_residual)
       .def_readwrite("extrapolate", &PseudoTimeOptions::extrapolate)
       .def_readwrite("jacobian_free", &PseudoTimeOptions::jacobian_free)
+      .def_readwrite("linearized_product", &PseudoTimeOptions::linearized_product)
       .def_readwrite("reuse_preconditioner", &PseudoTimeOptions::reuse_preconditioner)
       .def_readwrite("preconditioner_steps", &PseudoTimeOptions::preconditioner_steps)
       .def_readwrite("gmres", &PseudoTimeOptions::gmres)

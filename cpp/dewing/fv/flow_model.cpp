@@ -204,6 +204,11 @@ Vec4 FlowModel::boundary_state(int face, const Vec4& wi) const {
 
 Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, double ny,
                                      double grid_speed) const {
+  return characteristic_change(wi - wf, wf, nx, ny, grid_speed, wf);
+}
+
+Vec4 FlowModel::characteristic_change(const Vec4& d, const Vec4& wf, double nx, double ny,
+                                      double grid_speed, const Vec4& base) const {
   // Waves of the Weiss-Smith preconditioned system normal to the face (Darmofal, Moinier and
   // Giles, J. Comput. Phys. 160, 2000: boundary conditions from the preconditioned, not the
   // physical, characteristics keep the convergence Mach-independent). With
@@ -222,7 +227,6 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
   const double alpha = 0.5 * (1.0 - ur * ur / (c * c));
   const double cprime = std::sqrt(alpha * alpha * un * un + ur * ur);
   const double zp = rho * (alpha * un + cprime), zm = rho * (alpha * un - cprime);
-  const Vec4 d = wi - wf;
   const double dp = d(0), dun = d(1) * nx + d(2) * ny, dut = -d(1) * ny + d(2) * nx;
   const double ds = d(3) - dp / (rho * cp);
   const double lam = un * (1.0 - alpha);
@@ -232,8 +236,34 @@ Vec4 FlowModel::characteristic_state(const Vec4& wi, const Vec4& wf, double nx, 
   const double dut_b = outflow ? dut : 0.0, ds_b = outflow ? ds : 0.0;
   const double dun_b = (ap - am) / (zp - zm);  // zp - zm = 2 rho c' > 0
   const double dp_b = ap - zp * dun_b;
-  return {wf(0) + dp_b, wf(1) + dun_b * nx - dut_b * ny, wf(2) + dun_b * ny + dut_b * nx,
-          wf(3) + ds_b + dp_b / (rho * cp)};
+  return {base(0) + dp_b, base(1) + dun_b * nx - dut_b * ny, base(2) + dun_b * ny + dut_b * nx,
+          base(3) + ds_b + dp_b / (rho * cp)};
+}
+
+Vec4 FlowModel::boundary_state_change(int face, const Vec4& wi, const Vec4& dwi) const {
+  const Face& f = mesh_.faces()[face];
+  const auto& bc = bcs_[f.group];
+  switch (bc.kind) {
+    case BoundaryKind::Wall:
+      return {dwi(0), 0, 0, dwi(3)};
+    case BoundaryKind::Symmetry: {
+      const double un = dwi(1) * f.normal(0) + dwi(2) * f.normal(1);
+      return {dwi(0), dwi(1) - un * f.normal(0), dwi(2) - un * f.normal(1), dwi(3)};
+    }
+    case BoundaryKind::VelocityInlet:
+      return {dwi(0), 0, 0, 0};
+    case BoundaryKind::PressureOutlet: {
+      const bool backflow = wi(1) * f.normal(0) + wi(2) * f.normal(1) < 0;
+      return {0, dwi(1), dwi(2), backflow ? 0.0 : dwi(3)};
+    }
+    case BoundaryKind::FarField:
+      return characteristic_change(dwi, bc.data.row(face_bc_row_[face]).transpose(), f.normal(0),
+                                   f.normal(1), grid_flux_(face) / f.area, Vec4::Zero());
+    case BoundaryKind::FreeStream:
+    case BoundaryKind::Dirichlet:
+      return Vec4::Zero();
+  }
+  return dwi;
 }
 
 Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) const {
@@ -243,6 +273,19 @@ Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) cons
     const CellFace& e = cell_face_[q];
     const Vec4 wo = e.other < 0 ? boundary_state(e.face, wc) : Vec4(w.row(e.other).transpose());
     rhs += Vec2(e.weight[0], e.weight[1]) * (wo - wc).transpose();
+  }
+  return lsq_inverse_[c] * rhs;
+}
+
+Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient_change(const State& w, const State& dw,
+                                                            int c) const {
+  Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
+  const Vec4 dwc = dw.row(c).transpose();
+  for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
+    const CellFace& e = cell_face_[q];
+    const Vec4 dwo = e.other < 0 ? boundary_state_change(e.face, w.row(c).transpose(), dwc)
+                                 : Vec4(dw.row(e.other).transpose());
+    rhs += Vec2(e.weight[0], e.weight[1]) * (dwo - dwc).transpose();
   }
   return lsq_inverse_[c] * rhs;
 }
@@ -370,33 +413,60 @@ Vec4 FlowModel::boundary_flux(int face, const Vec4& wl, const Vec4& wcl, const M
   return flux * f.area;
 }
 
-void FlowModel::residual(const State& w, State& r) const {
+void FlowModel::residual(const State& w, State& r, Linearization* lin) const {
   const int nc = mesh_.n_cells(), nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
   if (w.rows() != nc) throw InvalidArgument("flow model: state needs one row per cell");
-  Grad g;
+  Grad g_own;
+  State phi_own;
+  Grad& g = lin ? lin->g : g_own;
+  State& phi = lin ? lin->phi : phi_own;  // read only with the limiter on
   gradients(w, g);
-  State phi;  // read only with the limiter on
-  if (opt_.limiter) limiters(w, g, phi);
+  if (opt_.limiter)
+    limiters(w, g, phi);
+  else
+    phi.resize(0, 4);
+  if (lin) {
+    lin->w = w;
+    lin->jl.resize(ni);
+    lin->jr.resize(ni);
+    lin->viscous.resize(ni);
+    lin->boundary_face_state.resize(nf - ni, 4);
+  }
   State fluxes(nf, 4);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < nf; ++i) {
     const Face& f = mesh_.faces()[i];
     Vec4 wl, wr;
     face_states(w, g, phi, i, wl, wr);
-    if (i < ni)
-      fluxes.row(i) =
-          interior_flux(i, wl, wr, w.row(f.owner).transpose(), w.row(f.neighbour).transpose(),
-                        0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour)))
-              .transpose();
-    else
+    if (i >= ni) {
       fluxes.row(i) =
           boundary_flux(i, wl, w.row(f.owner).transpose(), grad_of(g, f.owner)).transpose();
+      if (lin) lin->boundary_face_state.row(i - ni) = wl.transpose();
+      continue;
+    }
+    const Vec4 wcl = w.row(f.owner).transpose(), wcr = w.row(f.neighbour).transpose();
+    const Mat42 gavg = 0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour));
+    if (!lin) {
+      fluxes.row(i) = interior_flux(i, wl, wr, wcl, wcr, gavg).transpose();
+      continue;
+    }
+    Mat4 jl, jr;
+    fluxes.row(i) =
+        interior_face_linearization(i, wl, wr, wcl, wcr, gavg, jl, jr, lin->viscous[i]).transpose();
+    lin->jl[i] = jl.cast<float>();
+    lin->jr[i] = jr.cast<float>();
   }
+  if (lin) lin->boundary_flux = fluxes.bottomRows(nf - ni);
+  gather(fluxes, &source_, r);
+}
+
+void FlowModel::gather(const State& fluxes, const State* source, State& r) const {
+  const int nc = mesh_.n_cells();
   r.resize(nc, 4);
-  // Gather per cell (deterministic: the same sums in the same order for any thread count).
+  // Per cell (deterministic: the same sums in the same order for any thread count).
 #pragma omp parallel for schedule(static)
   for (int c = 0; c < nc; ++c) {
-    Vec4 s = -source_.row(c).transpose();
+    Vec4 s = source ? Vec4(-source->row(c).transpose()) : Vec4::Zero();
     for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
       const int i = cell_face_[q].face;
       if (i >= 0)
@@ -406,6 +476,84 @@ void FlowModel::residual(const State& w, State& r) const {
     }
     r.row(c) = s.transpose();
   }
+}
+
+Vec4 FlowModel::interior_face_linearization(int face, const Vec4& wl, const Vec4& wr,
+                                            const Vec4& wcl, const Vec4& wcr, const Mat42& gavg,
+                                            Mat4& jl, Mat4& jr,
+                                            std::array<double, 4>& viscous) const {
+  const Face& f = mesh_.faces()[face];
+  const double nx = f.normal(0), ny = f.normal(1);
+  // interior_flux's arithmetic: the same flux, bitwise.
+  Vec4 flux = ausm_up_jacobian(gas_, opt_.ausm, wl, wr, nx, ny, grid_flux_(face) / f.area, jl, jr);
+  jl *= f.area;
+  jr *= f.area;
+  viscous = {0.5 * (wl(1) + wr(1)), 0.5 * (wl(2) + wr(2)), 0, 0};
+  if (gas_.viscosity > 0) {
+    const FaceGeometry& fg = face_geometry_[face];
+    const Mat42 gf =
+        corrected_gradient(gavg, wcl, wcr, Vec2(fg.tangent[0], fg.tangent[1]), fg.distance);
+    const Vec4 fv =
+        viscous_flux(gas_, viscous[0], viscous[1], gf.row(1), gf.row(2), gf.row(3), nx, ny);
+    viscous[2] = fv(1);
+    viscous[3] = fv(2);
+    flux -= fv;
+  }
+  return flux * f.area;
+}
+
+void FlowModel::linearize(const State& w, Linearization& lin) const {
+  State r;
+  residual(w, r, &lin);
+}
+
+void FlowModel::linearized_residual(const Linearization& lin, const State& dw, double h,
+                                    State& dr) const {
+  const int nc = mesh_.n_cells(), nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
+  if (dw.rows() != nc || lin.w.rows() != nc || int(lin.jl.size()) != ni)
+    throw InvalidArgument("flow model: the linearisation or the change is of another mesh");
+  const State& w = lin.w;
+  Grad dg(nc, 8);
+#pragma omp parallel for schedule(static)
+  for (int c = 0; c < nc; ++c) {
+    const Eigen::Matrix<double, 2, 4> gc = cell_gradient_change(w, dw, c);
+    for (int k = 0; k < 4; ++k) {
+      dg(c, k) = gc(0, k);
+      dg(c, 4 + k) = gc(1, k);
+    }
+  }
+  State fluxes(nf, 4);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < nf; ++i) {
+    const Face& f = mesh_.faces()[i];
+    Vec4 dwl, dwr;
+    face_states(dw, dg, lin.phi, i, dwl, dwr);  // linear in (w, g) with phi held
+    if (i >= ni) {
+      const int b = i - ni;
+      const Vec4 wl = lin.boundary_face_state.row(b).transpose();
+      const Vec4 wcl = w.row(f.owner).transpose(), dwcl = dw.row(f.owner).transpose();
+      const Vec4 fp = boundary_flux(i, wl + h * dwl, wcl + h * dwcl,
+                                    grad_of(lin.g, f.owner) + h * grad_of(dg, f.owner));
+      fluxes.row(i) = ((fp - lin.boundary_flux.row(b).transpose()) / h).transpose();
+      continue;
+    }
+    Vec4 df = lin.jl[i].cast<double>() * dwl + lin.jr[i].cast<double>() * dwr;
+    if (gas_.viscosity > 0) {
+      const FaceGeometry& fg = face_geometry_[i];
+      const Mat42 dgf = corrected_gradient(
+          0.5 * (grad_of(dg, f.owner) + grad_of(dg, f.neighbour)), dw.row(f.owner).transpose(),
+          dw.row(f.neighbour).transpose(), Vec2(fg.tangent[0], fg.tangent[1]), fg.distance);
+      const auto& v = lin.viscous[i];
+      // The viscous flux is linear in the gradients; its energy term u fx + v fy also varies
+      // with the face velocity.
+      Vec4 dv = viscous_flux(gas_, v[0], v[1], dgf.row(1), dgf.row(2), dgf.row(3), f.normal(0),
+                             f.normal(1));
+      dv(3) += 0.5 * (dwl(1) + dwr(1)) * v[2] + 0.5 * (dwl(2) + dwr(2)) * v[3];
+      df -= dv * f.area;
+    }
+    fluxes.row(i) = df.transpose();
+  }
+  gather(fluxes, nullptr, dr);
 }
 
 SpMat FlowModel::jacobian_pattern() const {
@@ -468,7 +616,28 @@ void FlowModel::jacobian(const State& w, SpMat& jac) const {
                    : 1e-7 * std::max({std::abs(x(1)), std::abs(x(2)), opt_.reference_velocity});
       return s;
     };
-    if (i < ni) {
+    if (i < ni && opt_.analytic_jacobian) {
+      // d/dwcl with the face state moving with the cell value and the gradients frozen:
+      // AUSM+-up's Jacobian, and the viscous flux's through the face velocity (half of it)
+      // and the corrected gradient (d gf / d wcr_k = e_k t^T / |d|, minus for wcl).
+      const Vec4 wcr = w.row(f.neighbour).transpose();
+      std::array<double, 4> v;
+      interior_face_linearization(i, wl, wr, wcl, wcr,
+                                  0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour)), da[i],
+                                  db[i], v);
+      if (gas_.viscosity > 0) {
+        const FaceGeometry& fg = face_geometry_[i];
+        const Vec2 t = Vec2(fg.tangent[0], fg.tangent[1]) / fg.distance, z = Vec2::Zero();
+        for (int k = 1; k < 4; ++k) {
+          Vec4 dv = viscous_flux(gas_, v[0], v[1], k == 1 ? t : z, k == 2 ? t : z, k == 3 ? t : z,
+                                 f.normal(0), f.normal(1));
+          Vec4 vel = Vec4::Zero();
+          if (k < 3) vel(3) = 0.5 * v[1 + k];
+          da[i].col(k) += (dv - vel) * f.area;
+          db[i].col(k) -= (dv + vel) * f.area;
+        }
+      }
+    } else if (i < ni) {
       const Vec4 wcr = w.row(f.neighbour).transpose();
       const Vec4 dr = wr - wcr;
       const Mat42 gavg = 0.5 * (grad_of(g, f.owner) + grad_of(g, f.neighbour));

@@ -4,6 +4,7 @@
 /// unstructured mesh: R(W) = sum over faces of (inviscid - viscous) flux times length, minus a
 /// source. It knows nothing of time integration: it exposes the residual, an approximate
 /// Jacobian dR/dW, dQ/dW (the "mass") and the low-Mach preconditioner, and integrators step it.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,10 @@ struct FlowOptions {
   /// FarField: the wave split's reference speed U_r as a multiple of max(|V|, U_ref) (see
   /// characteristic_state). 1: the waves of the preconditioned system.
   double far_field_speed_ratio = 1.0;
+  /// The approximate Jacobian's interior-face blocks from AUSM+-up's exact Jacobians and the
+  /// viscous flux's linear part (false: finite differences of the face flux, 8 flux
+  /// evaluations a face). Boundary faces: finite differences either way.
+  bool analytic_jacobian = true;
 };
 
 /// Forces on a set of wall faces, per unit span, by the fluid on the body.
@@ -61,6 +66,22 @@ struct WallLoads {
 
 class FlowModel {
 public:
+  using Grad = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
+  /// The residual linearised about a state W (linearize fills it, linearized_residual reads
+  /// it): what the Jacobian-vector product reuses from one Krylov iteration to the next.
+  struct Linearization {
+    State w;    ///< W
+    Grad g;     ///< its least-squares gradients
+    State phi;  ///< its limiter values, held fixed (empty without the limiter)
+    /// Per interior face: d(AUSM+-up flux x length) / d(wl, wr) at its face states, in single
+    /// precision (the product streams them: half the bytes).
+    std::vector<Eigen::Matrix4f> jl, jr;
+    /// Per interior face: the viscous flux's face velocity (u, v) and its (fx, fy) per length.
+    std::vector<std::array<double, 4>> viscous;
+    State boundary_face_state;  ///< per boundary face (in face order): the owner's face state
+    State boundary_flux;        ///< per boundary face: its flux x length
+  };
+
   FlowModel(Mesh mesh, GasModel gas, std::vector<BoundaryCondition> boundaries,
             FlowOptions options);
   FlowModel(const FlowModel&) = delete;
@@ -100,11 +121,24 @@ public:
   const State& boundary_data(int group) const { return bcs_.at(group).data; }
   const State& source() const { return source_; }
 
-  /// R(W): net outflow of (inviscid - viscous) flux from each cell, minus the source.
-  void residual(const State& w, State& r) const;
+  /// R(W): net outflow of (inviscid - viscous) flux from each cell, minus the source. With
+  /// `lin`, also linearize(w, lin) in the same pass (the residual bitwise the same).
+  void residual(const State& w, State& r, Linearization* lin = nullptr) const;
   /// Approximate Jacobian dR/dW (first-neighbour stencil, frozen gradients), finite
   /// differences of each face flux. `jac` must have the pattern of jacobian_pattern().
   void jacobian(const State& w, SpMat& jac) const;
+  /// Fills `lin` for the Jacobian-vector products about `w` (gradients, limiter values, face
+  /// states, AUSM+-up's exact face Jacobians; about two residuals' cost).
+  void linearize(const State& w, Linearization& lin) const;
+  /// dr = (dR/dW) dw about lin.w with the limiter values held (the exact derivative when the
+  /// limiter is off): gradients and face states of dw (linear), on interior faces AUSM+-up's
+  /// Jacobians and the viscous flux's exact linear part; on boundary faces, whose flux
+  /// functions are of every kind, the one-sided difference (F(W + h dw) - F(W)) / h.
+  void linearized_residual(const Linearization& lin, const State& dw, double h, State& dr) const;
+  /// The change of the boundary-face state of face f for a change dw_inner of the owner's
+  /// face state about w_inner (boundary_state is affine in it for every kind; the outlet's
+  /// backflow switch is that of w_inner).
+  Vec4 boundary_state_change(int face, const Vec4& w_inner, const Vec4& dw_inner) const;
   /// Sparse matrix with the block pattern of the Jacobian (4x4 blocks, zeros).
   SpMat jacobian_pattern() const;
   /// Add `block` (4x4) to the diagonal block of `cell` in a matrix of jacobian_pattern().
@@ -143,7 +177,6 @@ public:
   Vec4 residual_norms(const State& r, double temperature_ref) const;
 
 private:
-  using Grad = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
   /// The node-dependent geometry the residual's kernels read, computed once per geometry (the
   /// same expressions they evaluated per call, so the results are bitwise those of computing
   /// it on the fly): per face the unit vector and distance along which the face gradient is
@@ -165,6 +198,14 @@ private:
   void limiters(const State& w, const Grad& g, State& phi) const;
   /// Least-squares gradient of one cell (rows d/dx, d/dy; columns the variables).
   Eigen::Matrix<double, 2, 4> cell_gradient(const State& w, int c) const;
+  /// Its change for a change dw of the state about w (the boundary values' changes included).
+  Eigen::Matrix<double, 2, 4> cell_gradient_change(const State& w, const State& dw, int c) const;
+  /// characteristic_state's arithmetic for d = w_inner - w_free: `base` plus the boundary
+  /// state's change (base = w_free: the state; base = 0: the change, linear in d).
+  Vec4 characteristic_change(const Vec4& d, const Vec4& w_free, double nx, double ny,
+                             double grid_speed, const Vec4& base) const;
+  /// Each cell's net outflow of the face fluxes, minus `source` if given (in a fixed order).
+  void gather(const State& fluxes, const State* source, State& r) const;
   /// Venkatakrishnan limiter of one cell given its gradient (ones when the limiter is off).
   Vec4 cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& gc, int c) const;
   /// Face flux between given face states, with viscous gradient from the given averaged
@@ -175,6 +216,12 @@ private:
                      const Eigen::Matrix<double, 4, 2>& gl) const;
   void face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
                    Vec4& wr) const;
+  /// An interior face at face states wl, wr (cell values wcl, wcr, averaged gradient gavg):
+  /// AUSM+-up's Jacobians d(F x length)/d(wl, wr), and the viscous flux's face velocity
+  /// (u, v) and (fx, fy) per length (zeros when inviscid); returns interior_flux (bitwise).
+  Vec4 interior_face_linearization(int face, const Vec4& wl, const Vec4& wr, const Vec4& wcl,
+                                   const Vec4& wcr, const Eigen::Matrix<double, 4, 2>& gavg,
+                                   Mat4& jl, Mat4& jr, std::array<double, 4>& viscous) const;
 
   Mesh mesh_;
   GasModel gas_;

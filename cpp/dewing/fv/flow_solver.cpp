@@ -65,8 +65,9 @@ State FlowSolver::conservative_times_volume(const State& w) const {
   return q;
 }
 
-void FlowSolver::unsteady_residual(const State& w, const Physical& phys, State& r) const {
-  model_.residual(w, r);
+void FlowSolver::unsteady_residual(const State& w, const Physical& phys, State& r,
+                                   FlowModel::Linearization* lin) const {
+  model_.residual(w, r, lin);
   if (!phys.active) return;
   const auto& vol = model_.mesh().volumes();
   const int n = int(w.rows());
@@ -110,6 +111,9 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
   int failures = 0;
   // Reuse across solves only for physical steps with the same BDF coefficient (a steady
   // solve's or a BDF1 step's factorisation is of a different operator).
+  // The linearised product's linearisation (lin_) is about w_ (computed with its residual).
+  const bool linearized = opt.jacobian_free && opt.linearized_product && !opt.direct_solver;
+  bool linearized_at_w = false;
   bool preconditioner_ready = opt.reuse_preconditioner && pc_.valid && phys.active &&
                               phys.coef0 == pc_.coef0 && pc_.age < opt.preconditioner_steps;
   for (int it = 0; it < opt.max_iterations; ++it) {
@@ -191,7 +195,39 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       // captures by reference: everything it uses lives until the solve below returns.
       const double scale[4] = {model_.gas().reference_pressure, model_.options().reference_velocity,
                                model_.options().reference_velocity, temperature_ref_};
-      if (opt.jacobian_free) {
+      std::vector<Mat4> diag;  // the linearised product's per-cell term
+      State dv, dr;
+      if (linearized) {
+        const auto t1 = std::chrono::steady_clock::now();
+        if (!linearized_at_w) model_.linearize(w_, lin_);
+        diag.resize(nc);
+#pragma omp parallel for schedule(static) if (nc > 5000)
+        for (int c = 0; c < nc; ++c) {
+          diag[c] = pseudo[c];
+          if (phys.active)
+            diag[c] += phys.coef0 * vol[c] * model_.gas().dq_dw(w_.row(c).transpose());
+        }
+        rep.seconds_jacobian += seconds_since(t1);
+        op = [&](const VecX& v, VecX& y) {
+          double vmax = 0;
+#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
+          for (int c = 0; c < nc; ++c)
+            for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
+          y.resize(4 * nc);
+          if (vmax == 0) {
+            y.setZero();
+            return;
+          }
+          // h: the boundary faces' difference step, as the finite-difference product's.
+          dv = Eigen::Map<const State>(v.data(), nc, 4);
+          model_.linearized_residual(lin_, dv, 1e-7 / vmax, dr);
+#pragma omp parallel for schedule(static) if (nc > 5000)
+          for (int c = 0; c < nc; ++c) {
+            const Vec4 d = diag[c] * v.segment<4>(4 * c);
+            for (int k = 0; k < 4; ++k) y(4 * c + k) = d(k) + dr(c, k);
+          }
+        };
+      } else if (opt.jacobian_free) {
         op = [&](const VecX& v, VecX& y) {
           // The loops are per cell (the max is order-independent): thread-count independent.
           double vmax = 0;
@@ -231,13 +267,37 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     }
     State r_new;
     double res_new = std::numeric_limits<double>::infinity();
+    double update = 0;
+    int update_cell = -1, update_variable = -1;
+    bool fuse = false;
     if (ok) {
+      const auto& o = model_.options();
+      const double u = o.reference_velocity;
+      const double sc[4] = {o.reference_density * u * u, u, u, u * u / model_.gas().cp()};
+      double du = 0, sum2 = 0;
+      for (int c = 0; c < nc; ++c)
+        for (int k = 0; k < 4; ++k) {
+          const double d = std::abs(w_new(c, k) - w_(c, k)) / sc[k];
+          sum2 += d * d;
+          if (d > du) {
+            du = d;
+            update_cell = c;
+            update_variable = k;
+          }
+        }
+      update = opt.update_max_norm ? du : std::sqrt(sum2 / (4.0 * nc));
+      // With the linearised product, the new state's residual also linearises about it for the
+      // next iteration (one pass), unless this update will end the solve.
+      const bool last =
+          opt.update_tolerance > 0 && rep.iterations + 1 >= 2 && update <= opt.update_tolerance;
+      fuse = linearized && !last;
       t0 = std::chrono::steady_clock::now();
-      unsteady_residual(w_new, phys, r_new);
+      unsteady_residual(w_new, phys, r_new, fuse ? &lin_ : nullptr);
       rep.seconds_residual += seconds_since(t0);
       res_new = norm(r_new);
       ok = std::isfinite(res_new) && res_new < 1e3 * res;
     }
+    linearized_at_w = false;
     if (!ok) {
       // Reject the update and retry with a smaller pseudo-time step.
       cfl = std::max(cfl / 10.0, 1e-3);
@@ -251,24 +311,11 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       continue;
     }
     failures = 0;
-    {
-      const auto& o = model_.options();
-      const double u = o.reference_velocity;
-      const double sc[4] = {o.reference_density * u * u, u, u, u * u / model_.gas().cp()};
-      double du = 0, sum2 = 0;
-      for (int c = 0; c < nc; ++c)
-        for (int k = 0; k < 4; ++k) {
-          const double d = std::abs(w_new(c, k) - w_(c, k)) / sc[k];
-          sum2 += d * d;
-          if (d > du) {
-            du = d;
-            rep.final_update_cell = c;
-            rep.final_update_variable = k;
-          }
-        }
-      rep.final_update = opt.update_max_norm ? du : std::sqrt(sum2 / (4.0 * nc));
-      rep.update_history.push_back(rep.final_update);
-    }
+    linearized_at_w = fuse;
+    rep.final_update = update;
+    rep.final_update_cell = update_cell;
+    rep.final_update_variable = update_variable;
+    rep.update_history.push_back(update);
     cfl = res_new < res ? std::min(cfl * opt.cfl_growth, opt.cfl_max) : std::max(cfl * 0.5, 1e-3);
     w_ = std::move(w_new);
     r = std::move(r_new);

@@ -34,10 +34,15 @@ struct PseudoTimeOptions {
   /// over cells and variables (false, the default: a few tiny cells at a sharp edge would
   /// otherwise set the cost of every step).
   bool update_max_norm = false;
-  bool direct_solver = false;         ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
-  bool jacobian_free = true;          ///< Newton-Krylov: GMRES on finite differences of the full
-                                      ///< residual, preconditioned by ILU(0) of the approximate
-                                      ///< Jacobian (false: GMRES on the approximate Jacobian)
+  bool direct_solver = false;  ///< sparse LU instead of block-ILU(0) GMRES (small meshes)
+  bool jacobian_free = true;   ///< Newton-Krylov: GMRES on finite differences of the full
+                               ///< residual, preconditioned by ILU(0) of the approximate
+                               ///< Jacobian (false: GMRES on the approximate Jacobian)
+  /// With jacobian_free: the product (dR/dW) v from the residual linearised once per Newton
+  /// iteration (FlowModel::linearize: AUSM+-up's exact face Jacobians, the viscous flux's
+  /// linear part, the gradients and face states of v; boundary faces by differences) instead
+  /// of a finite difference of the whole residual per Krylov iteration.
+  bool linearized_product = true;
   bool reuse_preconditioner = false;  ///< keep the ILU(0) of the first iteration for the
                                       ///< whole solve (a physical step), rebuilt on rejection
   int preconditioner_steps = 1;       ///< with reuse: keep it for up to this many physical
@@ -210,7 +215,8 @@ private:
   /// `reference`: the residual the relative tolerance refers to (<= 0: the initial one).
   SolveReport pseudo_iterate(const PseudoTimeOptions& opt, const Physical& phys,
                              bool require_convergence, const char* what, double reference = 0);
-  void unsteady_residual(const State& w, const Physical& phys, State& r) const;
+  void unsteady_residual(const State& w, const Physical& phys, State& r,
+                         FlowModel::Linearization* lin = nullptr) const;
   double norm(const State& r) const;
   State conservative_times_volume(const State& w) const;
   void apply_free_stream();
@@ -226,6 +232,7 @@ private:
   State w_;
   double temperature_ref_;
   SpMat jac_;
+  FlowModel::Linearization lin_;  // the Newton iterate's, for linearized_product
   Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
   bool analysed_ = false;
   PreconditionerState pc_;

@@ -23,6 +23,12 @@ struct AusmParams {
 Vec4 ausm_up_flux(const GasModel& gas, const AusmParams& ap, const Vec4& wl, const Vec4& wr,
                   double nx, double ny, double grid_speed);
 
+/// ausm_up_flux and its exact Jacobians with respect to the two face states, jl = dF/dwl and
+/// jr = dF/dwr (forward-mode derivatives of the same arithmetic, so the flux returned is
+/// bitwise ausm_up_flux's; at a switch of a branch, the derivative of the branch taken).
+Vec4 ausm_up_jacobian(const GasModel& gas, const AusmParams& ap, const Vec4& wl, const Vec4& wr,
+                      double nx, double ny, double grid_speed, Mat4& jl, Mat4& jr);
+
 /// Flux through a wall or symmetry face carrying the boundary state wb, whose velocity is the
 /// wall velocity: mass moves with (u_b.n - grid_speed), the rest is the pressure force.
 Vec4 wall_flux(const GasModel& gas, const Vec4& wb, double nx, double ny, double grid_speed);

@@ -1,0 +1,215 @@
+// The Jacobian-vector product of the Newton-Krylov solve: AUSM+-up's forward-mode face
+// Jacobians and the linearised residual against central differences of the functions they
+// differentiate.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "dewing/fv/flow_model.h"
+#include "fv_test_meshes.h"
+
+using namespace dewing;
+using namespace dewing::fv;
+using dewing::fv::testing::box_mesh;
+
+// The flux the Jacobians come with is bitwise ausm_up_flux's, and the directional derivative
+// (jl dwl + jr dwr) agrees with the fourth-order central difference of ausm_up_flux along
+// (dwl, dwr) to 1e-6 of the sum of the terms' magnitudes (sum_k |J_ik dw_k|) in every row
+// (measured 1.4e-9; a wrong term would be O(1)), at M = 0.004 (the membrane's) and 0.3, on
+// moving faces, in random directions.
+TEST(FvLinearization, AusmJacobianIsTheDerivativeOfTheFlux) {
+  GasModel gas;
+  std::mt19937 gen(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (double speed : {1.445, 100.0}) {
+    AusmParams ap;
+    ap.cutoff_mach = speed / 340.0;
+    const double q = 0.5 * 1.2 * speed * speed;
+    const Vec4 scale(q, speed, speed, 1.0);
+    double worst = 0;
+    int skipped = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+      const Vec4 wl(q * u(gen), speed * (1 + 0.2 * u(gen)), 0.3 * speed * u(gen),
+                    288.15 + 2 * u(gen));
+      const Vec4 wr(q * u(gen), speed * (1 + 0.2 * u(gen)), 0.3 * speed * u(gen),
+                    288.15 + 2 * u(gen));
+      const double th = M_PI * u(gen), nx = std::cos(th), ny = std::sin(th);
+      const double vg = 0.1 * speed * u(gen);
+      Mat4 jl, jr;
+      const Vec4 f = ausm_up_jacobian(gas, ap, wl, wr, nx, ny, vg, jl, jr);
+      const Vec4 f0 = ausm_up_flux(gas, ap, wl, wr, nx, ny, vg);
+      for (int i = 0; i < 4; ++i) EXPECT_EQ(f(i), f0(i));  // bitwise
+      Vec4 dl, dr;
+      for (int k = 0; k < 4; ++k) {
+        dl(k) = scale(k) * u(gen);
+        dr(k) = scale(k) * u(gen);
+      }
+      const auto at = [&](double t) {
+        return ausm_up_flux(gas, ap, wl + t * dl, wr + t * dr, nx, ny, vg);
+      };
+      const auto difference = [&](double h) {
+        return Vec4((8 * (at(h) - at(-h)) - (at(2 * h) - at(-2 * h))) / (12 * h));
+      };
+      const Vec4 jd = jl * dl + jr * dr;
+      const Vec4 terms = jl.cwiseAbs() * dl.cwiseAbs() + jr.cwiseAbs() * dr.cwiseAbs();
+      // A switch of a branch (the cut-off Mach number, the upwind side) within the stencil
+      // spoils the difference, not the derivative: such a direction (the two steps' differences
+      // disagree) is skipped, and counted.
+      const Vec4 fd = difference(1e-4), fd2 = difference(2.5e-5);
+      if (((fd - fd2).cwiseAbs().array() > 1e-8 * terms.array()).any()) {
+        ++skipped;
+        continue;
+      }
+      for (int i = 0; i < 4; ++i) {
+        const double err = std::abs(jd(i) - fd(i)) / terms(i);
+        worst = std::max(worst, err);
+        EXPECT_LT(err, 1e-6) << "speed " << speed << " trial " << trial << " row " << i << ": "
+                             << jd(i) << " against " << fd(i);
+      }
+    }
+    EXPECT_LT(skipped, 20) << "speed " << speed;
+    std::printf("AUSM+-up Jacobian, V = %g m/s: worst relative error %.2e (%d of 200 skipped)\n",
+                speed, worst, skipped);
+  }
+}
+
+namespace {
+
+// A smooth, non-uniform flow on a distorted mixed mesh, every boundary kind the residual
+// differentiates on some group, and grid fluxes on every face.
+struct Case {
+  Mesh mesh;
+  std::unique_ptr<FlowModel> model;
+  State w;
+};
+
+Case make_case(double speed, const BoundaryKind kinds[4], bool viscous) {
+  Case cs{box_mesh(10, 8, 1.0, 0.8, 0.3, true, 5), nullptr, State()};
+  const Mesh& m = cs.mesh;
+  const Vec4 wf(0.0, speed, 0.1 * speed, 288.15);
+  std::vector<BoundaryCondition> bcs;
+  for (int g = 0; g < 4; ++g) {
+    BoundaryCondition bc;
+    bc.kind = kinds[g];
+    bc.data = State(m.group_faces(g).size(), 4);
+    bc.data.rowwise() = wf.transpose();
+    if (bc.kind == BoundaryKind::Wall) bc.data.col(1).setConstant(0.05 * speed);
+    if (bc.kind == BoundaryKind::PressureOutlet) bc.data.col(0).setConstant(3.0);
+    bcs.push_back(bc);
+  }
+  GasModel gas;
+  gas.viscosity = viscous ? 1e-3 * speed : 0.0;
+  FlowOptions o;
+  o.reference_velocity = speed;
+  o.reference_density = 1.2;
+  o.ausm.cutoff_mach = speed / 340.0;
+  cs.model = std::make_unique<FlowModel>(Mesh(m), gas, bcs, o);
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  VecX gf(m.n_faces());
+  for (int i = 0; i < m.n_faces(); ++i) gf(i) = 0.02 * speed * m.faces()[i].area * u(gen);
+  cs.model->set_grid_flux(gf);
+  cs.w.resize(m.n_cells(), 4);
+  const double q = 0.5 * 1.2 * speed * speed;
+  for (int c = 0; c < m.n_cells(); ++c) {
+    const double x = m.centroids()[c](0), y = m.centroids()[c](1);
+    cs.w.row(c) << q * std::sin(3 * x) * std::cos(2 * y), speed * (1 + 0.3 * std::sin(2 * y + x)),
+        0.2 * speed * std::cos(3 * x - y), 288.15 + 3 * std::sin(x + 2 * y);
+  }
+  return cs;
+}
+
+}  // namespace
+
+// (dR/dW) dw from FlowModel::linearized_residual equals the central difference of the
+// residual along dw to 1e-6 of each equation's largest entry (measured 1.7e-7: the product's
+// single-precision face Jacobians and the boundary faces' one-sided difference), inviscid
+// and viscous, at M = 0.004 and 0.3, with walls (moving), far fields, an inlet, an outlet,
+// a free stream and symmetry, on a distorted mesh of triangles and quadrilaterals.
+TEST(FvLinearization, LinearizedResidualIsTheDerivativeOfTheResidual) {
+  const BoundaryKind set_a[4] = {BoundaryKind::VelocityInlet, BoundaryKind::PressureOutlet,
+                                 BoundaryKind::Wall, BoundaryKind::FarField};
+  const BoundaryKind set_b[4] = {BoundaryKind::FarField, BoundaryKind::FreeStream,
+                                 BoundaryKind::Symmetry, BoundaryKind::Wall};
+  for (const BoundaryKind* kinds : {set_a, set_b})
+    for (double speed : {1.445, 100.0})
+      for (bool viscous : {false, true}) {
+        Case cs = make_case(speed, kinds, viscous);
+        const FlowModel& model = *cs.model;
+        const int nc = cs.mesh.n_cells();
+        std::mt19937 gen(11);
+        std::uniform_real_distribution<double> u(-1.0, 1.0);
+        const double q = 0.5 * 1.2 * speed * speed;
+        const double scale[4] = {q, speed, speed, 1.0};
+        State dw(nc, 4);
+        for (int c = 0; c < nc; ++c)
+          for (int k = 0; k < 4; ++k) dw(c, k) = scale[k] * u(gen);
+        FlowModel::Linearization lin;
+        model.linearize(cs.w, lin);
+        State dr;
+        // h as the solver sets it: the largest perturbation 1e-7 of (p_abs, U, U, T).
+        double vmax = 0;
+        const double ref[4] = {model.gas().reference_pressure, speed, speed, 288.15};
+        for (int c = 0; c < nc; ++c)
+          for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(dw(c, k)) / ref[k]);
+        model.linearized_residual(lin, dw, 1e-7 / vmax, dr);
+        const double eps = 1e-5 / vmax;
+        State rp, rm;
+        model.residual(cs.w + eps * dw, rp);
+        model.residual(cs.w - eps * dw, rm);
+        const State fd = (rp - rm) / (2 * eps);
+        double err = 0, size = 0;
+        for (int k = 0; k < 4; ++k) {
+          err = std::max(
+              err, (dr.col(k) - fd.col(k)).cwiseAbs().maxCoeff() / fd.col(k).cwiseAbs().maxCoeff());
+          size = std::max(size, fd.col(k).cwiseAbs().maxCoeff());
+        }
+        std::printf("linearised residual, kinds %d%d%d%d, V %g, viscous %d: error %.2e\n",
+                    int(kinds[0]), int(kinds[1]), int(kinds[2]), int(kinds[3]), speed, int(viscous),
+                    err);
+        EXPECT_GT(size, 0);
+        EXPECT_LT(err, 1e-6) << "speed " << speed << " viscous " << viscous;
+      }
+}
+
+// The analytic assembly of the approximate Jacobian (FlowOptions::analytic_jacobian, AUSM+-up's
+// Jacobians and the viscous flux's linear part on interior faces) equals the finite-difference
+// one (8 face-flux evaluations a face) to within the latter's own error, relative to the
+// largest entry of each of the 16 (equation, variable) pairs, viscous and inviscid: 1e-6 at
+// M = 0.3 (measured 2e-7) and 1e-4 at M = 0.004 (measured 2e-5), where the one-sided pressure
+// step, 1e-8 p_abs = 1e-3 Pa, is 1e-3 of the dynamic pressure.
+TEST(FvLinearization, AnalyticJacobianEqualsTheFiniteDifferenceOne) {
+  const BoundaryKind kinds[4] = {BoundaryKind::VelocityInlet, BoundaryKind::PressureOutlet,
+                                 BoundaryKind::Wall, BoundaryKind::FarField};
+  for (double speed : {1.445, 100.0})
+    for (bool viscous : {false, true}) {
+      Case cs = make_case(speed, kinds, viscous);
+      FlowOptions o = cs.model->options();
+      o.analytic_jacobian = false;
+      std::vector<BoundaryCondition> bcs;
+      for (int g = 0; g < 4; ++g) bcs.push_back(cs.model->boundary(g));
+      FlowModel fd_model(Mesh(cs.mesh), cs.model->gas(), bcs, o);
+      fd_model.set_grid_flux(cs.model->grid_flux());
+      SpMat a = cs.model->jacobian_pattern(), b = fd_model.jacobian_pattern();
+      cs.model->jacobian(cs.w, a);
+      fd_model.jacobian(cs.w, b);
+      ASSERT_EQ(a.nonZeros(), b.nonZeros());
+      Mat4 err = Mat4::Zero(), size = Mat4::Zero();
+      for (int col = 0; col < a.outerSize(); ++col)
+        for (SpMat::InnerIterator ia(a, col), ib(b, col); ia; ++ia, ++ib) {
+          ASSERT_EQ(ia.row(), ib.row());
+          const int r = int(ia.row() % 4), c = col % 4;
+          err(r, c) = std::max(err(r, c), std::abs(ia.value() - ib.value()));
+          size(r, c) = std::max(size(r, c), std::abs(ib.value()));
+        }
+      double worst = 0;
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c)
+          if (size(r, c) > 0) worst = std::max(worst, err(r, c) / size(r, c));
+      std::printf("analytic Jacobian, V %g, viscous %d: largest relative difference %.2e\n", speed,
+                  int(viscous), worst);
+      EXPECT_LT(worst, speed < 10 ? 1e-4 : 1e-6) << "speed " << speed << " viscous " << viscous;
+    }
+}
