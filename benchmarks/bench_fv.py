@@ -10,6 +10,7 @@ time per convective time unit c / V, and the peak resident memory.
     python benchmarks/bench_fv.py --n-around 256 --n-across 80     # ~20 000 cells (the target)
     python benchmarks/bench_fv.py --multigrid-levels 1              # ILU(0) alone, for the ratio
     python benchmarks/bench_fv.py --cycle V --strength 0            # the V-cycle of issue 3
+    python benchmarks/bench_fv.py --jacobian-product finite_difference   # before issue 11 item 3
 """
 
 import argparse
@@ -23,7 +24,7 @@ import time
 
 
 def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
-            steady_tolerance=1e-2, cycle="W", strength=0.25):
+            steady_tolerance=1e-2, cycle="W", strength=0.25, product="linearized"):
     import resource
 
     import dewing
@@ -46,7 +47,7 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
         t_star = (k + 1) * dt_star
         alpha = 4.0 + 2.0 * math.sin(2 * math.pi * 0.5 * t_star)
         rep = solver.step(dt, alpha_deg=alpha, multigrid_levels=levels, multigrid_cycle=cycle,
-                          multigrid_strength=strength)
+                          multigrid_strength=strength, jacobian_product=product)
         iters.append(rep.iterations)
         krylov.append(rep.linear_iterations)
         for key, v in rep.seconds.items():
@@ -82,11 +83,14 @@ def main():
     p.add_argument("--cycle", default="W", help="multigrid cycle, V or W")
     p.add_argument("--strength", type=float, default=0.25,
                    help="aggregation strength threshold (0: every neighbour)")
+    p.add_argument("--jacobian-product", default="linearized",
+                   help="the steps' Jacobian-vector product: linearized or finite_difference")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across,
-                                 a.multigrid_levels, cycle=a.cycle, strength=a.strength)))
+                                 a.multigrid_levels, cycle=a.cycle, strength=a.strength,
+                                 product=a.jacobian_product)))
         return
     print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
           f"{a.steps} steps, median of {a.repeats} runs")
@@ -99,7 +103,7 @@ def main():
             cmd = [sys.executable, __file__, "--child", "--preset", a.preset,
                    "--steps", str(a.steps), "--dt-star", str(a.dt_star),
                    "--multigrid-levels", str(a.multigrid_levels), "--cycle", a.cycle,
-                   "--strength", str(a.strength)]
+                   "--strength", str(a.strength), "--jacobian-product", a.jacobian_product]
             if a.n_around:
                 cmd += ["--n-around", str(a.n_around)]
             if a.n_across:

@@ -168,6 +168,7 @@ def test_divergence_raises_convergence_error_with_step_and_residual():
     ({"multigrid_strength": -0.1}, "multigrid_strength"),
     ({"cfl_growth": 1.0}, "cfl_growth"),
     ({"multigrid_levels": 0}, "multigrid_levels"),
+    ({"jacobian_product": "exact"}, "jacobian_product"),
 ])
 def test_solver_options_are_checked_and_named(kw, word):
     mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)

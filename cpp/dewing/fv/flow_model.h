@@ -51,9 +51,12 @@ struct FlowOptions {
   /// characteristic_state). 1: the waves of the preconditioned system.
   double far_field_speed_ratio = 1.0;
   /// The approximate Jacobian's interior-face blocks from AUSM+-up's exact Jacobians and the
-  /// viscous flux's linear part (false: finite differences of the face flux, 8 flux
-  /// evaluations a face). Boundary faces: finite differences either way.
-  bool analytic_jacobian = true;
+  /// viscous flux's linear part (true), or finite differences of the face flux, 8 flux
+  /// evaluations a face (false, the default). Boundary faces: finite differences either way.
+  /// Measured (benchmarks/README.md): the assembly 3 % of the steady solve's time on the quick
+  /// O-grid, which it shortens by that, but the quick C-grid's fragile steady solve then takes
+  /// 51 Newton iterations instead of 28: not the default.
+  bool analytic_jacobian = false;
 };
 
 /// Forces on a set of wall faces, per unit span, by the fluid on the body.

@@ -19,6 +19,7 @@ GUST_MODES = ("convected", "boundary")
 
 LINEAR_SOLVERS = ("gmres", "direct")
 MULTIGRID_CYCLES = ("V", "W")
+JACOBIAN_PRODUCTS = ("linearized", "finite_difference")
 BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "free_stream",
                   "symmetry")
 
@@ -335,12 +336,15 @@ class FlowSolver:
     @staticmethod
     def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
                  linear_tolerance, multigrid_levels=1, multigrid_cycle="V", multigrid_strength=0.0,
-                 cfl_growth=2.0):
+                 cfl_growth=2.0, jacobian_product="finite_difference"):
         if not isinstance(linear_solver, str) or linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         if not isinstance(multigrid_cycle, str) or multigrid_cycle not in MULTIGRID_CYCLES:
             raise ValueError(f"multigrid_cycle must be one of {MULTIGRID_CYCLES}, got "
                              f"{multigrid_cycle!r}")
+        if not isinstance(jacobian_product, str) or jacobian_product not in JACOBIAN_PRODUCTS:
+            raise ValueError(f"jacobian_product must be one of {JACOBIAN_PRODUCTS}, got "
+                             f"{jacobian_product!r}")
         strength = finite(multigrid_strength, "multigrid_strength")
         if not 0.0 <= strength < 1.0:
             raise ValueError(f"multigrid_strength must lie in [0, 1), got {multigrid_strength!r}")
@@ -352,6 +356,7 @@ class FlowSolver:
         o.multigrid.cycle = MULTIGRID_CYCLES.index(multigrid_cycle) + 1
         o.multigrid.strength = strength
         o.cfl_growth = growth
+        o.linearized_product = jacobian_product == "linearized"
         o.relative_tolerance = positive(tolerance, "tolerance")
         o.absolute_tolerance = positive(absolute_tolerance, "absolute_tolerance")
         o.max_iterations = integer(max_iterations, "max_iterations", minimum=1, maximum=10**6)
@@ -368,6 +373,7 @@ class FlowSolver:
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
                      linear_tolerance=0.01, multigrid_levels=None, multigrid_cycle="V",
                      multigrid_strength=0.25, cfl_growth=2.0,
+                     jacobian_product="finite_difference",
                      require_convergence=True) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
@@ -385,6 +391,12 @@ class FlowSolver:
         against ~80 with ILU(0) on 10 000 (benchmarks/README.md); on the stretched
         quadrilateral O-grid of the membrane at Re 2500 they are slower than ILU(0) (quick
         mesh: ~13 s against ~8 s). ``multigrid_cycle``: "V" (default) or "W".
+        ``jacobian_product``: the Jacobian-vector product of GMRES, "finite_difference"
+        (default: a finite difference of the whole residual per Krylov iteration) or
+        "linearized" (the residual linearised once per Newton iteration, see ``step``). The
+        default, as measured: "linearized" needs 3x fewer Krylov iterations on the quick
+        O-grid's steady solve (13 Newton iterations either way, 0.3x the time), but 94 Newton
+        iterations instead of 28 on the quick C-grid's, whose CFL continuation is fragile.
 
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
@@ -397,7 +409,7 @@ class FlowSolver:
             multigrid_levels = 1 if len(self._quads[1]) == self.mesh.n_cells else 8
         opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
                             linear_solver, linear_tolerance, multigrid_levels, multigrid_cycle,
-                            multigrid_strength, cfl_growth)
+                            multigrid_strength, cfl_growth, jacobian_product)
         opt.scaled_linear_residual = False
         # The core iterates in place: a failed solve goes back to where it started.
         snapshot = self._solver.save()
@@ -414,7 +426,8 @@ class FlowSolver:
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
                 cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
                 reuse_preconditioner=True, preconditioner_steps=8, update_norm="rms",
-                multigrid_levels=8, multigrid_cycle="W", multigrid_strength=0.25) -> StepReport:
+                multigrid_levels=8, multigrid_cycle="W", multigrid_strength=0.25,
+                jacobian_product="linearized") -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
         Each step is converged by Newton-Krylov pseudo-time iterations until the Newton update
@@ -443,6 +456,13 @@ class FlowSolver:
         neighbour's aggregate only if their coupling is at least this fraction of its
         strongest one, so that on stretched boundary-layer cells the aggregates run across the
         layer (0: every neighbour).
+        ``jacobian_product`` "linearized" (default): GMRES's Jacobian-vector product from the
+        residual linearised once per Newton iteration (AUSM+-up's exact face Jacobians, the
+        viscous flux's linear part, the gradients and face states of the Krylov vector; the
+        limiter, if on, held), computed with the new state's residual; "finite_difference": a
+        finite difference of the whole residual per Krylov iteration. The exact product also
+        takes fewer Krylov iterations (paper preset: 29 against 38 a step): 0.85x the CPU time
+        of a step there (benchmarks/README.md).
         ``reuse_preconditioner`` keeps the preconditioner of the step's first iteration for the
         others, and for up to ``preconditioner_steps - 1`` further steps: rebuilt after any
         failure or change of the time step, and as soon as a step needs 1.5x the Krylov
@@ -459,7 +479,7 @@ class FlowSolver:
         self._prepare_step(alpha_deg, nodes, tolerance, residual_tolerance, max_iterations, cfl,
                            absolute_tolerance, cfl_max, linear_solver, linear_tolerance,
                            reuse_preconditioner, preconditioner_steps, update_norm,
-                           multigrid_levels, multigrid_cycle, multigrid_strength)
+                           multigrid_levels, multigrid_cycle, multigrid_strength, jacobian_product)
         try:
             rep = self._solver.step(dt)
         except BaseException:
@@ -481,7 +501,8 @@ class FlowSolver:
                       max_iterations=60, cfl=1e8, absolute_tolerance=1e-13, cfl_max=1e8,
                       linear_solver="gmres", linear_tolerance=0.1, reuse_preconditioner=True,
                       preconditioner_steps=8, update_norm="rms", multigrid_levels=8,
-                      multigrid_cycle="W", multigrid_strength=0.25):
+                      multigrid_cycle="W", multigrid_strength=0.25,
+                      jacobian_product="linearized"):
         """Validate a step's options and set them, the flow angle and the next mesh, in the
         core; nothing is changed if any is invalid."""
         if alpha_deg is not None:
@@ -495,7 +516,8 @@ class FlowSolver:
             raise ValueError(f"update_norm must be 'rms' or 'max', got {update_norm!r}")
         opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
                             cfl_max, linear_solver, linear_tolerance, multigrid_levels,
-                            multigrid_cycle, multigrid_strength)
+                            multigrid_cycle, multigrid_strength,
+                            jacobian_product=jacobian_product)
         opt.update_tolerance = positive(tolerance, "tolerance")
         opt.update_max_norm = update_norm == "max"
         opt.scaled_linear_residual = True
