@@ -195,6 +195,15 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       // captures by reference: everything it uses lives until the solve below returns.
       const double scale[4] = {model_.gas().reference_pressure, model_.options().reference_velocity,
                                model_.options().reference_velocity, temperature_ref_};
+      // The difference step along v: its largest entry 1e-7 of its variable's scale (0 for
+      // v = 0). Per cell loops (the max is order-independent): thread-count independent.
+      const auto difference_step = [&](const VecX& v) {
+        double vmax = 0;
+#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
+        for (int c = 0; c < nc; ++c)
+          for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
+        return vmax == 0 ? 0.0 : 1e-7 / vmax;
+      };
       std::vector<Mat4> diag;  // the linearised product's per-cell term
       State dv, dr;
       if (linearized) {
@@ -208,47 +217,36 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
             diag[c] += phys.coef0 * vol[c] * model_.gas().dq_dw(w_.row(c).transpose());
         }
         rep.seconds_jacobian += seconds_since(t1);
+      }
+      // With the linearised product: diag v + (dR/dW) v, h its boundary faces' difference step
+      // (as the finite-difference product's); otherwise the difference above.
+      const std::vector<Mat4>& cell_term = linearized ? diag : pseudo;
+      if (opt.jacobian_free) {
         op = [&](const VecX& v, VecX& y) {
-          double vmax = 0;
-#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
-          for (int c = 0; c < nc; ++c)
-            for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
+          const double h = difference_step(v);
           y.resize(4 * nc);
-          if (vmax == 0) {
+          if (h == 0) {
             y.setZero();
             return;
           }
-          // h: the boundary faces' difference step, as the finite-difference product's.
-          dv = Eigen::Map<const State>(v.data(), nc, 4);
-          model_.linearized_residual(lin_, dv, 1e-7 / vmax, dr);
+          if (linearized) {
+            dv = Eigen::Map<const State>(v.data(), nc, 4);
+            model_.linearized_residual(lin_, dv, h, dr);
+          } else {
+            wp.resize(nc, 4);
+#pragma omp parallel for schedule(static) if (nc > 5000)
+            for (int c = 0; c < nc; ++c)
+              for (int k = 0; k < 4; ++k) wp(c, k) = w_(c, k) + h * v(4 * c + k);
+            unsteady_residual(wp, phys, rp);
+            dr.resize(nc, 4);
+#pragma omp parallel for schedule(static) if (nc > 5000)
+            for (int c = 0; c < nc; ++c)
+              for (int k = 0; k < 4; ++k) dr(c, k) = (rp(c, k) - r(c, k)) / h;
+          }
 #pragma omp parallel for schedule(static) if (nc > 5000)
           for (int c = 0; c < nc; ++c) {
-            const Vec4 d = diag[c] * v.segment<4>(4 * c);
+            const Vec4 d = cell_term[c] * v.segment<4>(4 * c);
             for (int k = 0; k < 4; ++k) y(4 * c + k) = d(k) + dr(c, k);
-          }
-        };
-      } else if (opt.jacobian_free) {
-        op = [&](const VecX& v, VecX& y) {
-          // The loops are per cell (the max is order-independent): thread-count independent.
-          double vmax = 0;
-#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
-          for (int c = 0; c < nc; ++c)
-            for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
-          y.resize(4 * nc);
-          if (vmax == 0) {
-            y.setZero();
-            return;
-          }
-          const double h = 1e-7 / vmax;
-          wp.resize(nc, 4);
-#pragma omp parallel for schedule(static) if (nc > 5000)
-          for (int c = 0; c < nc; ++c)
-            for (int k = 0; k < 4; ++k) wp(c, k) = w_(c, k) + h * v(4 * c + k);
-          unsteady_residual(wp, phys, rp);
-#pragma omp parallel for schedule(static) if (nc > 5000)
-          for (int c = 0; c < nc; ++c) {
-            const Vec4 d = pseudo[c] * v.segment<4>(4 * c);
-            for (int k = 0; k < 4; ++k) y(4 * c + k) = d(k) + (rp(c, k) - r(c, k)) / h;
           }
         };
       }
