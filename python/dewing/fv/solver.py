@@ -461,8 +461,8 @@ class FlowSolver:
         viscous flux's linear part, the gradients and face states of the Krylov vector; the
         limiter, if on, held), computed with the new state's residual; "finite_difference": a
         finite difference of the whole residual per Krylov iteration. The exact product also
-        takes fewer Krylov iterations (paper preset: 29 against 38 a step): 0.85x the CPU time
-        of a step there (benchmarks/README.md).
+        takes fewer Krylov iterations (paper preset, 8 steps through a gust: 27.3 against 33.1
+        a step): 0.82x the CPU time of the steps there (benchmarks/README.md).
         ``reuse_preconditioner`` keeps the preconditioner of the step's first iteration for the
         others, and for up to ``preconditioner_steps - 1`` further steps: rebuilt after any
         failure or change of the time step, and as soon as a step needs 1.5x the Krylov
