@@ -127,7 +127,8 @@ Case make_case(double speed, const BoundaryKind kinds[4], bool viscous) {
 // residual along dw to 1e-6 of each equation's largest entry (measured 1.7e-7: the product's
 // single-precision face Jacobians and the boundary faces' one-sided difference), inviscid
 // and viscous, at M = 0.004 and 0.3, with walls (moving), far fields, an inlet, an outlet,
-// a free stream and symmetry, on a distorted mesh of triangles and quadrilaterals.
+// a free stream and symmetry, on a distorted mesh of triangles and quadrilaterals; the
+// residual computed with the linearisation is bitwise the plain one.
 TEST(FvLinearization, LinearizedResidualIsTheDerivativeOfTheResidual) {
   const BoundaryKind set_a[4] = {BoundaryKind::VelocityInlet, BoundaryKind::PressureOutlet,
                                  BoundaryKind::Wall, BoundaryKind::FarField};
@@ -147,7 +148,10 @@ TEST(FvLinearization, LinearizedResidualIsTheDerivativeOfTheResidual) {
         for (int c = 0; c < nc; ++c)
           for (int k = 0; k < 4; ++k) dw(c, k) = scale[k] * u(gen);
         FlowModel::Linearization lin;
-        model.linearize(cs.w, lin);
+        State r_plain, r_fused;
+        model.residual(cs.w, r_plain);
+        model.residual(cs.w, r_fused, &lin);  // the residual with its linearisation
+        EXPECT_TRUE(r_fused == r_plain);      // bitwise
         State dr;
         // h as the solver sets it: the largest perturbation 1e-7 of (p_abs, U, U, T).
         double vmax = 0;
