@@ -187,7 +187,8 @@ def test_rigid_membrane_o_and_c_grids_agree():
         # support_length 0, the coupled model's supports (as the refinement study): with the
         # default 2 % supports the quick C-grid's steady solve does not converge in 300
         # iterations (docs/fluid.md, "Mesh presets": a known problem, reported).
-        # k = 1: the C-grid's steady solve takes 28 iterations, 51 with the default k = 2.
+        # k = 1: the C-grid's steady solve takes 22 iterations (28 with the cells numbered
+        # row by row along the C), 51 with the default k = 2.
         mesh, r = _rigid_membrane("quick", 1.0, topology=topology, support_length=0.0)
         res[topology] = r
         assert 0.35 < r.cl < 0.44 and 0.05 < r.cd < 0.08, (topology, r.cl, r.cd)
@@ -195,6 +196,28 @@ def test_rigid_membrane_o_and_c_grids_agree():
     o, c = res["o"], res["c"]
     assert abs(o.cl - c.cl) / o.cl < 0.05
     assert abs(o.cd - c.cd) / o.cd < 0.03
+
+
+@pytest.mark.parametrize("preset, n_wake, second_order, bound", [
+    ("coarse", 40, False, 6.0), ("quick", None, True, 30.0)])
+def test_c_grid_time_steps_need_few_krylov_iterations(preset, n_wake, second_order, bound):
+    """Krylov iterations per Newton iteration of C-grid time steps (dt* = 0.01 after a step of
+    the flow angle 4 -> 5 deg, from a steady start to 1e-2) against a bound set by the O-grid's
+    (benchmarks/README.md, "why the C-grid converges badly"). First order with 40 wake cells
+    isolates the preconditioner: the O-grid needs 3, the C-grid 3.5, and 20 when its cells were
+    numbered row by row along the C (the cut's cells before the layers on both sides of it).
+    Second order on quick: O-grid 6, C-grid about 20 (45 with the old numbering)."""
+    mesh = fv.membrane_mesh(preset, topology="c", **({} if n_wake is None else {"n_wake": n_wake}))
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    solver = dewing.FlowSolver(mesh, cond, bcs, second_order=second_order)
+    solver.solve_steady(tolerance=1e-2)
+    reps = [solver.step(0.01 * cond.convective_time, alpha_deg=5.0) for _ in range(3)]
+    per_newton = sum(r.linear_iterations for r in reps) / sum(r.iterations for r in reps)
+    print(f"C-grid {preset}, n_wake {n_wake}, second order {second_order}: "
+          f"{per_newton:.1f} Krylov per Newton")
+    assert per_newton < bound
 
 
 # Richardson-extrapolated cl and cd of the rigid membrane (Re 2500, alpha 4 deg,

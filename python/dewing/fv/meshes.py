@@ -273,6 +273,19 @@ def _structured_c_grid(x, n_wake, n_body, wall_groups, outer_name):
     j, i = np.meshgrid(np.arange(nj - 1), np.arange(ni - 1), indexing="ij")
     cells = np.stack([ids[j, i], ids[j + 1, i], ids[j + 1, i + 1], ids[j, i + 1]],
                      axis=-1).reshape(-1, 4)
+    # Cell numbering (what the block ILU(0) preconditioner eliminates in): the wake first, layer
+    # by layer from the upper far field down to the cut and on from the cut to the lower far
+    # field, each layer from the exit to the tip; then the body's layers from the wall out. So
+    # every line across the cut is numbered in one direction. Row by row along the C, the two
+    # cells at the cut came before the layers above and below them, and ILU(0) dropped the
+    # strong coupling between those layers that their elimination creates: 2.4x the Krylov
+    # iterations of a time step and 1.3x those of a steady solve (benchmarks/README.md, issue 11).
+    jj, ii = j.ravel(), i.ravel()
+    upper, lower = ii < n_wake, ii >= n_wake + n_body
+    wake = upper | lower
+    layer = np.where(upper, -1 - jj, jj)        # signed: upper far field ... cut ... lower
+    column = np.where(lower, (ni - 2) - ii, ii)  # a lower wake cell takes its upper partner's
+    cells = cells[np.lexsort((column, layer, ~wake))]
     boundaries = {name: np.stack([ids[0, n_wake + f], ids[0, n_wake + f + 1]], axis=1)
                   for name, f in wall_groups.items()}
     # The whole outer boundary is free stream: the outer C and the two ends of the wake.
