@@ -184,9 +184,9 @@ def test_rigid_membrane_o_and_c_grids_agree():
     values are in docs/fluid.md; about 25 s)."""
     res = {}
     for topology in ("o", "c"):
-        # support_length 0, the coupled model's supports (as the refinement study): with the
-        # default 2 % supports the quick C-grid's steady solve does not converge in 300
-        # iterations (docs/fluid.md, "Mesh presets": a known problem, reported).
+        # support_length 0, the coupled model's supports (as the refinement study; with the
+        # default 2 % supports the quick C-grid's steady solve takes 20 iterations, and did not
+        # converge before the C-grid's cells were numbered across the cut: docs/fluid.md).
         # k = 1: the C-grid's steady solve takes 22 iterations (28 with the cells numbered
         # row by row along the C), 51 with the default k = 2.
         mesh, r = _rigid_membrane("quick", 1.0, topology=topology, support_length=0.0)
