@@ -170,10 +170,9 @@ def pod_modes_plot(bases, x, chord, n=4, axes=None):
     for label, b in bases.items():
         if b.modes.shape[0] != x.size:
             raise ValueError(f"x: {x.size} stations, the modes have {b.modes.shape[0]} rows")
-        scale = 1.0 / np.sqrt(b.n_snapshots) if b.n_snapshots else 0.0
         for i, ax in enumerate(axes[: min(n, b.modes.shape[1])]):
             phi = b.modes[:, i] * np.sign(b.modes[np.argmax(np.abs(b.modes[:, i])), i])
-            amp = b.singular_values[i] * scale if scale else 1.0
+            amp = b.singular_values[i] / np.sqrt(b.n_snapshots) if b.n_snapshots else 1.0
             ax.plot(x / chord, amp * phi / chord, label=None if label is None else str(label))
     for i, ax in enumerate(axes):
         ax.set_title(f"mode {i + 1}", fontsize=9)

@@ -44,6 +44,8 @@ def convective_time(model):
 
 
 def _scales(model):
+    """The ROM's chord and velocity as keywords (validated by :func:`convective_time`)."""
+    convective_time(model)
     return {"chord": float(model.chord), "velocity": float(model.velocity)}
 
 

@@ -306,7 +306,6 @@ def markdown(res):
     return "\n".join(rows)
 
 
-#: The models drawn in the Fig. 5 and 6 comparisons.
 def figure_pod_modes(cases, x, chord, n=4):
     """Fig. 2a: the first ``n`` POD modes of the displacement of each training record
     (``cases``: {V0: arrays of :func:`load`}) against x/c, as rms deflection over the chord
@@ -361,6 +360,7 @@ def figure_training_signals(arrays, chord, velocity, v0=None):
     return fig
 
 
+#: The models drawn in the Fig. 5 and 6 comparisons.
 FIGURE_MODELS = ("structure_based", "structure_based_3_modes", "aeroelastic_criterion_linear",
                  "aeroelastic_criterion_added_mass_linear", "aeroelastic_criterion_added_mass_nonlinear",
                  "aeroelastic_n3_added_mass_fit_nonlinear")
