@@ -69,6 +69,10 @@ def run(a):
     import dewing
     from dewing import fv
 
+    if a.preset is not None:  # the preset's mesh (fv.CYLINDER_PRESETS) replaces the three
+        p = fv.CYLINDER_PRESETS[a.preset]
+        a.n_around, a.n_radial, a.far_field = (p[k] for k in ("n_around", "n_radial",
+                                                              "far_field_diameters"))
     mesh = fv.cylinder_mesh(diameter=1.0, n_around=a.n_around, n_radial=a.n_radial,
                             far_field_diameters=a.far_field)
     cond = dewing.FlowConditions(reynolds=a.reynolds, velocity=1.0, chord=1.0, alpha_deg=0.0,
@@ -102,7 +106,7 @@ def run(a):
     steps_per_period = 1.0 / (out["strouhal"] * a.dt_star)
     out.update({
         "reynolds": a.reynolds, "mach": a.mach, "n_around": a.n_around,
-        "n_radial": a.n_radial, "cells": mesh.n_cells, "far_field_diameters": a.far_field,
+        "n_radial": a.n_radial, "preset": a.preset, "cells": mesh.n_cells, "far_field_diameters": a.far_field,
         "boundary": a.boundary, "dt_star": a.dt_star, "t_end": a.t_end, "t_start": a.t_start,
         "steps": n, "iterations_per_step": float(its[keep].mean()),
         "seconds_per_step": float(wall[keep].mean()),
@@ -118,6 +122,8 @@ def main():
     p.add_argument("--n-around", type=int, default=192, help="cells around the cylinder")
     p.add_argument("--n-radial", type=int, default=128, help="cells from wall to far field")
     p.add_argument("--far-field", type=float, default=40.0, help="far-field radius (D)")
+    p.add_argument("--preset", default=None, choices=("quick", "paper"),
+                   help="the mesh of dewing.fv.CYLINDER_PRESETS (replaces the three above)")
     p.add_argument("--boundary", default="far_field", choices=("far_field", "free_stream"))
     p.add_argument("--reynolds", type=float, default=100.0)
     p.add_argument("--mach", type=float, default=0.05)

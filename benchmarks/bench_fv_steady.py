@@ -46,6 +46,9 @@ def one_run(h, tolerance, levels, quads, mach):
         "iterations": res.iterations,
         "krylov": res.linear_iterations,
         "us_per_cell_iteration": 1e6 * wall / (res.iterations * mesh.n_cells),
+        # the solve's phases (residuals, Jacobian, factorisation, Krylov), us/cell/iteration
+        "phases_us_per_cell_iteration": {k: 1e6 * v / (res.iterations * mesh.n_cells)
+                                         for k, v in res.seconds.items()},
         "cd": res.cd,
         "cl": res.cl,
         "cd_error": res.cd / ref["cd"] - 1,
@@ -96,6 +99,9 @@ def main():
             r = dict(runs[0])
             for k in ("seconds", "us_per_cell_iteration", "peak_memory_mb"):
                 r[k] = statistics.median(x[k] for x in runs)
+            r["phases_us_per_cell_iteration"] = {
+                k: statistics.median(x["phases_us_per_cell_iteration"][k] for x in runs)
+                for k in runs[0]["phases_us_per_cell_iteration"]}
             r["threads"], r["h"] = threads, h
             rows.append(r)
             print(f"threads {threads}, h {h}: {r['cells']} cells, {r['iterations']} Newton "
@@ -103,7 +109,9 @@ def main():
                   f"({r['us_per_cell_iteration']:.2f} us/cell/iteration; mesh "
                   f"{r['mesh_seconds']:.1f} s), cD {r['cd']:.5f} ({100 * r['cd_error']:+.3f} %), "
                   f"cL {r['cl']:.6f} ({100 * r['cl_error']:+.2f} %), "
-                  f"peak {r['peak_memory_mb']:.0f} MB", flush=True)
+                  f"peak {r['peak_memory_mb']:.0f} MB; phases (us/cell/iteration) "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in r["phases_us_per_cell_iteration"].items()),
+                  flush=True)
         if len(rows) >= 2:
             xs = [math.log(r["cells"]) for r in rows]
             ys = [math.log(r["seconds"]) for r in rows]
@@ -114,8 +122,9 @@ def main():
                   f"({rows[0]['cells']} to {rows[-1]['cells']} cells)")
         out.extend(rows)
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
+        from dewing.io import atomic_write_json
+
+        atomic_write_json(a.json, out)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """dewing.fv: the user API of the flow solver (validation, meshes, outputs, time stepping)."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -723,3 +724,36 @@ def test_convected_gust_input_is_refused_until_enabled_and_checked():
         s._solver.set_wall_follows_mesh(s.mesh.group_index("wall"), False)
     with pytest.raises(ValueError, match="gust_deg"):
         s._solver.set_input(1, 95.0)
+
+
+@pytest.mark.parametrize("name", sorted(fv.CYLINDER_PRESETS))
+def test_cylinder_presets_are_the_study_meshes_and_arguments_override_them(name):
+    p = fv.CYLINDER_PRESETS[name]
+    d = 2.0
+    mesh = fv.cylinder_mesh(d, preset=name)
+    assert mesh.n_cells == p["n_around"] * p["n_radial"]
+    r = np.linalg.norm(mesh.nodes, axis=1)
+    assert r.min() == pytest.approx(d / 2, rel=1e-12)
+    assert r.max() == pytest.approx(p["far_field_diameters"] * d, rel=1e-12)
+    assert fv.cylinder_mesh(d, n_radial=10, preset=name).n_cells == p["n_around"] * 10
+
+
+def test_cylinder_mesh_defaults_without_a_preset_and_unknown_presets_named():
+    mesh = fv.cylinder_mesh()
+    assert mesh.n_cells == 64 * 48
+    assert np.linalg.norm(mesh.nodes, axis=1).max() == pytest.approx(30.0, rel=1e-12)
+    for bad in ("fine", ["quick"]):
+        with pytest.raises(ValueError, match="preset"):
+            fv.cylinder_mesh(preset=bad)
+
+
+def test_steady_result_reports_its_phases_wall_time():
+    mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    t0 = time.perf_counter()
+    r = s.solve_steady(tolerance=1e-6)
+    wall = time.perf_counter() - t0
+    assert set(r.seconds) == {"residual", "jacobian", "factorization", "krylov"}
+    assert all(v > 0 for v in r.seconds.values())
+    assert sum(r.seconds.values()) <= wall

@@ -25,7 +25,7 @@ Example::
 
 from .conditions import GAMMA, GAS_CONSTANT, PRANDTL, FlowConditions, gas_model
 from .mesh import Mesh, read_mesh
-from .meshes import MEMBRANE_PRESETS, MEMBRANE_TOPOLOGIES, PRESET_CHORD, cylinder_mesh, membrane_mesh
+from .meshes import CYLINDER_PRESETS, MEMBRANE_PRESETS, MEMBRANE_TOPOLOGIES, PRESET_CHORD, cylinder_mesh, membrane_mesh
 from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 from .solver import BOUNDARY_KINDS, LINEAR_SOLVERS, FlowSolver
 from .io import write_vtk
@@ -44,6 +44,7 @@ __all__ = [
     "cylinder_mesh",
     "read_mesh",
     "write_vtk",
+    "CYLINDER_PRESETS",
     "MEMBRANE_PRESETS",
     "MEMBRANE_TOPOLOGIES",
     "PRESET_CHORD",

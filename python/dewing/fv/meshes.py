@@ -55,8 +55,21 @@ def _layers(first, total, n):
     return d
 
 
-def cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30.0,
-                  first_cell_height=None):
+#: Meshes of the Re 100 cylinder chosen by the refinement study (benchmarks/
+#: study_mesh_refinement.py --part cylinder, docs/fluid.md): the family refined by 1.5 from
+#: 64 x 40 at 40 D (first cell by the default rule), M 0.05, dt* = 0.1, shedding over t* 65-100.
+#: Errors against its Richardson-extrapolated St 0.1633 and mean cd 1.3194: "quick" (level 2)
+#: St -1.4 %, cd -0.6 %; "paper" (level 3) St -0.5 %, cd -0.2 %.
+CYLINDER_PRESETS = {
+    "quick": dict(n_around=144, n_radial=90, far_field_diameters=40.0),
+    "paper": dict(n_around=216, n_radial=135, far_field_diameters=40.0),
+}
+
+_CYLINDER_DEFAULTS = dict(n_around=64, n_radial=48, far_field_diameters=30.0)
+
+
+def cylinder_mesh(diameter=1.0, n_around=None, n_radial=None, far_field_diameters=None,
+                  first_cell_height=None, *, preset=None):
     """O-grid of quadrilaterals around a circular cylinder centred at the origin.
 
     Parameters
@@ -64,15 +77,26 @@ def cylinder_mesh(diameter=1.0, n_around=64, n_radial=48, far_field_diameters=30
     diameter : float
         Cylinder diameter D (m).
     n_around, n_radial : int
-        Cells around and across.
+        Cells around and across. Default: the preset's, else 64 and 48.
     far_field_diameters : float
-        Radius of the far-field circle in diameters.
+        Radius of the far-field circle in diameters. Default: the preset's, else 30.
     first_cell_height : float, optional
         Height of the first cell (m). Default: the one that makes the cells at the wall square
         to geometric growth (pi D / n_around * 0.5).
+    preset : {"quick", "paper"} or None
+        A mesh of ``CYLINDER_PRESETS`` (chosen by the refinement study at Re 100: "quick"
+        within 2 %, "paper" within 0.5 % of the extrapolated St and cd); arguments given
+        explicitly override its values.
 
     Groups: ``"wall"`` and ``"far_field"``.
     """
+    if preset is not None and (not isinstance(preset, str) or preset not in CYLINDER_PRESETS):
+        raise ValueError(f"unknown preset {preset!r}; choose one of {list(CYLINDER_PRESETS)}")
+    base = CYLINDER_PRESETS[preset] if preset is not None else _CYLINDER_DEFAULTS
+    n_around = base["n_around"] if n_around is None else n_around
+    n_radial = base["n_radial"] if n_radial is None else n_radial
+    if far_field_diameters is None:
+        far_field_diameters = base["far_field_diameters"]
     r0 = 0.5 * positive(diameter, "diameter")
     n_around = integer(n_around, "n_around", minimum=8, maximum=10**5)
     n_radial = integer(n_radial, "n_radial", minimum=2, maximum=10**5)

@@ -21,6 +21,9 @@ class SteadyResult:
     residual_history: np.ndarray
     converged: bool
     linear_iterations: int = 0
+    #: Wall time (s) of the solve's phases: residuals (outside the Krylov solver), Jacobian
+    #: assembly, preconditioner factorisation, Krylov solves (the operator included).
+    seconds: dict = None
 
 
 @dataclass

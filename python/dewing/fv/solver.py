@@ -34,6 +34,12 @@ _KIND = {
 }
 
 
+def _phase_seconds(rep) -> dict:
+    """The wall time (s) of a core solve report's phases."""
+    return {"residual": rep.seconds_residual, "jacobian": rep.seconds_jacobian,
+            "factorization": rep.seconds_factorization, "krylov": rep.seconds_krylov}
+
+
 class FlowSolver:
     """Laminar compressible Navier-Stokes on a 2D mesh (the paper's section II.B).
 
@@ -420,7 +426,7 @@ class FlowSolver:
             raise
         c = self.coefficients()
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
-                            rep.converged, rep.linear_iterations)
+                            rep.converged, rep.linear_iterations, _phase_seconds(rep))
 
     def step(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
@@ -533,9 +539,7 @@ class FlowSolver:
         c = self._solver.coefficients()
         return StepReport(self.time, rep.iterations, rep.initial_residual, rep.residual_norm,
                           c.cl, c.cd, c.cm, rep.linear_iterations, tuple(rep.update_history),
-                          {"residual": rep.seconds_residual, "jacobian": rep.seconds_jacobian,
-                           "factorization": rep.seconds_factorization,
-                           "krylov": rep.seconds_krylov})
+                          _phase_seconds(rep))
 
     def _refresh_mesh(self):
         """The Python view of the mesh after the core moved it."""
