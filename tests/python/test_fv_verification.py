@@ -158,6 +158,32 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     assert amp > 0.25  # shedding developed (amplitude 0.33 published)
 
 
+# Richardson-extrapolated St and mean cd of the Re 100 cylinder (M 0.05, far field 40 D,
+# dt* = 0.1, shedding over t* 65-100) from the study family's three finest levels (5 760 to
+# 29 160 cells; observed orders 2.36 and 2.43, GCI 0.72 % and 0.26 %) of
+# benchmarks/study_mesh_refinement.py --part cylinder (docs/fluid.md, "Mesh presets").
+CYLINDER_ST_EXTRAPOLATED = 0.16405
+CYLINDER_CD_EXTRAPOLATED = 1.3252
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset, bound", [("quick", 0.02), ("paper", 0.005)])
+def test_cylinder_presets_against_the_extrapolated_strouhal_number_and_drag(preset, bound):
+    """The issue's targets for the cylinder meshes: quick within 2 %, paper within 0.5 % of
+    the extrapolated St and mean cd, as the study runs them (measured: quick St -1.48 %, cd
+    -0.56 %; paper St -0.38 %, cd -0.13 %; about 3 and 9 min on one core)."""
+    mesh = fv.cylinder_mesh(1.0, preset=preset)
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    h = s.run(100.0, 0.1, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0)
+    keep = h.time_convective > 65.0
+    stats = periodic_statistics(h.time_convective[keep], h.cl[keep], h.cd[keep])
+    st, cd_mean = stats["frequency"], stats["other_mean"]
+    print(f"cylinder {preset}: {mesh.n_cells} cells, St {st:.5f}, mean cd {cd_mean:.5f}")
+    assert abs(st / CYLINDER_ST_EXTRAPOLATED - 1) < bound
+    assert abs(cd_mean / CYLINDER_CD_EXTRAPOLATED - 1) < bound
+
+
 def _rigid_membrane(preset, far_field_speed_ratio=2.0, **mesh_options):
     """The paper's conditions (Re 2500, V 1.445 m/s, M 0.004) on the rigid membrane."""
     mesh = fv.membrane_mesh(preset, **mesh_options)

@@ -58,11 +58,11 @@ def _layers(first, total, n):
 #: Meshes of the Re 100 cylinder chosen by the refinement study (benchmarks/
 #: study_mesh_refinement.py --part cylinder, docs/fluid.md): the family refined by 1.5 from
 #: 64 x 40 at 40 D (first cell by the default rule), M 0.05, dt* = 0.1, shedding over t* 65-100.
-#: Errors against its Richardson-extrapolated St 0.1633 and mean cd 1.3194: "quick" (level 2)
-#: St -1.4 %, cd -0.6 %; "paper" (level 3) St -0.5 %, cd -0.2 %.
+#: Errors against its Richardson-extrapolated St 0.16405 and mean cd 1.3252: "quick" (level 2)
+#: St -1.48 %, cd -0.56 %; "paper" (level 3.5; level 3 misses 0.5 % in St) St -0.38 %, cd -0.13 %.
 CYLINDER_PRESETS = {
     "quick": dict(n_around=144, n_radial=90, far_field_diameters=40.0),
-    "paper": dict(n_around=216, n_radial=135, far_field_diameters=40.0),
+    "paper": dict(n_around=264, n_radial=165, far_field_diameters=40.0),
 }
 
 _CYLINDER_DEFAULTS = dict(n_around=64, n_radial=48, far_field_diameters=30.0)
