@@ -59,6 +59,20 @@ void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
 // A no-fill level's smoothing step: sweep(p) over each partition in parallel, then row(i)
 // for every row once all partitions are done (the dropped couplings read across them), with
 // denormals flushed in every thread. The partitions are fixed: thread-count independent.
+// for (i < n) f(i), in parallel if `parallel`, with denormals flushed in every thread (the
+// single-precision work of the cycle; see FlushDenormals).
+template <class F>
+void float_loop(int n, bool parallel, F&& f) {
+#pragma omp parallel if (parallel)
+  {
+    const FlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+// Rows from which a level's loops run in parallel (below, the threads' start-up costs more).
+constexpr int kParallelRows = 1000;
+
 template <class Sweep, class Row>
 void partitions_then_rows(int parts, int n, Sweep&& sweep, Row&& row) {
 #pragma omp parallel if (parts > 1)
@@ -121,10 +135,7 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
       levels_.back().aggregate.clear();
       break;
     }
-    if (mg.strength > 0) {  // the Galerkin values the next coarsening measures
-      const Level& f = levels_.back();
-      for (size_t q = 0; q < f.a.size(); ++q) next.a[f.coarse_block[q]] += f.a[q];
-    }
+    if (mg.strength > 0) levels_.back().galerkin(next);  // the values the next coarsening measures
     levels_.push_back(std::move(next));
   }
   for (size_t k = 0; k < levels_.size(); ++k) {
@@ -216,7 +227,44 @@ BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine, double strength) {
       fine.coarse_block[q] = int(std::lower_bound(b, e, J) - c.col.begin());
     }
   c.a.assign(c.col.size(), Block::Zero());
+  // The same maps by the coarse level: its rows' fine rows, its blocks' fine blocks.
+  const auto invert = [](const std::vector<int>& to, int m, std::vector<int>& start,
+                         std::vector<int>& from) {
+    start.assign(m + 1, 0);
+    for (int t : to) ++start[t + 1];
+    for (int k = 0; k < m; ++k) start[k + 1] += start[k];
+    from.resize(to.size());
+    std::vector<int> next(start.begin(), start.end() - 1);
+    for (size_t k = 0; k < to.size(); ++k) from[next[to[k]]++] = int(k);
+  };
+  invert(fine.aggregate, ng, fine.member_start, fine.members);
+  invert(fine.coarse_block, int(c.col.size()), fine.source_start, fine.sources);
   return c;
+}
+
+void BlockIluGmres::Level::galerkin(Level& c) const {
+  const int nb = int(c.col.size());
+#pragma omp parallel for schedule(static) if (nb > 4 * kParallelRows)
+  for (int b = 0; b < nb; ++b) {
+    Block s = Block::Zero();
+    for (int k = source_start[b]; k < source_start[b + 1]; ++k) s += a[sources[k]];
+    c.a[b] = s;
+  }
+}
+
+void BlockIluGmres::Level::restrict_to(const Eigen::VectorXf& r, Eigen::VectorXf& bc) const {
+  const int nc = int(member_start.size()) - 1;
+  bc.resize(4 * nc);
+  float_loop(nc, n > kParallelRows, [&](int c) {
+    Eigen::Vector4f s = Eigen::Vector4f::Zero();
+    for (int k = member_start[c]; k < member_start[c + 1]; ++k) s += r.segment<4>(4 * members[k]);
+    bc.segment<4>(4 * c) = s;
+  });
+}
+
+void BlockIluGmres::Level::prolong_add(const Eigen::VectorXf& xc, Eigen::VectorXf& x) const {
+  float_loop(n, n > kParallelRows,
+             [&](int i) { x.segment<4>(4 * i) += xc.segment<4>(4 * aggregate[i]); });
 }
 
 std::vector<int> BlockIluGmres::level_sizes() const {
@@ -306,53 +354,71 @@ bool BlockIluGmres::Level::factorize_rows(int begin, int end) {
   return true;
 }
 
-bool BlockIluGmres::Level::factorize_ilu() {
-  const int parts = int(part_start.size()) - 1;
-  int failed = 0;
-#pragma omp parallel for schedule(static) reduction(+ : failed)
-  for (int p = 0; p < parts; ++p)
-    failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
+void BlockIluGmres::Level::store_factors_f() {
   lu_f.resize(no_fill ? 0 : lu.size());
   diag_inverse_f.resize(diag_inverse.size());
-  for (size_t q = 0; q < lu_f.size(); ++q) lu_f[q] = lu[q].cast<float>();
-  for (size_t i = 0; i < diag_inverse.size(); ++i)
-    diag_inverse_f[i] = diag_inverse[i].cast<float>();
-  return failed == 0;
+  float_loop(int(lu_f.size()), lu_f.size() > 4 * kParallelRows,
+             [&](int q) { lu_f[q] = lu[q].cast<float>(); });
+  float_loop(n, n > kParallelRows,
+             [&](int i) { diag_inverse_f[i] = diag_inverse[i].cast<float>(); });
 }
 
 bool BlockIluGmres::factorize(const SpMat& a) {
   if (a.nonZeros() != Eigen::Index(value_map_.size()))
     throw InvalidArgument("block ILU: the matrix pattern changed");
+  // Every loop below runs in parallel, each result computed as by one thread (per block,
+  // per row or per partition, sums in a fixed order): the same bits for any thread count.
   Level& l0 = levels_[0];
   const double* v = a.valuePtr();
-  for (auto& b : l0.a) b.setZero();
-  for (size_t k = 0; k < value_map_.size(); ++k)
-    l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
+  const int nv = int(value_map_.size());
+#pragma omp parallel if (l0.n > kParallelRows)
+  {
+#pragma omp for schedule(static)
+    for (int q = 0; q < int(l0.a.size()); ++q) l0.a[q].setZero();
+#pragma omp for schedule(static)
+    for (int k = 0; k < nv; ++k) l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
+  }
   scaled_ = scale_next_;
   if (scaled_) {
     left_.resize(l0.n);
     left_inverse_.resize(l0.n);
+    int singular = 0;
+#pragma omp parallel for schedule(static) reduction(+ : singular) if (l0.n > kParallelRows)
     for (int i = 0; i < l0.n; ++i) {
       const Eigen::FullPivLU<Block> d(l0.a[l0.diag[i]]);
-      if (!d.isInvertible()) return false;
+      if (!d.isInvertible()) {
+        ++singular;
+        continue;
+      }
       left_inverse_[i] = l0.a[l0.diag[i]] * unknown_scale_.asDiagonal();
       left_[i] = unknown_scale_.cwiseInverse().asDiagonal() * d.inverse();
     }
+    if (singular) return false;
   }
-  for (size_t l = 0; l + 1 < levels_.size(); ++l) {  // Galerkin coarse matrices
-    Level& f = levels_[l];
-    Level& c = levels_[l + 1];
-    for (auto& b : c.a) b.setZero();
-    for (size_t q = 0; q < f.a.size(); ++q) c.a[f.coarse_block[q]] += f.a[q];
-  }
+  for (size_t l = 0; l + 1 < levels_.size(); ++l) levels_[l].galerkin(levels_[l + 1]);
   for (auto& l : levels_) {
     l.a_f.resize(l.a.size());
-    for (size_t q = 0; q < l.a.size(); ++q) l.a_f[q] = l.a[q].cast<float>();
+    float_loop(int(l.a.size()), l.a.size() > 4 * kParallelRows,
+               [&](int q) { l.a_f[q] = l.a[q].cast<float>(); });
   }
-  const size_t smoothed = levels_.size() > 1 ? levels_.size() - 1 : 1;
-  for (size_t l = 0; l < smoothed; ++l)
-    if (!levels_[l].factorize_ilu()) return false;
-  if (levels_.size() > 1) {
+  // The factorisations are independent: the coarsest level's dense LU and every partition of
+  // every smoothed level are tasks shared among the threads (the coarse levels' are small and
+  // the dense LU is serial: in one pool they run beside the finest level's partitions).
+  const int smoothed = levels_.size() > 1 ? int(levels_.size()) - 1 : 1;
+  std::vector<std::pair<int, int>> tasks;  // (level, partition); level -1: the dense LU
+  if (levels_.size() > 1) tasks.emplace_back(-1, 0);
+  for (int l = 0; l < smoothed; ++l)
+    for (int p = 0; p + 1 < int(levels_[l].part_start.size()); ++p) tasks.emplace_back(l, p);
+  int failed = 0;
+  const int nt = int(tasks.size());
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : failed)
+  for (int t = 0; t < nt; ++t) {
+    const auto [l, p] = tasks[t];
+    if (l >= 0) {
+      Level& f = levels_[l];
+      failed += f.factorize_rows(f.part_start[p], f.part_start[p + 1]) ? 0 : 1;
+      continue;
+    }
     const Level& c = levels_.back();
     MatX dense = MatX::Zero(4 * c.n, 4 * c.n);
     for (int i = 0; i < c.n; ++i)
@@ -361,19 +427,23 @@ bool BlockIluGmres::factorize(const SpMat& a) {
     coarsest_lu_.compute(dense);
     // PartialPivLU does not report singularity: check the pivots.
     const VecX piv = coarsest_lu_.matrixLU().diagonal().cwiseAbs();
-    if (!(piv.minCoeff() > 1e-14 * piv.maxCoeff())) return false;
+    if (!(piv.minCoeff() > 1e-14 * piv.maxCoeff())) ++failed;
   }
+  if (failed) return false;
+  for (int l = 0; l < smoothed; ++l) levels_[l].store_factors_f();
   return true;
 }
 
 // y = A x over block-CSR rows, in the precision of the blocks (the single-precision product
 // flushes denormals, see FlushDenormals).
+// With b: y = b - A x.
 template <class Blocks, class Vector>
 void block_csr_multiply(int n, const std::vector<int>& row_start, const std::vector<int>& col,
-                        const Blocks& blocks, const Vector& x, Vector& y) {
+                        const Blocks& blocks, const Vector& x, Vector& y,
+                        const Vector* b = nullptr) {
   using Scalar = typename Vector::Scalar;
   y.resize(4 * n);
-#pragma omp parallel if (n > 2000)
+#pragma omp parallel if (n > kParallelRows)
   {
     std::optional<FlushDenormals> ftz;
     if (std::is_same_v<Scalar, float>) ftz.emplace();
@@ -382,7 +452,10 @@ void block_csr_multiply(int n, const std::vector<int>& row_start, const std::vec
       Eigen::Matrix<Scalar, 4, 1> s = Eigen::Matrix<Scalar, 4, 1>::Zero();
       for (int q = row_start[i]; q < row_start[i + 1]; ++q)
         s += blocks[q] * x.template segment<4>(4 * col[q]);
-      y.template segment<4>(4 * i) = s;
+      if (b)
+        y.template segment<4>(4 * i) = b->template segment<4>(4 * i) - s;
+      else
+        y.template segment<4>(4 * i) = s;
     }
   }
 }
@@ -393,6 +466,11 @@ void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
 
 void BlockIluGmres::Level::multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const {
   block_csr_multiply(n, row_start, col, a_f, x, y);
+}
+
+void BlockIluGmres::Level::residual(const Eigen::VectorXf& b, const Eigen::VectorXf& x,
+                                    Eigen::VectorXf& r) const {
+  block_csr_multiply(n, row_start, col, a_f, x, r, &b);
 }
 
 void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
@@ -500,36 +578,31 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
     f.presmooth_no_fill(b, x, r, work_d_[l]);
   } else if (pre_smoothing_) {
     f.ilu_solve(b, x);
-    f.multiply(x, r);
-    r = b - r;
+    f.residual(b, x, r);
   } else {
     x.setZero(4 * f.n);
     r = b;
   }
   // Coarse correction: restrict (sum over each aggregate), solve, prolong (inject).
-  const int nc = levels_[l + 1].n;
   Eigen::VectorXf& bc = work_b_[l + 1];
   Eigen::VectorXf& xc = work_x_[l + 1];
-  bc.setZero(4 * nc);
-  for (int i = 0; i < f.n; ++i) bc.segment<4>(4 * f.aggregate[i]) += r.segment<4>(4 * i);
+  f.restrict_to(r, bc);
   vcycle(l + 1, bc, xc);
   if (cycle_ > 1 && l + 2 < int(levels_.size())) {
     // W-cycle: once more on the coarse residual
     Eigen::VectorXf& rc = work_c_[l + 1];
     Eigen::VectorXf& ec = work_e_[l + 1];
-    levels_[l + 1].multiply(xc, rc);
-    rc = bc - rc;
+    levels_[l + 1].residual(bc, xc, rc);
     vcycle(l + 1, rc, ec);
     xc += ec;
   }
-  for (int i = 0; i < f.n; ++i) x.segment<4>(4 * i) += xc.segment<4>(4 * f.aggregate[i]);
+  f.prolong_add(xc, x);
   // Post-smoothing on what the coarse levels left.
   if (f.no_fill) {
     f.postsmooth_no_fill(b, x, work_d_[l]);
     return;
   }
-  f.multiply(x, r);
-  r = b - r;
+  f.residual(b, x, r);
   Eigen::VectorXf& d = work_d_[l];
   f.ilu_solve(r, d);
   x += d;

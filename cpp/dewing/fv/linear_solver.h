@@ -114,12 +114,24 @@ private:
     bool no_fill = false;
     std::vector<int> transpose_block, lower_start;
     std::vector<Eigen::Matrix4f> lower_f;
-    // Restriction to the next level: aggregate of each row, coarse block of each block.
+    // Restriction to the next level: aggregate of each row, coarse block of each block, and
+    // the same by the coarse level (CSR, ascending): the fine rows of each aggregate and the
+    // fine blocks of each coarse block, so that the sums run in parallel over the coarse rows
+    // or blocks, each in the order of the serial scatter (bitwise its result).
     std::vector<int> aggregate, coarse_block;
+    std::vector<int> member_start, members, source_start, sources;
     void multiply(const VecX& x, VecX& y) const;  // y = A x
     void multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const;
+    void residual(const Eigen::VectorXf& b, const Eigen::VectorXf& x,
+                  Eigen::VectorXf& r) const;  // r = b - A x
+    /// bc = R r (the sum over each aggregate) and x += P xc (injection).
+    void restrict_to(const Eigen::VectorXf& r, Eigen::VectorXf& bc) const;
+    void prolong_add(const Eigen::VectorXf& xc, Eigen::VectorXf& x) const;
+    /// c.a = P^T a P from this level's blocks.
+    void galerkin(Level& c) const;
     void ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const;  // x = (LU)^-1 b
-    bool factorize_ilu();
+    /// The single-precision copies of the factors (after factorize_rows on every partition).
+    void store_factors_f();
     void set_partitions(int parts);
     bool factorize_rows(int begin, int end);
     /// Sets no_fill (and transpose_block) if no row's ILU(0) elimination meets a fill
