@@ -179,6 +179,7 @@ void init_fv(py::module_& m) {
       .def_readwrite("coarsest_rows", &MultigridOptions::coarsest_rows)
       .def_readwrite("pre_smoothing", &MultigridOptions::pre_smoothing)
       .def_readwrite("smoother_partitions", &MultigridOptions::smoother_partitions)
+      .def_readwrite("partition_window", &MultigridOptions::partition_window)
       .def_readwrite("cycle", &MultigridOptions::cycle)
       .def_readwrite("strength", &MultigridOptions::strength)
       .def_readwrite("fused_smoothing", &MultigridOptions::fused_smoothing);

@@ -185,6 +185,45 @@ TEST(FvLinearSolver, PartitionedSmootherSolvesAndIsThreadIndependent) {
   EXPECT_LT((x1 - xe).norm() / xe.norm(), 1e-7);
 }
 
+TEST(FvLinearSolver, PartitionsAreCutAtTheWeakestCoupling) {
+  // Rows of an n x n grid numbered row by row, strongly coupled across the rows (1 against
+  // 0.05 along them) except between rows w and w + 1 (1e-3). The even cut, at row n / 2,
+  // would drop a whole row's strong couplings: with the strength threshold the cut moves to
+  // the weak ones (within the window), without it it stays even.
+  const int n = 20, w = n / 2 - 3;
+  std::vector<Triplet> t;
+  auto add = [&](int c, int d, double v) {
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) t.emplace_back(4 * c + a, 4 * d + b, a == b ? v : 0.0);
+  };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const int c = i * n + j;
+      double diag = 0.1;
+      auto couple = [&](int i2, int j2, double s) {
+        if (i2 < 0 || i2 >= n || j2 < 0 || j2 >= n) return;
+        add(c, i2 * n + j2, -s);
+        diag += s;
+      };
+      couple(i, j - 1, 0.05);
+      couple(i, j + 1, 0.05);
+      couple(i - 1, j, i - 1 == w ? 1e-3 : 1.0);
+      couple(i + 1, j, i == w ? 1e-3 : 1.0);
+      add(c, c, diag);
+    }
+  SpMat a(4 * n * n, 4 * n * n);
+  a.setFromTriplets(t.begin(), t.end());
+  a.makeCompressed();
+  MultigridOptions mo;
+  mo.strength = 0.25;
+  EXPECT_EQ(BlockIluGmres(a, mo).partition_starts(0), (std::vector<int>{0, (w + 1) * n, n * n}));
+  mo.partition_window = 0;
+  EXPECT_EQ(BlockIluGmres(a, mo).partition_starts(0), (std::vector<int>{0, n * n / 2, n * n}));
+  mo.partition_window = 0.2;
+  mo.strength = 0;  // no values: the even cut
+  EXPECT_EQ(BlockIluGmres(a, mo).partition_starts(0), (std::vector<int>{0, n * n / 2, n * n}));
+}
+
 TEST(FvLinearSolver, ScaledResidualKeepsTheSolution) {
   // The residual scaling changes the norm GMRES minimises, not the system it solves.
   const SpMat a = block_grid(24, 0.1, 2);

@@ -144,7 +144,8 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
     // Without coarse levels nothing carries the dropped coupling: plain ILU(0) then. Levels
     // with a coarser one below and enough rows to share are partitioned.
     const bool partitioned = k + 1 < levels_.size() && (k == 0 || l.n >= 2000);
-    l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1);
+    l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1,
+                     mg.strength > 0 ? mg.partition_window : 0.0);
     if (mg.fused_smoothing) l.detect_no_fill();
     if (!l.no_fill) l.lu = l.a;
   }
@@ -267,16 +268,57 @@ void BlockIluGmres::Level::prolong_add(const Eigen::VectorXf& xc, Eigen::VectorX
              [&](int i) { x.segment<4>(4 * i) += xc.segment<4>(4 * aggregate[i]); });
 }
 
+std::vector<int> BlockIluGmres::partition_starts(int level) const {
+  return levels_.at(level).part_start;
+}
+
 std::vector<int> BlockIluGmres::level_sizes() const {
   std::vector<int> s;
   for (const auto& l : levels_) s.push_back(l.n);
   return s;
 }
 
-void BlockIluGmres::Level::set_partitions(int parts) {
+void BlockIluGmres::Level::set_partitions(int parts, double window) {
   parts = std::min(parts, n);
   part_start.resize(parts + 1);
   for (int p = 0; p <= parts; ++p) part_start[p] = int((long long)n * p / parts);
+  if (parts > 1 && window > 0) {
+    // dropped[c]: the coupling strength that a cut before row c drops, the sum of
+    // s_ij = max_k |A_ij(k,k) / A_ii(k,k)| (the aggregation's measure) over the blocks with
+    // min(i, j) < c <= max(i, j): a difference array over the blocks, summed up.
+    std::vector<double> dropped(n + 1, 0.0);
+    for (int i = 0; i < n; ++i) {
+      const Block& d = a[diag[i]];
+      for (int q = row_start[i]; q < row_start[i + 1]; ++q) {
+        if (col[q] == i) continue;
+        double s = 0;
+        for (int k = 0; k < 4; ++k)
+          if (d(k, k) != 0) s = std::max(s, std::abs(a[q](k, k) / d(k, k)));
+        dropped[std::min(i, col[q]) + 1] += s;
+        dropped[std::max(i, col[q]) + 1] -= s;
+      }
+    }
+    for (int c = 1; c <= n; ++c) dropped[c] += dropped[c - 1];
+    // Each cut where dropped[c] (1 + |c - even| / reach) is least, reach = window n / parts:
+    // a cut moves from its even place only where it drops less by more than the imbalance it
+    // causes, to half the coupling at the window's edge (the nearest among equals; no values:
+    // the even cuts).
+    const double reach = std::max(1.0, window * n / parts);
+    for (int p = 1; p < parts; ++p) {
+      const int even = part_start[p];
+      int best = even;
+      double best_cost = dropped[even];
+      const int lo = std::max(part_start[p - 1] + 1, even - int(reach));
+      for (int c = lo; c <= even + int(reach) && c < n; ++c) {
+        const double cost = dropped[c] * (1 + std::abs(c - even) / reach);
+        if (cost < best_cost) {
+          best = c;
+          best_cost = cost;
+        }
+      }
+      part_start[p] = best;
+    }
+  }
   lower_begin.resize(n);
   upper_end.resize(n);
   for (int p = 0; p < parts; ++p)

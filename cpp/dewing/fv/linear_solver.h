@@ -32,6 +32,11 @@ struct MultigridOptions {
   /// the number of threads. Only with coarse levels (levels > 1), which carry what is dropped
   /// (steady membrane solve, plain ILU(0): 1430 Krylov iterations whole, 1825 in two halves).
   int smoother_partitions = 2;
+  /// With a strength threshold (strength > 0), each cut between partitions is placed where the
+  /// coupling it drops (the sum of the strength measure below over the blocks across it) is
+  /// smallest, within +-partition_window of a partition's rows of the even cut; 0: even cuts.
+  /// From the matrix values, not the thread count: results stay thread-independent.
+  double partition_window = 0.2;
   /// Coarse corrections per level: 1 is a V-cycle, 2 a W-cycle (each coarse level is visited
   /// twice from the one above, the second time on what the first left). With aggregation's
   /// piecewise-constant prolongation a V-cycle weakens as levels are added (the Krylov count
@@ -91,6 +96,8 @@ public:
   void clear_unknown_scales() { scale_next_ = false; }
   /// Block rows of each level, finest first.
   std::vector<int> level_sizes() const;
+  /// The first row of each smoother partition of a level, and its number of rows last.
+  std::vector<int> partition_starts(int level) const;
 
   /// x = M^-1 b: one V-cycle (the preconditioner GMRES uses).
   void apply_preconditioner(const VecX& b, VecX& x) const;
@@ -132,7 +139,9 @@ private:
     void ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const;  // x = (LU)^-1 b
     /// The single-precision copies of the factors (after factorize_rows on every partition).
     void store_factors_f();
-    void set_partitions(int parts);
+    /// Contiguous row partitions, each cut where the couplings it drops are weakest within
+    /// +-window of a partition's rows of the even cut (window 0: the even cuts).
+    void set_partitions(int parts, double window);
     bool factorize_rows(int begin, int end);
     /// Sets no_fill (and transpose_block) if no row's ILU(0) elimination meets a fill
     /// position inside its partition.
