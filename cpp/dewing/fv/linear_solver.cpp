@@ -33,12 +33,14 @@ private:
 // Vector kernels of GMRES, parallel over a fixed number of chunks whose partial sums are added
 // in order: the results are the same for any number of threads.
 constexpr int kChunks = 16;
+// Block rows from which a loop runs in parallel (below, the threads' start-up costs more).
+constexpr int kParallelRows = 1000;
 inline Eigen::Index chunk_begin(Eigen::Index n, int k) { return n * k / kChunks; }
 
 double dot(const VecX& a, const VecX& b) {
   const Eigen::Index n = a.size();
   double part[kChunks];
-#pragma omp parallel for schedule(static) if (n > 20000)
+#pragma omp parallel for schedule(static) if (n > 4 * kParallelRows)
   for (int k = 0; k < kChunks; ++k) {
     const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
     part[k] = a.segment(i0, len).dot(b.segment(i0, len));
@@ -50,7 +52,7 @@ double dot(const VecX& a, const VecX& b) {
 
 void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
   const Eigen::Index n = x.size();
-#pragma omp parallel for schedule(static) if (n > 20000)
+#pragma omp parallel for schedule(static) if (n > 4 * kParallelRows)
   for (int k = 0; k < kChunks; ++k) {
     const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
     y.segment(i0, len) += alpha * x.segment(i0, len);
@@ -70,8 +72,6 @@ void float_loop(int n, bool parallel, F&& f) {
     for (int i = 0; i < n; ++i) f(i);
   }
 }
-// Rows from which a level's loops run in parallel (below, the threads' start-up costs more).
-constexpr int kParallelRows = 1000;
 
 template <class Sweep, class Row>
 void partitions_then_rows(int parts, int n, Sweep&& sweep, Row&& row) {
@@ -664,10 +664,9 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
   auto scale_by = [&](const std::vector<Block>& m, VecX& v) {
     if (!scaled_) return;
     const int nb = levels_[0].n;
-#pragma omp parallel for schedule(static) if (nb > 5000)
+#pragma omp parallel for schedule(static) if (nb > kParallelRows)
     for (int i = 0; i < nb; ++i) v.segment<4>(4 * i) = m[i] * v.segment<4>(4 * i);
   };
-  VecX tmp;
   auto apply = [&](const VecX& in, VecX& out) {
     if (op)
       op(in, out);
@@ -675,10 +674,22 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
       levels_[0].multiply(in, out);
     scale_by(left_, out);
   };
+  // out = M^-1 L^-1 in, the scaling in the pass that converts to single precision.
+  const int nb = levels_[0].n;
   auto precondition = [&](const VecX& in, VecX& out) {
-    tmp = in;
-    scale_by(left_inverse_, tmp);
-    apply_preconditioner(tmp, out);
+    const FlushDenormals ftz;
+    bf_.resize(4 * nb);
+    if (scaled_)
+      float_loop(nb, nb > kParallelRows, [&](int i) {
+        bf_.segment<4>(4 * i) = (left_inverse_[i] * in.segment<4>(4 * i)).cast<float>();
+      });
+    else
+      float_loop(nb, nb > kParallelRows,
+                 [&](int i) { bf_.segment<4>(4 * i) = in.segment<4>(4 * i).cast<float>(); });
+    vcycle(0, bf_, xf_);
+    out.resize(4 * nb);
+    float_loop(nb, nb > kParallelRows,
+               [&](int i) { out.segment<4>(4 * i) = xf_.segment<4>(4 * i).cast<double>(); });
   };
   const int n = 4 * levels_[0].n;
   x = VecX::Zero(n);
