@@ -124,8 +124,8 @@ Case make_case(double speed, const BoundaryKind kinds[4], bool viscous) {
 }  // namespace
 
 // (dR/dW) dw from FlowModel::linearized_residual equals the central difference of the
-// residual along dw to 1e-6 of each equation's largest entry (measured 1.7e-7: the product's
-// single-precision face Jacobians and the boundary faces' one-sided difference), inviscid
+// residual along dw to 1e-6 of each equation's largest entry (measured 1.7e-7, as with the
+// face Jacobians in single precision: the boundary faces' one-sided difference), inviscid
 // and viscous, at M = 0.004 and 0.3, with walls (moving), far fields, an inlet, an outlet,
 // a free stream and symmetry, on a distorted mesh of triangles and quadrilaterals; the
 // residual computed with the linearisation is bitwise the plain one.
@@ -215,5 +215,93 @@ TEST(FvLinearization, AnalyticJacobianEqualsTheFiniteDifferenceOne) {
       std::printf("analytic Jacobian, V %g, viscous %d: largest relative difference %.2e\n", speed,
                   int(viscous), worst);
       EXPECT_LT(worst, speed < 10 ? 1e-4 : 1e-6) << "speed " << speed << " viscous " << viscous;
+    }
+}
+
+// The same on a C-grid with a wake cut (testing::c_mesh: the cells above and below the cut
+// are face neighbours through shared nodes, and the wake cells next to the cut reach an
+// aspect ratio of ~2000), second order, viscous and inviscid, with a smooth non-uniform flow
+// and a smooth direction, measured in every cell against that cell's own change:
+// |dr_c - fd_c| <= 1e-5 (|fd_c| + 1e-5 max |fd|) for each equation (measured 2.7e-7 at
+// M = 0.004, 1.0e-6 at M = 0.3 in a far-field corner cell: the boundary faces' one-sided
+// difference). In a long thin cell the fluxes through its two long faces nearly cancel
+// (their sum is ~1/aspect of each), so face Jacobians rounded to single precision (6e-8)
+// made the cell's product wrong by ~aspect x 6e-8: 7e-5 and 1.3e-4 here, in the long wake
+// cells at the cut, and the quick membrane C-grid's second-order steady solve stalled at a
+// residual drop of 2e-5 (it converges with the Jacobians in double). The largest-entry
+// measure of the test above does not see it (3e-8 with either on the membrane C-grid).
+TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
+  const Mesh mesh = dewing::fv::testing::c_mesh();
+  const int nc = mesh.n_cells();
+  double aspect = 0;
+  for (int c = 0; c < nc; ++c) {
+    double lmin = 1e300, lmax = 0;
+    for (int f : mesh.cell_faces()[c]) {
+      lmin = std::min(lmin, mesh.faces()[f].area);
+      lmax = std::max(lmax, mesh.faces()[f].area);
+    }
+    aspect = std::max(aspect, lmax / lmin);
+  }
+  std::printf("C-grid: %d cells, largest aspect ratio %.0f\n", nc, aspect);
+  EXPECT_GT(aspect, 1000);
+  for (double speed : {1.445, 100.0})
+    for (bool viscous : {false, true}) {
+      const Vec4 wf(0.0, speed, 0.07 * speed, 288.15);
+      std::vector<BoundaryCondition> bcs(2);
+      bcs[0].kind = BoundaryKind::Wall;
+      bcs[0].data = State::Zero(mesh.group_faces(0).size(), 4);
+      bcs[1].kind = BoundaryKind::FarField;
+      bcs[1].data = State(mesh.group_faces(1).size(), 4);
+      bcs[1].data.rowwise() = wf.transpose();
+      GasModel gas;
+      gas.viscosity = viscous ? 1e-3 * speed : 0.0;
+      FlowOptions o;
+      o.reference_velocity = speed;
+      o.reference_density = 1.2;
+      o.ausm.cutoff_mach = speed / 340.0;
+      const FlowModel model(Mesh(mesh), gas, bcs, o);
+      const double q = 0.5 * 1.2 * speed * speed;
+      State w(nc, 4), dw(nc, 4);
+      for (int c = 0; c < nc; ++c) {
+        const double x = mesh.centroids()[c](0), y = mesh.centroids()[c](1);
+        const double r = std::hypot(x, y) + 1;  // the flow varies over the body's size near it
+        w.row(c) << q * std::sin(3 * x / r) * std::cos(2 * y / r),
+            speed * (1 + 0.3 * std::sin(2 * y / r + x / r)), 0.2 * speed * std::cos(3 * x / r - y),
+            288.15 + 3 * std::sin(x / r + 2 * y);
+        dw.row(c) << q * std::cos(2 * x / r + y), speed * std::sin(x / r - 3 * y / r),
+            speed * std::cos(x / r + y), std::sin(3 * y / r - x / r);
+      }
+      FlowModel::Linearization lin;
+      State r0;
+      model.residual(w, r0, &lin);
+      double vmax = 0;
+      const double ref[4] = {gas.reference_pressure, speed, speed, 288.15};
+      for (int c = 0; c < nc; ++c)
+        for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(dw(c, k)) / ref[k]);
+      State dr;
+      model.linearized_residual(lin, dw, 1e-7 / vmax, dr);
+      const auto along = [&](double t) {
+        State rt;
+        model.residual(w + t * dw, rt);
+        return rt;
+      };
+      // Fourth-order central difference at 1e-4 of p_abs: its truncation and round-off both
+      // below 1e-6 of a cell's change (1e-5: round-off 2e-5 in the cells next to the cut at
+      // M = 0.004; 1e-3: the truncation 3e-3).
+      const double eps = 1e-4 / vmax;
+      const State fd =
+          (8 * (along(eps) - along(-eps)) - (along(2 * eps) - along(-2 * eps))) / (12 * eps);
+      double worst = 0;
+      for (int k = 0; k < 4; ++k) {
+        const double floor = 1e-5 * fd.col(k).cwiseAbs().maxCoeff();
+        for (int c = 0; c < nc; ++c) {
+          const double err = std::abs(dr(c, k) - fd(c, k)) / (std::abs(fd(c, k)) + floor);
+          worst = std::max(worst, err);
+          EXPECT_LT(err, 1e-5) << "V " << speed << " viscous " << viscous << " cell " << c
+                               << " equation " << k << ": " << dr(c, k) << " against " << fd(c, k);
+        }
+      }
+      std::printf("C-grid linearised residual, V %g, viscous %d: worst cell error %.2e\n", speed,
+                  int(viscous), worst);
     }
 }

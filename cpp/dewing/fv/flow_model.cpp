@@ -450,11 +450,9 @@ void FlowModel::residual(const State& w, State& r, Linearization* lin) const {
       fluxes.row(i) = interior_flux(i, wl, wr, wcl, wcr, gavg).transpose();
       continue;
     }
-    Mat4 jl, jr;
-    fluxes.row(i) =
-        interior_face_linearization(i, wl, wr, wcl, wcr, gavg, jl, jr, lin->viscous[i]).transpose();
-    lin->jl[i] = jl.cast<float>();
-    lin->jr[i] = jr.cast<float>();
+    fluxes.row(i) = interior_face_linearization(i, wl, wr, wcl, wcr, gavg, lin->jl[i], lin->jr[i],
+                                                lin->viscous[i])
+                        .transpose();
   }
   if (lin) lin->boundary_flux = fluxes.bottomRows(nf - ni);
   gather(fluxes, &source_, r);
@@ -537,7 +535,7 @@ void FlowModel::linearized_residual(const Linearization& lin, const State& dw, d
       fluxes.row(i) = ((fp - lin.boundary_flux.row(b).transpose()) / h).transpose();
       continue;
     }
-    Vec4 df = lin.jl[i].cast<double>() * dwl + lin.jr[i].cast<double>() * dwr;
+    Vec4 df = lin.jl[i] * dwl + lin.jr[i] * dwr;
     if (gas_.viscosity > 0) {
       const FaceGeometry& fg = face_geometry_[i];
       const Mat42 dgf = corrected_gradient(

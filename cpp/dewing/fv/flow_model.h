@@ -76,9 +76,12 @@ public:
     State w;    ///< W
     Grad g;     ///< its least-squares gradients
     State phi;  ///< its limiter values, held fixed (empty without the limiter)
-    /// Per interior face: d(AUSM+-up flux x length) / d(wl, wr) at its face states, in single
-    /// precision (the product streams them: half the bytes).
-    std::vector<Eigen::Matrix4f> jl, jr;
+    /// Per interior face: d(AUSM+-up flux x length) / d(wl, wr) at its face states. In double
+    /// precision: in a long thin cell the changes of the fluxes through its two long faces
+    /// nearly cancel, and Jacobians rounded to single precision made the product of the
+    /// membrane C-grid's wake cells (aspect ratio ~2e4) wrong by ~aspect x 6e-8 of its size,
+    /// enough to stall the second-order steady solve (tests/cpp/test_fv_linearization.cpp).
+    std::vector<Mat4> jl, jr;
     /// Per interior face: the viscous flux's face velocity (u, v) and its (fx, fy) per length.
     std::vector<std::array<double, 4>> viscous;
     State boundary_face_state;  ///< per boundary face (in face order): the owner's face state
