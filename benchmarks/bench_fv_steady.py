@@ -39,8 +39,14 @@ def one_run(h, tolerance, levels, quads, mach):
     res = solver.solve_steady(tolerance=tolerance, **kw)
     wall = time.perf_counter() - t0
     ref = dewing.fv.DFG_2D1_REFERENCE
+    # the pressure and viscous parts of the force, and the pressure difference (reference
+    # for rho = 1)
+    loads = solver.wall_loads()
+    qd = cond.dynamic_pressure * cond.chord
+    delta_p = dewing.fv.dfg_pressure_difference(solver) / cond.density
     return {
         "cells": mesh.n_cells,
+        "wall_faces": len(mesh.face_geometry("cylinder")["length"]),
         "mesh_seconds": t_mesh,
         "seconds": wall,
         "iterations": res.iterations,
@@ -50,6 +56,12 @@ def one_run(h, tolerance, levels, quads, mach):
         "cl": res.cl,
         "cd_error": res.cd / ref["cd"] - 1,
         "cl_error": res.cl / ref["cl"] - 1,
+        "cd_pressure": float(loads["pressure_force"][0] / qd),
+        "cd_viscous": float(loads["viscous_force"][0] / qd),
+        "cl_pressure": float(loads["pressure_force"][1] / qd),
+        "cl_viscous": float(loads["viscous_force"][1] / qd),
+        "delta_p": delta_p,
+        "delta_p_error": delta_p / ref["delta_p"] - 1,
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 

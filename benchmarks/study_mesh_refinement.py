@@ -20,6 +20,12 @@ Parts (``--part``, several allowed):
 * ``step-cost``: seconds per flow step (dt* = 0.01, median of ``--steps``, after a step in
   incidence from the steady flow) and Newton iterations per step on each O-grid preset; run it
   with the thread count to be reported (OMP_NUM_THREADS).
+* ``dfg``: DFG 2D-1 (Re 20, ``dewing.fv.dfg_mesh``, M 0.01, steady to a residual drop of
+  1e-8, ``bench_fv_steady.one_run``) on the Gmsh meshes of sizes ``--dfg-h``: cD, cL (and
+  their pressure and viscous parts) and the pressure difference Delta p, their errors against
+  ``DFG_2D1_REFERENCE``, order, extrapolation and GCI with h = N^(-1/2); and, for the mesh
+  noise, each level again at ``h (1 + --dfg-perturbation)`` (the same resolution, another
+  triangulation).
 * ``cylinder``: the Re 100 cylinder (St, mean cd) on ``cylinder_mesh`` refined by 1.5 per
   level (cells around and across; first cell from the default rule), far field 40 D, dt* the
   same on all levels, short runs (t* to ``--cylinder-t-end``, measured over the last
@@ -211,6 +217,27 @@ def study_cylinder(levels, t_end, window, dt_star, far_field=40.0):
     return {"levels": rows, "gci": refinement_table(rows, ("st", "cd"))}
 
 
+def study_dfg(sizes, perturbation, quads=False):
+    from bench_fv_steady import one_run  # benchmarks/ is the script's folder
+
+    def run(size):
+        r = one_run(size, 1e-8, None, quads, 0.01)
+        r.update(size=size, h=r["cells"] ** -0.5)
+        print(f"  DFG 2D-1, h {size:.5g}: {r['cells']} cells, cD {r['cd']:.5f} cL {r['cl']:.6f} "
+              f"(pressure {r['cl_pressure']:.6f}, viscous {r['cl_viscous']:.6f}) "
+              f"dp {r['delta_p']:.5f} ({r['seconds']:.0f} s)", flush=True)
+        return r
+
+    rows = []
+    for k, size in enumerate(sizes):
+        r = run(size)
+        r["level"] = k
+        if perturbation:
+            r["perturbed"] = run(size * (1 + perturbation))
+        rows.append(r)
+    return {"levels": rows, "gci": refinement_table(rows, ("cd", "cl", "delta_p"))}
+
+
 def print_refinement(name, res, keys):
     print(f"\n### {name}\n")
     print("| level | cells | " + " | ".join(keys) + " |")
@@ -232,7 +259,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--part", action="append", required=True,
                    choices=("membrane-o", "membrane-c", "sensitivity", "presets", "step-cost",
-                            "cylinder"))
+                            "cylinder", "dfg"))
     p.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
     p.add_argument("--sensitivity-level", type=int, default=1)
     p.add_argument("--reference", default=None,
@@ -242,6 +269,11 @@ def main():
     p.add_argument("--cylinder-t-end", type=float, default=120.0)
     p.add_argument("--cylinder-window", type=float, default=40.0)
     p.add_argument("--cylinder-dt-star", type=float, default=0.1)
+    p.add_argument("--dfg-h", default="0.0192,0.0136,0.009,0.00608",
+                   help="dfg: comma-separated element sizes away from the cylinder (m)")
+    p.add_argument("--dfg-perturbation", type=float, default=0.02,
+                   help="dfg: each level again at h (1 + this) for the mesh noise (0: off)")
+    p.add_argument("--dfg-quads", action="store_true", help="dfg: recombined quadrilaterals")
     p.add_argument("--json", default=None)
     a = p.parse_args()
     print(f"study_mesh_refinement: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}",
@@ -281,6 +313,26 @@ def main():
                     err = [f"{100 * (r[k] / g[k]['extrapolated'] - 1):+.2f} %" for k in ("cl", "cd")]
                 print(f"| {r['preset']} | {r['topology']} | {r['cells']} | {r['skewness']:.2f} | "
                       f"{r['cl']:.5f} | {r['cd']:.6f} | {err[0]} | {err[1]} |")
+        elif part == "dfg":
+            res = study_dfg([float(x) for x in a.dfg_h.split(",")], a.dfg_perturbation,
+                            a.dfg_quads)
+            keys = ("cd", "cl", "delta_p")
+            print_refinement("DFG 2D-1", res, keys)
+            ref = fv.DFG_2D1_REFERENCE
+            print("\n| level | cells | wall faces | cD error | cL error | Delta p error | "
+                  "cL pressure, viscous | h (1 + perturbation): cells, cL, cL pressure, viscous |")
+            print("|---" * 8 + "|")
+            for r in res["levels"]:
+                q = r.get("perturbed")
+                other = (f"{q['cells']}, {q['cl']:.6f}, {q['cl_pressure']:.6f}, "
+                         f"{q['cl_viscous']:.6f}" if q else "")
+                print(f"| {r['level']} | {r['cells']} | {r['wall_faces']} | "
+                      + " | ".join(f"{100 * (r[k] / ref[k] - 1):+.3f} %" for k in keys)
+                      + f" | {r['cl_pressure']:.6f}, {r['cl_viscous']:.6f} | {other} |")
+            for g in res["gci"]:
+                print(f"levels {g['levels']}: extrapolated errors "
+                      + ", ".join(f"{k} {100 * (g[k]['extrapolated'] / ref[k] - 1):+.3f} %"
+                                  for k in keys))
         elif part == "step-cost":
             res = study_step_cost(a.steps)
         else:

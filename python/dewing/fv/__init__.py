@@ -29,7 +29,8 @@ from .meshes import MEMBRANE_PRESETS, MEMBRANE_TOPOLOGIES, PRESET_CHORD, cylinde
 from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 from .solver import BOUNDARY_KINDS, LINEAR_SOLVERS, FlowSolver
 from .io import write_vtk
-from .dfg import DFG_2D1_GEOMETRY, DFG_2D1_REFERENCE, dfg_inlet_profile, dfg_mesh
+from .dfg import (DFG_2D1_GEOMETRY, DFG_2D1_REFERENCE, dfg_inlet_profile, dfg_mesh,
+                  dfg_pressure_difference)
 
 __all__ = [
     "FlowConditions",
@@ -54,6 +55,7 @@ __all__ = [
     "gas_model",
     "dfg_mesh",
     "dfg_inlet_profile",
+    "dfg_pressure_difference",
     "DFG_2D1_REFERENCE",
     "DFG_2D1_GEOMETRY",
 ]

@@ -18,7 +18,8 @@ import numpy as np
 from .._validate import positive
 from .mesh import Mesh, read_mesh
 
-__all__ = ["DFG_2D1_REFERENCE", "DFG_2D1_GEOMETRY", "dfg_mesh", "dfg_inlet_profile"]
+__all__ = ["DFG_2D1_REFERENCE", "DFG_2D1_GEOMETRY", "dfg_mesh", "dfg_inlet_profile",
+           "dfg_pressure_difference"]
 
 #: Reference values of DFG 2D-1 (John and Matthies 2001 / Nabh's high-accuracy values, the
 #: benchmark's converged numbers): drag and lift coefficients, pressure difference
@@ -131,3 +132,25 @@ def dfg_inlet_profile(mesh: Mesh) -> np.ndarray:
     H = g["height"]
     u = 4.0 * g["u_max"] * y * (H - y) / H**2
     return np.column_stack([u, np.zeros_like(u)])
+
+
+def dfg_pressure_difference(solver, group: str = "cylinder") -> float:
+    """The benchmark's third quantity, p(0.15, 0.2) - p(0.25, 0.2) (Pa): the pressure at the
+    cylinder's front point minus that at its back point.
+
+    The wall pressures of the faces of ``group`` (``FlowSolver.surface``: the interior state
+    reconstructed to each face centre), interpolated linearly in the polar angle about the
+    cylinder's centre to the angles pi and 0. ``DFG_2D1_REFERENCE["delta_p"]`` is for
+    rho = 1 kg/m^3: compare the result divided by the free-stream density.
+    """
+    g = DFG_2D1_GEOMETRY
+    xc, yc = g["centre"]
+    surf = solver.surface(group)
+    theta = np.arctan2(surf.centre[:, 1] - yc, surf.centre[:, 0] - xc)
+    order = np.argsort(theta)
+    theta, p = theta[order], surf.pressure[order]
+
+    def at(angle):
+        return np.interp(angle, theta, p, period=2 * np.pi)
+
+    return float(at(np.pi) - at(0.0))
