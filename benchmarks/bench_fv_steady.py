@@ -21,13 +21,13 @@ import sys
 import time
 
 
-def one_run(h, tolerance, levels, quads, mach):
+def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
     import resource
 
     import dewing
 
     t0 = time.perf_counter()
-    mesh = dewing.fv.dfg_mesh(h, quads=quads)
+    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer)
     t_mesh = time.perf_counter() - t0
     cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=mach)
     bcs = {"inlet": "velocity_inlet", "outlet": "pressure_outlet", "walls": "wall",
@@ -77,11 +77,14 @@ def main():
                    help="preconditioner levels (default: solve_steady's)")
     p.add_argument("--mach", type=float, default=0.01)
     p.add_argument("--quads", action="store_true", help="recombine into quadrilaterals")
+    p.add_argument("--boundary-layer", action="store_true",
+                   help="quadrilateral layers on the cylinder (dfg_mesh(boundary_layer=True))")
     p.add_argument("--json", default=None, help="write the results here")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
-        print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach)))
+        print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach,
+                                 a.boundary_layer)))
         return
     print(f"bench_fv_steady: DFG 2D-1 (Re 20), M {a.mach}, residual drop {a.tolerance:g}, "
           f"{'quadrilaterals' if a.quads else 'triangles'}, median of {a.repeats}")
@@ -98,6 +101,8 @@ def main():
                     cmd += ["--multigrid-levels", str(a.multigrid_levels)]
                 if a.quads:
                     cmd.append("--quads")
+                if a.boundary_layer:
+                    cmd.append("--boundary-layer")
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode != 0:
                     print(f"  h {h}: failed: {res.stderr.strip().splitlines()[-1]}")

@@ -217,25 +217,70 @@ def study_cylinder(levels, t_end, window, dt_star, far_field=40.0):
     return {"levels": rows, "gci": refinement_table(rows, ("st", "cd"))}
 
 
-def study_dfg(sizes, perturbation, quads=False):
+DFG_KEYS = ("cd", "cl", "delta_p", "cd_pressure", "cd_viscous", "cl_pressure", "cl_viscous")
+
+
+def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False):
+    """Each level's mesh and ``samples`` triangulations of it at h (1 + s), s evenly over
+    [-spread, spread] (Gmsh's frontal-Delaunay mesh does not change with its random seed):
+    per level the centre mesh's values and the samples' mean and standard deviation."""
     from bench_fv_steady import one_run  # benchmarks/ is the script's folder
 
-    def run(size):
-        r = one_run(size, 1e-8, None, quads, 0.01)
-        r.update(size=size, h=r["cells"] ** -0.5)
-        print(f"  DFG 2D-1, h {size:.5g}: {r['cells']} cells, cD {r['cd']:.5f} cL {r['cl']:.6f} "
-              f"(pressure {r['cl_pressure']:.6f}, viscous {r['cl_viscous']:.6f}) "
-              f"dp {r['delta_p']:.5f} ({r['seconds']:.0f} s)", flush=True)
-        return r
-
+    offsets = np.linspace(-spread, spread, samples) if samples > 1 else np.zeros(1)
     rows = []
     for k, size in enumerate(sizes):
-        r = run(size)
-        r["level"] = k
-        if perturbation:
-            r["perturbed"] = run(size * (1 + perturbation))
-        rows.append(r)
-    return {"levels": rows, "gci": refinement_table(rows, ("cd", "cl", "delta_p"))}
+        runs = []
+        for o in offsets:
+            r = one_run(size * (1 + o), 1e-8, None, quads, 0.01, boundary_layer)
+            r["size"] = size * (1 + o)
+            print(f"  DFG 2D-1, h {r['size']:.5g}: {r['cells']} cells, cD {r['cd']:.5f} cL "
+                  f"{r['cl']:.6f} (pressure {r['cl_pressure']:.6f}, viscous "
+                  f"{r['cl_viscous']:.6f}) dp {r['delta_p']:.5f} ({r['seconds']:.0f} s)", flush=True)
+            runs.append(r)
+        centre = runs[int(np.argmin(np.abs(offsets)))]
+        row = {"level": k, "size": size, "samples": runs, "centre": centre,
+               "cells": float(np.mean([r["cells"] for r in runs])),
+               "wall_faces": centre["wall_faces"]}
+        for key in DFG_KEYS:
+            v = np.array([r[key] for r in runs])
+            row[key] = float(v.mean())
+            row[key + "_std"] = float(v.std(ddof=1)) if len(v) > 1 else 0.0
+        row["h"] = row["cells"] ** -0.5
+        rows.append(row)
+    keys = ("cd", "cl", "delta_p")
+    centres = [dict(r["centre"], level=r["level"], h=r["centre"]["cells"] ** -0.5) for r in rows]
+    return {"levels": rows, "gci": refinement_table(rows, keys),
+            "gci_centre": refinement_table(centres, keys)}
+
+
+def print_dfg(res):
+    ref = fv.DFG_2D1_REFERENCE
+    keys = ("cd", "cl", "delta_p")
+    n = len(res["levels"][0]["samples"])
+    print(f"\n### DFG 2D-1 (each level: the mean of {n} triangulations, +- their standard "
+          "deviation)\n")
+    print("| level | cells | wall faces | cD | cL | Delta p | cD error | cL error | Delta p error "
+          "| cL pressure | cL viscous |")
+    print("|---" * 11 + "|")
+    for r in res["levels"]:
+        print(f"| {r['level']} | {r['cells']:.0f} | {r['wall_faces']} | {r['cd']:.5f} +- "
+              f"{r['cd_std']:.5f} | {r['cl']:.6f} +- {r['cl_std']:.6f} | {r['delta_p']:.5f} +- "
+              f"{r['delta_p_std']:.5f} | "
+              + " | ".join(f"{100 * (r[k] / ref[k] - 1):+.3f} %" for k in keys)
+              + f" | {r['cl_pressure']:.6f} +- {r['cl_pressure_std']:.6f} | "
+              f"{r['cl_viscous']:.6f} +- {r['cl_viscous_std']:.6f} |")
+    for name, gci, rows in (("means", res["gci"], res["levels"]),
+                            ("centre meshes", res["gci_centre"],
+                             [r["centre"] for r in res["levels"]])):
+        print(f"\n{name}: " + ", ".join(f"{r['cells']:.0f} cells cL {r['cl']:.6f}" for r in rows))
+        print("| levels | " + " | ".join(f"{k}: order, extrapolated (error), GCI fine" for k in keys)
+              + " |")
+        print("|---" * (1 + len(keys)) + "|")
+        for g in gci:
+            print(f"| {g['levels']} | " + " | ".join(
+                f"{g[k]['order']:.2f}, {g[k]['extrapolated']:.6g} "
+                f"({100 * (g[k]['extrapolated'] / ref[k] - 1):+.3f} %), "
+                f"{100 * g[k]['gci_fine']:.2f} %" for k in keys) + " |")
 
 
 def print_refinement(name, res, keys):
@@ -271,9 +316,13 @@ def main():
     p.add_argument("--cylinder-dt-star", type=float, default=0.1)
     p.add_argument("--dfg-h", default="0.0192,0.0136,0.009,0.00608",
                    help="dfg: comma-separated element sizes away from the cylinder (m)")
-    p.add_argument("--dfg-perturbation", type=float, default=0.02,
-                   help="dfg: each level again at h (1 + this) for the mesh noise (0: off)")
+    p.add_argument("--dfg-samples", type=int, default=5,
+                   help="dfg: triangulations per level, at h (1 + s) for s evenly in "
+                        "[-spread, spread] (1: the level's h only)")
+    p.add_argument("--dfg-spread", type=float, default=0.02, help="dfg: see --dfg-samples")
     p.add_argument("--dfg-quads", action="store_true", help="dfg: recombined quadrilaterals")
+    p.add_argument("--dfg-boundary-layer", action="store_true",
+                   help="dfg: quadrilateral layers on the cylinder")
     p.add_argument("--json", default=None)
     a = p.parse_args()
     print(f"study_mesh_refinement: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}",
@@ -314,25 +363,9 @@ def main():
                 print(f"| {r['preset']} | {r['topology']} | {r['cells']} | {r['skewness']:.2f} | "
                       f"{r['cl']:.5f} | {r['cd']:.6f} | {err[0]} | {err[1]} |")
         elif part == "dfg":
-            res = study_dfg([float(x) for x in a.dfg_h.split(",")], a.dfg_perturbation,
-                            a.dfg_quads)
-            keys = ("cd", "cl", "delta_p")
-            print_refinement("DFG 2D-1", res, keys)
-            ref = fv.DFG_2D1_REFERENCE
-            print("\n| level | cells | wall faces | cD error | cL error | Delta p error | "
-                  "cL pressure, viscous | h (1 + perturbation): cells, cL, cL pressure, viscous |")
-            print("|---" * 8 + "|")
-            for r in res["levels"]:
-                q = r.get("perturbed")
-                other = (f"{q['cells']}, {q['cl']:.6f}, {q['cl_pressure']:.6f}, "
-                         f"{q['cl_viscous']:.6f}" if q else "")
-                print(f"| {r['level']} | {r['cells']} | {r['wall_faces']} | "
-                      + " | ".join(f"{100 * (r[k] / ref[k] - 1):+.3f} %" for k in keys)
-                      + f" | {r['cl_pressure']:.6f}, {r['cl_viscous']:.6f} | {other} |")
-            for g in res["gci"]:
-                print(f"levels {g['levels']}: extrapolated errors "
-                      + ", ".join(f"{k} {100 * (g[k]['extrapolated'] / ref[k] - 1):+.3f} %"
-                                  for k in keys))
+            res = study_dfg([float(x) for x in a.dfg_h.split(",")], a.dfg_samples,
+                            a.dfg_spread, a.dfg_quads, a.dfg_boundary_layer)
+            print_dfg(res)
         elif part == "step-cost":
             res = study_step_cost(a.steps)
         else:

@@ -31,15 +31,18 @@ DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diamet
                     "u_max": 0.3}
 
 
-def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False) -> Mesh:
+def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False,
+             boundary_layer: bool = False) -> Mesh:
     """A Gmsh (Frontal-Delaunay) triangle mesh of the DFG 2D-1 channel.
 
     Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
     linearly with the distance from the cylinder's surface over 0.15 m (1.5 D) and kept at most
     ``2 h / 3`` in the near wake (0.25 <= x <= 1.0). The cell count is about 3.7 / h^2
     (h = 0.009: ~46 000 triangles). ``quads``: recombine into quadrilaterals (Blossom), for
-    comparison. Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0 and 0.41),
-    "cylinder". Needs the gmsh Python package (``pip install gmsh``).
+    comparison. ``boundary_layer``: quadrilateral layers on the cylinder (Gmsh's BoundaryLayer
+    field: first layer h / (2 cylinder_refinement), growth 1.1, 4 h / cylinder_refinement
+    thick), the rest triangles. Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0
+    and 0.41), "cylinder". Needs the gmsh Python package (``pip install gmsh``).
     """
     h = positive(h, "h")
     ref = positive(cylinder_refinement, "cylinder_refinement")
@@ -101,6 +104,14 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         both = f.add("Min")
         f.setNumbers(both, "FieldsList", [near, wake])
         f.setAsBackgroundMesh(both)
+        if boundary_layer:
+            layer = f.add("BoundaryLayer")
+            f.setNumbers(layer, "CurvesList", groups["cylinder"])
+            f.setNumber(layer, "Size", 0.5 * h / ref)
+            f.setNumber(layer, "Ratio", 1.1)
+            f.setNumber(layer, "Thickness", 4 * h / ref)
+            f.setNumber(layer, "Quads", 1)
+            f.setAsBoundaryLayer(layer)
         gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
