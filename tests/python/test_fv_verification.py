@@ -438,24 +438,37 @@ def test_dfg_steady_multigrid_converges_on_triangles_and_quads():
 
 @pytest.mark.slow
 def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
-    """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000, ~20 000 and
-    ~45 000 cells: cD and cL within 1 % of the reference on the two finer meshes, and the
-    Newton and Krylov counts of the steady solve independent of the mesh (within 1.5x)."""
+    """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000 and ~45 000 cells
+    and five triangulations of ~100 000 (h = 0.00608 (1 + s), s = -2 ... +2 %): cD within 1 %
+    of the reference on 45 000 and 0.05 % on 100 000 cells; cL, whose single-mesh value
+    scatters with the triangulation (standard deviation 1.9 % and 0.95 % of the reference over
+    five meshes at 45 000 and 100 000 cells: docs/fluid.md, "DFG 2D-1 on Gmsh triangles"), as
+    the mean of the five within 1 % and each within 3 %; the Newton and Krylov counts of the
+    steady solve independent of the mesh (within 1.5x). About 6 minutes on one thread."""
     ref = fv.DFG_2D1_REFERENCE
-    out = {}
-    for h in (0.0192, 0.0136, 0.009):
+
+    def solve(h):
         mesh, r = _dfg_solve(h)
-        out[h] = r
         print(f"DFG 2D-1, {mesh.n_cells} triangles: cD {r.cd:.5f} "
               f"({100 * (r.cd / ref['cd'] - 1):+.3f} %), cL {r.cl:.6f} "
               f"({100 * (r.cl / ref['cl'] - 1):+.2f} %), {r.iterations} Newton, "
               f"{r.linear_iterations} Krylov")
         assert r.converged
-    for h in (0.0136, 0.009):  # measured: cD -0.17 %, -0.06 %; cL -0.56 %, +0.28 %
-        assert abs(out[h].cd / ref["cd"] - 1) < 0.01
-        assert abs(out[h].cl / ref["cl"] - 1) < 0.01
-    assert out[0.009].iterations <= 1.5 * out[0.0192].iterations
-    assert out[0.009].linear_iterations <= 1.5 * out[0.0192].linear_iterations
+        return r
+
+    coarse, medium = solve(0.0192), solve(0.009)
+    assert abs(medium.cd / ref["cd"] - 1) < 0.01  # -0.061 % measured
+    assert medium.iterations <= 1.5 * coarse.iterations
+    assert medium.linear_iterations <= 1.5 * coarse.linear_iterations
+    fine = [solve(0.00608 * (1 + s)) for s in np.linspace(-0.02, 0.02, 5)]
+    cd = np.array([r.cd for r in fine])
+    cl = np.array([r.cl for r in fine])
+    # cD: -0.012 % to -0.007 % measured (second order, extrapolated +0.033 %)
+    assert np.all(np.abs(cd / ref["cd"] - 1) < 5e-4)
+    # cL's mean: -0.26 % measured, its standard error 0.43 %: 1 % is 2.3 of them
+    assert abs(cl.mean() / ref["cl"] - 1) < 0.01
+    # each mesh: -1.23 % to +0.92 % measured, standard deviation 0.95 %: 3 % is over 3 of them
+    assert np.all(np.abs(cl / ref["cl"] - 1) < 0.03)
 
 
 def test_rigid_membrane_stays_steady_in_a_long_run_with_the_default_far_field():
