@@ -436,6 +436,26 @@ def test_dfg_steady_multigrid_converges_on_triangles_and_quads():
     assert abs(rq.cd / ref["cd"] - 1) < 0.03  # 1 181 quadrilaterals: -2.1 % measured
 
 
+def test_dfg_pressure_difference_interpolates_the_wall_pressure_at_the_front_and_back():
+    """dfg_pressure_difference on a wall pressure p = cos(theta) + 0.3 sin(theta) given at
+    the centres of 37 faces of a polygon with no face centre at 0 or pi (a stub of
+    FlowSolver.surface): p(front) - p(back) = -2 to the linear interpolation's error
+    (1 - cos(dtheta / 2) at the worst, 3.6e-3 for dtheta = 2 pi / 37)."""
+    xc, yc = fv.DFG_2D1_GEOMETRY["centre"]
+    theta = 0.1 + 2 * np.pi * np.arange(37) / 37
+    centre = np.column_stack([xc + 0.05 * np.cos(theta), yc + 0.05 * np.sin(theta)])
+    p = np.cos(theta) + 0.3 * np.sin(theta)
+    surf = fv.SurfaceData(centre, -centre, np.ones(37), p, p, np.zeros((37, 2)), p)
+
+    class Stub:
+        def surface(self, group):
+            assert group == "cylinder"
+            return surf
+
+    dp = fv.dfg_pressure_difference(Stub())
+    assert abs(dp - (-2.0)) < 2 * (1 - np.cos(np.pi / 37))
+
+
 @pytest.mark.slow
 def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
     """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000 and ~45 000 cells
