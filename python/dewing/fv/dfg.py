@@ -41,7 +41,9 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
     (h = 0.009: ~46 000 triangles). ``quads``: recombine into quadrilaterals (Blossom), for
     comparison. ``boundary_layer``: quadrilateral layers on the cylinder (Gmsh's BoundaryLayer
     field: first layer h / (2 cylinder_refinement), growth 1.1, 4 h / cylinder_refinement
-    thick), the rest triangles. Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0
+    thick), the rest triangles; Gmsh's boundary-layer meshes are not reproducible to the cell
+    (h = 0.0192: 9 862 or 9 882 cells from one run to the next), the triangle meshes are.
+    Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0
     and 0.41), "cylinder". Needs the gmsh Python package (``pip install gmsh``).
     """
     h = positive(h, "h")
