@@ -21,13 +21,13 @@ import sys
 import time
 
 
-def one_run(h, tolerance, levels, quads, mach):
+def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
     import resource
 
     import dewing
 
     t0 = time.perf_counter()
-    mesh = dewing.fv.dfg_mesh(h, quads=quads)
+    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer)
     t_mesh = time.perf_counter() - t0
     cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=mach)
     bcs = {"inlet": "velocity_inlet", "outlet": "pressure_outlet", "walls": "wall",
@@ -39,8 +39,14 @@ def one_run(h, tolerance, levels, quads, mach):
     res = solver.solve_steady(tolerance=tolerance, **kw)
     wall = time.perf_counter() - t0
     ref = dewing.fv.DFG_2D1_REFERENCE
+    # the pressure and viscous parts of the force, and the pressure difference (reference
+    # for rho = 1)
+    loads = solver.wall_loads()
+    qd = cond.dynamic_pressure * cond.chord
+    delta_p = dewing.fv.dfg_pressure_difference(solver) / cond.density
     return {
         "cells": mesh.n_cells,
+        "wall_faces": len(mesh.face_geometry("cylinder")["length"]),
         "mesh_seconds": t_mesh,
         "seconds": wall,
         "iterations": res.iterations,
@@ -53,6 +59,12 @@ def one_run(h, tolerance, levels, quads, mach):
         "cl": res.cl,
         "cd_error": res.cd / ref["cd"] - 1,
         "cl_error": res.cl / ref["cl"] - 1,
+        "cd_pressure": float(loads["pressure_force"][0] / qd),
+        "cd_viscous": float(loads["viscous_force"][0] / qd),
+        "cl_pressure": float(loads["pressure_force"][1] / qd),
+        "cl_viscous": float(loads["viscous_force"][1] / qd),
+        "delta_p": delta_p,
+        "delta_p_error": delta_p / ref["delta_p"] - 1,
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -68,11 +80,14 @@ def main():
                    help="preconditioner levels (default: solve_steady's)")
     p.add_argument("--mach", type=float, default=0.01)
     p.add_argument("--quads", action="store_true", help="recombine into quadrilaterals")
+    p.add_argument("--boundary-layer", action="store_true",
+                   help="quadrilateral layers on the cylinder (dfg_mesh(boundary_layer=True))")
     p.add_argument("--json", default=None, help="write the results here")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
-        print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach)))
+        print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach,
+                                 a.boundary_layer)))
         return
     print(f"bench_fv_steady: DFG 2D-1 (Re 20), M {a.mach}, residual drop {a.tolerance:g}, "
           f"{'quadrilaterals' if a.quads else 'triangles'}, median of {a.repeats}")
@@ -89,6 +104,8 @@ def main():
                     cmd += ["--multigrid-levels", str(a.multigrid_levels)]
                 if a.quads:
                     cmd.append("--quads")
+                if a.boundary_layer:
+                    cmd.append("--boundary-layer")
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode != 0:
                     print(f"  h {h}: failed: {res.stderr.strip().splitlines()[-1]}")

@@ -18,7 +18,8 @@ import numpy as np
 from .._validate import positive
 from .mesh import Mesh, read_mesh
 
-__all__ = ["DFG_2D1_REFERENCE", "DFG_2D1_GEOMETRY", "dfg_mesh", "dfg_inlet_profile"]
+__all__ = ["DFG_2D1_REFERENCE", "DFG_2D1_GEOMETRY", "dfg_mesh", "dfg_inlet_profile",
+           "dfg_pressure_difference"]
 
 #: Reference values of DFG 2D-1 (John and Matthies 2001 / Nabh's high-accuracy values, the
 #: benchmark's converged numbers): drag and lift coefficients, pressure difference
@@ -30,15 +31,20 @@ DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diamet
                     "u_max": 0.3}
 
 
-def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False) -> Mesh:
+def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False,
+             boundary_layer: bool = False) -> Mesh:
     """A Gmsh (Frontal-Delaunay) triangle mesh of the DFG 2D-1 channel.
 
     Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
     linearly with the distance from the cylinder's surface over 0.15 m (1.5 D) and kept at most
     ``2 h / 3`` in the near wake (0.25 <= x <= 1.0). The cell count is about 3.7 / h^2
     (h = 0.009: ~46 000 triangles). ``quads``: recombine into quadrilaterals (Blossom), for
-    comparison. Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0 and 0.41),
-    "cylinder". Needs the gmsh Python package (``pip install gmsh``).
+    comparison. ``boundary_layer``: quadrilateral layers on the cylinder (Gmsh's BoundaryLayer
+    field: first layer h / (2 cylinder_refinement), growth 1.1, 4 h / cylinder_refinement
+    thick), the rest triangles; Gmsh's boundary-layer meshes are not reproducible to the cell
+    (h = 0.0192: 9 862 or 9 882 cells from one run to the next), the triangle meshes are.
+    Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0
+    and 0.41), "cylinder". Needs the gmsh Python package (``pip install gmsh``).
     """
     h = positive(h, "h")
     ref = positive(cylinder_refinement, "cylinder_refinement")
@@ -100,6 +106,14 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         both = f.add("Min")
         f.setNumbers(both, "FieldsList", [near, wake])
         f.setAsBackgroundMesh(both)
+        if boundary_layer:
+            layer = f.add("BoundaryLayer")
+            f.setNumbers(layer, "CurvesList", groups["cylinder"])
+            f.setNumber(layer, "Size", 0.5 * h / ref)
+            f.setNumber(layer, "Ratio", 1.1)
+            f.setNumber(layer, "Thickness", 4 * h / ref)
+            f.setNumber(layer, "Quads", 1)
+            f.setAsBoundaryLayer(layer)
         gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
@@ -131,3 +145,25 @@ def dfg_inlet_profile(mesh: Mesh) -> np.ndarray:
     H = g["height"]
     u = 4.0 * g["u_max"] * y * (H - y) / H**2
     return np.column_stack([u, np.zeros_like(u)])
+
+
+def dfg_pressure_difference(solver, group: str = "cylinder") -> float:
+    """The benchmark's third quantity, p(0.15, 0.2) - p(0.25, 0.2) (Pa): the pressure at the
+    cylinder's front point minus that at its back point.
+
+    The wall pressures of the faces of ``group`` (``FlowSolver.surface``: the interior state
+    reconstructed to each face centre), interpolated linearly in the polar angle about the
+    cylinder's centre to the angles pi and 0. ``DFG_2D1_REFERENCE["delta_p"]`` is for
+    rho = 1 kg/m^3: compare the result divided by the free-stream density.
+    """
+    g = DFG_2D1_GEOMETRY
+    xc, yc = g["centre"]
+    surf = solver.surface(group)
+    theta = np.arctan2(surf.centre[:, 1] - yc, surf.centre[:, 0] - xc)
+    order = np.argsort(theta)
+    theta, p = theta[order], surf.pressure[order]
+
+    def at(angle):
+        return np.interp(angle, theta, p, period=2 * np.pi)
+
+    return float(at(np.pi) - at(0.0))
