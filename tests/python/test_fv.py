@@ -169,6 +169,8 @@ def test_divergence_raises_convergence_error_with_step_and_residual():
     ({"cfl_growth": 1.0}, "cfl_growth"),
     ({"multigrid_levels": 0}, "multigrid_levels"),
     ({"jacobian_product": "exact"}, "jacobian_product"),
+    ({"linear_restart": 0}, "linear_restart"),
+    ({"linear_max_iterations": 2.5}, "linear_max_iterations"),
 ])
 def test_solver_options_are_checked_and_named(kw, word):
     mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
@@ -176,7 +178,7 @@ def test_solver_options_are_checked_and_named(kw, word):
     s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
     with pytest.raises(ValueError, match=word):
         s.solve_steady(**kw)
-    if word != "cfl_growth":
+    if word not in ("cfl_growth", "linear_restart", "linear_max_iterations"):  # steady only
         with pytest.raises(ValueError, match=word):
             s.step(0.1, **kw)
     assert s.time == 0.0

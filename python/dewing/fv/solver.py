@@ -373,8 +373,8 @@ class FlowSolver:
                      absolute_tolerance=1e-13, cfl_max=1e8, linear_solver="gmres",
                      linear_tolerance=0.01, multigrid_levels=None, multigrid_cycle="V",
                      multigrid_strength=0.25, cfl_growth=2.0,
-                     jacobian_product="finite_difference",
-                     require_convergence=True) -> SteadyResult:
+                     jacobian_product="linearized", linear_restart=80,
+                     linear_max_iterations=400, require_convergence=True) -> SteadyResult:
         """Converge to the steady state by implicit pseudo-time iterations.
 
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
@@ -391,12 +391,18 @@ class FlowSolver:
         against ~80 with ILU(0) on 10 000 (benchmarks/README.md); on the stretched
         quadrilateral O-grid of the membrane at Re 2500 they are slower than ILU(0) (quick
         mesh: ~13 s against ~8 s). ``multigrid_cycle``: "V" (default) or "W".
-        ``jacobian_product``: the Jacobian-vector product of GMRES, "finite_difference"
-        (default: a finite difference of the whole residual per Krylov iteration) or
-        "linearized" (the residual linearised once per Newton iteration, see ``step``). The
-        default, as measured: "linearized" needs 3x fewer Krylov iterations on the quick
-        O-grid's steady solve (13 Newton iterations either way, 0.3x the time), but 94 Newton
-        iterations instead of 28 on the quick C-grid's, whose CFL continuation is fragile.
+        ``jacobian_product``: the Jacobian-vector product of GMRES, "linearized" (default: the
+        residual linearised once per Newton iteration, see ``step``) or "finite_difference" (a
+        finite difference of the whole residual per Krylov iteration). GMRES restarts after
+        ``linear_restart`` (default 80) Krylov vectors and stops after
+        ``linear_max_iterations`` (default 400) in all. As measured (benchmarks/README.md,
+        "Steady solves"): with these, the membrane's coarse and quick O- and C-grids converge
+        to 1e-8 in 14-16 Newton iterations with either product, the linearised one with
+        ~3x fewer Krylov iterations and 0.3-0.4x the time; on the DFG 2D-1 triangles and the
+        Re 40 cylinder both need the same iterations. With GMRES(40) stopped at 200
+        iterations (the step's settings) the linear solves of the C-grid's steady solves end
+        short of ``linear_tolerance`` and the CFL continuation stalls (quick C-grid: 26 Newton
+        iterations with the difference, 100 with the linearised product).
 
         Converged when the normalised residual (RMS over cells of each equation's residual,
         divided by rho V c, rho V^2 c, rho V c_p T c; the largest of the four) has fallen by
@@ -410,6 +416,9 @@ class FlowSolver:
         opt = self._options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max,
                             linear_solver, linear_tolerance, multigrid_levels, multigrid_cycle,
                             multigrid_strength, cfl_growth, jacobian_product)
+        opt.gmres.restart = integer(linear_restart, "linear_restart", minimum=1, maximum=10**4)
+        opt.gmres.max_iterations = integer(linear_max_iterations, "linear_max_iterations",
+                                           minimum=1, maximum=10**6)
         opt.scaled_linear_residual = False
         # The core iterates in place: a failed solve goes back to where it started.
         snapshot = self._solver.save()
