@@ -336,7 +336,7 @@ class FlowSolver:
     @staticmethod
     def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
                  linear_tolerance, multigrid_levels=1, multigrid_cycle="V", multigrid_strength=0.0,
-                 cfl_growth=2.0, jacobian_product="finite_difference"):
+                 cfl_growth=2.0, jacobian_product="linearized"):
         if not isinstance(linear_solver, str) or linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         if not isinstance(multigrid_cycle, str) or multigrid_cycle not in MULTIGRID_CYCLES:
