@@ -33,12 +33,14 @@ private:
 // Vector kernels of GMRES, parallel over a fixed number of chunks whose partial sums are added
 // in order: the results are the same for any number of threads.
 constexpr int kChunks = 16;
+// Block rows from which a loop runs in parallel (below, the threads' start-up costs more).
+constexpr int kParallelRows = 1000;
 inline Eigen::Index chunk_begin(Eigen::Index n, int k) { return n * k / kChunks; }
 
 double dot(const VecX& a, const VecX& b) {
   const Eigen::Index n = a.size();
   double part[kChunks];
-#pragma omp parallel for schedule(static) if (n > 20000)
+#pragma omp parallel for schedule(static) if (n > 4 * kParallelRows)
   for (int k = 0; k < kChunks; ++k) {
     const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
     part[k] = a.segment(i0, len).dot(b.segment(i0, len));
@@ -50,7 +52,7 @@ double dot(const VecX& a, const VecX& b) {
 
 void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
   const Eigen::Index n = x.size();
-#pragma omp parallel for schedule(static) if (n > 20000)
+#pragma omp parallel for schedule(static) if (n > 4 * kParallelRows)
   for (int k = 0; k < kChunks; ++k) {
     const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
     y.segment(i0, len) += alpha * x.segment(i0, len);
@@ -59,6 +61,18 @@ void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
 // A no-fill level's smoothing step: sweep(p) over each partition in parallel, then row(i)
 // for every row once all partitions are done (the dropped couplings read across them), with
 // denormals flushed in every thread. The partitions are fixed: thread-count independent.
+// for (i < n) f(i), in parallel if `parallel`, with denormals flushed in every thread (the
+// single-precision work of the cycle; see FlushDenormals).
+template <class F>
+void float_loop(int n, bool parallel, F&& f) {
+#pragma omp parallel if (parallel)
+  {
+    const FlushDenormals ftz;
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+
 template <class Sweep, class Row>
 void partitions_then_rows(int parts, int n, Sweep&& sweep, Row&& row) {
 #pragma omp parallel if (parts > 1)
@@ -121,10 +135,7 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
       levels_.back().aggregate.clear();
       break;
     }
-    if (mg.strength > 0) {  // the Galerkin values the next coarsening measures
-      const Level& f = levels_.back();
-      for (size_t q = 0; q < f.a.size(); ++q) next.a[f.coarse_block[q]] += f.a[q];
-    }
+    if (mg.strength > 0) levels_.back().galerkin(next);  // the values the next coarsening measures
     levels_.push_back(std::move(next));
   }
   for (size_t k = 0; k < levels_.size(); ++k) {
@@ -133,7 +144,8 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
     // Without coarse levels nothing carries the dropped coupling: plain ILU(0) then. Levels
     // with a coarser one below and enough rows to share are partitioned.
     const bool partitioned = k + 1 < levels_.size() && (k == 0 || l.n >= 2000);
-    l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1);
+    l.set_partitions(partitioned ? std::max(1, mg.smoother_partitions) : 1,
+                     mg.strength > 0 ? mg.partition_window : 0.0);
     if (mg.fused_smoothing) l.detect_no_fill();
     if (!l.no_fill) l.lu = l.a;
   }
@@ -216,7 +228,48 @@ BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine, double strength) {
       fine.coarse_block[q] = int(std::lower_bound(b, e, J) - c.col.begin());
     }
   c.a.assign(c.col.size(), Block::Zero());
+  // The same maps by the coarse level: its rows' fine rows, its blocks' fine blocks.
+  const auto invert = [](const std::vector<int>& to, int m, std::vector<int>& start,
+                         std::vector<int>& from) {
+    start.assign(m + 1, 0);
+    for (int t : to) ++start[t + 1];
+    for (int k = 0; k < m; ++k) start[k + 1] += start[k];
+    from.resize(to.size());
+    std::vector<int> next(start.begin(), start.end() - 1);
+    for (size_t k = 0; k < to.size(); ++k) from[next[to[k]]++] = int(k);
+  };
+  invert(fine.aggregate, ng, fine.member_start, fine.members);
+  invert(fine.coarse_block, int(c.col.size()), fine.source_start, fine.sources);
   return c;
+}
+
+void BlockIluGmres::Level::galerkin(Level& c) const {
+  const int nb = int(c.col.size());
+#pragma omp parallel for schedule(static) if (nb > 4 * kParallelRows)
+  for (int b = 0; b < nb; ++b) {
+    Block s = Block::Zero();
+    for (int k = source_start[b]; k < source_start[b + 1]; ++k) s += a[sources[k]];
+    c.a[b] = s;
+  }
+}
+
+void BlockIluGmres::Level::restrict_to(const Eigen::VectorXf& r, Eigen::VectorXf& bc) const {
+  const int nc = int(member_start.size()) - 1;
+  bc.resize(4 * nc);
+  float_loop(nc, n > kParallelRows, [&](int c) {
+    Eigen::Vector4f s = Eigen::Vector4f::Zero();
+    for (int k = member_start[c]; k < member_start[c + 1]; ++k) s += r.segment<4>(4 * members[k]);
+    bc.segment<4>(4 * c) = s;
+  });
+}
+
+void BlockIluGmres::Level::prolong_add(const Eigen::VectorXf& xc, Eigen::VectorXf& x) const {
+  float_loop(n, n > kParallelRows,
+             [&](int i) { x.segment<4>(4 * i) += xc.segment<4>(4 * aggregate[i]); });
+}
+
+std::vector<int> BlockIluGmres::partition_starts(int level) const {
+  return levels_.at(level).part_start;
 }
 
 std::vector<int> BlockIluGmres::level_sizes() const {
@@ -225,10 +278,47 @@ std::vector<int> BlockIluGmres::level_sizes() const {
   return s;
 }
 
-void BlockIluGmres::Level::set_partitions(int parts) {
+void BlockIluGmres::Level::set_partitions(int parts, double window) {
   parts = std::min(parts, n);
   part_start.resize(parts + 1);
   for (int p = 0; p <= parts; ++p) part_start[p] = int((long long)n * p / parts);
+  if (parts > 1 && window > 0) {
+    // dropped[c]: the coupling strength that a cut before row c drops, the sum of
+    // s_ij = max_k |A_ij(k,k) / A_ii(k,k)| (the aggregation's measure) over the blocks with
+    // min(i, j) < c <= max(i, j): a difference array over the blocks, summed up.
+    std::vector<double> dropped(n + 1, 0.0);
+    for (int i = 0; i < n; ++i) {
+      const Block& d = a[diag[i]];
+      for (int q = row_start[i]; q < row_start[i + 1]; ++q) {
+        if (col[q] == i) continue;
+        double s = 0;
+        for (int k = 0; k < 4; ++k)
+          if (d(k, k) != 0) s = std::max(s, std::abs(a[q](k, k) / d(k, k)));
+        dropped[std::min(i, col[q]) + 1] += s;
+        dropped[std::max(i, col[q]) + 1] -= s;
+      }
+    }
+    for (int c = 1; c <= n; ++c) dropped[c] += dropped[c - 1];
+    // Each cut where dropped[c] (1 + |c - even| / reach) is least, reach = window n / parts:
+    // a cut moves from its even place only where it drops less by more than the imbalance it
+    // causes, to half the coupling at the window's edge (the nearest among equals; no values:
+    // the even cuts).
+    const double reach = std::max(1.0, window * n / parts);
+    for (int p = 1; p < parts; ++p) {
+      const int even = part_start[p];
+      int best = even;
+      double best_cost = dropped[even];
+      const int lo = std::max(part_start[p - 1] + 1, even - int(reach));
+      for (int c = lo; c <= even + int(reach) && c < n; ++c) {
+        const double cost = dropped[c] * (1 + std::abs(c - even) / reach);
+        if (cost < best_cost) {
+          best = c;
+          best_cost = cost;
+        }
+      }
+      part_start[p] = best;
+    }
+  }
   lower_begin.resize(n);
   upper_end.resize(n);
   for (int p = 0; p < parts; ++p)
@@ -306,53 +396,71 @@ bool BlockIluGmres::Level::factorize_rows(int begin, int end) {
   return true;
 }
 
-bool BlockIluGmres::Level::factorize_ilu() {
-  const int parts = int(part_start.size()) - 1;
-  int failed = 0;
-#pragma omp parallel for schedule(static) reduction(+ : failed)
-  for (int p = 0; p < parts; ++p)
-    failed += factorize_rows(part_start[p], part_start[p + 1]) ? 0 : 1;
+void BlockIluGmres::Level::store_factors_f() {
   lu_f.resize(no_fill ? 0 : lu.size());
   diag_inverse_f.resize(diag_inverse.size());
-  for (size_t q = 0; q < lu_f.size(); ++q) lu_f[q] = lu[q].cast<float>();
-  for (size_t i = 0; i < diag_inverse.size(); ++i)
-    diag_inverse_f[i] = diag_inverse[i].cast<float>();
-  return failed == 0;
+  float_loop(int(lu_f.size()), lu_f.size() > 4 * kParallelRows,
+             [&](int q) { lu_f[q] = lu[q].cast<float>(); });
+  float_loop(n, n > kParallelRows,
+             [&](int i) { diag_inverse_f[i] = diag_inverse[i].cast<float>(); });
 }
 
 bool BlockIluGmres::factorize(const SpMat& a) {
   if (a.nonZeros() != Eigen::Index(value_map_.size()))
     throw InvalidArgument("block ILU: the matrix pattern changed");
+  // Every loop below runs in parallel, each result computed as by one thread (per block,
+  // per row or per partition, sums in a fixed order): the same bits for any thread count.
   Level& l0 = levels_[0];
   const double* v = a.valuePtr();
-  for (auto& b : l0.a) b.setZero();
-  for (size_t k = 0; k < value_map_.size(); ++k)
-    l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
+  const int nv = int(value_map_.size());
+#pragma omp parallel if (l0.n > kParallelRows)
+  {
+#pragma omp for schedule(static)
+    for (int q = 0; q < int(l0.a.size()); ++q) l0.a[q].setZero();
+#pragma omp for schedule(static)
+    for (int k = 0; k < nv; ++k) l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
+  }
   scaled_ = scale_next_;
   if (scaled_) {
     left_.resize(l0.n);
     left_inverse_.resize(l0.n);
+    int singular = 0;
+#pragma omp parallel for schedule(static) reduction(+ : singular) if (l0.n > kParallelRows)
     for (int i = 0; i < l0.n; ++i) {
       const Eigen::FullPivLU<Block> d(l0.a[l0.diag[i]]);
-      if (!d.isInvertible()) return false;
+      if (!d.isInvertible()) {
+        ++singular;
+        continue;
+      }
       left_inverse_[i] = l0.a[l0.diag[i]] * unknown_scale_.asDiagonal();
       left_[i] = unknown_scale_.cwiseInverse().asDiagonal() * d.inverse();
     }
+    if (singular) return false;
   }
-  for (size_t l = 0; l + 1 < levels_.size(); ++l) {  // Galerkin coarse matrices
-    Level& f = levels_[l];
-    Level& c = levels_[l + 1];
-    for (auto& b : c.a) b.setZero();
-    for (size_t q = 0; q < f.a.size(); ++q) c.a[f.coarse_block[q]] += f.a[q];
-  }
+  for (size_t l = 0; l + 1 < levels_.size(); ++l) levels_[l].galerkin(levels_[l + 1]);
   for (auto& l : levels_) {
     l.a_f.resize(l.a.size());
-    for (size_t q = 0; q < l.a.size(); ++q) l.a_f[q] = l.a[q].cast<float>();
+    float_loop(int(l.a.size()), l.a.size() > 4 * kParallelRows,
+               [&](int q) { l.a_f[q] = l.a[q].cast<float>(); });
   }
-  const size_t smoothed = levels_.size() > 1 ? levels_.size() - 1 : 1;
-  for (size_t l = 0; l < smoothed; ++l)
-    if (!levels_[l].factorize_ilu()) return false;
-  if (levels_.size() > 1) {
+  // The factorisations are independent: the coarsest level's dense LU and every partition of
+  // every smoothed level are tasks shared among the threads (the coarse levels' are small and
+  // the dense LU is serial: in one pool they run beside the finest level's partitions).
+  const int smoothed = levels_.size() > 1 ? int(levels_.size()) - 1 : 1;
+  std::vector<std::pair<int, int>> tasks;  // (level, partition); level -1: the dense LU
+  if (levels_.size() > 1) tasks.emplace_back(-1, 0);
+  for (int l = 0; l < smoothed; ++l)
+    for (int p = 0; p + 1 < int(levels_[l].part_start.size()); ++p) tasks.emplace_back(l, p);
+  int failed = 0;
+  const int nt = int(tasks.size());
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : failed)
+  for (int t = 0; t < nt; ++t) {
+    const auto [l, p] = tasks[t];
+    if (l >= 0) {
+      Level& f = levels_[l];
+      failed += f.factorize_rows(f.part_start[p], f.part_start[p + 1]) ? 0 : 1;
+      continue;
+    }
     const Level& c = levels_.back();
     MatX dense = MatX::Zero(4 * c.n, 4 * c.n);
     for (int i = 0; i < c.n; ++i)
@@ -361,19 +469,23 @@ bool BlockIluGmres::factorize(const SpMat& a) {
     coarsest_lu_.compute(dense);
     // PartialPivLU does not report singularity: check the pivots.
     const VecX piv = coarsest_lu_.matrixLU().diagonal().cwiseAbs();
-    if (!(piv.minCoeff() > 1e-14 * piv.maxCoeff())) return false;
+    if (!(piv.minCoeff() > 1e-14 * piv.maxCoeff())) ++failed;
   }
+  if (failed) return false;
+  for (int l = 0; l < smoothed; ++l) levels_[l].store_factors_f();
   return true;
 }
 
 // y = A x over block-CSR rows, in the precision of the blocks (the single-precision product
 // flushes denormals, see FlushDenormals).
+// With b: y = b - A x.
 template <class Blocks, class Vector>
 void block_csr_multiply(int n, const std::vector<int>& row_start, const std::vector<int>& col,
-                        const Blocks& blocks, const Vector& x, Vector& y) {
+                        const Blocks& blocks, const Vector& x, Vector& y,
+                        const Vector* b = nullptr) {
   using Scalar = typename Vector::Scalar;
   y.resize(4 * n);
-#pragma omp parallel if (n > 2000)
+#pragma omp parallel if (n > kParallelRows)
   {
     std::optional<FlushDenormals> ftz;
     if (std::is_same_v<Scalar, float>) ftz.emplace();
@@ -382,7 +494,10 @@ void block_csr_multiply(int n, const std::vector<int>& row_start, const std::vec
       Eigen::Matrix<Scalar, 4, 1> s = Eigen::Matrix<Scalar, 4, 1>::Zero();
       for (int q = row_start[i]; q < row_start[i + 1]; ++q)
         s += blocks[q] * x.template segment<4>(4 * col[q]);
-      y.template segment<4>(4 * i) = s;
+      if (b)
+        y.template segment<4>(4 * i) = b->template segment<4>(4 * i) - s;
+      else
+        y.template segment<4>(4 * i) = s;
     }
   }
 }
@@ -393,6 +508,11 @@ void BlockIluGmres::Level::multiply(const VecX& x, VecX& y) const {
 
 void BlockIluGmres::Level::multiply(const Eigen::VectorXf& x, Eigen::VectorXf& y) const {
   block_csr_multiply(n, row_start, col, a_f, x, y);
+}
+
+void BlockIluGmres::Level::residual(const Eigen::VectorXf& b, const Eigen::VectorXf& x,
+                                    Eigen::VectorXf& r) const {
+  block_csr_multiply(n, row_start, col, a_f, x, r, &b);
 }
 
 void BlockIluGmres::Level::ilu_solve(const Eigen::VectorXf& b, Eigen::VectorXf& x) const {
@@ -500,36 +620,31 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
     f.presmooth_no_fill(b, x, r, work_d_[l]);
   } else if (pre_smoothing_) {
     f.ilu_solve(b, x);
-    f.multiply(x, r);
-    r = b - r;
+    f.residual(b, x, r);
   } else {
     x.setZero(4 * f.n);
     r = b;
   }
   // Coarse correction: restrict (sum over each aggregate), solve, prolong (inject).
-  const int nc = levels_[l + 1].n;
   Eigen::VectorXf& bc = work_b_[l + 1];
   Eigen::VectorXf& xc = work_x_[l + 1];
-  bc.setZero(4 * nc);
-  for (int i = 0; i < f.n; ++i) bc.segment<4>(4 * f.aggregate[i]) += r.segment<4>(4 * i);
+  f.restrict_to(r, bc);
   vcycle(l + 1, bc, xc);
   if (cycle_ > 1 && l + 2 < int(levels_.size())) {
     // W-cycle: once more on the coarse residual
     Eigen::VectorXf& rc = work_c_[l + 1];
     Eigen::VectorXf& ec = work_e_[l + 1];
-    levels_[l + 1].multiply(xc, rc);
-    rc = bc - rc;
+    levels_[l + 1].residual(bc, xc, rc);
     vcycle(l + 1, rc, ec);
     xc += ec;
   }
-  for (int i = 0; i < f.n; ++i) x.segment<4>(4 * i) += xc.segment<4>(4 * f.aggregate[i]);
+  f.prolong_add(xc, x);
   // Post-smoothing on what the coarse levels left.
   if (f.no_fill) {
     f.postsmooth_no_fill(b, x, work_d_[l]);
     return;
   }
-  f.multiply(x, r);
-  r = b - r;
+  f.residual(b, x, r);
   Eigen::VectorXf& d = work_d_[l];
   f.ilu_solve(r, d);
   x += d;
@@ -549,10 +664,9 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
   auto scale_by = [&](const std::vector<Block>& m, VecX& v) {
     if (!scaled_) return;
     const int nb = levels_[0].n;
-#pragma omp parallel for schedule(static) if (nb > 5000)
+#pragma omp parallel for schedule(static) if (nb > kParallelRows)
     for (int i = 0; i < nb; ++i) v.segment<4>(4 * i) = m[i] * v.segment<4>(4 * i);
   };
-  VecX tmp;
   auto apply = [&](const VecX& in, VecX& out) {
     if (op)
       op(in, out);
@@ -560,10 +674,22 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
       levels_[0].multiply(in, out);
     scale_by(left_, out);
   };
+  // out = M^-1 L^-1 in, the scaling in the pass that converts to single precision.
+  const int nb = levels_[0].n;
   auto precondition = [&](const VecX& in, VecX& out) {
-    tmp = in;
-    scale_by(left_inverse_, tmp);
-    apply_preconditioner(tmp, out);
+    const FlushDenormals ftz;
+    bf_.resize(4 * nb);
+    if (scaled_)
+      float_loop(nb, nb > kParallelRows, [&](int i) {
+        bf_.segment<4>(4 * i) = (left_inverse_[i] * in.segment<4>(4 * i)).cast<float>();
+      });
+    else
+      float_loop(nb, nb > kParallelRows,
+                 [&](int i) { bf_.segment<4>(4 * i) = in.segment<4>(4 * i).cast<float>(); });
+    vcycle(0, bf_, xf_);
+    out.resize(4 * nb);
+    float_loop(nb, nb > kParallelRows,
+               [&](int i) { out.segment<4>(4 * i) = xf_.segment<4>(4 * i).cast<double>(); });
   };
   const int n = 4 * levels_[0].n;
   x = VecX::Zero(n);
