@@ -59,7 +59,7 @@ State FlowSolver::conservative_times_volume(const State& w) const {
   State q(w.rows(), 4);
   const auto& vol = model_.mesh().volumes();
   const int n = int(w.rows());
-#pragma omp parallel for schedule(static) if (n > 1000)
+#pragma omp parallel for schedule(static) if (n > 5000)
   for (int c = 0; c < n; ++c)
     q.row(c) = (vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose();
   return q;
@@ -71,7 +71,7 @@ void FlowSolver::unsteady_residual(const State& w, const Physical& phys, State& 
   if (!phys.active) return;
   const auto& vol = model_.mesh().volumes();
   const int n = int(w.rows());
-#pragma omp parallel for schedule(static) if (n > 1000)
+#pragma omp parallel for schedule(static) if (n > 5000)
   for (int c = 0; c < n; ++c)
     r.row(c) +=
         (phys.coef0 * vol[c] * model_.gas().conservative(w.row(c).transpose())).transpose() +
@@ -129,7 +129,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     if (rebuild) model_.jacobian(w_, jac_);
     model_.local_time_step(w_, dtau);
     std::vector<Mat4> pseudo(nc);
-#pragma omp parallel for schedule(static) if (nc > 1000)
+#pragma omp parallel for schedule(static) if (nc > 5000)
     for (int c = 0; c < nc; ++c) {  // each cell writes only its own diagonal block
       const Vec4 wc = w_.row(c).transpose();
       pseudo[c] = (vol[c] / (cfl * dtau(c))) * model_.preconditioner(wc, c);
@@ -165,7 +165,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
           (rebuild && (pc_.gmres.use_count() > 1 || (mg.strength > 0 && mg.levels > 1)))) {
         // With a strength threshold the aggregates depend on the matrix: rebuilt from the
         // current one, so that a run resumed from a checkpoint (which rebuilds) stays the same.
-        pc_.gmres = std::make_shared<BlockIluGmres>(jac_, mg);
+        pc_.gmres = std::make_shared<BlockIluGmres>(jac_, mg, pc_.gmres.get());
         pc_.multigrid = mg;
         fresh = true;
       }
@@ -200,7 +200,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
       // v = 0). Per cell loops (the max is order-independent): thread-count independent.
       const auto difference_step = [&](const VecX& v) {
         double vmax = 0;
-#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 1000)
+#pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
         for (int c = 0; c < nc; ++c)
           for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
         return vmax == 0 ? 0.0 : 1e-7 / vmax;
@@ -211,7 +211,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
         const auto t1 = std::chrono::steady_clock::now();
         if (!linearized_at_w) model_.linearize(w_, lin_);
         diag.resize(nc);
-#pragma omp parallel for schedule(static) if (nc > 1000)
+#pragma omp parallel for schedule(static) if (nc > 5000)
         for (int c = 0; c < nc; ++c) {
           diag[c] = pseudo[c];
           if (phys.active)
@@ -235,16 +235,16 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
             model_.linearized_residual(lin_, dv, h, dr);
           } else {
             wp.resize(nc, 4);
-#pragma omp parallel for schedule(static) if (nc > 1000)
+#pragma omp parallel for schedule(static) if (nc > 5000)
             for (int c = 0; c < nc; ++c)
               for (int k = 0; k < 4; ++k) wp(c, k) = w_(c, k) + h * v(4 * c + k);
             unsteady_residual(wp, phys, rp);
             dr.resize(nc, 4);
-#pragma omp parallel for schedule(static) if (nc > 1000)
+#pragma omp parallel for schedule(static) if (nc > 5000)
             for (int c = 0; c < nc; ++c)
               for (int k = 0; k < 4; ++k) dr(c, k) = (rp(c, k) - r(c, k)) / h;
           }
-#pragma omp parallel for schedule(static) if (nc > 1000)
+#pragma omp parallel for schedule(static) if (nc > 5000)
           for (int c = 0; c < nc; ++c) {
             const Vec4 d = cell_term[c] * v.segment<4>(4 * c);
             for (int k = 0; k < 4; ++k) y(4 * c + k) = d(k) + dr(c, k);

@@ -33,14 +33,16 @@ private:
 // Vector kernels of GMRES, parallel over a fixed number of chunks whose partial sums are added
 // in order: the results are the same for any number of threads.
 constexpr int kChunks = 16;
-// Block rows from which a loop runs in parallel (below, the threads' start-up costs more).
+// Block rows from which a loop runs in parallel (below, the threads' start-up costs more than
+// they save): a block product's rows, and a vector operation's (4 numbers a row).
 constexpr int kParallelRows = 1000;
+constexpr int kParallelVectorRows = 5000;
 inline Eigen::Index chunk_begin(Eigen::Index n, int k) { return n * k / kChunks; }
 
 double dot(const VecX& a, const VecX& b) {
   const Eigen::Index n = a.size();
   double part[kChunks];
-#pragma omp parallel for schedule(static) if (n > 4 * kParallelRows)
+#pragma omp parallel for schedule(static) if (n > 20000)
   for (int k = 0; k < kChunks; ++k) {
     const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
     part[k] = a.segment(i0, len).dot(b.segment(i0, len));
@@ -52,7 +54,7 @@ double dot(const VecX& a, const VecX& b) {
 
 void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
   const Eigen::Index n = x.size();
-#pragma omp parallel for schedule(static) if (n > 4 * kParallelRows)
+#pragma omp parallel for schedule(static) if (n > 20000)
   for (int k = 0; k < kChunks; ++k) {
     const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
     y.segment(i0, len) += alpha * x.segment(i0, len);
@@ -86,7 +88,8 @@ void partitions_then_rows(int parts, int n, Sweep&& sweep, Row&& row) {
 }
 }  // namespace
 
-BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
+BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg,
+                             const BlockIluGmres* same_pattern)
     : pre_smoothing_(mg.pre_smoothing), cycle_(mg.cycle) {
   if (p.rows() % 4 != 0 || p.rows() != p.cols())
     throw InvalidArgument("block ILU: the matrix must be square with 4x4 blocks");
@@ -95,39 +98,44 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg)
   Level l0;
   l0.n = int(p.rows() / 4);
   const int n = l0.n;
-  std::vector<std::vector<int>> cols(n);
-  for (int c = 0; c < p.outerSize(); c += 4)
-    for (SpMat::InnerIterator it(p, c); it; ++it)
-      if (it.row() % 4 == 0) cols[it.row() / 4].push_back(c / 4);
-  l0.row_start.assign(n + 1, 0);
-  l0.diag.assign(n, -1);
-  for (int i = 0; i < n; ++i) {
-    std::sort(cols[i].begin(), cols[i].end());
-    l0.row_start[i + 1] = l0.row_start[i] + int(cols[i].size());
-    for (int j : cols[i]) {
-      if (j == i) l0.diag[i] = int(l0.col.size());
-      l0.col.push_back(j);
+  if (same_pattern && same_pattern->levels_[0].n == n &&
+      same_pattern->value_map_.size() == size_t(p.nonZeros())) {
+    const Level& s = same_pattern->levels_[0];
+    l0.row_start = s.row_start;
+    l0.col = s.col;
+    l0.diag = s.diag;
+    value_map_ = same_pattern->value_map_;
+  } else {
+    std::vector<std::vector<int>> cols(n);
+    for (int c = 0; c < p.outerSize(); c += 4)
+      for (SpMat::InnerIterator it(p, c); it; ++it)
+        if (it.row() % 4 == 0) cols[it.row() / 4].push_back(c / 4);
+    l0.row_start.assign(n + 1, 0);
+    l0.diag.assign(n, -1);
+    for (int i = 0; i < n; ++i) {
+      std::sort(cols[i].begin(), cols[i].end());
+      l0.row_start[i + 1] = l0.row_start[i] + int(cols[i].size());
+      for (int j : cols[i]) {
+        if (j == i) l0.diag[i] = int(l0.col.size());
+        l0.col.push_back(j);
+      }
+      if (l0.diag[i] < 0) throw InvalidArgument("block ILU: a diagonal block is missing");
     }
-    if (l0.diag[i] < 0) throw InvalidArgument("block ILU: a diagonal block is missing");
+    auto find = [&](int bi, int bj) {
+      const auto b = l0.col.begin() + l0.row_start[bi], e = l0.col.begin() + l0.row_start[bi + 1];
+      const auto it = std::lower_bound(b, e, bj);
+      if (it == e || *it != bj) throw InvalidArgument("block ILU: the pattern is not 4x4 blocks");
+      return int(it - l0.col.begin());
+    };
+    value_map_.resize(p.nonZeros());
+    for (int c = 0; c < p.outerSize(); ++c)
+      for (SpMat::InnerIterator it(p, c); it; ++it) {
+        const int k = int(&it.value() - p.valuePtr());
+        value_map_[k] = 16 * find(int(it.row() / 4), c / 4) + 4 * (c % 4) + int(it.row() % 4);
+      }
   }
-  auto find = [&](int bi, int bj) {
-    const auto b = l0.col.begin() + l0.row_start[bi], e = l0.col.begin() + l0.row_start[bi + 1];
-    const auto it = std::lower_bound(b, e, bj);
-    if (it == e || *it != bj) throw InvalidArgument("block ILU: the pattern is not 4x4 blocks");
-    return int(it - l0.col.begin());
-  };
-  value_map_.resize(p.nonZeros());
-  for (int c = 0; c < p.outerSize(); ++c)
-    for (SpMat::InnerIterator it(p, c); it; ++it) {
-      const int k = int(&it.value() - p.valuePtr());
-      value_map_[k] = 16 * find(int(it.row() / 4), c / 4) + 4 * (c % 4) + int(it.row() % 4);
-    }
   l0.a.assign(l0.col.size(), Block::Zero());
-  if (mg.strength > 0) {  // the values decide the aggregates
-    const double* v = p.valuePtr();
-    for (size_t k = 0; k < value_map_.size(); ++k)
-      l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
-  }
+  if (mg.strength > 0) copy_values(p, l0);  // the values decide the aggregates
   levels_.push_back(std::move(l0));
   while (int(levels_.size()) < mg.levels && levels_.back().n > mg.coarsest_rows) {
     Level next = coarsen(levels_.back(), mg.strength);
@@ -256,7 +264,7 @@ void BlockIluGmres::Level::galerkin(Level& c) const {
 void BlockIluGmres::Level::restrict_to(const Eigen::VectorXf& r, Eigen::VectorXf& bc) const {
   const int nc = int(member_start.size()) - 1;
   bc.resize(4 * nc);
-  float_loop(nc, n > kParallelRows, [&](int c) {
+  float_loop(nc, n > kParallelVectorRows, [&](int c) {
     Eigen::Vector4f s = Eigen::Vector4f::Zero();
     for (int k = member_start[c]; k < member_start[c + 1]; ++k) s += r.segment<4>(4 * members[k]);
     bc.segment<4>(4 * c) = s;
@@ -264,7 +272,7 @@ void BlockIluGmres::Level::restrict_to(const Eigen::VectorXf& r, Eigen::VectorXf
 }
 
 void BlockIluGmres::Level::prolong_add(const Eigen::VectorXf& xc, Eigen::VectorXf& x) const {
-  float_loop(n, n > kParallelRows,
+  float_loop(n, n > kParallelVectorRows,
              [&](int i) { x.segment<4>(4 * i) += xc.segment<4>(4 * aggregate[i]); });
 }
 
@@ -405,12 +413,7 @@ void BlockIluGmres::Level::store_factors_f() {
              [&](int i) { diag_inverse_f[i] = diag_inverse[i].cast<float>(); });
 }
 
-bool BlockIluGmres::factorize(const SpMat& a) {
-  if (a.nonZeros() != Eigen::Index(value_map_.size()))
-    throw InvalidArgument("block ILU: the matrix pattern changed");
-  // Every loop below runs in parallel, each result computed as by one thread (per block,
-  // per row or per partition, sums in a fixed order): the same bits for any thread count.
-  Level& l0 = levels_[0];
+void BlockIluGmres::copy_values(const SpMat& a, Level& l0) const {
   const double* v = a.valuePtr();
   const int nv = int(value_map_.size());
 #pragma omp parallel if (l0.n > kParallelRows)
@@ -420,6 +423,15 @@ bool BlockIluGmres::factorize(const SpMat& a) {
 #pragma omp for schedule(static)
     for (int k = 0; k < nv; ++k) l0.a[value_map_[k] / 16].data()[value_map_[k] % 16] = v[k];
   }
+}
+
+bool BlockIluGmres::factorize(const SpMat& a) {
+  if (a.nonZeros() != Eigen::Index(value_map_.size()))
+    throw InvalidArgument("block ILU: the matrix pattern changed");
+  // Every loop below runs in parallel, each result computed as by one thread (per block,
+  // per row or per partition, sums in a fixed order): the same bits for any thread count.
+  Level& l0 = levels_[0];
+  copy_values(a, l0);
   scaled_ = scale_next_;
   if (scaled_) {
     left_.resize(l0.n);
@@ -664,7 +676,7 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
   auto scale_by = [&](const std::vector<Block>& m, VecX& v) {
     if (!scaled_) return;
     const int nb = levels_[0].n;
-#pragma omp parallel for schedule(static) if (nb > kParallelRows)
+#pragma omp parallel for schedule(static) if (nb > kParallelVectorRows)
     for (int i = 0; i < nb; ++i) v.segment<4>(4 * i) = m[i] * v.segment<4>(4 * i);
   };
   auto apply = [&](const VecX& in, VecX& out) {
@@ -680,15 +692,15 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
     const FlushDenormals ftz;
     bf_.resize(4 * nb);
     if (scaled_)
-      float_loop(nb, nb > kParallelRows, [&](int i) {
+      float_loop(nb, nb > kParallelVectorRows, [&](int i) {
         bf_.segment<4>(4 * i) = (left_inverse_[i] * in.segment<4>(4 * i)).cast<float>();
       });
     else
-      float_loop(nb, nb > kParallelRows,
+      float_loop(nb, nb > kParallelVectorRows,
                  [&](int i) { bf_.segment<4>(4 * i) = in.segment<4>(4 * i).cast<float>(); });
     vcycle(0, bf_, xf_);
     out.resize(4 * nb);
-    float_loop(nb, nb > kParallelRows,
+    float_loop(nb, nb > kParallelVectorRows,
                [&](int i) { out.segment<4>(4 * i) = xf_.segment<4>(4 * i).cast<double>(); });
   };
   const int n = 4 * levels_[0].n;

@@ -72,7 +72,10 @@ struct GmresOptions {
 class BlockIluGmres {
 public:
   /// \param pattern  sparse matrix whose nonzeros are full 4x4 blocks, including the diagonal
-  explicit BlockIluGmres(const SpMat& pattern, const MultigridOptions& mg = MultigridOptions{});
+  /// \param same_pattern  a solver built for the same pattern, whose block structure is taken
+  ///   instead of being found again (the hierarchy below is built anew from `pattern`'s values)
+  explicit BlockIluGmres(const SpMat& pattern, const MultigridOptions& mg = MultigridOptions{},
+                         const BlockIluGmres* same_pattern = nullptr);
   /// Copy the values of `a` (same pattern as at construction), build the coarse matrices and
   /// factorise every level. Returns false if a diagonal block (or the coarsest matrix) is
   /// singular.
@@ -156,6 +159,7 @@ private:
     void backward_no_fill(int p, Eigen::VectorXf& v) const;
   };
   static Level coarsen(Level& fine, double strength);
+  void copy_values(const SpMat& a, Level& l0) const;  // l0.a from a's values (value_map_)
   void vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const;
 
   std::vector<Level> levels_;
