@@ -21,13 +21,13 @@ import sys
 import time
 
 
-def one_run(h, tolerance, levels, quads, mach):
+def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
     import resource
 
     import dewing
 
     t0 = time.perf_counter()
-    mesh = dewing.fv.dfg_mesh(h, quads=quads)
+    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer)
     t_mesh = time.perf_counter() - t0
     cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=mach)
     bcs = {"inlet": "velocity_inlet", "outlet": "pressure_outlet", "walls": "wall",
@@ -39,17 +39,32 @@ def one_run(h, tolerance, levels, quads, mach):
     res = solver.solve_steady(tolerance=tolerance, **kw)
     wall = time.perf_counter() - t0
     ref = dewing.fv.DFG_2D1_REFERENCE
+    # the pressure and viscous parts of the force, and the pressure difference (reference
+    # for rho = 1)
+    loads = solver.wall_loads()
+    qd = cond.dynamic_pressure * cond.chord
+    delta_p = dewing.fv.dfg_pressure_difference(solver) / cond.density
     return {
         "cells": mesh.n_cells,
+        "wall_faces": len(mesh.face_geometry("cylinder")["length"]),
         "mesh_seconds": t_mesh,
         "seconds": wall,
         "iterations": res.iterations,
         "krylov": res.linear_iterations,
         "us_per_cell_iteration": 1e6 * wall / (res.iterations * mesh.n_cells),
+        # the solve's phases (residuals, Jacobian, factorisation, Krylov), us/cell/iteration
+        "phases_us_per_cell_iteration": {k: 1e6 * v / (res.iterations * mesh.n_cells)
+                                         for k, v in res.seconds.items()},
         "cd": res.cd,
         "cl": res.cl,
         "cd_error": res.cd / ref["cd"] - 1,
         "cl_error": res.cl / ref["cl"] - 1,
+        "cd_pressure": float(loads["pressure_force"][0] / qd),
+        "cd_viscous": float(loads["viscous_force"][0] / qd),
+        "cl_pressure": float(loads["pressure_force"][1] / qd),
+        "cl_viscous": float(loads["viscous_force"][1] / qd),
+        "delta_p": delta_p,
+        "delta_p_error": delta_p / ref["delta_p"] - 1,
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
@@ -65,11 +80,14 @@ def main():
                    help="preconditioner levels (default: solve_steady's)")
     p.add_argument("--mach", type=float, default=0.01)
     p.add_argument("--quads", action="store_true", help="recombine into quadrilaterals")
+    p.add_argument("--boundary-layer", action="store_true",
+                   help="quadrilateral layers on the cylinder (dfg_mesh(boundary_layer=True))")
     p.add_argument("--json", default=None, help="write the results here")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
-        print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach)))
+        print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach,
+                                 a.boundary_layer)))
         return
     print(f"bench_fv_steady: DFG 2D-1 (Re 20), M {a.mach}, residual drop {a.tolerance:g}, "
           f"{'quadrilaterals' if a.quads else 'triangles'}, median of {a.repeats}")
@@ -86,6 +104,8 @@ def main():
                     cmd += ["--multigrid-levels", str(a.multigrid_levels)]
                 if a.quads:
                     cmd.append("--quads")
+                if a.boundary_layer:
+                    cmd.append("--boundary-layer")
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode != 0:
                     print(f"  h {h}: failed: {res.stderr.strip().splitlines()[-1]}")
@@ -96,6 +116,9 @@ def main():
             r = dict(runs[0])
             for k in ("seconds", "us_per_cell_iteration", "peak_memory_mb"):
                 r[k] = statistics.median(x[k] for x in runs)
+            r["phases_us_per_cell_iteration"] = {
+                k: statistics.median(x["phases_us_per_cell_iteration"][k] for x in runs)
+                for k in runs[0]["phases_us_per_cell_iteration"]}
             r["threads"], r["h"] = threads, h
             rows.append(r)
             print(f"threads {threads}, h {h}: {r['cells']} cells, {r['iterations']} Newton "
@@ -103,7 +126,9 @@ def main():
                   f"({r['us_per_cell_iteration']:.2f} us/cell/iteration; mesh "
                   f"{r['mesh_seconds']:.1f} s), cD {r['cd']:.5f} ({100 * r['cd_error']:+.3f} %), "
                   f"cL {r['cl']:.6f} ({100 * r['cl_error']:+.2f} %), "
-                  f"peak {r['peak_memory_mb']:.0f} MB", flush=True)
+                  f"peak {r['peak_memory_mb']:.0f} MB; phases (us/cell/iteration) "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in r["phases_us_per_cell_iteration"].items()),
+                  flush=True)
         if len(rows) >= 2:
             xs = [math.log(r["cells"]) for r in rows]
             ys = [math.log(r["seconds"]) for r in rows]
@@ -114,8 +139,9 @@ def main():
                   f"({rows[0]['cells']} to {rows[-1]['cells']} cells)")
         out.extend(rows)
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
+        from dewing.io import atomic_write_json
+
+        atomic_write_json(a.json, out)
 
 
 if __name__ == "__main__":

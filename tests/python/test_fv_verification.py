@@ -158,6 +158,32 @@ def test_cylinder_re100_shedding_strouhal_and_mean_drag():
     assert amp > 0.25  # shedding developed (amplitude 0.33 published)
 
 
+# Richardson-extrapolated St and mean cd of the Re 100 cylinder (M 0.05, far field 40 D,
+# dt* = 0.1, shedding over t* 65-100) from the study family's three finest levels (5 760 to
+# 29 160 cells; observed orders 2.36 and 2.43, GCI 0.72 % and 0.26 %) of
+# benchmarks/study_mesh_refinement.py --part cylinder (docs/fluid.md, "Mesh presets").
+CYLINDER_ST_EXTRAPOLATED = 0.16405
+CYLINDER_CD_EXTRAPOLATED = 1.3252
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset, bound", [("quick", 0.02), ("paper", 0.005)])
+def test_cylinder_presets_against_the_extrapolated_strouhal_number_and_drag(preset, bound):
+    """The issue's targets for the cylinder meshes: quick within 2 %, paper within 0.5 % of
+    the extrapolated St and mean cd, as the study runs them (measured: quick St -1.48 %, cd
+    -0.56 %; paper St -0.38 %, cd -0.13 %; about 3 and 9 min on one core)."""
+    mesh = fv.cylinder_mesh(1.0, preset=preset)
+    cond = dewing.FlowConditions(reynolds=100, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.05)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    h = s.run(100.0, 0.1, alpha_deg=lambda t: 5.0 if t < 5.0 else 0.0)
+    keep = h.time_convective > 65.0
+    stats = periodic_statistics(h.time_convective[keep], h.cl[keep], h.cd[keep])
+    st, cd_mean = stats["frequency"], stats["other_mean"]
+    print(f"cylinder {preset}: {mesh.n_cells} cells, St {st:.5f}, mean cd {cd_mean:.5f}")
+    assert abs(st / CYLINDER_ST_EXTRAPOLATED - 1) < bound
+    assert abs(cd_mean / CYLINDER_CD_EXTRAPOLATED - 1) < bound
+
+
 def _rigid_membrane(preset, far_field_speed_ratio=2.0, **mesh_options):
     """The paper's conditions (Re 2500, V 1.445 m/s, M 0.004) on the rigid membrane."""
     mesh = fv.membrane_mesh(preset, **mesh_options)
@@ -436,26 +462,59 @@ def test_dfg_steady_multigrid_converges_on_triangles_and_quads():
     assert abs(rq.cd / ref["cd"] - 1) < 0.03  # 1 181 quadrilaterals: -2.1 % measured
 
 
+def test_dfg_pressure_difference_interpolates_the_wall_pressure_at_the_front_and_back():
+    """dfg_pressure_difference on a wall pressure p = cos(theta) + 0.3 sin(theta) given at
+    the centres of 37 faces of a polygon with no face centre at 0 or pi (a stub of
+    FlowSolver.surface): p(front) - p(back) = -2 to the linear interpolation's error
+    (1 - cos(dtheta / 2) at the worst, 3.6e-3 for dtheta = 2 pi / 37)."""
+    xc, yc = fv.DFG_2D1_GEOMETRY["centre"]
+    theta = 0.1 + 2 * np.pi * np.arange(37) / 37
+    centre = np.column_stack([xc + 0.05 * np.cos(theta), yc + 0.05 * np.sin(theta)])
+    p = np.cos(theta) + 0.3 * np.sin(theta)
+    surf = fv.SurfaceData(centre, -centre, np.ones(37), p, p, np.zeros((37, 2)), p)
+
+    class Stub:
+        def surface(self, group):
+            assert group == "cylinder"
+            return surf
+
+    dp = fv.dfg_pressure_difference(Stub())
+    assert abs(dp - (-2.0)) < 2 * (1 - np.cos(np.pi / 37))
+
+
 @pytest.mark.slow
 def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
-    """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000, ~20 000 and
-    ~45 000 cells: cD and cL within 1 % of the reference on the two finer meshes, and the
-    Newton and Krylov counts of the steady solve independent of the mesh (within 1.5x)."""
+    """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000 and ~45 000 cells
+    and five triangulations of ~100 000 (h = 0.00608 (1 + s), s = -2 ... +2 %): cD within 1 %
+    of the reference on 45 000 and 0.05 % on 100 000 cells; cL, whose single-mesh value
+    scatters with the triangulation (standard deviation 1.9 % and 0.95 % of the reference over
+    five meshes at 45 000 and 100 000 cells: docs/fluid.md, "DFG 2D-1 on Gmsh triangles"), as
+    the mean of the five within 1 % and each within 3 %; the Newton and Krylov counts of the
+    steady solve independent of the mesh (within 1.5x). About 6 minutes on one thread."""
     ref = fv.DFG_2D1_REFERENCE
-    out = {}
-    for h in (0.0192, 0.0136, 0.009):
+
+    def solve(h):
         mesh, r = _dfg_solve(h)
-        out[h] = r
         print(f"DFG 2D-1, {mesh.n_cells} triangles: cD {r.cd:.5f} "
               f"({100 * (r.cd / ref['cd'] - 1):+.3f} %), cL {r.cl:.6f} "
               f"({100 * (r.cl / ref['cl'] - 1):+.2f} %), {r.iterations} Newton, "
               f"{r.linear_iterations} Krylov")
         assert r.converged
-    for h in (0.0136, 0.009):  # measured: cD -0.17 %, -0.06 %; cL -0.56 %, +0.28 %
-        assert abs(out[h].cd / ref["cd"] - 1) < 0.01
-        assert abs(out[h].cl / ref["cl"] - 1) < 0.01
-    assert out[0.009].iterations <= 1.5 * out[0.0192].iterations
-    assert out[0.009].linear_iterations <= 1.5 * out[0.0192].linear_iterations
+        return r
+
+    coarse, medium = solve(0.0192), solve(0.009)
+    assert abs(medium.cd / ref["cd"] - 1) < 0.01  # -0.061 % measured
+    assert medium.iterations <= 1.5 * coarse.iterations
+    assert medium.linear_iterations <= 1.5 * coarse.linear_iterations
+    fine = [solve(0.00608 * (1 + s)) for s in np.linspace(-0.02, 0.02, 5)]
+    cd = np.array([r.cd for r in fine])
+    cl = np.array([r.cl for r in fine])
+    # cD: -0.012 % to -0.007 % measured (second order, extrapolated +0.033 %)
+    assert np.all(np.abs(cd / ref["cd"] - 1) < 5e-4)
+    # cL's mean: -0.26 % measured, its standard error 0.43 %: 1 % is 2.3 of them
+    assert abs(cl.mean() / ref["cl"] - 1) < 0.01
+    # each mesh: -1.23 % to +0.92 % measured, standard deviation 0.95 %: 3 % is over 3 of them
+    assert np.all(np.abs(cl / ref["cl"] - 1) < 0.03)
 
 
 def test_rigid_membrane_stays_steady_in_a_long_run_with_the_default_far_field():

@@ -25,11 +25,12 @@ Example::
 
 from .conditions import GAMMA, GAS_CONSTANT, PRANDTL, FlowConditions, gas_model
 from .mesh import Mesh, read_mesh
-from .meshes import MEMBRANE_PRESETS, MEMBRANE_TOPOLOGIES, PRESET_CHORD, cylinder_mesh, membrane_mesh
+from .meshes import CYLINDER_PRESETS, MEMBRANE_PRESETS, MEMBRANE_TOPOLOGIES, PRESET_CHORD, cylinder_mesh, membrane_mesh
 from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 from .solver import BOUNDARY_KINDS, LINEAR_SOLVERS, FlowSolver
 from .io import write_vtk
-from .dfg import DFG_2D1_GEOMETRY, DFG_2D1_REFERENCE, dfg_inlet_profile, dfg_mesh
+from .dfg import (DFG_2D1_GEOMETRY, DFG_2D1_REFERENCE, dfg_inlet_profile, dfg_mesh,
+                  dfg_pressure_difference)
 
 __all__ = [
     "FlowConditions",
@@ -44,6 +45,7 @@ __all__ = [
     "cylinder_mesh",
     "read_mesh",
     "write_vtk",
+    "CYLINDER_PRESETS",
     "MEMBRANE_PRESETS",
     "MEMBRANE_TOPOLOGIES",
     "PRESET_CHORD",
@@ -54,6 +56,7 @@ __all__ = [
     "gas_model",
     "dfg_mesh",
     "dfg_inlet_profile",
+    "dfg_pressure_difference",
     "DFG_2D1_REFERENCE",
     "DFG_2D1_GEOMETRY",
 ]
