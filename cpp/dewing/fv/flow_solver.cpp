@@ -106,6 +106,8 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
   // (the size of the step's change), not to that of the extrapolated starting guess.
   rep.initial_residual = reference > 0 ? std::max(reference, res) : res;
   double cfl = opt.cfl_initial;
+  // The CFL number at which GMRES last failed (see the update below), halved: not exceeded again.
+  double cfl_ceiling = opt.cfl_max;
   VecX dtau;
   VecX rhs(4 * nc);
   int failures = 0;
@@ -142,6 +144,8 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     rep.seconds_jacobian += seconds_since(t0);
     bool ok;
     VecX dw;
+    int linear_its = 0;
+    double lin_res = 0;
     if (opt.direct_solver) {
       if (!analysed_) {
         lu_.analyzePattern(jac_);
@@ -187,22 +191,31 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
         pc_.age = 0;
         pc_.coef0 = phys.active ? phys.coef0 : -1.0;
       }
-      double lin_res = 0;
       BlockIluGmres::Operator op = nullptr;
       State wp, rp;
       // (V Gamma / dtau) v + (R_u(W + h v) - R_u(W)) / h, with h making the largest
-      // perturbation 1e-7 of its variable's scale (p_abs, U_ref, U_ref, T_ref). The operator
-      // captures by reference: everything it uses lives until the solve below returns.
+      // perturbation `relative_step` of its variable's scale (p_abs, U_ref, U_ref, T_ref). The
+      // operator captures by reference: everything it uses lives until the solve below returns.
       const double scale[4] = {model_.gas().reference_pressure, model_.options().reference_velocity,
                                model_.options().reference_velocity, temperature_ref_};
-      // The difference step along v: its largest entry 1e-7 of its variable's scale (0 for
-      // v = 0). Per cell loops (the max is order-independent): thread-count independent.
+      // The residual's rounding error is eps times its flux terms, which carry p_abs, while the
+      // flow's changes scale with rho U^2: at low Mach 1e-7 of the scales drowns the difference
+      // in rounding (membrane C-grid, M 0.004: GMRES stalls at ~1e-2 from CFL 80 on), so the
+      // step grows by sqrt(p_abs / (rho U^2)) ~ 1 / (sqrt(gamma) M) (the balance of rounding,
+      // ~1 / h, and truncation, ~h; 1e-7 again at M ~ 1).
+      const double q_ref = model_.options().reference_density *
+                           model_.options().reference_velocity *
+                           model_.options().reference_velocity;
+      const double relative_step =
+          1e-7 * (q_ref > 0 ? std::max(1.0, std::sqrt(scale[0] / q_ref)) : 1.0);
+      // The difference step along v: its largest entry relative_step of its variable's scale
+      // (0 for v = 0). Per cell loops (the max is order-independent): thread-count independent.
       const auto difference_step = [&](const VecX& v) {
         double vmax = 0;
 #pragma omp parallel for schedule(static) reduction(max : vmax) if (nc > 5000)
         for (int c = 0; c < nc; ++c)
           for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(v(4 * c + k)) / scale[k]);
-        return vmax == 0 ? 0.0 : 1e-7 / vmax;
+        return vmax == 0 ? 0.0 : relative_step / vmax;
       };
       std::vector<Mat4> diag;  // the linearised product's per-cell term
       State dv, dr;
@@ -251,7 +264,8 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
         };
       }
       t0 = std::chrono::steady_clock::now();
-      if (ok) rep.linear_iterations += gmres->solve(rhs, dw, opt.gmres, lin_res, op);
+      if (ok) linear_its = gmres->solve(rhs, dw, opt.gmres, lin_res, op);
+      rep.linear_iterations += linear_its;
       rep.seconds_krylov += seconds_since(t0);
       ok = ok && std::isfinite(lin_res) && lin_res < 1.0;
     }
@@ -299,6 +313,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     if (!ok) {
       // Reject the update and retry with a smaller pseudo-time step.
       cfl = std::max(cfl / 10.0, 1e-3);
+      ++rep.rejected;
       if (++failures > 8) {
         std::ostringstream os;
         os << what << " diverged at step " << step_ << ", pseudo-iteration " << it
@@ -314,7 +329,26 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
     rep.final_update_cell = update_cell;
     rep.final_update_variable = update_variable;
     rep.update_history.push_back(update);
-    cfl = res_new < res ? std::min(cfl * opt.cfl_growth, opt.cfl_max) : std::max(cfl * 0.5, 1e-3);
+    rep.cfl_history.push_back(cfl);
+    rep.linear_history.push_back(linear_its);
+    rep.linear_residual_history.push_back(lin_res);
+    // The CFL continuation follows the nonlinear residual and the linear solve: it grows after
+    // an iteration that lowered the residual while GMRES reached 10x its tolerance, and is
+    // halved after one that raised it. Where GMRES fails (did not halve its residual; the
+    // quasi-Newton system at large CFL is beyond the preconditioner: ILU(0) on the membrane
+    // C-grid's long wake cells stagnates at 0.998 from CFL ~1e4 on), the CFL is halved and
+    // that half becomes its ceiling for the rest of the solve: the iteration then converges at
+    // the largest CFL the linear solver can follow instead of alternating across it.
+    const bool linear_failed = !opt.direct_solver && lin_res > 0.5;
+    const bool linear_good = opt.direct_solver || lin_res <= 10 * opt.gmres.relative_tolerance;
+    if (linear_failed) {
+      cfl_ceiling = std::max(cfl * 0.5, 1e-3);
+      cfl = cfl_ceiling;
+    } else if (res_new < res) {
+      if (linear_good) cfl = std::min({cfl * opt.cfl_growth, opt.cfl_max, cfl_ceiling});
+    } else {
+      cfl = std::max(cfl * 0.5, 1e-3);
+    }
     w_ = std::move(w_new);
     r = std::move(r_new);
     res = res_new;

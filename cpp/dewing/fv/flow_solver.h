@@ -68,8 +68,12 @@ struct SolveReport {
   int final_update_cell = -1;      ///< the cell where it is largest
   int final_update_variable = -1;  ///< and the variable (0 p, 1 u, 2 v, 3 T)
   bool converged = false;
-  std::vector<double> history;         ///< normalised residual after each iteration
-  std::vector<double> update_history;  ///< scaled Newton update of each iteration
+  std::vector<double> history;                  ///< normalised residual after each iteration
+  std::vector<double> update_history;           ///< scaled Newton update of each iteration
+  std::vector<double> cfl_history;              ///< pseudo-time CFL number of each iteration
+  std::vector<int> linear_history;              ///< GMRES iterations of each iteration
+  std::vector<double> linear_residual_history;  ///< GMRES's final relative residual of each
+  int rejected = 0;                             ///< updates rejected (the CFL cut tenfold)
   /// Wall time (s) spent in: residual evaluations outside the Krylov solver, Jacobian
   /// assembly, preconditioner factorisation, and the Krylov solves (operator included).
   double seconds_residual = 0, seconds_jacobian = 0, seconds_factorization = 0, seconds_krylov = 0;

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,6 +21,12 @@ class SteadyResult:
     residual_history: np.ndarray
     converged: bool
     linear_iterations: int = 0
+    #: Per pseudo-iteration (as ``residual_history``): its CFL number, GMRES iterations and
+    #: GMRES's final relative residual (the continuation's record: where the CFL stopped
+    #: growing and why).
+    cfl_history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    linear_history: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    linear_residual_history: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass

@@ -380,7 +380,14 @@ class FlowSolver:
         Each iteration solves (V Gamma / dtau + dR/dW) dW = -R, with the Weiss-Smith
         preconditioner Gamma and a local pseudo-time step at CFL number ``cfl``, which grows
         by ``cfl_growth`` (default 2) per iteration that lowers the residual (up to
-        ``cfl_max``; 1e8 is in effect Newton's method) and is halved after one that raises it. ``linear_solver``: "gmres" (default: GMRES to the relative
+        ``cfl_max``; 1e8 is in effect Newton's method) and is halved after one that raises it;
+        it grows only while GMRES reaches 10x ``linear_tolerance``, and after an iteration
+        where GMRES failed (did not halve its residual) it is halved and capped there for the
+        rest of the solve: the continuation settles at the largest CFL the linear solver can
+        follow (the membrane C-grid's 122 000-cell level, where ILU(0) stagnates beyond CFL
+        ~1e4, stalled at a drop of 8e-4 before; benchmarks/README.md). The result records
+        each iteration's CFL, GMRES iterations and GMRES residual. ``linear_solver``: "gmres"
+        (default: GMRES to the relative
         ``linear_tolerance``, 0.01: 0.1 stagnates on the paper's membrane mesh) or "direct"
         (sparse LU; exact, but slow beyond ~10^3 cells). GMRES is preconditioned by an
         aggregation multigrid cycle (``multigrid_levels``; 1 is plain block ILU(0)) whose
@@ -420,7 +427,9 @@ class FlowSolver:
             raise
         c = self.coefficients()
         return SteadyResult(c["cl"], c["cd"], c["cm"], rep.iterations, np.array(rep.history),
-                            rep.converged, rep.linear_iterations)
+                            rep.converged, rep.linear_iterations, np.array(rep.cfl_history),
+                            np.array(rep.linear_history, dtype=int),
+                            np.array(rep.linear_residual_history))
 
     def step(self, dt, *, alpha_deg=None, nodes=None, tolerance=1e-4,
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
