@@ -187,15 +187,27 @@ def test_rigid_membrane_o_and_c_grids_agree():
         # support_length 0, the coupled model's supports (as the refinement study; with the
         # default 2 % supports the quick C-grid's steady solve takes 20 iterations, and did not
         # converge before the C-grid's cells were numbered across the cut: docs/fluid.md).
-        # k = 1: the C-grid's steady solve takes 22 iterations (28 with the cells numbered
-        # row by row along the C), 51 with the default k = 2.
+        # k = 1: the C-grid's steady solve takes 26 iterations (22, with 3 621 Krylov
+        # iterations against 3 095, before the continuation followed the linear solve; 28
+        # with the cells numbered row by row along the C).
         mesh, r = _rigid_membrane("quick", 1.0, topology=topology, support_length=0.0)
         res[topology] = r
         assert 0.35 < r.cl < 0.44 and 0.05 < r.cd < 0.08, (topology, r.cl, r.cd)
         assert r.iterations < 40
+        # The continuation's record: one entry per iteration; after an iteration whose GMRES
+        # failed (residual not halved) the CFL never exceeds half of that iteration's.
+        assert len(r.cfl_history) == len(r.linear_history) == r.iterations
+        assert r.linear_history.sum() == r.linear_iterations
+        for i in np.flatnonzero(r.linear_residual_history > 0.5):
+            assert r.cfl_history[i + 1:].max(initial=0) <= 0.5 * r.cfl_history[i]
     o, c = res["o"], res["c"]
     assert abs(o.cl - c.cl) / o.cl < 0.05
     assert abs(o.cd - c.cd) / o.cd < 0.03
+    # The difference product's step (1e-7 sqrt(p_abs / rho V^2)): 492 / 3 095 Krylov
+    # iterations (13 / 26 Newton); 1 464 / 3 621 with 1e-7 of p_abs, whose rounding stalled
+    # GMRES at ~1e-2 (benchmarks/README.md, "the C family's level-3 stall").
+    assert o.linear_iterations < 800 and c.linear_iterations < 3400, (o.linear_iterations,
+                                                                       c.linear_iterations)
 
 
 @pytest.mark.parametrize("preset, n_wake, second_order, bound", [
