@@ -76,7 +76,7 @@ def membrane_flow(mesh, average_t_end=30.0, average_from=15.0, dt_star=0.02):
     try:
         r = solver.solve_steady(tolerance=1e-6)
         return {"cl": r.cl, "cd": r.cd, "cm": r.cm, "steady": True, "iterations": r.iterations,
-                "seconds": time.perf_counter() - t0}
+                "linear_iterations": r.linear_iterations, "seconds": time.perf_counter() - t0}
     except ConvergenceError as e:
         print(f"    steady solve failed ({e}); time-averaging", flush=True)
     unit = cond.chord / cond.velocity
