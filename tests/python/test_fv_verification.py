@@ -204,7 +204,7 @@ def test_rigid_membrane_o_and_c_grids_agree():
     assert abs(o.cl - c.cl) / o.cl < 0.05
     assert abs(o.cd - c.cd) / o.cd < 0.03
     # The difference product's step (1e-7 sqrt(p_abs / rho V^2)): 492 / 3 095 Krylov
-    # iterations (13 / 26 Newton); 1 464 / 3 621 with 1e-7 of p_abs, whose rounding stalled
+    # iterations (13 / 26 Newton); 1 463 / 3 621 with 1e-7 of p_abs, whose rounding stalled
     # GMRES at ~1e-2 (benchmarks/README.md, "the C family's level-3 stall").
     assert o.linear_iterations < 800 and c.linear_iterations < 3400, (o.linear_iterations,
                                                                        c.linear_iterations)
