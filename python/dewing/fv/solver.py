@@ -410,9 +410,11 @@ class FlowSolver:
         ``linear_restart`` (default 80) Krylov vectors and stops after
         ``linear_max_iterations`` (default 400) in all. As measured (benchmarks/README.md,
         "Steady solves"): with these, the membrane's coarse and quick O- and C-grids converge
-        to 1e-8 in 14-16 Newton iterations with either product, the linearised one with
-        ~3x fewer Krylov iterations and 0.3-0.4x the time; on the DFG 2D-1 triangles and the
-        Re 40 cylinder both need the same iterations. With GMRES(40) stopped at 200
+        to 1e-8 in 14-16 Newton iterations with either product; since the difference step
+        scales with 1 / M (low Mach) the two need about the same Krylov iterations (quick O:
+        456 and 469, quick C: 1 961 and 1 751), the linearised one 0.87-0.92x the CPU time
+        (each of its Krylov iterations is cheaper); on the DFG 2D-1 triangles and the Re 40
+        cylinder both need the same iterations. With GMRES(40) stopped at 200
         iterations (the step's settings) the linear solves of the C-grid's steady solves end
         short of ``linear_tolerance`` and the CFL continuation stalls (quick C-grid: 26 Newton
         iterations with the difference, 100 with the linearised product).
