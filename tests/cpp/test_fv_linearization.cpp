@@ -77,6 +77,22 @@ TEST(FvLinearization, AusmJacobianIsTheDerivativeOfTheFlux) {
 
 namespace {
 
+// Air, viscous (mu 1e-3 V: a low Reynolds number, the viscous terms large) or inviscid.
+GasModel test_gas(double speed, bool viscous) {
+  GasModel gas;
+  gas.viscosity = viscous ? 1e-3 * speed : 0.0;
+  return gas;
+}
+
+// The scales of a flow at `speed` (m/s), AUSM+-up's cut-off at its Mach number.
+FlowOptions test_options(double speed) {
+  FlowOptions o;
+  o.reference_velocity = speed;
+  o.reference_density = 1.2;
+  o.ausm.cutoff_mach = speed / 340.0;
+  return o;
+}
+
 // A smooth, non-uniform flow on a distorted mixed mesh, every boundary kind the residual
 // differentiates on some group, and grid fluxes on every face.
 struct Case {
@@ -99,13 +115,8 @@ Case make_case(double speed, const BoundaryKind kinds[4], bool viscous) {
     if (bc.kind == BoundaryKind::PressureOutlet) bc.data.col(0).setConstant(3.0);
     bcs.push_back(bc);
   }
-  GasModel gas;
-  gas.viscosity = viscous ? 1e-3 * speed : 0.0;
-  FlowOptions o;
-  o.reference_velocity = speed;
-  o.reference_density = 1.2;
-  o.ausm.cutoff_mach = speed / 340.0;
-  cs.model = std::make_unique<FlowModel>(Mesh(m), gas, bcs, o);
+  cs.model =
+      std::make_unique<FlowModel>(Mesh(m), test_gas(speed, viscous), bcs, test_options(speed));
   std::mt19937 gen(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   VecX gf(m.n_faces());
@@ -253,13 +264,7 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
       bcs[1].kind = BoundaryKind::FarField;
       bcs[1].data = State(mesh.group_faces(1).size(), 4);
       bcs[1].data.rowwise() = wf.transpose();
-      GasModel gas;
-      gas.viscosity = viscous ? 1e-3 * speed : 0.0;
-      FlowOptions o;
-      o.reference_velocity = speed;
-      o.reference_density = 1.2;
-      o.ausm.cutoff_mach = speed / 340.0;
-      const FlowModel model(Mesh(mesh), gas, bcs, o);
+      const FlowModel model(Mesh(mesh), test_gas(speed, viscous), bcs, test_options(speed));
       const double q = 0.5 * 1.2 * speed * speed;
       State w(nc, 4), dw(nc, 4);
       for (int c = 0; c < nc; ++c) {
@@ -275,7 +280,7 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
       State r0;
       model.residual(w, r0, &lin);
       double vmax = 0;
-      const double ref[4] = {gas.reference_pressure, speed, speed, 288.15};
+      const double ref[4] = {model.gas().reference_pressure, speed, speed, 288.15};
       for (int c = 0; c < nc; ++c)
         for (int k = 0; k < 4; ++k) vmax = std::max(vmax, std::abs(dw(c, k)) / ref[k]);
       State dr;
