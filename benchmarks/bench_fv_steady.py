@@ -29,11 +29,8 @@ def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
     t0 = time.perf_counter()
     mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer)
     t_mesh = time.perf_counter() - t0
-    cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=mach)
-    bcs = {"inlet": "velocity_inlet", "outlet": "pressure_outlet", "walls": "wall",
-           "cylinder": "wall"}
-    solver = dewing.FlowSolver(mesh, cond, bcs, load_walls=["cylinder"])
-    solver.set_inlet_velocity("inlet", dewing.fv.dfg_inlet_profile(mesh))
+    solver = dewing.fv.dfg_solver(mesh, mach)
+    cond = solver.conditions
     t0 = time.perf_counter()
     kw = {} if levels is None else {"multigrid_levels": levels}
     res = solver.solve_steady(tolerance=tolerance, **kw)

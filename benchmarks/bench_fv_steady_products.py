@@ -41,13 +41,7 @@ def solver_of(case):
         return dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"},
                                  far_field_speed_ratio=1.0)
     if kind == "dfg":
-        mesh = fv.dfg_mesh(float(rest))
-        cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=0.01)
-        s = dewing.FlowSolver(mesh, cond, {"inlet": "velocity_inlet", "outlet": "pressure_outlet",
-                                           "walls": "wall", "cylinder": "wall"},
-                              load_walls=["cylinder"])
-        s.set_inlet_velocity("inlet", fv.dfg_inlet_profile(mesh))
-        return s
+        return fv.dfg_solver(fv.dfg_mesh(float(rest)))
     raise SystemExit(f"unknown case {case!r}")
 
 

@@ -445,12 +445,7 @@ def test_a_slow_gust_gives_the_quasi_steady_lift_of_the_rigid_wing(mode, toleran
 def _dfg_solve(h, quads=False, **options):
     """DFG 2D-1 (Re 20, channel with a cylinder) on a Gmsh mesh: (mesh, steady result)."""
     mesh = fv.dfg_mesh(h, quads=quads)
-    cond = dewing.FlowConditions(reynolds=20, velocity=0.2, chord=0.1, alpha_deg=0.0, mach=0.01)
-    s = dewing.FlowSolver(mesh, cond, {"inlet": "velocity_inlet", "outlet": "pressure_outlet",
-                                       "walls": "wall", "cylinder": "wall"},
-                          load_walls=["cylinder"])
-    s.set_inlet_velocity("inlet", fv.dfg_inlet_profile(mesh))
-    return mesh, s.solve_steady(**options)
+    return mesh, fv.dfg_solver(mesh).solve_steady(**options)
 
 
 def test_dfg_steady_multigrid_converges_on_triangles_and_quads():

@@ -30,7 +30,7 @@ from .results import FlowHistory, StepReport, SteadyResult, SurfaceData
 from .solver import BOUNDARY_KINDS, LINEAR_SOLVERS, FlowSolver
 from .io import write_vtk
 from .dfg import (DFG_2D1_GEOMETRY, DFG_2D1_REFERENCE, dfg_inlet_profile, dfg_mesh,
-                  dfg_pressure_difference)
+                  dfg_pressure_difference, dfg_solver)
 
 __all__ = [
     "FlowConditions",
@@ -56,6 +56,7 @@ __all__ = [
     "gas_model",
     "dfg_mesh",
     "dfg_inlet_profile",
+    "dfg_solver",
     "dfg_pressure_difference",
     "DFG_2D1_REFERENCE",
     "DFG_2D1_GEOMETRY",

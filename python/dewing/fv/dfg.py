@@ -19,16 +19,16 @@ from .._validate import positive
 from .mesh import Mesh, read_mesh
 
 __all__ = ["DFG_2D1_REFERENCE", "DFG_2D1_GEOMETRY", "dfg_mesh", "dfg_inlet_profile",
-           "dfg_pressure_difference"]
+           "dfg_solver", "dfg_pressure_difference"]
 
 #: Reference values of DFG 2D-1 (John and Matthies 2001 / Nabh's high-accuracy values, the
 #: benchmark's converged numbers): drag and lift coefficients, pressure difference
 #: p(0.15, 0.2) - p(0.25, 0.2) (Pa, for rho = 1).
 DFG_2D1_REFERENCE = {"cd": 5.57953523384, "cl": 0.010618948146, "delta_p": 0.11752016697}
 
-#: Channel length and height, cylinder centre and diameter (m), U_max (m/s).
+#: Channel length and height, cylinder centre and diameter (m), the inflow profile's U_max and mean (m/s).
 DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diameter": 0.1,
-                    "u_max": 0.3}
+                    "u_max": 0.3, "u_mean": 0.2}
 
 
 def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False,
@@ -145,6 +145,23 @@ def dfg_inlet_profile(mesh: Mesh) -> np.ndarray:
     H = g["height"]
     u = 4.0 * g["u_max"] * y * (H - y) / H**2
     return np.column_stack([u, np.zeros_like(u)])
+
+
+def dfg_solver(mesh: Mesh, mach: float = 0.01):
+    """The benchmark's flow on a mesh of :func:`dfg_mesh`: a ``FlowSolver`` at Re 20 (mean
+    inflow 0.2 m/s, D = 0.1 m, the coefficients' scales), Mach number ``mach`` (default 0.01:
+    incompressible to O(M^2)), the parabolic inflow on "inlet", a pressure outlet, no slip on
+    "walls" and "cylinder", the loads on the cylinder. Not yet solved."""
+    from .conditions import FlowConditions
+    from .solver import FlowSolver
+
+    g = DFG_2D1_GEOMETRY
+    cond = FlowConditions(reynolds=20, velocity=g["u_mean"], chord=g["diameter"],
+                          alpha_deg=0.0, mach=mach)
+    s = FlowSolver(mesh, cond, {"inlet": "velocity_inlet", "outlet": "pressure_outlet",
+                                "walls": "wall", "cylinder": "wall"}, load_walls=["cylinder"])
+    s.set_inlet_velocity("inlet", dfg_inlet_profile(mesh))
+    return s
 
 
 def dfg_pressure_difference(solver, group: str = "cylinder") -> float:
