@@ -305,7 +305,9 @@ def main():
     p.add_argument("--part", action="append", required=True,
                    choices=("membrane-o", "membrane-c", "sensitivity", "presets", "step-cost",
                             "cylinder", "dfg"))
-    p.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
+    p.add_argument("--levels", type=float, nargs="+", default=[0, 1, 2, 3],
+                   help="membrane levels k (counts x 1.5^k; a fractional k whose counts are "
+                        "integers, e.g. 3 + log(2) / log(1.5) for level 3 doubled)")
     p.add_argument("--sensitivity-level", type=int, default=1)
     p.add_argument("--reference", default=None,
                    help="JSON of a membrane-o run: the presets' errors against its extrapolation")

@@ -259,11 +259,15 @@ def test_c_grid_time_steps_need_few_krylov_iterations(preset, n_wake, second_ord
 
 
 # Richardson-extrapolated cl and cd of the rigid membrane (Re 2500, alpha 4 deg,
-# characteristic far field at 100 chords, support_length 0) from the three finest O-grids
-# (38 880 to 87 480 cells; observed orders 0.63 and 1.08, GCI 0.37 % and 0.25 %) of
-# benchmarks/study_mesh_refinement.py --part membrane-o (docs/fluid.md, "Mesh presets").
+# characteristic far field at 100 chords, support_length 0) from the three finest O-grids of
+# benchmarks/study_mesh_refinement.py --part membrane-o (docs/fluid.md, "Mesh presets"):
+# with the far field's k = 1 (38 880 to 87 480 cells; observed orders 0.63 and 1.08, GCI 0.37 %
+# and 0.25 %), and with the default k = 2 (38 880 to 349 920 cells, ratios 1.5 and 2; orders
+# 3.0 and 3.0, GCI 0.006 % and 0.007 %; the C family agrees to 0.04 % and 0.12 %).
 MEMBRANE_CL_EXTRAPOLATED = 0.38931
 MEMBRANE_CD_EXTRAPOLATED = 0.064148
+MEMBRANE_CL_REFERENCE = 0.39102
+MEMBRANE_CD_REFERENCE = 0.064018
 
 
 @pytest.mark.slow
@@ -279,6 +283,22 @@ def test_rigid_membrane_presets_against_the_extrapolated_lift_and_drag(preset, b
           f"{r.iterations} iterations")
     assert abs(r.cl / MEMBRANE_CL_EXTRAPOLATED - 1) < bound
     assert abs(r.cd / MEMBRANE_CD_EXTRAPOLATED - 1) < bound
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset, topology, bound", [
+    ("quick", "o", 0.01), ("paper", "o", 0.005), ("quick", "c", 0.02), ("paper", "c", 0.005)])
+def test_rigid_membrane_presets_with_the_default_far_field_against_the_reference(
+        preset, topology, bound):
+    """The presets at the default far field (k = 2) against the k = 2 family's extrapolation,
+    whose finest level has 349 920 cells: measured O +0.50 % / +0.07 % (quick), +0.07 % /
+    +0.03 % (paper); C -1.58 % / -0.44 % and -0.08 % / -0.04 %. The quick O-grid's 1 % bound is
+    the one of the step's timing target (issue 11: the preset within 1 % in cl)."""
+    mesh, r = _rigid_membrane(preset, topology=topology, support_length=0.0)
+    print(f"membrane {preset} {topology}: {mesh.n_cells} cells, cl {r.cl:.5f}, cd {r.cd:.6f}, "
+          f"{r.iterations} iterations")
+    assert abs(r.cl / MEMBRANE_CL_REFERENCE - 1) < bound
+    assert abs(r.cd / MEMBRANE_CD_REFERENCE - 1) < bound
 
 
 def _poiseuille(nx, ny):
