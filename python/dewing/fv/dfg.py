@@ -32,7 +32,8 @@ DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diamet
 
 
 def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False,
-             boundary_layer: bool = False) -> Mesh:
+             boundary_layer: bool = False, ring: str | None = None,
+             ring_radius: float = 0.1) -> Mesh:
     """A Gmsh (Frontal-Delaunay) triangle mesh of the DFG 2D-1 channel.
 
     Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
@@ -52,6 +53,13 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         raise ValueError(f"cylinder_refinement must lie in [1, 100], got {cylinder_refinement!r}")
     if not 1e-4 <= h <= 0.2:
         raise ValueError(f"h must lie in [1e-4, 0.2] m, got {h!r}")
+    if ring not in (None, "quads", "triangles"):
+        raise ValueError(f"ring must be None, 'quads' or 'triangles', got {ring!r}")
+    ring_radius = positive(ring_radius, "ring_radius")
+    if ring is not None and not 0.06 <= ring_radius <= 0.14:
+        raise ValueError(f"ring_radius must lie in [0.06, 0.14] m, got {ring_radius!r}")
+    if ring is not None and (quads or boundary_layer):
+        raise ValueError("ring excludes quads and boundary_layer")
     try:
         import gmsh
     except ImportError as e:  # pragma: no cover
@@ -65,27 +73,30 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("dfg_2d1")
-        occ = gmsh.model.occ
-        box = occ.addRectangle(0.0, 0.0, 0.0, L, H)
-        disk = occ.addDisk(xc, yc, 0.0, D / 2, D / 2)
-        out, _ = occ.cut([(2, box)], [(2, disk)])
-        occ.synchronize()
-        surf = out[0][1]
-        groups = {"inlet": [], "outlet": [], "walls": [], "cylinder": []}
-        for _, tag in gmsh.model.getBoundary([(2, surf)], oriented=False):
-            x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(1, tag)
-            # (gmsh pads bounding boxes by ~1e-7)
-            if x1 - x0 < 1e-5 and abs(x0) < 1e-5:
-                groups["inlet"].append(tag)
-            elif x1 - x0 < 1e-5:
-                groups["outlet"].append(tag)
-            elif y1 - y0 < 1e-5:
-                groups["walls"].append(tag)
-            else:
-                groups["cylinder"].append(tag)
+        if ring is None:
+            occ = gmsh.model.occ
+            box = occ.addRectangle(0.0, 0.0, 0.0, L, H)
+            disk = occ.addDisk(xc, yc, 0.0, D / 2, D / 2)
+            out, _ = occ.cut([(2, box)], [(2, disk)])
+            occ.synchronize()
+            surfaces = [out[0][1]]
+            groups = {"inlet": [], "outlet": [], "walls": [], "cylinder": []}
+            for _, tag in gmsh.model.getBoundary([(2, surfaces[0])], oriented=False):
+                x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(1, tag)
+                # (gmsh pads bounding boxes by ~1e-7)
+                if x1 - x0 < 1e-5 and abs(x0) < 1e-5:
+                    groups["inlet"].append(tag)
+                elif x1 - x0 < 1e-5:
+                    groups["outlet"].append(tag)
+                elif y1 - y0 < 1e-5:
+                    groups["walls"].append(tag)
+                else:
+                    groups["cylinder"].append(tag)
+        else:
+            surfaces, groups = _ring_geometry(gmsh, h / ref, ring_radius, ring == "quads")
         for name, tags in groups.items():
             gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, tags), name)
-        gmsh.model.addPhysicalGroup(2, [surf])
+        gmsh.model.addPhysicalGroup(2, surfaces)
         f = gmsh.model.mesh.field
         dist = f.add("Distance")
         f.setNumbers(dist, "CurvesList", groups["cylinder"])
@@ -136,6 +147,50 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         return read_mesh(path)
     finally:
         os.remove(path)
+
+
+def _ring_geometry(gmsh, spacing, radius, recombine):
+    """The channel in Gmsh's built-in kernel with a structured ring 0.05 <= r <= ``radius``
+    round the cylinder: four transfinite sectors of n_theta / 4 cells along the wall (wall
+    spacing about ``spacing``) and n_r layers whose thickness grows with r in proportion
+    (geometric ratio exp(2 pi / n_theta): square cells, r dtheta = dr), quadrilaterals if
+    ``recombine``, else each split into two triangles (alternating diagonals). Returns the
+    surfaces and the boundary groups' curves."""
+    g = DFG_2D1_GEOMETRY
+    L, H, (xc, yc), r0 = g["length"], g["height"], g["centre"], g["diameter"] / 2
+    geo = gmsh.model.geo
+    quarter = max(2, round(2 * np.pi * r0 / spacing / 4))
+    dtheta = 2 * np.pi / (4 * quarter)
+    layers = max(1, round(np.log(radius / r0) / dtheta))
+    growth = (radius / r0) ** (1.0 / layers)
+    centre = geo.addPoint(xc, yc, 0.0)
+    inner = [geo.addPoint(xc + r0 * np.cos(a), yc + r0 * np.sin(a), 0.0)
+             for a in np.arange(4) * np.pi / 2]
+    outer = [geo.addPoint(xc + radius * np.cos(a), yc + radius * np.sin(a), 0.0)
+             for a in np.arange(4) * np.pi / 2]
+    arcs_in = [geo.addCircleArc(inner[i], centre, inner[(i + 1) % 4]) for i in range(4)]
+    arcs_out = [geo.addCircleArc(outer[i], centre, outer[(i + 1) % 4]) for i in range(4)]
+    spokes = [geo.addLine(inner[i], outer[i]) for i in range(4)]
+    sectors = []
+    for i in range(4):
+        loop = geo.addCurveLoop([spokes[i], arcs_out[i], -spokes[(i + 1) % 4], -arcs_in[i]])
+        sectors.append(geo.addPlaneSurface([loop]))
+    corners = [geo.addPoint(0.0, 0.0, 0.0), geo.addPoint(L, 0.0, 0.0), geo.addPoint(L, H, 0.0),
+               geo.addPoint(0.0, H, 0.0)]
+    bottom, outlet, top, inlet = (geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4))
+    box = geo.addCurveLoop([bottom, outlet, top, inlet])
+    channel = geo.addPlaneSurface([box, geo.addCurveLoop(arcs_out)])
+    for c in arcs_in + arcs_out:
+        geo.mesh.setTransfiniteCurve(c, quarter + 1)
+    for c in spokes:
+        geo.mesh.setTransfiniteCurve(c, layers + 1, "Progression", growth)
+    for s in sectors:
+        geo.mesh.setTransfiniteSurface(s, "Left" if recombine else "AlternateLeft")
+        if recombine:
+            geo.mesh.setRecombine(2, s)
+    geo.synchronize()
+    return sectors + [channel], {"inlet": [inlet], "outlet": [outlet], "walls": [bottom, top],
+                                 "cylinder": arcs_in}
 
 
 def dfg_inlet_profile(mesh: Mesh) -> np.ndarray:
