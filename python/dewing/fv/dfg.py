@@ -32,8 +32,8 @@ DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diamet
 
 
 def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False,
-             boundary_layer: bool = False, ring: str | None = None,
-             ring_radius: float = 0.1) -> Mesh:
+             boundary_layer: bool = False, ring: str | None = None, ring_radius: float = 0.1,
+             mirror: bool = False) -> Mesh:
     """A Gmsh (Frontal-Delaunay) triangle mesh of the DFG 2D-1 channel.
 
     Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
@@ -44,6 +44,13 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
     field: first layer h / (2 cylinder_refinement), growth 1.1, 4 h / cylinder_refinement
     thick), the rest triangles; Gmsh's boundary-layer meshes are not reproducible to the cell
     (h = 0.0192: 9 862 or 9 882 cells from one run to the next), the triangle meshes are.
+    ``ring``: a structured ring D/2 <= r <= ``ring_radius`` round the cylinder (four
+    transfinite sectors, the wall spacing h / cylinder_refinement, square cells whose size
+    grows with r), of "quads" or "triangles" (each quadrilateral split in two), the rest
+    triangles. ``mirror``: mesh the channel below the cylinder's centre line (y <= 0.2) and
+    reflect it, so that the mesh is symmetric about y = 0.2 up to y = 0.4; the strip
+    0.4 <= y <= 0.41 is one layer of quadrilaterals (triangles if neither ``quads`` nor
+    ``ring`` is "quads") on the reflected wall nodes.
     Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0
     and 0.41), "cylinder". Needs the gmsh Python package (``pip install gmsh``).
     """
@@ -60,12 +67,15 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         raise ValueError(f"ring_radius must lie in [0.06, 0.14] m, got {ring_radius!r}")
     if ring is not None and (quads or boundary_layer):
         raise ValueError("ring excludes quads and boundary_layer")
+    if mirror and boundary_layer:
+        raise ValueError("mirror excludes boundary_layer")
     try:
         import gmsh
     except ImportError as e:  # pragma: no cover
         raise ImportError("dewing.fv.dfg_mesh needs gmsh (pip install gmsh)") from e
     g = DFG_2D1_GEOMETRY
     L, H, (xc, yc), D = g["length"], g["height"], g["centre"], g["diameter"]
+    top = yc if mirror else H  # the meshed part of the channel: 0 <= y <= top
     initialised = gmsh.isInitialized()
     if not initialised:
         gmsh.initialize(["-noenv"])
@@ -75,7 +85,7 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         gmsh.model.add("dfg_2d1")
         if ring is None:
             occ = gmsh.model.occ
-            box = occ.addRectangle(0.0, 0.0, 0.0, L, H)
+            box = occ.addRectangle(0.0, 0.0, 0.0, L, top)
             disk = occ.addDisk(xc, yc, 0.0, D / 2, D / 2)
             out, _ = occ.cut([(2, box)], [(2, disk)])
             occ.synchronize()
@@ -88,15 +98,14 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
                     groups["inlet"].append(tag)
                 elif x1 - x0 < 1e-5:
                     groups["outlet"].append(tag)
+                elif y1 - y0 < 1e-5 and mirror and abs(y0 - yc) < 1e-5:
+                    pass  # the centre line: interior once reflected
                 elif y1 - y0 < 1e-5:
                     groups["walls"].append(tag)
                 else:
                     groups["cylinder"].append(tag)
         else:
-            surfaces, groups = _ring_geometry(gmsh, h / ref, ring_radius, ring == "quads")
-        for name, tags in groups.items():
-            gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, tags), name)
-        gmsh.model.addPhysicalGroup(2, surfaces)
+            surfaces, groups = _ring_geometry(gmsh, h / ref, ring_radius, ring == "quads", mirror)
         f = gmsh.model.mesh.field
         dist = f.add("Distance")
         f.setNumbers(dist, "CurvesList", groups["cylinder"])
@@ -134,28 +143,101 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
             gmsh.option.setNumber("Mesh.RecombineAll", 1)
             gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)
         gmsh.model.mesh.generate(2)
-        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        fd, path = tempfile.mkstemp(suffix=".msh")
-        os.close(fd)
-        gmsh.write(path)
+        if mirror:
+            half = _gmsh_cells(gmsh, groups)
+        else:
+            for name, tags in groups.items():
+                gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, tags), name)
+            gmsh.model.addPhysicalGroup(2, surfaces)
+            gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+            fd, path = tempfile.mkstemp(suffix=".msh")
+            os.close(fd)
+            gmsh.write(path)
     finally:
         if initialised:
             gmsh.model.remove()
         else:
             gmsh.finalize()
+    if mirror:
+        return _mirrored(*half, band=yc + max(D, ring_radius if ring else 0.0))
     try:
         return read_mesh(path)
     finally:
         os.remove(path)
 
 
-def _ring_geometry(gmsh, spacing, radius, recombine):
-    """The channel in Gmsh's built-in kernel with a structured ring 0.05 <= r <= ``radius``
-    round the cylinder: four transfinite sectors of n_theta / 4 cells along the wall (wall
-    spacing about ``spacing``) and n_r layers whose thickness grows with r in proportion
-    (geometric ratio exp(2 pi / n_theta): square cells, r dtheta = dr), quadrilaterals if
-    ``recombine``, else each split into two triangles (alternating diagonals). Returns the
-    surfaces and the boundary groups' curves."""
+def _gmsh_cells(gmsh, groups):
+    """The current Gmsh model's mesh: node coordinates (n, 2), triangles (n, 3), quadrilaterals
+    (n, 4) (node indices) and per group its boundary edges (n, 2)."""
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    order = np.argsort(tags)
+    tags = tags[order]
+    pts = xyz.reshape(-1, 3)[order, :2]
+
+    def index(t):
+        return np.searchsorted(tags, np.asarray(t))
+
+    cells = {3: [], 4: []}
+    types, _, nodes = gmsh.model.mesh.getElements(2)
+    for t, nd in zip(types, nodes):
+        k = {2: 3, 3: 4}[int(t)]
+        cells[k].append(index(nd).reshape(-1, k))
+    edges = {}
+    for name, curves in groups.items():
+        e = []
+        for c in curves:
+            types, _, nodes = gmsh.model.mesh.getElements(1, c)
+            e += [index(nd).reshape(-1, 2) for nd in nodes]
+        edges[name] = np.concatenate(e)
+    tri = np.concatenate(cells[3]) if cells[3] else np.zeros((0, 3), int)
+    quad = np.concatenate(cells[4]) if cells[4] else np.zeros((0, 4), int)
+    return pts, tri, quad, edges
+
+
+def _mirrored(pts, tri, quad, edges, band):
+    """The mesh of the lower half channel (0 <= y <= 0.2) reflected about the cylinder's centre
+    line y = 0.2, the reflected nodes above y = ``band`` then stretched in y, linearly, to
+    reach the channel's top wall at 0.41 instead of 0.4 (the cells there 1 + 0.01 / (0.4 -
+    band) times taller): a Mesh through read_mesh's path."""
+    import meshio
+
+    from .mesh import _mesh_of
+
+    g = DFG_2D1_GEOMETRY
+    H, yc = g["height"], g["centre"][1]
+    n = len(pts)
+    on = np.abs(pts[:, 1] - yc) < 1e-9
+    image = np.where(on, np.arange(n), 0)
+    image[~on] = n + np.arange(np.count_nonzero(~on))
+    up = pts[~on] * [1.0, -1.0] + [0.0, 2 * yc]
+    y = up[:, 1]
+    up[:, 1] = np.where(y > band, band + (y - band) * (H - band) / (2 * yc - band), y)
+    nodes = np.concatenate([pts, up])
+    # counter-clockwise: the reflection reverses the orientation
+    tris = np.concatenate([tri, image[tri][:, ::-1]])
+    quads = np.concatenate([quad, image[quad][:, ::-1]])
+    blocks, phys, field = [], [], {}
+    for t, v in (("triangle", tris), ("quad", quads)):
+        if len(v):
+            blocks.append((t, v))
+            phys.append(np.zeros(len(v), np.int64))
+    for k, (name, e) in enumerate(edges.items()):
+        blocks.append(("line", np.concatenate([e, image[e]])))
+        phys.append(np.full(2 * len(e), k + 1))
+        field[name] = np.array([k + 1, 1])
+    m = meshio.Mesh(np.column_stack([nodes, np.zeros(len(nodes))]), blocks,
+                    cell_data={"gmsh:physical": phys}, field_data=field)
+    return _mesh_of(m, 0.95)
+
+
+def _ring_geometry(gmsh, spacing, radius, recombine, half):
+    """The channel in Gmsh's built-in kernel with a structured ring D/2 <= r <= ``radius``
+    round the cylinder: transfinite quarter sectors of n_theta / 4 cells along the wall (the
+    wall spacing about ``spacing``) and n_r layers whose thickness grows in proportion to r
+    (geometric ratio exp(2 pi / n_theta): square cells, dr = r dtheta), quadrilaterals if
+    ``recombine``, else each split into two triangles (alternating diagonals); ``half``: only
+    the channel below the centre line y = 0.2 (two sectors). Returns the surfaces and the
+    boundary groups' curves."""
     g = DFG_2D1_GEOMETRY
     L, H, (xc, yc), r0 = g["length"], g["height"], g["centre"], g["diameter"] / 2
     geo = gmsh.model.geo
@@ -163,23 +245,38 @@ def _ring_geometry(gmsh, spacing, radius, recombine):
     dtheta = 2 * np.pi / (4 * quarter)
     layers = max(1, round(np.log(radius / r0) / dtheta))
     growth = (radius / r0) ** (1.0 / layers)
+    angles = np.pi * (np.array([1.0, 1.5, 2.0]) if half else np.arange(4) / 2)
+    n_sectors = 2 if half else 4
     centre = geo.addPoint(xc, yc, 0.0)
-    inner = [geo.addPoint(xc + r0 * np.cos(a), yc + r0 * np.sin(a), 0.0)
-             for a in np.arange(4) * np.pi / 2]
-    outer = [geo.addPoint(xc + radius * np.cos(a), yc + radius * np.sin(a), 0.0)
-             for a in np.arange(4) * np.pi / 2]
-    arcs_in = [geo.addCircleArc(inner[i], centre, inner[(i + 1) % 4]) for i in range(4)]
-    arcs_out = [geo.addCircleArc(outer[i], centre, outer[(i + 1) % 4]) for i in range(4)]
-    spokes = [geo.addLine(inner[i], outer[i]) for i in range(4)]
+    inner = [geo.addPoint(xc + r0 * np.cos(a), yc + r0 * np.sin(a), 0.0) for a in angles]
+    outer = [geo.addPoint(xc + radius * np.cos(a), yc + radius * np.sin(a), 0.0) for a in angles]
+    n = len(angles)
+    arcs_in = [geo.addCircleArc(inner[i], centre, inner[(i + 1) % n]) for i in range(n_sectors)]
+    arcs_out = [geo.addCircleArc(outer[i], centre, outer[(i + 1) % n]) for i in range(n_sectors)]
+    spokes = [geo.addLine(inner[i], outer[i]) for i in range(n)]
     sectors = []
-    for i in range(4):
-        loop = geo.addCurveLoop([spokes[i], arcs_out[i], -spokes[(i + 1) % 4], -arcs_in[i]])
+    for i in range(n_sectors):
+        loop = geo.addCurveLoop([spokes[i], arcs_out[i], -spokes[(i + 1) % n], -arcs_in[i]])
         sectors.append(geo.addPlaneSurface([loop]))
-    corners = [geo.addPoint(0.0, 0.0, 0.0), geo.addPoint(L, 0.0, 0.0), geo.addPoint(L, H, 0.0),
-               geo.addPoint(0.0, H, 0.0)]
-    bottom, outlet, top, inlet = (geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4))
-    box = geo.addCurveLoop([bottom, outlet, top, inlet])
-    channel = geo.addPlaneSurface([box, geo.addCurveLoop(arcs_out)])
+    if half:
+        corners = [geo.addPoint(0.0, 0.0, 0.0), geo.addPoint(L, 0.0, 0.0),
+                   geo.addPoint(L, yc, 0.0), geo.addPoint(0.0, yc, 0.0)]
+        bottom = geo.addLine(corners[0], corners[1])
+        outlet = geo.addLine(corners[1], corners[2])
+        right = geo.addLine(corners[2], outer[2])
+        left = geo.addLine(outer[0], corners[3])
+        inlet = geo.addLine(corners[3], corners[0])
+        loop = geo.addCurveLoop([bottom, outlet, right, -arcs_out[1], -arcs_out[0], left, inlet])
+        channel = geo.addPlaneSurface([loop])
+        walls = [bottom]
+    else:
+        corners = [geo.addPoint(0.0, 0.0, 0.0), geo.addPoint(L, 0.0, 0.0),
+                   geo.addPoint(L, H, 0.0), geo.addPoint(0.0, H, 0.0)]
+        bottom, outlet, top, inlet = (geo.addLine(corners[i], corners[(i + 1) % 4])
+                                      for i in range(4))
+        box = geo.addCurveLoop([bottom, outlet, top, inlet])
+        channel = geo.addPlaneSurface([box, geo.addCurveLoop(arcs_out)])
+        walls = [bottom, top]
     for c in arcs_in + arcs_out:
         geo.mesh.setTransfiniteCurve(c, quarter + 1)
     for c in spokes:
@@ -189,7 +286,7 @@ def _ring_geometry(gmsh, spacing, radius, recombine):
         if recombine:
             geo.mesh.setRecombine(2, s)
     geo.synchronize()
-    return sectors + [channel], {"inlet": [inlet], "outlet": [outlet], "walls": [bottom, top],
+    return sectors + [channel], {"inlet": [inlet], "outlet": [outlet], "walls": walls,
                                  "cylinder": arcs_in}
 
 
