@@ -21,13 +21,13 @@ import sys
 import time
 
 
-def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
+def one_run(h, tolerance, levels, quads, mach, boundary_layer=False, mirror=True):
     import resource
 
     import dewing
 
     t0 = time.perf_counter()
-    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer)
+    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer, mirror=mirror)
     t_mesh = time.perf_counter() - t0
     solver = dewing.fv.dfg_solver(mesh, mach)
     cond = solver.conditions
@@ -79,12 +79,14 @@ def main():
     p.add_argument("--quads", action="store_true", help="recombine into quadrilaterals")
     p.add_argument("--boundary-layer", action="store_true",
                    help="quadrilateral layers on the cylinder (dfg_mesh(boundary_layer=True))")
+    p.add_argument("--unmirrored", action="store_true",
+                   help="the whole channel triangulated at once (dfg_mesh(mirror=False))")
     p.add_argument("--json", default=None, help="write the results here")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach,
-                                 a.boundary_layer)))
+                                 a.boundary_layer, not (a.unmirrored or a.boundary_layer))))
         return
     print(f"bench_fv_steady: DFG 2D-1 (Re 20), M {a.mach}, residual drop {a.tolerance:g}, "
           f"{'quadrilaterals' if a.quads else 'triangles'}, median of {a.repeats}")
@@ -103,6 +105,8 @@ def main():
                     cmd.append("--quads")
                 if a.boundary_layer:
                     cmd.append("--boundary-layer")
+                if a.unmirrored:
+                    cmd.append("--unmirrored")
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode != 0:
                     print(f"  h {h}: failed: {res.stderr.strip().splitlines()[-1]}")

@@ -31,26 +31,35 @@ DFG_2D1_GEOMETRY = {"length": 2.2, "height": 0.41, "centre": (0.2, 0.2), "diamet
                     "u_max": 0.3, "u_mean": 0.2}
 
 
-def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = False,
+def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 8.0, quads: bool = False,
              boundary_layer: bool = False, ring: str | None = None, ring_radius: float = 0.1,
-             mirror: bool = False) -> Mesh:
+             mirror: bool = True, wake_refinement: float = 1.0) -> Mesh:
     """A Gmsh (Frontal-Delaunay) triangle mesh of the DFG 2D-1 channel.
 
     Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
-    linearly with the distance from the cylinder's surface over 0.15 m (1.5 D) and kept at most
-    ``2 h / 3`` in the near wake (0.25 <= x <= 1.0). The cell count is about 3.7 / h^2
-    (h = 0.009: ~46 000 triangles). ``quads``: recombine into quadrilaterals (Blossom), for
-    comparison. ``boundary_layer``: quadrilateral layers on the cylinder (Gmsh's BoundaryLayer
+    linearly with the distance from the cylinder's surface over 0.15 m (1.5 D), and at most
+    ``h / wake_refinement`` in the near wake (0.25 <= x <= 1.0; 1: no wake box). The cell
+    count is about 3.7 / h^2 with the defaults (h = 0.0085: ~45 000 triangles).
+
+    ``mirror`` (default): the channel below the cylinder's centre line (y <= 0.2) is meshed
+    and reflected about that line, the reflection's nodes above y = 0.2 + max(D,
+    ``ring_radius``) stretched linearly in y to reach the top wall (0.41 instead of 0.4, the
+    cells there 10 % taller): a mesh symmetric about the cylinder's centre line but for that
+    stretch. The lift, 0.2 % of the drag, is an antisymmetric quantity: on a triangulation
+    without that symmetry its discretisation error has a part of random sign and size that
+    changes from one triangulation to the next (standard deviation 1.9 % of cL at 45 000
+    cells, mirror=False); on the mirrored mesh the error is smooth in h (docs/fluid.md,
+    "DFG 2D-1 on Gmsh triangles"). ``mirror=False``: the whole channel triangulated at once
+    (the meshes of sessions 8 and before with ``cylinder_refinement=5, wake_refinement=1.5``).
+
+    ``quads``: recombine into quadrilaterals (Blossom), for comparison. ``boundary_layer``
+    (only with ``mirror=False``): quadrilateral layers on the cylinder (Gmsh's BoundaryLayer
     field: first layer h / (2 cylinder_refinement), growth 1.1, 4 h / cylinder_refinement
     thick), the rest triangles; Gmsh's boundary-layer meshes are not reproducible to the cell
     (h = 0.0192: 9 862 or 9 882 cells from one run to the next), the triangle meshes are.
-    ``ring``: a structured ring D/2 <= r <= ``ring_radius`` round the cylinder (four
-    transfinite sectors, the wall spacing h / cylinder_refinement, square cells whose size
-    grows with r), of "quads" or "triangles" (each quadrilateral split in two), the rest
-    triangles. ``mirror``: mesh the channel below the cylinder's centre line (y <= 0.2) and
-    reflect it, so that the mesh is symmetric about y = 0.2 up to y = 0.4; the strip
-    0.4 <= y <= 0.41 is one layer of quadrilaterals (triangles if neither ``quads`` nor
-    ``ring`` is "quads") on the reflected wall nodes.
+    ``ring``: a structured ring D/2 <= r <= ``ring_radius`` round the cylinder (transfinite
+    quarter sectors, the wall spacing h / cylinder_refinement, square cells growing with r),
+    of "quads" or "triangles" (each quadrilateral split in two), the rest triangles.
     Groups: "inlet" (x = 0), "outlet" (x = 2.2), "walls" (y = 0
     and 0.41), "cylinder". Needs the gmsh Python package (``pip install gmsh``).
     """
@@ -68,7 +77,10 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
     if ring is not None and (quads or boundary_layer):
         raise ValueError("ring excludes quads and boundary_layer")
     if mirror and boundary_layer:
-        raise ValueError("mirror excludes boundary_layer")
+        raise ValueError("mirror excludes boundary_layer (pass mirror=False)")
+    wake_ref = positive(wake_refinement, "wake_refinement")
+    if not 1.0 <= wake_ref <= 10.0:
+        raise ValueError(f"wake_refinement must lie in [1, 10], got {wake_refinement!r}")
     try:
         import gmsh
     except ImportError as e:  # pragma: no cover
@@ -116,16 +128,18 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 5.0, quads: bool = Fa
         f.setNumber(near, "SizeMax", h)
         f.setNumber(near, "DistMin", 0.0)
         f.setNumber(near, "DistMax", 0.15)
-        wake = f.add("Box")
-        f.setNumber(wake, "VIn", 2 * h / 3)
-        f.setNumber(wake, "VOut", h)
-        f.setNumber(wake, "XMin", xc + D / 2)
-        f.setNumber(wake, "XMax", 1.0)
-        f.setNumber(wake, "YMin", 0.0)
-        f.setNumber(wake, "YMax", H)
-        both = f.add("Min")
-        f.setNumbers(both, "FieldsList", [near, wake])
-        f.setAsBackgroundMesh(both)
+        size = near
+        if wake_ref > 1.0:
+            wake = f.add("Box")
+            f.setNumber(wake, "VIn", h / wake_ref)
+            f.setNumber(wake, "VOut", h)
+            f.setNumber(wake, "XMin", xc + D / 2)
+            f.setNumber(wake, "XMax", 1.0)
+            f.setNumber(wake, "YMin", 0.0)
+            f.setNumber(wake, "YMax", H)
+            size = f.add("Min")
+            f.setNumbers(size, "FieldsList", [near, wake])
+        f.setAsBackgroundMesh(size)
         if boundary_layer:
             layer = f.add("BoundaryLayer")
             f.setNumbers(layer, "CurvesList", groups["cylinder"])
