@@ -21,13 +21,16 @@ import sys
 import time
 
 
-def one_run(h, tolerance, levels, quads, mach, boundary_layer=False, mirror=True):
+def one_run(h, tolerance, levels, quads, mach, boundary_layer=False, mesh_options=None):
     import resource
 
     import dewing
 
     t0 = time.perf_counter()
-    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer, mirror=mirror)
+    opts = dict(mesh_options or {})
+    if boundary_layer:
+        opts.setdefault("mirror", False)
+    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer, **opts)
     t_mesh = time.perf_counter() - t0
     solver = dewing.fv.dfg_solver(mesh, mach)
     cond = solver.conditions
@@ -79,14 +82,16 @@ def main():
     p.add_argument("--quads", action="store_true", help="recombine into quadrilaterals")
     p.add_argument("--boundary-layer", action="store_true",
                    help="quadrilateral layers on the cylinder (dfg_mesh(boundary_layer=True))")
-    p.add_argument("--unmirrored", action="store_true",
-                   help="the whole channel triangulated at once (dfg_mesh(mirror=False))")
+    p.add_argument("--mesh-options", default="{}",
+                   help="dfg_mesh's keyword arguments as JSON, e.g. the meshes of session 8: "
+                        "'{\"mirror\": false, \"cylinder_refinement\": 5, "
+                        "\"wake_refinement\": 1.5}'")
     p.add_argument("--json", default=None, help="write the results here")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach,
-                                 a.boundary_layer, not (a.unmirrored or a.boundary_layer))))
+                                 a.boundary_layer, json.loads(a.mesh_options))))
         return
     print(f"bench_fv_steady: DFG 2D-1 (Re 20), M {a.mach}, residual drop {a.tolerance:g}, "
           f"{'quadrilaterals' if a.quads else 'triangles'}, median of {a.repeats}")
@@ -105,8 +110,7 @@ def main():
                     cmd.append("--quads")
                 if a.boundary_layer:
                     cmd.append("--boundary-layer")
-                if a.unmirrored:
-                    cmd.append("--unmirrored")
+                cmd += ["--mesh-options", a.mesh_options]
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode != 0:
                     print(f"  h {h}: failed: {res.stderr.strip().splitlines()[-1]}")

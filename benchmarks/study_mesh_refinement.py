@@ -220,7 +220,7 @@ def study_cylinder(levels, t_end, window, dt_star, far_field=40.0):
 DFG_KEYS = ("cd", "cl", "delta_p", "cd_pressure", "cd_viscous", "cl_pressure", "cl_viscous")
 
 
-def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False, mirror=True):
+def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False, mesh_options=None):
     """Each level's mesh and ``samples`` triangulations of it at h (1 + s), s evenly over
     [-spread, spread] (Gmsh's frontal-Delaunay mesh does not change with its random seed):
     per level the centre mesh's values and the samples' mean and standard deviation."""
@@ -231,7 +231,7 @@ def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False, mirror=
     for k, size in enumerate(sizes):
         runs = []
         for o in offsets:
-            r = one_run(size * (1 + o), 1e-8, None, quads, 0.01, boundary_layer, mirror)
+            r = one_run(size * (1 + o), 1e-8, None, quads, 0.01, boundary_layer, mesh_options)
             r["size"] = size * (1 + o)
             print(f"  DFG 2D-1, h {r['size']:.5g}: {r['cells']} cells, cD {r['cd']:.5f} cL "
                   f"{r['cl']:.6f} (pressure {r['cl_pressure']:.6f}, viscous "
@@ -323,8 +323,9 @@ def main():
     p.add_argument("--dfg-quads", action="store_true", help="dfg: recombined quadrilaterals")
     p.add_argument("--dfg-boundary-layer", action="store_true",
                    help="dfg: quadrilateral layers on the cylinder")
-    p.add_argument("--dfg-unmirrored", action="store_true",
-                   help="dfg: the whole channel triangulated at once (dfg_mesh(mirror=False))")
+    p.add_argument("--dfg-mesh-options", default="{}",
+                   help="dfg: dfg_mesh's keyword arguments as JSON (bench_fv_steady.py's "
+                        "--mesh-options)")
     p.add_argument("--json", default=None)
     a = p.parse_args()
     print(f"study_mesh_refinement: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}",
@@ -367,7 +368,7 @@ def main():
         elif part == "dfg":
             res = study_dfg([float(x) for x in a.dfg_h.split(",")], a.dfg_samples,
                             a.dfg_spread, a.dfg_quads, a.dfg_boundary_layer,
-                            not (a.dfg_unmirrored or a.dfg_boundary_layer))
+                            json.loads(a.dfg_mesh_options))
             print_dfg(res)
         elif part == "step-cost":
             res = study_step_cost(a.steps)

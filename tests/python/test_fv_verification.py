@@ -442,9 +442,14 @@ def test_a_slow_gust_gives_the_quasi_steady_lift_of_the_rigid_wing(mode, toleran
     assert abs(h.cl[-1] - h.cl[-50]) < 2e-3  # settled over the last 5 c/V
 
 
-def _dfg_solve(h, quads=False, **options):
+#: dfg_mesh's options of the whole channel triangulated at once (no mirror symmetry), as the
+#: meshes of sessions 8 and before: the general unstructured case for the solver's tests.
+UNMIRRORED = {"mirror": False, "cylinder_refinement": 5.0, "wake_refinement": 1.5}
+
+
+def _dfg_solve(h, quads=False, mesh_options=None, **options):
     """DFG 2D-1 (Re 20, channel with a cylinder) on a Gmsh mesh: (mesh, steady result)."""
-    mesh = fv.dfg_mesh(h, quads=quads)
+    mesh = fv.dfg_mesh(h, quads=quads, **(mesh_options or {}))
     return mesh, fv.dfg_solver(mesh).solve_steady(**options)
 
 
@@ -452,9 +457,9 @@ def test_dfg_steady_multigrid_converges_on_triangles_and_quads():
     """The steady path on an unstructured triangle mesh (~4 200 cells): converged to a 1e-8
     residual drop by the multigrid-preconditioned Newton-Krylov iteration, in fewer than
     half the Krylov iterations of plain ILU(0), to the same flow; and on quadrilaterals."""
-    mesh, r = _dfg_solve(0.03)
-    _, r1 = _dfg_solve(0.03, multigrid_levels=1)
-    _, rq = _dfg_solve(0.04, quads=True, multigrid_levels=8)
+    mesh, r = _dfg_solve(0.03, mesh_options=UNMIRRORED)
+    _, r1 = _dfg_solve(0.03, mesh_options=UNMIRRORED, multigrid_levels=1)
+    _, rq = _dfg_solve(0.04, quads=True, mesh_options=UNMIRRORED, multigrid_levels=8)
     ref = fv.DFG_2D1_REFERENCE
     print(f"DFG 2D-1, {mesh.n_cells} triangles: multigrid {r.iterations} Newton / "
           f"{r.linear_iterations} Krylov, ILU(0) {r1.iterations} / {r1.linear_iterations}; "
@@ -491,13 +496,14 @@ def test_dfg_pressure_difference_interpolates_the_wall_pressure_at_the_front_and
 
 @pytest.mark.slow
 def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
-    """DFG 2D-1 (Schäfer and Turek 1996) on Gmsh triangle meshes of ~10 000 and ~45 000 cells
-    and five triangulations of ~100 000 (h = 0.00608 (1 + s), s = -2 ... +2 %): cD within 1 %
-    of the reference on 45 000 and 0.05 % on 100 000 cells; cL, whose single-mesh value
-    scatters with the triangulation (standard deviation 1.9 % and 0.95 % of the reference over
-    five meshes at 45 000 and 100 000 cells: docs/fluid.md, "DFG 2D-1 on Gmsh triangles"), as
-    the mean of the five within 1 % and each within 3 %; the Newton and Krylov counts of the
-    steady solve independent of the mesh (within 1.5x). About 6 minutes on one thread."""
+    """DFG 2D-1 (Schäfer and Turek 1996) on dfg_mesh's default Gmsh triangle meshes (the half
+    channel triangulated and reflected about the cylinder's centre line) of ~10 000 cells and
+    five triangulations each of ~45 000 and ~100 000 (h = 0.0085 and 0.0057 times (1 + s),
+    s = -2 ... +2 %): every single mesh's cL within 1 % of the reference at both resolutions
+    (docs/fluid.md, "DFG 2D-1 on Gmsh triangles"; the triangulations of the whole channel at
+    once scatter with a standard deviation of 1.9 % at 45 000 cells), cD within 0.1 % at
+    45 000 and 0.03 % at 100 000 cells; the Newton and Krylov counts of the steady solve
+    independent of the mesh (within 1.5x). About 8 minutes on one thread."""
     ref = fv.DFG_2D1_REFERENCE
 
     def solve(h):
@@ -509,19 +515,20 @@ def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
         assert r.converged
         return r
 
-    coarse, medium = solve(0.0192), solve(0.009)
-    assert abs(medium.cd / ref["cd"] - 1) < 0.01  # -0.061 % measured
-    assert medium.iterations <= 1.5 * coarse.iterations
-    assert medium.linear_iterations <= 1.5 * coarse.linear_iterations
-    fine = [solve(0.00608 * (1 + s)) for s in np.linspace(-0.02, 0.02, 5)]
-    cd = np.array([r.cd for r in fine])
-    cl = np.array([r.cl for r in fine])
-    # cD: -0.012 % to -0.007 % measured (second order, extrapolated +0.033 %)
-    assert np.all(np.abs(cd / ref["cd"] - 1) < 5e-4)
-    # cL's mean: -0.26 % measured, its standard error 0.43 %: 1 % is 2.3 of them
-    assert abs(cl.mean() / ref["cl"] - 1) < 0.01
-    # each mesh: -1.23 % to +0.92 % measured, standard deviation 0.95 %: 3 % is over 3 of them
-    assert np.all(np.abs(cl / ref["cl"] - 1) < 0.03)
+    coarse = solve(0.018)
+    spread = np.linspace(-0.02, 0.02, 5)
+    medium = [solve(0.0085 * (1 + s)) for s in spread]
+    fine = [solve(0.0057 * (1 + s)) for s in spread]
+    for r in medium:
+        assert r.iterations <= 1.5 * coarse.iterations
+        assert r.linear_iterations <= 1.5 * coarse.linear_iterations
+    for runs, cd_bound in ((medium, 1e-3), (fine, 3e-4)):
+        cd = np.array([r.cd for r in runs])
+        cl = np.array([r.cl for r in runs])
+        # cD: -0.07 ... -0.06 % (45 000 cells) and -0.0xx ... -0.0xx % (100 000) measured
+        assert np.all(np.abs(cd / ref["cd"] - 1) < cd_bound)
+        # cL: -0.62 ... -0.34 % (45 000 cells) and -0.xx ... -0.xx % (100 000) measured
+        assert np.all(np.abs(cl / ref["cl"] - 1) < 0.01)
 
 
 def test_rigid_membrane_stays_steady_in_a_long_run_with_the_default_far_field():
