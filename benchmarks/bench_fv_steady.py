@@ -7,8 +7,8 @@ Prints, for each mesh (each solve in a fresh process with ``OMP_NUM_THREADS`` se
 Newton iteration, cD and cL and their errors against the reference values, and the exponent
 of the wall time's growth with the cell count (least squares over the meshes).
 
-    python benchmarks/bench_fv_steady.py --h 0.03,0.02,0.0135,0.0092 --threads 2
-    python benchmarks/bench_fv_steady.py --h 0.0135 --multigrid-levels 1   # plain ILU(0)
+    python benchmarks/bench_fv_steady.py --h 0.018,0.0125,0.0085,0.0057 --threads 2
+    python benchmarks/bench_fv_steady.py --h 0.0125 --multigrid-levels 1   # plain ILU(0)
 """
 
 import argparse
@@ -71,7 +71,7 @@ def one_run(h, tolerance, levels, quads, mach, boundary_layer=False, mesh_option
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--h", default="0.03,0.02,0.0135,0.0092",
+    p.add_argument("--h", default="0.018,0.0125,0.0085,0.0057",
                    help="comma-separated element sizes away from the cylinder (m)")
     p.add_argument("--tolerance", type=float, default=1e-8, help="residual drop")
     p.add_argument("--repeats", type=int, default=1)

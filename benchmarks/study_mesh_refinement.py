@@ -24,8 +24,11 @@ Parts (``--part``, several allowed):
   1e-8, ``bench_fv_steady.one_run``) on the Gmsh meshes of sizes ``--dfg-h``: cD, cL (and
   their pressure and viscous parts) and the pressure difference Delta p, their errors against
   ``DFG_2D1_REFERENCE``, order, extrapolation and GCI with h = N^(-1/2); and, for the mesh
-  noise, each level again at ``h (1 + --dfg-perturbation)`` (the same resolution, another
-  triangulation).
+  noise, each level ``--dfg-samples`` times at ``h (1 + s)``, s evenly over +-``--dfg-spread``
+  (the same resolution, another triangulation). ``dfg_mesh``'s defaults (the mirrored mesh)
+  unless ``--dfg-mesh-options`` says otherwise (session 8's meshes: ``--dfg-h
+  0.0192,0.0136,0.009,0.00608 --dfg-mesh-options '{"mirror": false,
+  "cylinder_refinement": 5, "wake_refinement": 1.5}'``).
 * ``cylinder``: the Re 100 cylinder (St, mean cd) on ``cylinder_mesh`` refined by 1.5 per
   level (cells around and across; first cell from the default rule), far field 40 D, dt* the
   same on all levels, short runs (t* to ``--cylinder-t-end``, measured over the last
@@ -314,7 +317,7 @@ def main():
     p.add_argument("--cylinder-t-end", type=float, default=120.0)
     p.add_argument("--cylinder-window", type=float, default=40.0)
     p.add_argument("--cylinder-dt-star", type=float, default=0.1)
-    p.add_argument("--dfg-h", default="0.0192,0.0136,0.009,0.00608",
+    p.add_argument("--dfg-h", default="0.018,0.0125,0.0085,0.0057",
                    help="dfg: comma-separated element sizes away from the cylinder (m)")
     p.add_argument("--dfg-samples", type=int, default=5,
                    help="dfg: triangulations per level, at h (1 + s) for s evenly in "
