@@ -503,7 +503,7 @@ def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
     (docs/fluid.md, "DFG 2D-1 on Gmsh triangles"; the triangulations of the whole channel at
     once scatter with a standard deviation of 1.9 % at 45 000 cells), cD within 0.1 % at
     45 000 and 0.03 % at 100 000 cells; the Newton and Krylov counts of the steady solve
-    independent of the mesh (within 1.5x). About 8 minutes on one thread."""
+    independent of the mesh (within 1.5x). About 8 minutes on one idle thread."""
     ref = fv.DFG_2D1_REFERENCE
 
     def solve(h):
@@ -525,9 +525,10 @@ def test_dfg_2d1_drag_and_lift_on_gmsh_triangles():
     for runs, cd_bound in ((medium, 1e-3), (fine, 3e-4)):
         cd = np.array([r.cd for r in runs])
         cl = np.array([r.cl for r in runs])
-        # cD: -0.07 ... -0.06 % (45 000 cells) and -0.0xx ... -0.0xx % (100 000) measured
+        # cD: -0.070 ... -0.060 % (45 000 cells) and -0.011 ... -0.009 % (100 000) measured
         assert np.all(np.abs(cd / ref["cd"] - 1) < cd_bound)
-        # cL: -0.62 ... -0.34 % (45 000 cells) and -0.xx ... -0.xx % (100 000) measured
+        # cL: -0.62 ... -0.34 % (45 000 cells) and -0.50 ... -0.37 % (100 000) measured; the
+        # unmirrored meshes: -4.7 ... +0.3 % and -1.23 ... +0.92 %
         assert np.all(np.abs(cl / ref["cl"] - 1) < 0.01)
 
 
