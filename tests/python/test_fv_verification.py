@@ -474,6 +474,43 @@ def test_dfg_steady_multigrid_converges_on_triangles_and_quads():
     assert abs(rq.cd / ref["cd"] - 1) < 0.03  # 1 181 quadrilaterals: -2.1 % measured
 
 
+def test_dfg_mesh_mirrored_about_the_cylinder_centre_line():
+    """dfg_mesh's default mesh (h = 0.04, triangles only) and the mirrored ring of
+    quadrilaterals: every centroid of 0.15 < y < 0.2 reflected about y = 0.2 is another cell's
+    centroid (to rounding; above y = 0.3 the band stretched to the top wall at 0.41); the
+    cylinder's faces are symmetric and add up to its circumference; the fluid's area is the
+    channel's minus the cylinder's polygon. Bad arguments raise ValueError naming them."""
+    from scipy.spatial import cKDTree
+
+    g = fv.DFG_2D1_GEOMETRY
+    yc, r0 = g["centre"][1], g["diameter"] / 2
+    for options in ({}, {"ring": "quads"}):
+        mesh = fv.dfg_mesh(0.04, **options)
+        c = mesh.centroids
+        low = c[c[:, 1] < yc]
+        high = c[(c[:, 1] > yc) & (c[:, 1] < 0.3)]
+        # (cells reaching above y = 0.3, into the stretched band, excepted)
+        d, _ = cKDTree(high).query(low[low[:, 1] > 0.15] * [1.0, -1.0] + [0.0, 2 * yc])
+        assert d.max() < 1e-12
+        assert abs(mesh.nodes[:, 1].max() - g["height"]) < 1e-15
+        cyl = mesh.face_geometry("cylinder")
+        n = len(cyl["length"])
+        assert n % 2 == 0 and abs(cyl["length"].sum() / (2 * np.pi * r0) - 1) < 1e-3
+        wall = np.sort(cyl["centre"][:, 1] - yc)
+        assert np.allclose(wall, -wall[::-1], atol=1e-14)
+        polygon = 0.5 * n * r0**2 * np.sin(2 * np.pi / n)  # equal faces: a regular polygon
+        assert abs(mesh.volumes.sum() - (g["length"] * g["height"] - polygon)) < 1e-12
+    assert {len(c) for c in fv.dfg_mesh(0.04).cells} == {3}  # the default: triangles only
+    with pytest.raises(ValueError, match="ring"):
+        fv.dfg_mesh(0.04, ring="hexagons")
+    with pytest.raises(ValueError, match="ring_radius"):
+        fv.dfg_mesh(0.04, ring="quads", ring_radius=0.2)
+    with pytest.raises(ValueError, match="mirror"):
+        fv.dfg_mesh(0.04, boundary_layer=True)
+    with pytest.raises(ValueError, match="wake_refinement"):
+        fv.dfg_mesh(0.04, wake_refinement=0.5)
+
+
 def test_dfg_pressure_difference_interpolates_the_wall_pressure_at_the_front_and_back():
     """dfg_pressure_difference on a wall pressure p = cos(theta) + 0.3 sin(theta) given at
     the centres of 37 faces of a polygon with no face centre at 0 or pi (a stub of
