@@ -39,13 +39,14 @@ def dfg_mesh(h: float = 0.02, cylinder_refinement: float = 8.0, quads: bool = Fa
     Element size ``h`` (m) away from the cylinder, ``h / cylinder_refinement`` on it, growing
     linearly with the distance from the cylinder's surface over 0.15 m (1.5 D), and at most
     ``h / wake_refinement`` in the near wake (0.25 <= x <= 1.0; 1: no wake box). The cell
-    count is about 3.7 / h^2 with the defaults (h = 0.0085: ~45 000 triangles).
+    count is about 3.2 / h^2 with the defaults (h = 0.0085: ~45 000 triangles; 3.7 / h^2 with
+    ``mirror=False, cylinder_refinement=5, wake_refinement=1.5``).
 
     ``mirror`` (default): the channel below the cylinder's centre line (y <= 0.2) is meshed
     and reflected about that line, the reflection's nodes above y = 0.2 + max(D,
     ``ring_radius``) stretched linearly in y to reach the top wall (0.41 instead of 0.4, the
-    cells there 10 % taller): a mesh symmetric about the cylinder's centre line but for that
-    stretch. The lift, 0.2 % of the drag, is an antisymmetric quantity: on a triangulation
+    cells there 1 + 0.01 / (0.2 - max(D, ring_radius)) times taller, 10 % by default): a mesh
+    symmetric about the cylinder's centre line but for that stretch. The lift, 0.2 % of the drag, is an antisymmetric quantity: on a triangulation
     without that symmetry its discretisation error has a part of random sign and size that
     changes from one triangulation to the next (standard deviation 1.9 % of cL at 45 000
     cells, mirror=False); on the mirrored mesh the error is smooth in h (docs/fluid.md,
