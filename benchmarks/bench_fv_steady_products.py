@@ -41,7 +41,9 @@ def solver_of(case):
         return dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"},
                                  far_field_speed_ratio=1.0)
     if kind == "dfg":
-        return fv.dfg_solver(fv.dfg_mesh(float(rest)))
+        # session 8's unmirrored meshes, on which benchmarks/README.md's rows were measured
+        return fv.dfg_solver(fv.dfg_mesh(float(rest), mirror=False, cylinder_refinement=5,
+                                         wake_refinement=1.5))
     raise SystemExit(f"unknown case {case!r}")
 
 
