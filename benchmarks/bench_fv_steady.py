@@ -7,8 +7,8 @@ Prints, for each mesh (each solve in a fresh process with ``OMP_NUM_THREADS`` se
 Newton iteration, cD and cL and their errors against the reference values, and the exponent
 of the wall time's growth with the cell count (least squares over the meshes).
 
-    python benchmarks/bench_fv_steady.py --h 0.03,0.02,0.0135,0.0092 --threads 2
-    python benchmarks/bench_fv_steady.py --h 0.0135 --multigrid-levels 1   # plain ILU(0)
+    python benchmarks/bench_fv_steady.py --h 0.018,0.0125,0.0085,0.0057 --threads 2
+    python benchmarks/bench_fv_steady.py --h 0.0125 --multigrid-levels 1   # plain ILU(0)
 """
 
 import argparse
@@ -21,13 +21,16 @@ import sys
 import time
 
 
-def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
+def one_run(h, tolerance, levels, quads, mach, boundary_layer=False, mesh_options=None):
     import resource
 
     import dewing
 
     t0 = time.perf_counter()
-    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer)
+    opts = dict(mesh_options or {})
+    if boundary_layer:
+        opts.setdefault("mirror", False)
+    mesh = dewing.fv.dfg_mesh(h, quads=quads, boundary_layer=boundary_layer, **opts)
     t_mesh = time.perf_counter() - t0
     solver = dewing.fv.dfg_solver(mesh, mach)
     cond = solver.conditions
@@ -68,7 +71,7 @@ def one_run(h, tolerance, levels, quads, mach, boundary_layer=False):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--h", default="0.03,0.02,0.0135,0.0092",
+    p.add_argument("--h", default="0.018,0.0125,0.0085,0.0057",
                    help="comma-separated element sizes away from the cylinder (m)")
     p.add_argument("--tolerance", type=float, default=1e-8, help="residual drop")
     p.add_argument("--repeats", type=int, default=1)
@@ -79,12 +82,16 @@ def main():
     p.add_argument("--quads", action="store_true", help="recombine into quadrilaterals")
     p.add_argument("--boundary-layer", action="store_true",
                    help="quadrilateral layers on the cylinder (dfg_mesh(boundary_layer=True))")
+    p.add_argument("--mesh-options", default="{}",
+                   help="dfg_mesh's keyword arguments as JSON, e.g. the meshes of session 8: "
+                        "'{\"mirror\": false, \"cylinder_refinement\": 5, "
+                        "\"wake_refinement\": 1.5}'")
     p.add_argument("--json", default=None, help="write the results here")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         print(json.dumps(one_run(float(a.h), a.tolerance, a.multigrid_levels, a.quads, a.mach,
-                                 a.boundary_layer)))
+                                 a.boundary_layer, json.loads(a.mesh_options))))
         return
     print(f"bench_fv_steady: DFG 2D-1 (Re 20), M {a.mach}, residual drop {a.tolerance:g}, "
           f"{'quadrilaterals' if a.quads else 'triangles'}, median of {a.repeats}")
@@ -103,6 +110,7 @@ def main():
                     cmd.append("--quads")
                 if a.boundary_layer:
                     cmd.append("--boundary-layer")
+                cmd += ["--mesh-options", a.mesh_options]
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode != 0:
                     print(f"  h {h}: failed: {res.stderr.strip().splitlines()[-1]}")

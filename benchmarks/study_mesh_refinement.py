@@ -24,8 +24,11 @@ Parts (``--part``, several allowed):
   1e-8, ``bench_fv_steady.one_run``) on the Gmsh meshes of sizes ``--dfg-h``: cD, cL (and
   their pressure and viscous parts) and the pressure difference Delta p, their errors against
   ``DFG_2D1_REFERENCE``, order, extrapolation and GCI with h = N^(-1/2); and, for the mesh
-  noise, each level again at ``h (1 + --dfg-perturbation)`` (the same resolution, another
-  triangulation).
+  noise, each level ``--dfg-samples`` times at ``h (1 + s)``, s evenly over +-``--dfg-spread``
+  (the same resolution, another triangulation). ``dfg_mesh``'s defaults (the mirrored mesh)
+  unless ``--dfg-mesh-options`` says otherwise (session 8's meshes: ``--dfg-h
+  0.0192,0.0136,0.009,0.00608 --dfg-mesh-options '{"mirror": false,
+  "cylinder_refinement": 5, "wake_refinement": 1.5}'``).
 * ``cylinder``: the Re 100 cylinder (St, mean cd) on ``cylinder_mesh`` refined by 1.5 per
   level (cells around and across; first cell from the default rule), far field 40 D, dt* the
   same on all levels, short runs (t* to ``--cylinder-t-end``, measured over the last
@@ -220,7 +223,7 @@ def study_cylinder(levels, t_end, window, dt_star, far_field=40.0):
 DFG_KEYS = ("cd", "cl", "delta_p", "cd_pressure", "cd_viscous", "cl_pressure", "cl_viscous")
 
 
-def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False):
+def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False, mesh_options=None):
     """Each level's mesh and ``samples`` triangulations of it at h (1 + s), s evenly over
     [-spread, spread] (Gmsh's frontal-Delaunay mesh does not change with its random seed):
     per level the centre mesh's values and the samples' mean and standard deviation."""
@@ -231,7 +234,7 @@ def study_dfg(sizes, samples, spread, quads=False, boundary_layer=False):
     for k, size in enumerate(sizes):
         runs = []
         for o in offsets:
-            r = one_run(size * (1 + o), 1e-8, None, quads, 0.01, boundary_layer)
+            r = one_run(size * (1 + o), 1e-8, None, quads, 0.01, boundary_layer, mesh_options)
             r["size"] = size * (1 + o)
             print(f"  DFG 2D-1, h {r['size']:.5g}: {r['cells']} cells, cD {r['cd']:.5f} cL "
                   f"{r['cl']:.6f} (pressure {r['cl_pressure']:.6f}, viscous "
@@ -316,7 +319,7 @@ def main():
     p.add_argument("--cylinder-t-end", type=float, default=120.0)
     p.add_argument("--cylinder-window", type=float, default=40.0)
     p.add_argument("--cylinder-dt-star", type=float, default=0.1)
-    p.add_argument("--dfg-h", default="0.0192,0.0136,0.009,0.00608",
+    p.add_argument("--dfg-h", default="0.018,0.0125,0.0085,0.0057",
                    help="dfg: comma-separated element sizes away from the cylinder (m)")
     p.add_argument("--dfg-samples", type=int, default=5,
                    help="dfg: triangulations per level, at h (1 + s) for s evenly in "
@@ -325,6 +328,9 @@ def main():
     p.add_argument("--dfg-quads", action="store_true", help="dfg: recombined quadrilaterals")
     p.add_argument("--dfg-boundary-layer", action="store_true",
                    help="dfg: quadrilateral layers on the cylinder")
+    p.add_argument("--dfg-mesh-options", default="{}",
+                   help="dfg: dfg_mesh's keyword arguments as JSON (bench_fv_steady.py's "
+                        "--mesh-options)")
     p.add_argument("--json", default=None)
     a = p.parse_args()
     print(f"study_mesh_refinement: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}",
@@ -366,7 +372,8 @@ def main():
                       f"{r['cl']:.5f} | {r['cd']:.6f} | {err[0]} | {err[1]} |")
         elif part == "dfg":
             res = study_dfg([float(x) for x in a.dfg_h.split(",")], a.dfg_samples,
-                            a.dfg_spread, a.dfg_quads, a.dfg_boundary_layer)
+                            a.dfg_spread, a.dfg_quads, a.dfg_boundary_layer,
+                            json.loads(a.dfg_mesh_options))
             print_dfg(res)
         elif part == "step-cost":
             res = study_step_cost(a.steps)
