@@ -11,6 +11,10 @@ time per convective time unit c / V, and the peak resident memory.
     python benchmarks/bench_fv.py --multigrid-levels 1              # ILU(0) alone, for the ratio
     python benchmarks/bench_fv.py --cycle V --strength 0            # the V-cycle of issue 3
     python benchmarks/bench_fv.py --jacobian-product finite_difference   # before issue 11 item 3
+    python benchmarks/bench_fv.py --steady-tolerance 1e-2   # the start before branch krylov11
+
+The steps start from a steady state to ``--steady-tolerance`` (1e-6): from a looser one they
+integrate what the steady solve left (see one_run).
 """
 
 import argparse
@@ -24,7 +28,7 @@ import time
 
 
 def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
-            steady_tolerance=1e-2, cycle="W", strength=0.25, product="linearized"):
+            steady_tolerance=1e-6, cycle="W", strength=0.25, product="linearized"):
     import resource
 
     import dewing
@@ -35,8 +39,12 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
     bcs["far_field"] = "far_field"
     solver = dewing.FlowSolver(mesh, cond, bcs)
     t0 = time.perf_counter()
-    # The start of the gust: a steady state to 1e-2 (the time steps are what is measured; to
-    # 1e-6 the steady solve takes 14 / 32 Newton iterations on the 10k / 20k-cell meshes).
+    # The start of the gust: a steady state to --steady-tolerance (1e-6). From a steady solve
+    # stopped at 1e-2 the steps integrate that state's transient instead (its cl 0.24-0.31
+    # against 0.39 steady on the 17k-87k-cell O-grids, depending on where the continuation
+    # happened to stop), and their counts measure that start rather than the step: 18 -> 26
+    # Krylov a step from 3k to 87k cells, against 8.4 -> 6.5 from 1e-6 (benchmarks/README.md,
+    # branch krylov11).
     steady = solver.solve_steady(tolerance=steady_tolerance)
     t_steady = time.perf_counter() - t0
     dt = dt_star * cond.convective_time
@@ -85,15 +93,19 @@ def main():
                    help="aggregation strength threshold (0: every neighbour)")
     p.add_argument("--jacobian-product", default="linearized",
                    help="the steps' Jacobian-vector product: linearized or finite_difference")
+    p.add_argument("--steady-tolerance", type=float, default=1e-6,
+                   help="the steady start's residual drop (1e-2: the benchmark before krylov11)")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.child:
         print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across,
-                                 a.multigrid_levels, cycle=a.cycle, strength=a.strength,
+                                 a.multigrid_levels, steady_tolerance=a.steady_tolerance,
+                                 cycle=a.cycle, strength=a.strength,
                                  product=a.jacobian_product)))
         return
     print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
-          f"{a.steps} steps, median of {a.repeats} runs")
+          f"{a.steps} steps from a steady state to {a.steady_tolerance:g}, median of "
+          f"{a.repeats} runs")
     keys = ["us_per_cell_iteration", "iterations_per_step", "seconds_per_convective_unit",
             "peak_memory_mb"]
     for threads in [int(t) for t in a.threads.split(",")]:
@@ -103,7 +115,8 @@ def main():
             cmd = [sys.executable, __file__, "--child", "--preset", a.preset,
                    "--steps", str(a.steps), "--dt-star", str(a.dt_star),
                    "--multigrid-levels", str(a.multigrid_levels), "--cycle", a.cycle,
-                   "--strength", str(a.strength), "--jacobian-product", a.jacobian_product]
+                   "--strength", str(a.strength), "--jacobian-product", a.jacobian_product,
+                   "--steady-tolerance", str(a.steady_tolerance)]
             if a.n_around:
                 cmd += ["--n-around", str(a.n_around)]
             if a.n_across:

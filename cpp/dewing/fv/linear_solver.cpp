@@ -94,7 +94,7 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg,
   if (p.rows() % 4 != 0 || p.rows() != p.cols())
     throw InvalidArgument("block ILU: the matrix must be square with 4x4 blocks");
   if (mg.levels < 1) throw InvalidArgument("block ILU: multigrid levels must be >= 1");
-  if (mg.cycle < 1 || mg.cycle > 3) throw InvalidArgument("block ILU: the cycle must be 1, 2 or 3");
+  if (mg.cycle < 1 || mg.cycle > 2) throw InvalidArgument("block ILU: the cycle must be 1 or 2");
   Level l0;
   l0.n = int(p.rows() / 4);
   const int n = l0.n;
@@ -163,7 +163,6 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg,
   work_d_.resize(levels_.size());
   work_e_.resize(levels_.size());
   work_c_.resize(levels_.size());
-  for (auto* w : {&work_v1_, &work_v2_, &work_u1_, &work_u2_, &work_ub_}) w->resize(levels_.size());
 }
 
 BlockIluGmres::Level BlockIluGmres::coarsen(Level& fine, double strength) {
@@ -642,11 +641,8 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
   Eigen::VectorXf& bc = work_b_[l + 1];
   Eigen::VectorXf& xc = work_x_[l + 1];
   f.restrict_to(r, bc);
-  if (cycle_ == 3 && l + 2 < int(levels_.size()))
-    kcycle(l + 1, bc, xc);
-  else
-    vcycle(l + 1, bc, xc);
-  if (cycle_ == 2 && l + 2 < int(levels_.size())) {
+  vcycle(l + 1, bc, xc);
+  if (cycle_ > 1 && l + 2 < int(levels_.size())) {
     // W-cycle: once more on the coarse residual
     Eigen::VectorXf& rc = work_c_[l + 1];
     Eigen::VectorXf& ec = work_e_[l + 1];
@@ -664,57 +660,6 @@ void BlockIluGmres::vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) 
   Eigen::VectorXf& d = work_d_[l];
   f.ilu_solve(r, d);
   x += d;
-}
-
-void BlockIluGmres::kcycle(int c, const Eigen::VectorXf& bc, Eigen::VectorXf& xc) const {
-  const Level& lc = levels_[c];
-  const int n = lc.n;
-  // u = S^-1 D^-1 v per block row (the block-Jacobi correction v would cause, with D the
-  // level's ILU pivots, in the units of set_unknown_scales); dot products in double over the
-  // rows in order (serial: the same bits for any thread count).
-  const Eigen::Vector4f inv_scale =
-      (scaled_ ? unknown_scale_ : Eigen::Vector4d::Ones()).cwiseInverse().cast<float>();
-  const auto jacobi = [&](const Eigen::VectorXf& v, Eigen::VectorXf& u) {
-    u.resize(4 * n);
-    float_loop(n, n > kParallelVectorRows, [&](int i) {
-      u.segment<4>(4 * i) = inv_scale.cwiseProduct(lc.diag_inverse_f[i] * v.segment<4>(4 * i));
-    });
-  };
-  const auto dotf = [&](const Eigen::VectorXf& a, const Eigen::VectorXf& b) {
-    double s = 0;
-    for (Eigen::Index k = 0; k < a.size(); ++k) s += double(a[k]) * double(b[k]);
-    return s;
-  };
-  Eigen::VectorXf &v1 = work_v1_[c], &v2 = work_v2_[c], &u1 = work_u1_[c], &u2 = work_u2_[c],
-                  &ub = work_ub_[c];
-  vcycle(c, bc, xc);  // c1 = B bc
-  lc.multiply(xc, v1);
-  jacobi(v1, u1);
-  jacobi(bc, ub);
-  const double rho1 = dotf(u1, u1), bb = dotf(ub, ub);
-  if (!(rho1 > 0) || !(bb > 0)) return;
-  const double alpha1 = dotf(u1, ub) / rho1;
-  // ||bc - alpha1 A c1||^2 in the scaled norm.
-  const double left = std::max(0.0, bb - alpha1 * alpha1 * rho1);
-  if (left <= 0.0625 * bb) {
-    xc *= float(alpha1);
-    return;
-  }
-  // Second cycle on the residual r1 = bc - alpha1 v1 (kept in work_c_).
-  Eigen::VectorXf& r1 = work_c_[c];
-  r1 = bc - float(alpha1) * v1;
-  Eigen::VectorXf& c2 = work_e_[c];
-  vcycle(c, r1, c2);
-  lc.multiply(c2, v2);
-  jacobi(v2, u2);
-  // GCR: v2 orthogonal to v1 in the scaled norm, then the minimal residual along it.
-  const double gamma = dotf(u2, u1) / rho1;
-  u2 -= float(gamma) * u1;
-  const double rho2 = dotf(u2, u2);
-  const double alpha2 = rho2 > 0 ? (dotf(u2, ub) - alpha1 * dotf(u2, u1)) / rho2 : 0.0;
-  // xc = alpha1 c1 + alpha2 (c2 - gamma c1)
-  xc *= float(alpha1 - alpha2 * gamma);
-  xc += float(alpha2) * c2;
 }
 
 void BlockIluGmres::apply_preconditioner(const VecX& b, VecX& x) const {

@@ -41,13 +41,7 @@ struct MultigridOptions {
   /// twice from the one above, the second time on what the first left). With aggregation's
   /// piecewise-constant prolongation a V-cycle weakens as levels are added (the Krylov count
   /// grows with the mesh); a W-cycle keeps it nearly mesh-independent at ~1.5x the work of
-  /// the coarse levels. 3 is a K-cycle (Notay and Vassilevski 2008): each coarse level's
-  /// correction is the minimal-residual combination of one cycle there and, unless that one
-  /// alone lowered the coarse residual below 1/4, a second on what it left (two steps of GCR,
-  /// residuals measured in the block-Jacobi norm of the level); the coefficients make up for
-  /// the piecewise-constant prolongation's weak coarse correction. The preconditioner then
-  /// varies from one application to the next (GMRES keeps the preconditioned vectors: it is
-  /// flexible).
+  /// the coarse levels.
   int cycle = 1;
   /// Strength of connection for the aggregation: block row i aggregates with a neighbour j
   /// only if s_ij >= strength * max_k s_ik, s_ij = max over the four unknowns of
@@ -165,8 +159,6 @@ private:
     void backward_no_fill(int p, Eigen::VectorXf& v) const;
   };
   static Level coarsen(Level& fine, double strength);
-  /// The K-cycle's correction xc of coarse level c for the right-hand side bc (cycle = 3).
-  void kcycle(int c, const Eigen::VectorXf& bc, Eigen::VectorXf& xc) const;
   void copy_values(const SpMat& a, Level& l0) const;  // l0.a from a's values (value_map_)
   void vcycle(int l, const Eigen::VectorXf& b, Eigen::VectorXf& x) const;
 
@@ -178,8 +170,6 @@ private:
   // Per-level V-cycle scratch: right-hand side, solution, residual, post-smoothing update,
   // and the W-cycle's second coarse residual and correction.
   mutable std::vector<Eigen::VectorXf> work_b_, work_x_, work_r_, work_d_, work_c_, work_e_;
-  // The K-cycle's products A c and their block-Jacobi scaled forms, per coarse level.
-  mutable std::vector<Eigen::VectorXf> work_v1_, work_v2_, work_u1_, work_u2_, work_ub_;
   mutable Eigen::VectorXf bf_, xf_;
   // Residual-norm scaling (see set_unknown_scales): L = S^-1 D^-1 per block and its inverse.
   bool scale_next_ = false;  // requested for the next factorize()

@@ -18,7 +18,7 @@ __all__ = ["FlowSolver", "BOUNDARY_KINDS", "LINEAR_SOLVERS", "GUST_MODES"]
 GUST_MODES = ("convected", "boundary")
 
 LINEAR_SOLVERS = ("gmres", "direct")
-MULTIGRID_CYCLES = ("V", "W", "K")
+MULTIGRID_CYCLES = ("V", "W")
 JACOBIAN_PRODUCTS = ("linearized", "finite_difference")
 BOUNDARY_KINDS = ("wall", "velocity_inlet", "pressure_outlet", "far_field", "free_stream",
                   "symmetry")
