@@ -182,6 +182,7 @@ void init_fv(py::module_& m) {
       .def_readwrite("partition_window", &MultigridOptions::partition_window)
       .def_readwrite("cycle", &MultigridOptions::cycle)
       .def_readwrite("strength", &MultigridOptions::strength)
+      .def_readwrite("coarse_strength", &MultigridOptions::coarse_strength)
       .def_readwrite("fused_smoothing", &MultigridOptions::fused_smoothing);
 
   py::class_<SolveReport>(m, "SolveReport")

@@ -43,7 +43,9 @@ SpMat block_ring(int n, bool wrap, unsigned seed) {
 // 4x4-block 5-point diffusion operator on an n x n grid, with a small diagonal shift (as the
 // physical-time term of a step) and a random coupling inside each block: the globally
 // coupled, elliptic system on which ILU(0) alone needs many iterations.
-SpMat block_grid(int n, double shift, unsigned seed) {
+// `across`: the couplings between grid rows (i +- 1) relative to those along them (an
+// anisotropic operator, as on stretched boundary-layer cells, for across != 1).
+SpMat block_grid(int n, double shift, unsigned seed, double across = 1.0) {
   std::mt19937 gen(seed);
   std::uniform_real_distribution<double> u(-0.2, 0.2);
   std::vector<Triplet> t;
@@ -57,7 +59,8 @@ SpMat block_grid(int n, double shift, unsigned seed) {
       const int nb[4][2] = {{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}};
       for (const auto& q : nb)
         if (q[0] >= 0 && q[0] < n && q[1] >= 0 && q[1] < n)
-          for (int a = 0; a < 4; ++a) t.emplace_back(4 * c + a, 4 * id(q[0], q[1]) + a, -1.0);
+          for (int a = 0; a < 4; ++a)
+            t.emplace_back(4 * c + a, 4 * id(q[0], q[1]) + a, q[0] != i ? -across : -1.0);
     }
   SpMat m(4 * n * n, 4 * n * n);
   m.setFromTriplets(t.begin(), t.end());
@@ -284,4 +287,43 @@ TEST(FvLinearSolver, FusedSmoothingIsTheIluPreconditioner) {
       EXPECT_LT((x1 - x2).norm() / x1.norm(), 1e-4) << "cycle " << cycle << ", parts " << parts;
       EXPECT_GT((x1 - x2).norm(), 0.0);  // the fused path did run (it rounds differently)
     }
+}
+
+TEST(FvLinearSolver, CoarseStrengthChangesOnlyTheCoarseLevels) {
+  // An anisotropic operator (couplings across the grid rows 0.4 of those along them): with
+  // strength 0.5 the finest level's aggregates run along the rows only; a coarse-level
+  // threshold of 0 aggregates every neighbour below it. The first coarse level is the same
+  // either way, the next ones coarser, and GMRES still solves (the finest level's
+  // anisotropy is what the strict threshold is for).
+  const SpMat a = block_grid(48, 1e-3, 4, 0.4);
+  const VecX b = VecX::LinSpaced(a.rows(), -1.0, 1.0);
+  GmresOptions opt;
+  opt.relative_tolerance = 1e-8;
+  opt.max_iterations = 400;
+  opt.restart = 100;
+  MultigridOptions strict;
+  strict.strength = 0.5;
+  strict.cycle = 2;
+  MultigridOptions mixed = strict;
+  mixed.coarse_strength = 0.0;
+  BlockIluGmres s1(a, strict), s2(a, mixed);
+  ASSERT_TRUE(s1.factorize(a));
+  ASSERT_TRUE(s2.factorize(a));
+  const auto l1 = s1.level_sizes(), l2 = s2.level_sizes();
+  ASSERT_GE(l1.size(), 3u);
+  ASSERT_GE(l2.size(), 3u);
+  EXPECT_EQ(l1[1], l2[1]);
+  EXPECT_LT(l2[2], l1[2]);
+  // Along the rows only: aggregates of ~3 rows (a row and its two neighbours), not ~5.
+  EXPECT_GT(l1[1], a.rows() / 4 / 4);
+  VecX x1, x2;
+  double r1 = 0, r2 = 0;
+  const int i1 = s1.solve(b, x1, opt, r1), i2 = s2.solve(b, x2, opt, r2);
+  EXPECT_LT(r1, 1e-8);
+  EXPECT_LT(r2, 1e-8);
+  std::printf("anisotropic 48 x 48: levels");
+  for (int n : l1) std::printf(" %d", n);
+  std::printf(" / coarse 0:");
+  for (int n : l2) std::printf(" %d", n);
+  std::printf("; GMRES iterations %d / %d\n", i1, i2);
 }

@@ -508,6 +508,38 @@ def test_time_steps_are_thread_independent():
     assert out[0] == out[1]
 
 
+def _membrane_steps(mesh, steps, dt_star, **options):
+    """Newton and Krylov iterations of each step through the gust of benchmarks/bench_fv.py
+    (Re 2500, alpha 4 + 2 sin(pi t*) deg), from the steady state to 1e-6."""
+    cond = dewing.FlowConditions(reynolds=2500, velocity=1.445, chord=0.03, alpha_deg=4.0)
+    bcs = {g: "wall" for g in mesh.groups}
+    bcs["far_field"] = "far_field"
+    s = dewing.FlowSolver(mesh, cond, bcs)
+    s.solve_steady(tolerance=1e-6)
+    out = []
+    for k in range(steps):
+        rep = s.step(dt_star * cond.convective_time,
+                     alpha_deg=4.0 + 2.0 * math.sin(math.pi * (k + 1) * dt_star), **options)
+        out.append((rep.iterations, rep.linear_iterations))
+    return out
+
+
+def test_step_iterations_do_not_grow_with_the_mesh():
+    """From a converged start, the steps of the membrane gust at dt* = 0.01 take the same
+    Newton and Krylov iterations on a mesh of 2.25x the cells (benchmarks/README.md, branch
+    krylov11: 8.3 / 7.6 / 6.3 / 5.7 Krylov a step on 3 456 / 7 680 / 25 920 / 87 480 cells).
+    Measured: 2 Newton on every step; Krylov 3, 5, 8, 8, 8, 8 and 3, 5, 7, 7, 8, 8 (7 776 cells)."""
+    coarse = _membrane_steps(fv.membrane_mesh("quick"), 6, 0.01)
+    fine = _membrane_steps(fv.membrane_mesh("quick", n_around=144, cap_cells=14, n_across=54),
+                           6, 0.01)
+    assert [n for n, _ in coarse[1:]] == [2] * 5
+    assert [n for n, _ in fine[1:]] == [2] * 5
+    k_coarse = sum(k for _, k in coarse[2:])
+    k_fine = sum(k for _, k in fine[2:])
+    assert k_fine <= 1.1 * k_coarse, (coarse, fine)
+    assert 4 * 3 <= k_fine, fine  # the count is not trivially small: GMRES works on every step
+
+
 def test_module_docstring_example_runs():
     """The example at the top of dewing.fv runs as written (STYLE: examples are tests)."""
     doc = fv.__doc__

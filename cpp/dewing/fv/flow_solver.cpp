@@ -165,6 +165,7 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
           pc_.multigrid.smoother_partitions != mg.smoother_partitions ||
           pc_.multigrid.partition_window != mg.partition_window ||
           pc_.multigrid.cycle != mg.cycle || pc_.multigrid.strength != mg.strength ||
+          pc_.multigrid.coarse_strength != mg.coarse_strength ||
           pc_.multigrid.fused_smoothing != mg.fused_smoothing ||
           (rebuild && (pc_.gmres.use_count() > 1 || (mg.strength > 0 && mg.levels > 1)))) {
         // With a strength threshold the aggregates depend on the matrix: rebuilt from the

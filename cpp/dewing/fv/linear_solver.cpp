@@ -135,15 +135,17 @@ BlockIluGmres::BlockIluGmres(const SpMat& p, const MultigridOptions& mg,
       }
   }
   l0.a.assign(l0.col.size(), Block::Zero());
-  if (mg.strength > 0) copy_values(p, l0);  // the values decide the aggregates
+  const bool by_values = mg.strength > 0 || mg.coarse_strength > 0;
+  if (by_values) copy_values(p, l0);  // the values decide the aggregates
   levels_.push_back(std::move(l0));
   while (int(levels_.size()) < mg.levels && levels_.back().n > mg.coarsest_rows) {
-    Level next = coarsen(levels_.back(), mg.strength);
+    const bool coarse = levels_.size() > 1 && mg.coarse_strength >= 0;
+    Level next = coarsen(levels_.back(), coarse ? mg.coarse_strength : mg.strength);
     if (next.n >= levels_.back().n) {  // nothing left to aggregate (no neighbours)
       levels_.back().aggregate.clear();
       break;
     }
-    if (mg.strength > 0) levels_.back().galerkin(next);  // the values the next coarsening measures
+    if (by_values) levels_.back().galerkin(next);  // the values the next coarsening measures
     levels_.push_back(std::move(next));
   }
   for (size_t k = 0; k < levels_.size(); ++k) {

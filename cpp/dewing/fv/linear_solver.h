@@ -49,6 +49,13 @@ struct MultigridOptions {
   /// first one factorised). 0 aggregates every neighbour. On stretched boundary-layer cells
   /// the strong couplings are across the layer: the aggregates follow them (semi-coarsening).
   double strength = 0.0;
+  /// The strength threshold of the coarse levels' aggregation (of the Galerkin matrices);
+  /// negative: `strength`. The finest level's aggregates follow the mesh's anisotropy (the
+  /// boundary layer's stretched cells) and need the stricter threshold; below it a looser one
+  /// coarsens faster at no cost in iterations (membrane O-grid, 87k cells, dt* 0.1: 20.3 /
+  /// 21.3 / 34.0 / 34.7 Krylov a step with 0.5 / 0.5 then 0.25 / 0.25 then 0.5 / 0.25 on
+  /// every level; benchmarks/README.md, branch krylov11).
+  double coarse_strength = -1.0;
   /// On a level whose ILU(0) has no fill (a matrix graph without triangles inside each
   /// partition, as the first-neighbour Jacobian of a quadrilateral grid), the factor's
   /// off-diagonal blocks are A's (L = A_L D^-1, U = A_U): only L and the pivots are stored, and

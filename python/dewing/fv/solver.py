@@ -342,7 +342,7 @@ class FlowSolver:
     @staticmethod
     def _options(tolerance, max_iterations, cfl, absolute_tolerance, cfl_max, linear_solver,
                  linear_tolerance, multigrid_levels=1, multigrid_cycle="V", multigrid_strength=0.0,
-                 cfl_growth=2.0, jacobian_product="linearized"):
+                 cfl_growth=2.0, jacobian_product="linearized", multigrid_coarse_strength=None):
         if not isinstance(linear_solver, str) or linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got {linear_solver!r}")
         if not isinstance(multigrid_cycle, str) or multigrid_cycle not in MULTIGRID_CYCLES:
@@ -354,6 +354,12 @@ class FlowSolver:
         strength = finite(multigrid_strength, "multigrid_strength")
         if not 0.0 <= strength < 1.0:
             raise ValueError(f"multigrid_strength must lie in [0, 1), got {multigrid_strength!r}")
+        coarse_strength = -1.0  # the core's "as on the finest level"
+        if multigrid_coarse_strength is not None:
+            coarse_strength = finite(multigrid_coarse_strength, "multigrid_coarse_strength")
+            if not 0.0 <= coarse_strength < 1.0:
+                raise ValueError("multigrid_coarse_strength must lie in [0, 1), got "
+                                 f"{multigrid_coarse_strength!r}")
         growth = finite(cfl_growth, "cfl_growth")
         if not 1.0 < growth <= 100.0:
             raise ValueError(f"cfl_growth must lie in (1, 100], got {cfl_growth!r}")
@@ -361,6 +367,7 @@ class FlowSolver:
         o.multigrid.levels = integer(multigrid_levels, "multigrid_levels", minimum=1, maximum=64)
         o.multigrid.cycle = MULTIGRID_CYCLES.index(multigrid_cycle) + 1
         o.multigrid.strength = strength
+        o.multigrid.coarse_strength = coarse_strength
         o.cfl_growth = growth
         o.linearized_product = jacobian_product == "linearized"
         o.relative_tolerance = positive(tolerance, "tolerance")
@@ -452,8 +459,8 @@ class FlowSolver:
                 residual_tolerance=1e-8, max_iterations=60, cfl=1e8, absolute_tolerance=1e-13,
                 cfl_max=1e8, linear_solver="gmres", linear_tolerance=0.1,
                 reuse_preconditioner=True, preconditioner_steps=8, update_norm="rms",
-                multigrid_levels=8, multigrid_cycle="W", multigrid_strength=0.25,
-                jacobian_product="linearized") -> StepReport:
+                multigrid_levels=8, multigrid_cycle="W", multigrid_strength=0.5,
+                multigrid_coarse_strength=0.25, jacobian_product="linearized") -> StepReport:
         """One BDF2 physical step of ``dt`` seconds (BDF1 on the first step).
 
         Each step is converged by Newton-Krylov pseudo-time iterations until the Newton update
@@ -478,10 +485,14 @@ class FlowSolver:
         Krylov iterations a step). ``multigrid_cycle`` "W" (default) visits each coarse level
         twice, "V" once: with piecewise-constant aggregation a V-cycle weakens as the mesh
         grows (membrane, 10 240 / 48 000 cells: 22 / 30 Krylov iterations a step; W-cycle with
-        the strength threshold: 17 / 19). ``multigrid_strength`` (default 0.25): a cell joins a
+        the strength threshold: 17 / 19). ``multigrid_strength`` (default 0.5): a cell joins a
         neighbour's aggregate only if their coupling is at least this fraction of its
         strongest one, so that on stretched boundary-layer cells the aggregates run across the
-        layer (0: every neighbour).
+        layer (0: every neighbour); ``multigrid_coarse_strength`` (default 0.25; None: the
+        same) is that of the coarser levels' aggregation. With 0.25 on every level the
+        membrane O-grid's steps at dt* = 0.1 took 21 Krylov iterations a step on 17 280 cells
+        and 35 on 87 480; with 0.5 on the finest level 20 and 21 (at dt* = 0.01: 7.2 / 6.5
+        and 6.6 / 5.7; benchmarks/README.md, branch krylov11).
         ``jacobian_product`` "linearized" (default): GMRES's Jacobian-vector product from the
         residual linearised once per Newton iteration (AUSM+-up's exact face Jacobians, the
         viscous flux's linear part, the gradients and face states of the Krylov vector; the
@@ -505,7 +516,8 @@ class FlowSolver:
         self._prepare_step(alpha_deg, nodes, tolerance, residual_tolerance, max_iterations, cfl,
                            absolute_tolerance, cfl_max, linear_solver, linear_tolerance,
                            reuse_preconditioner, preconditioner_steps, update_norm,
-                           multigrid_levels, multigrid_cycle, multigrid_strength, jacobian_product)
+                           multigrid_levels, multigrid_cycle, multigrid_strength, jacobian_product,
+                           multigrid_coarse_strength)
         try:
             rep = self._solver.step(dt)
         except BaseException:
@@ -527,8 +539,8 @@ class FlowSolver:
                       max_iterations=60, cfl=1e8, absolute_tolerance=1e-13, cfl_max=1e8,
                       linear_solver="gmres", linear_tolerance=0.1, reuse_preconditioner=True,
                       preconditioner_steps=8, update_norm="rms", multigrid_levels=8,
-                      multigrid_cycle="W", multigrid_strength=0.25,
-                      jacobian_product="linearized"):
+                      multigrid_cycle="W", multigrid_strength=0.5,
+                      jacobian_product="linearized", multigrid_coarse_strength=0.25):
         """Validate a step's options and set them, the flow angle and the next mesh, in the
         core; nothing is changed if any is invalid."""
         if alpha_deg is not None:
@@ -543,7 +555,8 @@ class FlowSolver:
         opt = self._options(residual_tolerance, max_iterations, cfl, absolute_tolerance,
                             cfl_max, linear_solver, linear_tolerance, multigrid_levels,
                             multigrid_cycle, multigrid_strength,
-                            jacobian_product=jacobian_product)
+                            jacobian_product=jacobian_product,
+                            multigrid_coarse_strength=multigrid_coarse_strength)
         opt.update_tolerance = positive(tolerance, "tolerance")
         opt.update_max_norm = update_norm == "max"
         opt.scaled_linear_residual = True
