@@ -290,12 +290,12 @@ TEST(FvLinearSolver, FusedSmoothingIsTheIluPreconditioner) {
 }
 
 TEST(FvLinearSolver, CoarseStrengthChangesOnlyTheCoarseLevels) {
-  // An anisotropic operator (couplings across the grid rows 0.4 of those along them): with
+  // An anisotropic operator (couplings across the grid rows 0.1 of those along them): with
   // strength 0.5 the finest level's aggregates run along the rows only; a coarse-level
   // threshold of 0 aggregates every neighbour below it. The first coarse level is the same
   // either way, the next ones coarser, and GMRES still solves (the finest level's
   // anisotropy is what the strict threshold is for).
-  const SpMat a = block_grid(48, 1e-3, 4, 0.4);
+  const SpMat a = block_grid(48, 1e-3, 4, 0.1);
   const VecX b = VecX::LinSpaced(a.rows(), -1.0, 1.0);
   GmresOptions opt;
   opt.relative_tolerance = 1e-8;
