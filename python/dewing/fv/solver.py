@@ -490,8 +490,8 @@ class FlowSolver:
         strongest one, so that on stretched boundary-layer cells the aggregates run across the
         layer (0: every neighbour); ``multigrid_coarse_strength`` (default 0.25; None: the
         same) is that of the coarser levels' aggregation. With 0.25 on every level the
-        membrane O-grid's steps at dt* = 0.1 took 21 Krylov iterations a step on 17 280 cells
-        and 35 on 87 480; with 0.5 on the finest level 20 and 21 (at dt* = 0.01: 7.2 / 6.5
+        membrane O-grid's steps at dt* = 0.1 took 21 / 29 / 35 Krylov iterations a step on
+        17 280 / 25 920 / 87 480 cells; with 0.5 on the finest level 20 / 19 / 21 (at dt* = 0.01: 7.2 / 6.5
         and 6.6 / 5.7; benchmarks/README.md, branch krylov11).
         ``jacobian_product`` "linearized" (default): GMRES's Jacobian-vector product from the
         residual linearised once per Newton iteration (AUSM+-up's exact face Jacobians, the
