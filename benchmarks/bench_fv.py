@@ -9,7 +9,7 @@ time per convective time unit c / V, and the peak resident memory.
     python benchmarks/bench_fv.py --preset quick --steps 20 --repeats 3
     python benchmarks/bench_fv.py --n-around 256 --n-across 80     # ~20 000 cells (the target)
     python benchmarks/bench_fv.py --multigrid-levels 1              # ILU(0) alone, for the ratio
-    python benchmarks/bench_fv.py --cycle V --strength 0            # the V-cycle of issue 3
+    python benchmarks/bench_fv.py --cycle V --strength 0 --coarse-strength 0   # issue 3
     python benchmarks/bench_fv.py --jacobian-product finite_difference   # before issue 11 item 3
     python benchmarks/bench_fv.py --steady-tolerance 1e-2   # the start before branch krylov11
 
@@ -28,7 +28,8 @@ import time
 
 
 def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
-            steady_tolerance=1e-6, cycle="W", strength=0.25, product="linearized"):
+            steady_tolerance=1e-6, cycle="W", strength=None, product="linearized",
+            coarse_strength=None):
     import resource
 
     import dewing
@@ -48,6 +49,10 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
     steady = solver.solve_steady(tolerance=steady_tolerance)
     t_steady = time.perf_counter() - t0
     dt = dt_star * cond.convective_time
+    # The aggregation thresholds: the step's defaults unless given.
+    thresholds = {k: v for k, v in (("multigrid_strength", strength),
+                                    ("multigrid_coarse_strength", coarse_strength))
+                  if v is not None}
     iters, krylov = [], []
     phases = dict.fromkeys(("residual", "jacobian", "factorization", "krylov"), 0.0)
     t0 = time.perf_counter()
@@ -55,7 +60,7 @@ def one_run(preset, steps, dt_star, n_around=None, n_across=None, levels=8,
         t_star = (k + 1) * dt_star
         alpha = 4.0 + 2.0 * math.sin(2 * math.pi * 0.5 * t_star)
         rep = solver.step(dt, alpha_deg=alpha, multigrid_levels=levels, multigrid_cycle=cycle,
-                          multigrid_strength=strength, jacobian_product=product)
+                          jacobian_product=product, **thresholds)
         iters.append(rep.iterations)
         krylov.append(rep.linear_iterations)
         for key, v in rep.seconds.items():
@@ -89,8 +94,11 @@ def main():
     p.add_argument("--multigrid-levels", type=int, default=8,
                    help="preconditioner levels (1: ILU(0) only)")
     p.add_argument("--cycle", default="W", help="multigrid cycle, V or W")
-    p.add_argument("--strength", type=float, default=0.25,
-                   help="aggregation strength threshold (0: every neighbour)")
+    p.add_argument("--strength", type=float, default=None,
+                   help="aggregation strength threshold of the finest level (0: every "
+                        "neighbour; default: the step's, 0.5)")
+    p.add_argument("--coarse-strength", type=float, default=None,
+                   help="that of the coarse levels (default: the step's, 0.25)")
     p.add_argument("--jacobian-product", default="linearized",
                    help="the steps' Jacobian-vector product: linearized or finite_difference")
     p.add_argument("--steady-tolerance", type=float, default=1e-6,
@@ -101,7 +109,8 @@ def main():
         print(json.dumps(one_run(a.preset, a.steps, a.dt_star, a.n_around, a.n_across,
                                  a.multigrid_levels, steady_tolerance=a.steady_tolerance,
                                  cycle=a.cycle, strength=a.strength,
-                                 product=a.jacobian_product)))
+                                 product=a.jacobian_product,
+                                 coarse_strength=a.coarse_strength)))
         return
     print(f"bench_fv: membrane preset {a.preset!r}, Re 2500, alpha 4 deg, dt* {a.dt_star}, "
           f"{a.steps} steps from a steady state to {a.steady_tolerance:g}, median of "
@@ -115,8 +124,11 @@ def main():
             cmd = [sys.executable, __file__, "--child", "--preset", a.preset,
                    "--steps", str(a.steps), "--dt-star", str(a.dt_star),
                    "--multigrid-levels", str(a.multigrid_levels), "--cycle", a.cycle,
-                   "--strength", str(a.strength), "--jacobian-product", a.jacobian_product,
+                   "--jacobian-product", a.jacobian_product,
                    "--steady-tolerance", str(a.steady_tolerance)]
+            for flag, v in (("--strength", a.strength), ("--coarse-strength", a.coarse_strength)):
+                if v is not None:
+                    cmd += [flag, str(v)]
             if a.n_around:
                 cmd += ["--n-around", str(a.n_around)]
             if a.n_across:
