@@ -508,6 +508,18 @@ def test_time_steps_are_thread_independent():
     assert out[0] == out[1]
 
 
+@pytest.mark.parametrize("bad", [1.0, -0.1, float("nan")])
+def test_step_coarse_strength_is_checked_and_named(bad):
+    mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
+    s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"})
+    with pytest.raises(ValueError, match="multigrid_coarse_strength"):
+        s.step(0.1, multigrid_coarse_strength=bad)
+    assert s.time == 0.0
+    s.step(0.1, multigrid_coarse_strength=None)  # None: the finest level's threshold
+    assert s.time == pytest.approx(0.1)
+
+
 def _membrane_steps(mesh, steps, dt_star, **options):
     """Newton and Krylov iterations of each step through the gust of benchmarks/bench_fv.py
     (Re 2500, alpha 4 + 2 sin(pi t*) deg), from the steady state to 1e-6."""
