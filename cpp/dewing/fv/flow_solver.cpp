@@ -167,7 +167,8 @@ SolveReport FlowSolver::pseudo_iterate(const PseudoTimeOptions& opt, const Physi
           pc_.multigrid.cycle != mg.cycle || pc_.multigrid.strength != mg.strength ||
           pc_.multigrid.coarse_strength != mg.coarse_strength ||
           pc_.multigrid.fused_smoothing != mg.fused_smoothing ||
-          (rebuild && (pc_.gmres.use_count() > 1 || (mg.strength > 0 && mg.levels > 1)))) {
+          (rebuild && (pc_.gmres.use_count() > 1 ||
+                       ((mg.strength > 0 || mg.coarse_strength > 0) && mg.levels > 1)))) {
         // With a strength threshold the aggregates depend on the matrix: rebuilt from the
         // current one, so that a run resumed from a checkpoint (which rebuilds) stays the same.
         pc_.gmres = std::make_shared<BlockIluGmres>(jac_, mg, pc_.gmres.get());

@@ -52,9 +52,9 @@ struct MultigridOptions {
   /// The strength threshold of the coarse levels' aggregation (of the Galerkin matrices);
   /// negative: `strength`. The finest level's aggregates follow the mesh's anisotropy (the
   /// boundary layer's stretched cells) and need the stricter threshold; below it a looser one
-  /// coarsens faster at no cost in iterations (membrane O-grid, 87k cells, dt* 0.1: 20.3 /
-  /// 21.3 / 34.0 / 34.7 Krylov a step with 0.5 / 0.5 then 0.25 / 0.25 then 0.5 / 0.25 on
-  /// every level; benchmarks/README.md, branch krylov11).
+  /// coarsens faster at little cost in iterations (membrane O-grid, 87k cells, dt* 0.1, Krylov
+  /// iterations a step with the finest / coarse thresholds 0.5 / 0.5: 20.3, 0.5 / 0.25: 21.3,
+  /// 0.25 / 0.5: 34.0, 0.25 / 0.25: 34.7; benchmarks/README.md, branch krylov11).
   double coarse_strength = -1.0;
   /// On a level whose ILU(0) has no fill (a matrix graph without triangles inside each
   /// partition, as the first-neighbour Jacobian of a quadrilateral grid), the factor's
