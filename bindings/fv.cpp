@@ -101,7 +101,8 @@ void init_fv(py::module_& m) {
       .def_readwrite("reference_length", &FlowOptions::reference_length)
       .def_readwrite("reference_density", &FlowOptions::reference_density)
       .def_readwrite("far_field_speed_ratio", &FlowOptions::far_field_speed_ratio)
-      .def_readwrite("analytic_jacobian", &FlowOptions::analytic_jacobian);
+      .def_readwrite("analytic_jacobian", &FlowOptions::analytic_jacobian)
+      .def_readwrite("float_jacobian_aspect", &FlowOptions::float_jacobian_aspect);
 
   py::class_<WallLoads>(m, "WallLoads")
       .def_readonly("pressure_force", &WallLoads::pressure_force)

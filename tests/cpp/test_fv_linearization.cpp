@@ -241,6 +241,12 @@ TEST(FvLinearization, AnalyticJacobianEqualsTheFiniteDifferenceOne) {
 // cells at the cut, and the quick membrane C-grid's second-order steady solve stalled at a
 // residual drop of 2e-5 (it converges with the Jacobians in double). The largest-entry
 // measure of the test above does not see it (3e-8 with either on the membrane C-grid).
+// That is the exact product (FlowOptions::float_jacobian_aspect = 0, double everywhere). With
+// the default (single precision where both cells' aspect ratios are <= 32) the long cells'
+// products are bitwise the exact ones (all their faces keep double Jacobians), and the other
+// cells' differ from the exact ones by the single-precision rounding of their faces'
+// Jacobians times their own cancellation (the net change against its faces' changes; measured
+// 1.4e-4 at most, in the energy equation at M = 0.3, 9e-5 at M = 0.004).
 TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
   const Mesh mesh = dewing::fv::testing::c_mesh();
   const int nc = mesh.n_cells();
@@ -264,7 +270,13 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
       bcs[1].kind = BoundaryKind::FarField;
       bcs[1].data = State(mesh.group_faces(1).size(), 4);
       bcs[1].data.rowwise() = wf.transpose();
-      const FlowModel model(Mesh(mesh), test_gas(speed, viscous), bcs, test_options(speed));
+      FlowOptions exact = test_options(speed);
+      exact.float_jacobian_aspect = 0;
+      const FlowModel model(Mesh(mesh), test_gas(speed, viscous), bcs, exact);
+      const FlowModel mixed(Mesh(mesh), test_gas(speed, viscous), bcs, test_options(speed));
+      EXPECT_EQ(model.double_jacobian_faces(), mesh.n_interior_faces());
+      EXPECT_GT(mixed.double_jacobian_faces(), 0);
+      EXPECT_LT(mixed.double_jacobian_faces(), mesh.n_interior_faces());
       const double q = 0.5 * 1.2 * speed * speed;
       State w(nc, 4), dw(nc, 4);
       for (int c = 0; c < nc; ++c) {
@@ -308,5 +320,36 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
       }
       std::printf("C-grid linearised residual, V %g, viscous %d: worst cell error %.2e\n", speed,
                   int(viscous), worst);
+      FlowModel::Linearization lin_mixed;
+      mixed.residual(w, r0, &lin_mixed);
+      State dr_mixed;
+      mixed.linearized_residual(lin_mixed, dw, 1e-7 / vmax, dr_mixed);
+      double worst_mixed = 0;
+      int long_cells = 0;
+      for (int c = 0; c < nc; ++c) {
+        double lmin = 1e300, lmax = 0;
+        for (int f : mesh.cell_faces()[c]) {
+          lmin = std::min(lmin, mesh.faces()[f].area);
+          lmax = std::max(lmax, mesh.faces()[f].area);
+        }
+        const bool long_cell = lmax > test_options(speed).float_jacobian_aspect * lmin;
+        long_cells += long_cell;
+        for (int k = 0; k < 4; ++k) {
+          if (long_cell) {
+            EXPECT_EQ(dr_mixed(c, k), dr(c, k)) << "long cell " << c << " equation " << k;
+            continue;
+          }
+          const double floor = 1e-5 * dr.col(k).cwiseAbs().maxCoeff();
+          const double err = std::abs(dr_mixed(c, k) - dr(c, k)) / (std::abs(dr(c, k)) + floor);
+          worst_mixed = std::max(worst_mixed, err);
+          EXPECT_LT(err, 3e-4) << "V " << speed << " viscous " << viscous << " cell " << c
+                               << " equation " << k;
+        }
+      }
+      EXPECT_GT(long_cells, nc / 10);
+      std::printf(
+          "  single precision where aspect <= 32: %d long cells exact, the others within "
+          "%.2e of the exact product\n",
+          long_cells, worst_mixed);
     }
 }

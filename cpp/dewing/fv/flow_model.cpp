@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "dewing/common/error.h"
 
@@ -114,6 +115,23 @@ void FlowModel::build_kernel_geometry() {
     }
     cell_face_start_[c + 1] = int(cell_face_.size());
   }
+  // Each interior face's Jacobians in single precision unless one of its cells is long and
+  // thin (aspect ratio: longest over shortest face).
+  std::vector<char> thin(nc, 0);
+  for (int c = 0; c < nc; ++c) {
+    double lmin = std::numeric_limits<double>::infinity(), lmax = 0;
+    for (int i : mesh_.cell_faces()[c]) {
+      lmin = std::min(lmin, faces[i].area);
+      lmax = std::max(lmax, faces[i].area);
+    }
+    thin[c] = !(lmax <= opt_.float_jacobian_aspect * lmin);
+  }
+  const int ni = mesh_.n_interior_faces();
+  jacobian_slot_.resize(ni);
+  float_faces_ = double_faces_ = 0;
+  for (int i = 0; i < ni; ++i)
+    jacobian_slot_[i] =
+        thin[faces[i].owner] || thin[faces[i].neighbour] ? -1 - double_faces_++ : float_faces_++;
 }
 
 void FlowModel::set_source(const State& source) {
@@ -427,8 +445,8 @@ void FlowModel::residual(const State& w, State& r, Linearization* lin) const {
     phi.resize(0, 4);
   if (lin) {
     lin->w = w;
-    lin->jl.resize(ni);
-    lin->jr.resize(ni);
+    lin->jf.resize(float_faces_);
+    lin->jd.resize(double_faces_);
     lin->viscous.resize(ni);
     lin->boundary_face_state.resize(nf - ni, 4);
   }
@@ -450,9 +468,15 @@ void FlowModel::residual(const State& w, State& r, Linearization* lin) const {
       fluxes.row(i) = interior_flux(i, wl, wr, wcl, wcr, gavg).transpose();
       continue;
     }
-    fluxes.row(i) = interior_face_linearization(i, wl, wr, wcl, wcr, gavg, lin->jl[i], lin->jr[i],
-                                                lin->viscous[i])
-                        .transpose();
+    Mat4 jl, jr;
+    fluxes.row(i) =
+        interior_face_linearization(i, wl, wr, wcl, wcr, gavg, jl, jr, lin->viscous[i]).transpose();
+    const int k = jacobian_slot_[i];
+    if (k >= 0) {
+      lin->jf[k] << jl.cast<float>(), jr.cast<float>();
+    } else {
+      lin->jd[-1 - k] << jl, jr;
+    }
   }
   if (lin) lin->boundary_flux = fluxes.bottomRows(nf - ni);
   gather(fluxes, &source_, r);
@@ -508,7 +532,8 @@ void FlowModel::linearize(const State& w, Linearization& lin) const {
 void FlowModel::linearized_residual(const Linearization& lin, const State& dw, double h,
                                     State& dr) const {
   const int nc = mesh_.n_cells(), nf = mesh_.n_faces(), ni = mesh_.n_interior_faces();
-  if (dw.rows() != nc || lin.w.rows() != nc || int(lin.jl.size()) != ni)
+  if (dw.rows() != nc || lin.w.rows() != nc || int(lin.jf.size()) != float_faces_ ||
+      int(lin.jd.size()) != double_faces_ || int(lin.viscous.size()) != ni)
     throw InvalidArgument("flow model: the linearisation or the change is of another mesh");
   const State& w = lin.w;
   Grad dg(nc, 8);
@@ -535,7 +560,19 @@ void FlowModel::linearized_residual(const Linearization& lin, const State& dw, d
       fluxes.row(i) = ((fp - lin.boundary_flux.row(b).transpose()) / h).transpose();
       continue;
     }
-    Vec4 df = lin.jl[i] * dwl + lin.jr[i] * dwr;
+    const int k = jacobian_slot_[i];
+    Vec4 df;
+    if (k >= 0) {
+      // Stored in single precision, multiplied in double: the face states' changes dwl and
+      // dwr must not be rounded (AUSM+-up's low-Mach pressure diffusion acts on their
+      // difference; rounded to single precision, the quick preset's steps took 7x the Krylov
+      // iterations).
+      const Eigen::Matrix<double, 4, 8> j = lin.jf[k].cast<double>();
+      df = j.leftCols<4>() * dwl + j.rightCols<4>() * dwr;
+    } else {
+      const Eigen::Matrix<double, 4, 8>& j = lin.jd[-1 - k];
+      df = j.leftCols<4>() * dwl + j.rightCols<4>() * dwr;
+    }
     if (gas_.viscosity > 0) {
       const FaceGeometry& fg = face_geometry_[i];
       const Mat42 dgf = corrected_gradient(

@@ -57,6 +57,13 @@ struct FlowOptions {
   /// O-grid, which it shortens by that, but the quick C-grid's fragile steady solve then takes
   /// 51 Newton iterations instead of 28: not the default.
   bool analytic_jacobian = false;
+  /// The linearised product keeps a face's AUSM+-up Jacobians in single precision when the
+  /// aspect ratio (longest over shortest face) of both its cells is at most this, in double
+  /// otherwise (see FlowModel::Linearization); 0: double everywhere. The rounding error of a
+  /// cell's product grows as its aspect ratio x 6e-8: at 32 below 2e-6 (the product's
+  /// checks ask for 1e-5). The membrane O-grids' cells are below ~70, the C-grid's wake cells
+  /// reach ~1e4.
+  double float_jacobian_aspect = 32.0;
 };
 
 /// Forces on a set of wall faces, per unit span, by the fluid on the body.
@@ -76,12 +83,17 @@ public:
     State w;    ///< W
     Grad g;     ///< its least-squares gradients
     State phi;  ///< its limiter values, held fixed (empty without the limiter)
-    /// Per interior face: d(AUSM+-up flux x length) / d(wl, wr) at its face states. In double
-    /// precision: in a long thin cell the changes of the fluxes through its two long faces
-    /// nearly cancel, and Jacobians rounded to single precision made the product of the
-    /// membrane C-grid's wake cells (aspect ratio ~2e4) wrong by ~aspect x 6e-8 of its size,
-    /// enough to stall the second-order steady solve (tests/cpp/test_fv_linearization.cpp).
-    std::vector<Mat4> jl, jr;
+    /// Per interior face: d(AUSM+-up flux x length) / d(wl, wr) at its face states, [jl jr],
+    /// in single precision (jf) where no cell of the face is long and thin, in double (jd)
+    /// where one is (FlowOptions::float_jacobian_aspect; double_jacobian_faces() counts the
+    /// latter; faces in order within each array). In a long thin cell the changes of the fluxes
+    /// through its two long faces nearly cancel: Jacobians rounded to single precision made the
+    /// product of the membrane C-grid's wake cells (aspect ratio ~2e4) wrong by ~aspect x 6e-8 of
+    /// its size, enough to stall the second-order steady solve
+    /// (tests/cpp/test_fv_linearization.cpp); elsewhere single precision halves the bytes the
+    /// product streams.
+    std::vector<Eigen::Matrix<float, 4, 8>> jf;
+    std::vector<Eigen::Matrix<double, 4, 8>> jd;
     /// Per interior face: the viscous flux's face velocity (u, v) and its (fx, fy) per length.
     std::vector<std::array<double, 4>> viscous;
     State boundary_face_state;  ///< per boundary face (in face order): the owner's face state
@@ -97,6 +109,9 @@ public:
   const GasModel& gas() const { return gas_; }
   const FlowOptions& options() const { return opt_; }
   int n_cells() const { return mesh_.n_cells(); }
+  /// Interior faces whose linearisation keeps its Jacobians in double precision (see
+  /// FlowOptions::float_jacobian_aspect).
+  int double_jacobian_faces() const { return double_faces_; }
   /// Boundary condition of a group; `data` may be changed between steps (gusts, wall motion).
   BoundaryCondition& boundary(int group) { return bcs_.at(group); }
   const BoundaryCondition& boundary(int group) const { return bcs_.at(group); }
@@ -242,6 +257,10 @@ private:
   std::vector<FaceGeometry> face_geometry_;
   std::vector<int> cell_face_start_;  // CSR rows of cell_face_
   std::vector<CellFace> cell_face_;
+  // Per interior face: its Jacobians' place in Linearization::jf (k >= 0) or jd (-1 - k), and
+  // the two arrays' sizes (from the cells' aspect ratios, FlowOptions::float_jacobian_aspect).
+  std::vector<int> jacobian_slot_;
+  int float_faces_ = 0, double_faces_ = 0;
   // Jacobian block offsets: for each face, blocks (owner,owner), (owner,nb), (nb,owner),
   // (nb,nb); for each cell its diagonal block. Each is 4 column start positions in valuePtr.
   mutable std::vector<std::array<int, 4>> diag_block_;
