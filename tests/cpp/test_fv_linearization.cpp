@@ -202,14 +202,15 @@ TEST(FvLinearization, AnalyticJacobianEqualsTheFiniteDifferenceOne) {
     for (bool viscous : {false, true}) {
       Case cs = make_case(speed, kinds, viscous);
       FlowOptions o = cs.model->options();
-      o.analytic_jacobian = false;
+      o.analytic_jacobian = true;  // cs.model's is the finite-difference assembly (the default)
+      ASSERT_FALSE(cs.model->options().analytic_jacobian);
       std::vector<BoundaryCondition> bcs;
       for (int g = 0; g < 4; ++g) bcs.push_back(cs.model->boundary(g));
-      FlowModel fd_model(Mesh(cs.mesh), cs.model->gas(), bcs, o);
-      fd_model.set_grid_flux(cs.model->grid_flux());
-      SpMat a = cs.model->jacobian_pattern(), b = fd_model.jacobian_pattern();
-      cs.model->jacobian(cs.w, a);
-      fd_model.jacobian(cs.w, b);
+      FlowModel analytic_model(Mesh(cs.mesh), cs.model->gas(), bcs, o);
+      analytic_model.set_grid_flux(cs.model->grid_flux());
+      SpMat a = analytic_model.jacobian_pattern(), b = cs.model->jacobian_pattern();
+      analytic_model.jacobian(cs.w, a);
+      cs.model->jacobian(cs.w, b);
       ASSERT_EQ(a.nonZeros(), b.nonZeros());
       Mat4 err = Mat4::Zero(), size = Mat4::Zero();
       for (int col = 0; col < a.outerSize(); ++col)
