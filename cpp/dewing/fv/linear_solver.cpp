@@ -60,6 +60,15 @@ void axpy(double alpha, const VecX& x, VecX& y) {  // y += alpha x
     y.segment(i0, len) += alpha * x.segment(i0, len);
   }
 }
+void scale(double alpha, const VecX& x, VecX& y) {  // y = alpha x
+  const Eigen::Index n = x.size();
+  y.resize(n);
+#pragma omp parallel for schedule(static) if (n > 20000)
+  for (int k = 0; k < kChunks; ++k) {
+    const Eigen::Index i0 = chunk_begin(n, k), len = chunk_begin(n, k + 1) - i0;
+    y.segment(i0, len) = alpha * x.segment(i0, len);
+  }
+}
 // A no-fill level's smoothing step: sweep(p) over each partition in parallel, then row(i)
 // for every row once all partitions are done (the dropped couplings read across them), with
 // denormals flushed in every thread. The partitions are fixed: thread-count independent.
@@ -730,8 +739,8 @@ int BlockIluGmres::solve(const VecX& b, VecX& x, const GmresOptions& opt, double
         axpy(-h(j, k), v[j], w);
       }
       h(k + 1, k) = std::sqrt(dot(w, w));
-      v[k + 1].setZero(n);
-      if (h(k + 1, k) > 0) axpy(1.0 / h(k + 1, k), w, v[k + 1]);
+      // v_k+1 = w / h_k+1,k as (1 / h) w, the bits of axpy into zeros, in one pass.
+      scale(h(k + 1, k) > 0 ? 1.0 / h(k + 1, k) : 0.0, w, v[k + 1]);
       for (int j = 0; j < k; ++j) {  // previous Givens rotations
         const double t = cs(j) * h(j, k) + sn(j) * h(j + 1, k);
         h(j + 1, k) = -sn(j) * h(j, k) + cs(j) * h(j + 1, k);
