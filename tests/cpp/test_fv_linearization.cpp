@@ -247,7 +247,7 @@ TEST(FvLinearization, AnalyticJacobianEqualsTheFiniteDifferenceOne) {
 // products are bitwise the exact ones (all their faces keep double Jacobians), and the other
 // cells' differ from the exact ones by the single-precision rounding of their faces'
 // Jacobians times their own cancellation (the net change against its faces' changes; measured
-// 1.4e-4 at most, in the energy equation at M = 0.3, 9e-5 at M = 0.004).
+// 4.4e-5 at most at M = 0.3, 2.8e-5 at M = 0.004).
 TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
   const Mesh mesh = dewing::fv::testing::c_mesh();
   const int nc = mesh.n_cells();
@@ -343,7 +343,7 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
           const double floor = 1e-5 * dr.col(k).cwiseAbs().maxCoeff();
           const double err = std::abs(dr_mixed(c, k) - dr(c, k)) / (std::abs(dr(c, k)) + floor);
           worst_mixed = std::max(worst_mixed, err);
-          EXPECT_LT(err, 3e-4) << "V " << speed << " viscous " << viscous << " cell " << c
+          EXPECT_LT(err, 1e-4) << "V " << speed << " viscous " << viscous << " cell " << c
                                << " equation " << k;
         }
       }
