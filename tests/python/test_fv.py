@@ -508,6 +508,23 @@ def test_time_steps_are_thread_independent():
     assert out[0] == out[1]
 
 
+def test_c_grid_time_steps_are_thread_independent():
+    """The same on the coarse membrane C-grid, whose linearised product keeps the face
+    Jacobians of its long wake cells in double precision and the others' in single
+    (FlowOptions::float_jacobian_aspect): the state after a step, to the last bit (~1 s on
+    one thread)."""
+    code = ("import dewing, hashlib;"
+            "m=dewing.fv.membrane_mesh('coarse',topology='c');"
+            "c=dewing.FlowConditions(reynolds=2500,velocity=1.445,chord=0.03,alpha_deg=4.0);"
+            "b={g:'wall' for g in m.groups}; b['far_field']='far_field';"
+            "s=dewing.FlowSolver(m,c,b);"
+            "s.solve_steady(tolerance=1e-2);"
+            "r=s.step(0.01*c.convective_time,alpha_deg=5.0);"
+            "print(hashlib.sha1(s.state.tobytes()).hexdigest(), r.linear_iterations)")
+    out = _printed_with_1_and_2_threads(code)
+    assert out[0] == out[1]
+
+
 def test_module_docstring_example_runs():
     """The example at the top of dewing.fv runs as written (STYLE: examples are tests)."""
     doc = fv.__doc__
