@@ -261,17 +261,4 @@ Vec4 physical_inviscid_flux(const GasModel& gas, const Vec4& w, double nx, doubl
   return wall_flux(gas, w, nx, ny, grid_speed);
 }
 
-Vec4 viscous_flux(const GasModel& gas, double u, double v, const Eigen::Vector2d& gu,
-                  const Eigen::Vector2d& gv, const Eigen::Vector2d& gt, double nx, double ny,
-                  bool heat) {
-  const double mu = gas.viscosity;
-  const double div = gu(0) + gv(1);
-  const double txx = mu * (2 * gu(0) - 2.0 / 3.0 * div);
-  const double tyy = mu * (2 * gv(1) - 2.0 / 3.0 * div);
-  const double txy = mu * (gu(1) + gv(0));
-  const double fx = txx * nx + txy * ny, fy = txy * nx + tyy * ny;
-  const double q = heat ? gas.conductivity() * (gt(0) * nx + gt(1) * ny) : 0.0;
-  return {0.0, fx, fy, u * fx + v * fy + q};
-}
-
 }  // namespace dewing::fv

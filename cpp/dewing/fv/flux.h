@@ -35,10 +35,20 @@ Vec4 wall_flux(const GasModel& gas, const Vec4& wb, double nx, double ny, double
 
 /// Viscous flux per unit length (the part subtracted from the inviscid one): face velocity
 /// (u, v), gradients of u, v and T as rows (d/dx, d/dy). `heat` false drops the heat flux
-/// (adiabatic wall).
-Vec4 viscous_flux(const GasModel& gas, double u, double v, const Eigen::Vector2d& grad_u,
-                  const Eigen::Vector2d& grad_v, const Eigen::Vector2d& grad_t, double nx,
-                  double ny, bool heat = true);
+/// (adiabatic wall). Inline: it is called per face in the residual and in every Krylov
+/// iteration's linearised product, where the call and its arguments cost about what it does.
+inline Vec4 viscous_flux(const GasModel& gas, double u, double v, const Eigen::Vector2d& grad_u,
+                         const Eigen::Vector2d& grad_v, const Eigen::Vector2d& grad_t, double nx,
+                         double ny, bool heat = true) {
+  const double mu = gas.viscosity;
+  const double div = grad_u(0) + grad_v(1);
+  const double txx = mu * (2 * grad_u(0) - 2.0 / 3.0 * div);
+  const double tyy = mu * (2 * grad_v(1) - 2.0 / 3.0 * div);
+  const double txy = mu * (grad_u(1) + grad_v(0));
+  const double fx = txx * nx + txy * ny, fy = txy * nx + tyy * ny;
+  const double q = heat ? gas.conductivity() * (grad_t(0) * nx + grad_t(1) * ny) : 0.0;
+  return {0.0, fx, fy, u * fx + v * fy + q};
+}
 
 /// Exact (physical) inviscid flux F(W).n of a state, in the same gauge convention.
 Vec4 physical_inviscid_flux(const GasModel& gas, const Vec4& w, double nx, double ny,
