@@ -370,8 +370,8 @@ Vec4 FlowModel::cell_limiter(const State& w, const Eigen::Matrix<double, 4, 2>& 
   return phi;
 }
 
-void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int face, Vec4& wl,
-                            Vec4& wr) const {
+inline void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int face,
+                                   Vec4& wl, Vec4& wr) const {
   const Face& f = mesh_.faces()[face];
   const auto& xc = mesh_.centroids();
   // The cell's state reconstructed at the face. Without the limiter phi is one: the product is
@@ -388,7 +388,7 @@ void FlowModel::face_states(const State& w, const Grad& g, const State& phi, int
     return v;
   };
   wl = at_face(f.owner);
-  if (f.neighbour >= 0) wr = at_face(f.neighbour);
+  wr = f.neighbour >= 0 ? at_face(f.neighbour) : wl;  // (a boundary face: wr unused)
 }
 
 Vec4 FlowModel::interior_flux(int face, const Vec4& wl, const Vec4& wr, const Vec4& wcl,
