@@ -284,7 +284,7 @@ Vec4 FlowModel::boundary_state_change(int face, const Vec4& wi, const Vec4& dwi)
   return dwi;
 }
 
-Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) const {
+inline Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) const {
   Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
   const Vec4 wc = w.row(c).transpose();
   for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
@@ -295,8 +295,8 @@ Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient(const State& w, int c) cons
   return lsq_inverse_[c] * rhs;
 }
 
-Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient_change(const State& w, const State& dw,
-                                                            int c) const {
+inline Eigen::Matrix<double, 2, 4> FlowModel::cell_gradient_change(const State& w, const State& dw,
+                                                                   int c) const {
   Eigen::Matrix<double, 2, 4> rhs = Eigen::Matrix<double, 2, 4>::Zero();
   const Vec4 dwc = dw.row(c).transpose();
   for (int q = cell_face_start_[c]; q < cell_face_start_[c + 1]; ++q) {
