@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include "dewing/fv/flow_model.h"
 #include "fv_test_meshes.h"
@@ -252,13 +253,13 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
   const Mesh mesh = dewing::fv::testing::c_mesh();
   const int nc = mesh.n_cells();
   double aspect = 0;
+  std::vector<double> lmin(nc, 1e300), lmax(nc, 0.0);  // each cell's shortest and longest face
   for (int c = 0; c < nc; ++c) {
-    double lmin = 1e300, lmax = 0;
     for (int f : mesh.cell_faces()[c]) {
-      lmin = std::min(lmin, mesh.faces()[f].area);
-      lmax = std::max(lmax, mesh.faces()[f].area);
+      lmin[c] = std::min(lmin[c], mesh.faces()[f].area);
+      lmax[c] = std::max(lmax[c], mesh.faces()[f].area);
     }
-    aspect = std::max(aspect, lmax / lmin);
+    aspect = std::max(aspect, lmax[c] / lmin[c]);
   }
   std::printf("C-grid: %d cells, largest aspect ratio %.0f\n", nc, aspect);
   EXPECT_GT(aspect, 1000);
@@ -328,12 +329,7 @@ TEST(FvLinearization, LinearizedResidualOnACGridWithAWakeCut) {
       double worst_mixed = 0;
       int long_cells = 0;
       for (int c = 0; c < nc; ++c) {
-        double lmin = 1e300, lmax = 0;
-        for (int f : mesh.cell_faces()[c]) {
-          lmin = std::min(lmin, mesh.faces()[f].area);
-          lmax = std::max(lmax, mesh.faces()[f].area);
-        }
-        const bool long_cell = lmax > test_options(speed).float_jacobian_aspect * lmin;
+        const bool long_cell = lmax[c] > test_options(speed).float_jacobian_aspect * lmin[c];
         long_cells += long_cell;
         for (int k = 0; k < 4; ++k) {
           if (long_cell) {
