@@ -520,6 +520,31 @@ def test_step_coarse_strength_is_checked_and_named(bad):
     assert s.time == pytest.approx(0.1)
 
 
+@pytest.mark.parametrize("bad", [-1.0, 0.5, float("nan"), "32"])
+def test_float_jacobian_aspect_is_checked_and_named(bad):
+    mesh = fv.cylinder_mesh(1.0, 16, 8, 10.0)
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
+    with pytest.raises(ValueError, match="float_jacobian_aspect"):
+        dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"},
+                          float_jacobian_aspect=bad)
+
+
+def test_the_steady_state_does_not_depend_on_the_products_precision():
+    """The face Jacobians' precision (float_jacobian_aspect: 0 double everywhere, 1e12 single
+    everywhere, the default 32) changes the Newton path, not the converged state: cd equal
+    to 1e-7 on the Re 40 cylinder solved to 1e-9 (measured 3e-15; the cells' aspect ratios 1.2-2.2, so the
+    default stores every face in single precision, as 1e12 does)."""
+    mesh = fv.cylinder_mesh(1.0, 32, 16, 10.0)
+    cond = dewing.FlowConditions(reynolds=40, velocity=1.0, chord=1.0, alpha_deg=0.0, mach=0.1)
+    cd = []
+    for aspect in (0.0, 32.0, 1e12):
+        s = dewing.FlowSolver(mesh, cond, {"wall": "wall", "far_field": "far_field"},
+                              float_jacobian_aspect=aspect)
+        cd.append(s.solve_steady(tolerance=1e-9).cd)
+    assert cd[0] > 1.0  # a real drag (Re 40, coarse mesh)
+    assert abs(cd[1] / cd[0] - 1) < 1e-7 and abs(cd[2] / cd[0] - 1) < 1e-7, cd
+
+
 def _membrane_steps(mesh, steps, dt_star, **options):
     """Newton and Krylov iterations of each step through the gust of benchmarks/bench_fv.py
     (Re 2500, alpha 4 + 2 sin(pi t*) deg), from the steady state to 1e-6."""

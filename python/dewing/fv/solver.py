@@ -83,11 +83,20 @@ class FlowSolver:
         solve at low Mach does not converge. A fixed ratio to V, not to c, keeps the results
         Mach-independent while k M << 1. The same k holds in steady solves and time steps, so a
         steady state is also a steady state of the time-accurate system (docs/fluid.md).
+    float_jacobian_aspect : float
+        The linearised Jacobian-vector product (``jacobian_product="linearized"``) stores a
+        face's flux Jacobians in single precision when both its cells' aspect ratio (longest
+        over shortest face) is at most this (default 32), in double otherwise; 0: double
+        everywhere. A long thin cell's product is a near-cancelling sum over its two long
+        faces, whose single-precision rounding error grows as the aspect ratio x 6e-8 (the
+        C-grid's wake cells, aspect ~1e4); elsewhere single precision halves the bytes the
+        product streams (benchmarks/README.md, branch kern11). Results stay bitwise
+        independent of the thread count either way.
     """
 
     def __init__(self, mesh: Mesh, conditions: FlowConditions, boundaries: dict, *,
                  load_walls=None, reference_point=None, second_order=True, limiter=False,
-                 far_field_speed_ratio=2.0):
+                 far_field_speed_ratio=2.0, float_jacobian_aspect=32.0):
         if not isinstance(mesh, Mesh):
             raise ValueError("mesh must be a dewing.fv.Mesh")
         if not isinstance(conditions, FlowConditions):
@@ -134,6 +143,11 @@ class FlowSolver:
                              f"{far_field_speed_ratio!r}")
         opt.far_field_speed_ratio = ratio
         self.far_field_speed_ratio = ratio
+        aspect = finite(float_jacobian_aspect, "float_jacobian_aspect")
+        if aspect != 0.0 and not 1.0 <= aspect <= 1e12:
+            raise ValueError(f"float_jacobian_aspect must be 0 or within [1, 1e12], got "
+                             f"{float_jacobian_aspect!r}")
+        opt.float_jacobian_aspect = aspect
         self._gas = gas
         self._bcs = []
         for g in mesh.groups:
